@@ -1,0 +1,147 @@
+//! Rendering diagnostics: like rustc for people, one JSON document for tools.
+
+use crate::input::Input;
+use annotate_snippets::{AnnotationKind, Level, Renderer, Snippet};
+use crex::{Diagnostic, Severity};
+use serde::Serialize;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Human,
+    Json,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Color {
+    Auto,
+    Always,
+    Never,
+}
+
+impl Color {
+    pub fn enabled(self, stream_is_terminal: bool) -> bool {
+        match self {
+            Color::Always => true,
+            Color::Never => false,
+            Color::Auto => stream_is_terminal && std::env::var_os("NO_COLOR").is_none(),
+        }
+    }
+}
+
+/// The text a diagnostic is drawn under. The JSON spans count bytes of the
+/// raw input; to keep the caret under the same bytes, every byte that cannot
+/// be shown as it is (invalid UTF-8, control characters) becomes one `?`.
+fn displayable(bytes: &[u8]) -> String {
+    let mut out = String::with_capacity(bytes.len());
+    for chunk in bytes.utf8_chunks() {
+        for c in chunk.valid().chars() {
+            match c {
+                '\n' | '\t' => out.push(c),
+                '\r' => out.push(' '),
+                c if c.is_ascii_control() => out.push('?'),
+                c => out.push(c),
+            }
+        }
+        out.extend(std::iter::repeat_n('?', chunk.invalid().len()));
+    }
+    out
+}
+
+pub fn render_human(input: &Input, diags: &[Diagnostic], color: bool) -> String {
+    let source = displayable(&input.bytes);
+    let name = input.name();
+    let renderer = if color {
+        Renderer::styled()
+    } else {
+        Renderer::plain()
+    };
+    let mut out = String::new();
+    for d in diags {
+        let level = match d.severity() {
+            Severity::Error => Level::ERROR,
+            Severity::Warning => Level::WARNING,
+        };
+        let mut snippet = Snippet::source(source.as_str())
+            .path(name.as_str())
+            .line_start(input.line().unwrap_or(1))
+            .annotation(
+                AnnotationKind::Primary
+                    .span(d.span.range())
+                    .label(d.label.as_str()),
+            );
+        for l in &d.secondary {
+            snippet = snippet.annotation(
+                AnnotationKind::Context
+                    .span(l.span.range())
+                    .label(l.message.as_str()),
+            );
+        }
+        let mut group = level
+            .primary_title(d.message.as_str())
+            .id(d.code.as_str())
+            .element(snippet);
+        if let Some(help) = &d.help {
+            group = group.element(Level::HELP.message(help.as_str()));
+        }
+        out.push_str(&renderer.render(&[group]));
+        out.push_str("\n\n");
+    }
+    out
+}
+
+#[derive(Serialize)]
+pub struct JsonSpan {
+    pub start: usize,
+    pub end: usize,
+}
+
+#[derive(Serialize)]
+pub struct JsonLabel<'a> {
+    pub span: JsonSpan,
+    pub message: &'a str,
+}
+
+#[derive(Serialize)]
+pub struct JsonDiagnostic<'a> {
+    pub input: usize,
+    pub line: Option<usize>,
+    pub file: Option<&'a str>,
+    pub code: &'static str,
+    pub severity: &'static str,
+    pub message: &'a str,
+    pub span: JsonSpan,
+    pub label: &'a str,
+    pub labels: Vec<JsonLabel<'a>>,
+    pub help: Option<&'a str>,
+}
+
+pub fn to_json<'a>(input: &'a Input, d: &'a Diagnostic) -> JsonDiagnostic<'a> {
+    JsonDiagnostic {
+        input: input.index,
+        line: input.line(),
+        file: match &input.origin {
+            crate::input::Origin::Arg => None,
+            crate::input::Origin::File { path, .. } => Some(path.as_str()),
+        },
+        code: d.code.as_str(),
+        severity: d.severity().as_str(),
+        message: &d.message,
+        span: JsonSpan {
+            start: d.span.start,
+            end: d.span.end,
+        },
+        label: &d.label,
+        labels: d
+            .secondary
+            .iter()
+            .map(|l| JsonLabel {
+                span: JsonSpan {
+                    start: l.span.start,
+                    end: l.span.end,
+                },
+                message: &l.message,
+            })
+            .collect(),
+        help: d.help.as_deref(),
+    }
+}

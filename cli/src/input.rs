@@ -1,0 +1,121 @@
+//! Where expressions come from: command-line arguments and `--file` lines.
+
+use crate::UsageError;
+use std::ffi::OsString;
+use std::io::{BufRead, BufReader, Read};
+use std::path::PathBuf;
+
+/// One expression to process, with where it came from.
+pub struct Input {
+    /// Index among all expressions processed in this run.
+    pub index: usize,
+    pub bytes: Vec<u8>,
+    pub origin: Origin,
+}
+
+#[derive(Clone, Debug)]
+pub enum Origin {
+    Arg,
+    /// `path` is `-` for standard input; `line` is 1-based.
+    File {
+        path: String,
+        line: usize,
+    },
+}
+
+impl Input {
+    /// How diagnostics name this input.
+    pub fn name(&self) -> String {
+        match &self.origin {
+            Origin::Arg => format!("<argument {}>", self.index),
+            Origin::File { path, .. } if path == "-" => "<stdin>".to_string(),
+            Origin::File { path, .. } => path.clone(),
+        }
+    }
+
+    pub fn line(&self) -> Option<usize> {
+        match self.origin {
+            Origin::Arg => None,
+            Origin::File { line, .. } => Some(line),
+        }
+    }
+}
+
+fn os_to_bytes(s: OsString) -> Vec<u8> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStringExt;
+        s.into_vec()
+    }
+    #[cfg(not(unix))]
+    {
+        s.to_string_lossy().into_owned().into_bytes()
+    }
+}
+
+/// A line of a file that holds no expression: blank (only white space) or
+/// a comment (`#` as its first character after white space).
+fn skipped(line: &[u8]) -> bool {
+    match line.iter().find(|b| !matches!(b, b' ' | b'\t' | b'\r')) {
+        None => true,
+        Some(b) => *b == b'#',
+    }
+}
+
+/// Feed every expression, arguments first, then each file's lines in order,
+/// to `f`. Files are streamed a line at a time.
+pub fn for_each(
+    args: Vec<OsString>,
+    files: &[PathBuf],
+    stdin: &mut dyn Read,
+    mut f: impl FnMut(Input) -> Result<(), UsageError>,
+) -> Result<usize, UsageError> {
+    let mut index = 0;
+    for arg in args {
+        f(Input {
+            index,
+            bytes: os_to_bytes(arg),
+            origin: Origin::Arg,
+        })?;
+        index += 1;
+    }
+    for path in files {
+        let display = path.display().to_string();
+        let reader: Box<dyn BufRead + '_> = if display == "-" {
+            Box::new(BufReader::new(&mut *stdin))
+        } else {
+            let file = std::fs::File::open(path)
+                .map_err(|e| UsageError(format!("cannot read `{display}`: {e}")))?;
+            Box::new(BufReader::new(file))
+        };
+        let mut reader = reader;
+        let mut line_no = 0;
+        let mut buf = Vec::new();
+        loop {
+            buf.clear();
+            let n = reader
+                .read_until(b'\n', &mut buf)
+                .map_err(|e| UsageError(format!("cannot read `{display}`: {e}")))?;
+            if n == 0 {
+                break;
+            }
+            line_no += 1;
+            if buf.last() == Some(&b'\n') {
+                buf.pop();
+            }
+            if skipped(&buf) {
+                continue;
+            }
+            f(Input {
+                index,
+                bytes: std::mem::take(&mut buf),
+                origin: Origin::File {
+                    path: display.clone(),
+                    line: line_no,
+                },
+            })?;
+            index += 1;
+        }
+    }
+    Ok(index)
+}

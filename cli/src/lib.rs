@@ -1,0 +1,100 @@
+//! The `crex` command line: `main → run(args)`, one module per subcommand.
+//!
+//! [`run`] takes its streams as arguments so that tests drive the whole
+//! command in-process. Exit codes: 0 success, 1 the input has errors (or
+//! warnings under `--deny-warnings`, or `equiv` found a difference), 2 a
+//! usage or I/O error.
+
+mod diagnostics;
+mod explain;
+mod fmt;
+mod input;
+mod lint;
+
+use clap::{Parser, Subcommand};
+use std::ffi::OsString;
+use std::io::{Read, Write};
+
+pub const EXIT_OK: u8 = 0;
+pub const EXIT_FAIL: u8 = 1;
+pub const EXIT_USAGE: u8 = 2;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "crex",
+    version,
+    about = "The component regular expression toolchain for selective rendering"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Check expressions and report errors (E…) and warnings (W…).
+    Lint(lint::Args),
+    /// Print the canonical form of expressions.
+    Fmt(fmt::Args),
+    /// Print the long explanation of a diagnostic code, e.g. `crex explain E0012`.
+    Explain(explain::Args),
+}
+
+/// Everything the subcommands write to and read from.
+pub struct Io<'a> {
+    pub stdin: &'a mut dyn Read,
+    pub stdout: &'a mut dyn Write,
+    pub stderr: &'a mut dyn Write,
+}
+
+/// Run the command line `args` (program name first) and return the exit code.
+pub fn run(
+    args: Vec<OsString>,
+    stdin: &mut dyn Read,
+    stdout: &mut dyn Write,
+    stderr: &mut dyn Write,
+) -> u8 {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_USAGE } else { EXIT_OK };
+            let out: &mut dyn Write = if e.use_stderr() { stderr } else { stdout };
+            let _ = write!(out, "{}", e.render());
+            return code;
+        }
+    };
+    let mut io = Io {
+        stdin,
+        stdout,
+        stderr,
+    };
+    let result = match cli.command {
+        Command::Lint(args) => lint::run(args, &mut io),
+        Command::Fmt(args) => fmt::run(args, &mut io),
+        Command::Explain(args) => explain::run(args, &mut io),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            let _ = writeln!(io.stderr, "error: {e}");
+            EXIT_USAGE
+        }
+    }
+}
+
+/// A failure that is not about the expressions: a file that cannot be read,
+/// output that cannot be written, a bad option value.
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl From<std::io::Error> for UsageError {
+    fn from(e: std::io::Error) -> UsageError {
+        UsageError(format!("writing output: {e}"))
+    }
+}

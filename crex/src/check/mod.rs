@@ -1,0 +1,101 @@
+//! The checker: the static rules the parser cannot see and the lints.
+//!
+//! [`check`] is the only way to make a [`Checked`] expression, and later
+//! stages (the planner, the verifier, the renderer) accept nothing else, so
+//! no unchecked tree ever reaches them.
+
+pub mod diagnostic;
+mod explain;
+mod lints;
+
+pub use diagnostic::{Code, Diagnostic, Label, Severity};
+pub use explain::explain;
+
+use crate::syntax::{Ast, Atom, GroupKind, Limits, Parser};
+
+/// A crex that passed every static rule. It may carry warnings.
+#[derive(Clone, Debug)]
+pub struct Checked {
+    ast: Ast,
+    warnings: Vec<Diagnostic>,
+}
+
+impl Checked {
+    pub fn ast(&self) -> &Ast {
+        &self.ast
+    }
+
+    pub fn warnings(&self) -> &[Diagnostic] {
+        &self.warnings
+    }
+
+    /// The canonical spelling.
+    pub fn canonical(&self) -> String {
+        crate::syntax::print(&self.ast)
+    }
+}
+
+/// Apply the static rules and lints to a parsed tree. On failure every
+/// diagnostic (errors and warnings) is returned, ordered by position.
+pub fn check(ast: Ast) -> Result<Checked, Vec<Diagnostic>> {
+    let mut diagnostics = rules(&ast);
+    let has_errors = !diagnostics.is_empty();
+    diagnostics.extend(lints::lints(&ast));
+    diagnostics.sort_by_key(|d| (d.span.start, d.span.end, d.code));
+    if has_errors {
+        Err(diagnostics)
+    } else {
+        Ok(Checked {
+            ast,
+            warnings: diagnostics,
+        })
+    }
+}
+
+/// Parse and check source bytes (which need not be UTF-8).
+pub fn check_bytes(src: &[u8], limits: Limits) -> Result<Checked, Vec<Diagnostic>> {
+    match Parser::new(limits).parse_bytes(src) {
+        Ok(ast) => check(ast),
+        Err(e) => Err(vec![Diagnostic::from_syntax(&e)]),
+    }
+}
+
+/// Parse and check with the default limits.
+pub fn check_str(src: &str) -> Result<Checked, Vec<Diagnostic>> {
+    check_bytes(src.as_bytes(), Limits::default())
+}
+
+/// The rules about `{ }`: no `*` and no `{ }` anywhere inside one.
+fn rules(ast: &Ast) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    ast.walk(|item, groups| {
+        let Some(brace) = groups.iter().find(|g| g.kind == GroupKind::Brace) else {
+            return;
+        };
+        if let Some(star) = item.mult.filter(|_| item.is_star()) {
+            out.push(
+                Diagnostic::new(Code::StarInBraces, star.span, "`*` inside `{ }`")
+                    .label("repeats until no rays remain")
+                    .secondary(brace.open, "inside this `{`")
+                    .help(
+                        "the work of a `{ }` group must be bounded per importance band: use a \
+                         count such as `2`, or move the `*` outside, as in `{D}*`",
+                    ),
+            );
+        }
+        if let Atom::Group(g) = &item.atom {
+            if g.kind == GroupKind::Brace {
+                out.push(
+                    Diagnostic::new(Code::BracesNested, g.open, "`{ }` inside `{ }`")
+                        .label("this `{` is inside another")
+                        .secondary(brace.open, "the enclosing `{` opens here")
+                        .help(
+                            "importance modulates one level of items: use `( )` for the inner \
+                             group, or put the two `{ }` groups one after the other",
+                        ),
+                );
+            }
+        }
+    });
+    out
+}

@@ -1,0 +1,41 @@
+//! The canonical printer: no white space, multipliers in plain decimal.
+//! `parse(print(ast))` has the same shape as `ast` for every tree.
+
+use super::ast::{Ast, Atom, Item, MultKind, Seq};
+use std::fmt::Write;
+
+pub fn print(ast: &Ast) -> String {
+    let mut out = String::new();
+    print_seq(&ast.seq, &mut out);
+    out
+}
+
+fn print_seq(seq: &Seq, out: &mut String) {
+    for item in &seq.items {
+        print_item(item, out);
+    }
+}
+
+fn print_item(item: &Item, out: &mut String) {
+    match &item.atom {
+        Atom::Component { component, .. } => out.push(component.as_char()),
+        Atom::Group(g) => {
+            out.push(g.kind.open());
+            print_seq(&g.seq, out);
+            out.push(g.kind.close());
+        }
+    }
+    match item.mult.map(|m| m.kind) {
+        None => {}
+        Some(MultKind::Star) => out.push('*'),
+        Some(MultKind::Count { value, .. }) => {
+            write!(out, "{value}").expect("writing to a String cannot fail");
+        }
+    }
+}
+
+impl std::fmt::Display for Ast {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&print(self))
+    }
+}

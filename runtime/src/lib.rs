@@ -1,0 +1,1 @@
+//! Physically based component path tracer.

@@ -1,1 +1,24 @@
-//! Physically based component path tracer.
+//! Physically based component path tracer: the ray backend of crex.
+//!
+//! Stages, one module each: [`scene`] (OBJ/MTL loading, built-in scenes, materials),
+//! [`geometry`] (BVH, watertight triangle test, self-intersection offsets), [`shading`] (one
+//! module per lobe, area lights, MIS), [`sampling`] (random numbers keyed by ray identity),
+//! [`wavefront`] (rays as data, batches per component, per-component queues), [`film`]
+//! (images, EXR/PNG) and [`mod@render`] (parallel whole-image rendering). [`mod@reference`] compares
+//! images with the Mitsuba references shipped with the built-in scenes.
+
+pub mod component;
+pub mod film;
+pub mod geometry;
+pub mod reference;
+pub mod render;
+pub mod sampling;
+pub mod scene;
+pub mod shading;
+pub mod wavefront;
+
+pub use component::{Component, PathString};
+pub use film::{Image, Splat};
+pub use render::{RenderOptions, RenderOutput, render, render_samples};
+pub use scene::{Scene, builtin};
+pub use wavefront::{PathRay, Queues, Tracer};

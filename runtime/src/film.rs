@@ -1,0 +1,296 @@
+//! Images: linear RGB float buffers, EXR read/write (`exr`), sRGB 8-bit PNG (`image`), and the
+//! accumulation film the tracer splats into. Files are written to a temporary name beside the
+//! target and renamed, so a reader never sees a half-written image.
+
+use glam::Vec3;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A linear RGB image, row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Row-major pixels.
+    pub pixels: Vec<[f32; 3]>,
+}
+
+/// Why an image could not be read or written.
+#[derive(Debug)]
+pub enum FilmError {
+    /// File system error.
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+    /// The EXR or PNG codec failed.
+    Codec {
+        /// The file.
+        path: PathBuf,
+        /// The codec's message.
+        message: String,
+    },
+}
+
+impl fmt::Display for FilmError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FilmError::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            FilmError::Codec { path, message } => write!(f, "{}: {message}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for FilmError {}
+
+fn temp_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(format!(".tmp{}", std::process::id()));
+    path.with_file_name(name)
+}
+
+fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
+    std::fs::rename(tmp, path).map_err(|source| {
+        let _ = std::fs::remove_file(tmp);
+        FilmError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
+}
+
+/// The sRGB transfer curve, for display only.
+fn srgb_encode(x: f32) -> u8 {
+    let x = x.clamp(0.0, 1.0);
+    let y = if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    };
+    (y * 255.0 + 0.5) as u8
+}
+
+impl Image {
+    /// A black image.
+    pub fn new(width: usize, height: usize) -> Image {
+        Image {
+            width,
+            height,
+            pixels: vec![[0.0; 3]; width * height],
+        }
+    }
+
+    /// Pixel at column `x`, row `y`.
+    pub fn get(&self, x: usize, y: usize) -> [f32; 3] {
+        self.pixels[y * self.width + x]
+    }
+
+    /// Mean of each channel over the image (f64 accumulation).
+    pub fn mean_rgb(&self) -> [f64; 3] {
+        let mut s = [0.0f64; 3];
+        for p in &self.pixels {
+            for c in 0..3 {
+                s[c] += f64::from(p[c]);
+            }
+        }
+        let n = self.pixels.len().max(1) as f64;
+        s.map(|v| v / n)
+    }
+
+    /// Mean squared difference over all pixels and channels.
+    pub fn mse(&self, other: &Image) -> f64 {
+        assert_eq!((self.width, self.height), (other.width, other.height));
+        let mut s = 0.0f64;
+        for (a, b) in self.pixels.iter().zip(&other.pixels) {
+            for c in 0..3 {
+                let d = f64::from(a[c]) - f64::from(b[c]);
+                s += d * d;
+            }
+        }
+        s / (3 * self.pixels.len().max(1)) as f64
+    }
+
+    /// Mean of all pixel values (all channels).
+    pub fn mean(&self) -> f64 {
+        self.mean_rgb().iter().sum::<f64>() / 3.0
+    }
+
+    /// True when every value is finite.
+    pub fn all_finite(&self) -> bool {
+        self.pixels.iter().flatten().all(|v| v.is_finite())
+    }
+
+    /// Reads the first RGB(A) layer of an EXR file (alpha is ignored).
+    pub fn read_exr(path: &Path) -> Result<Image, FilmError> {
+        let image = exr::prelude::read_first_rgba_layer_from_file(
+            path,
+            |res, _| Image::new(res.width(), res.height()),
+            |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                let w = img.width;
+                img.pixels[pos.y() * w + pos.x()] = [r, g, b];
+            },
+        )
+        .map_err(|e| FilmError::Codec {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Ok(image.layer_data.channel_data.pixels)
+    }
+
+    /// Writes a float32 RGB EXR.
+    pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
+        let tmp = temp_path(path);
+        exr::prelude::write_rgb_file(&tmp, self.width, self.height, |x, y| {
+            let p = self.get(x, y);
+            (p[0], p[1], p[2])
+        })
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            FilmError::Codec {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            }
+        })?;
+        commit(&tmp, path)
+    }
+
+    /// Writes an 8-bit sRGB PNG (values clamped to [0, 1], no tone mapping).
+    pub fn write_png(&self, path: &Path) -> Result<(), FilmError> {
+        let bytes: Vec<u8> = self
+            .pixels
+            .iter()
+            .flatten()
+            .map(|&v| srgb_encode(v))
+            .collect();
+        let buffer = image::RgbImage::from_raw(self.width as u32, self.height as u32, bytes)
+            .ok_or_else(|| FilmError::Codec {
+                path: path.to_path_buf(),
+                message: "image size overflow".to_string(),
+            })?;
+        let tmp = temp_path(path);
+        buffer
+            .save_with_format(&tmp, image::ImageFormat::Png)
+            .map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                FilmError::Codec {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                }
+            })?;
+        commit(&tmp, path)
+    }
+}
+
+/// Where the tracer puts radiance: one call per contribution of a path to its pixel.
+pub trait Splat {
+    /// Adds `value` (already weighted by throughput and MIS) to pixel `pixel` (row-major
+    /// index in the full image).
+    fn splat(&mut self, pixel: u32, value: Vec3);
+}
+
+/// Sums of contributions over a rectangle of the image, in f64 so that adding many small
+/// contributions loses nothing and the order of summation barely matters.
+#[derive(Clone, Debug)]
+pub struct Film {
+    /// Full image width (pixel indices are row-major in the full image).
+    pub image_width: u32,
+    /// Left column of the rectangle.
+    pub x0: u32,
+    /// Top row of the rectangle.
+    pub y0: u32,
+    /// Rectangle width.
+    pub width: u32,
+    /// Rectangle height.
+    pub height: u32,
+    /// Row-major sums over the rectangle.
+    pub sums: Vec<[f64; 3]>,
+}
+
+impl Film {
+    /// A zeroed film over the rectangle (x0, y0, width, height) of an image `image_width` wide.
+    pub fn new(image_width: u32, x0: u32, y0: u32, width: u32, height: u32) -> Film {
+        Film {
+            image_width,
+            x0,
+            y0,
+            width,
+            height,
+            sums: vec![[0.0; 3]; (width * height) as usize],
+        }
+    }
+
+    /// Adds another film of the same rectangle.
+    pub fn add(&mut self, other: &Film) {
+        for (a, b) in self.sums.iter_mut().zip(&other.sums) {
+            for c in 0..3 {
+                a[c] += b[c];
+            }
+        }
+    }
+
+    /// Writes sums / `count` into the matching rectangle of `image`.
+    pub fn resolve_into(&self, image: &mut Image, count: f64) {
+        for y in 0..self.height {
+            for x in 0..self.width {
+                let s = self.sums[(y * self.width + x) as usize];
+                let i = (self.y0 + y) as usize * image.width + (self.x0 + x) as usize;
+                image.pixels[i] = s.map(|v| (v / count) as f32);
+            }
+        }
+    }
+}
+
+impl Splat for Film {
+    #[inline]
+    fn splat(&mut self, pixel: u32, value: Vec3) {
+        let (x, y) = (pixel % self.image_width, pixel / self.image_width);
+        let (lx, ly) = (x.wrapping_sub(self.x0), y.wrapping_sub(self.y0));
+        debug_assert!(
+            lx < self.width && ly < self.height,
+            "splat outside the film"
+        );
+        let s = &mut self.sums[(ly * self.width + lx) as usize];
+        s[0] += f64::from(value.x);
+        s[1] += f64::from(value.y);
+        s[2] += f64::from(value.z);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exr_round_trip_is_exact_and_png_is_written() {
+        let dir = std::env::temp_dir().join(format!("crex-film-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut img = Image::new(5, 3);
+        for (i, p) in img.pixels.iter_mut().enumerate() {
+            *p = [i as f32 * 0.37, 1.0 / (i as f32 + 1.0), 1e-3 * i as f32];
+        }
+        let exr = dir.join("a.exr");
+        img.write_exr(&exr).unwrap();
+        assert_eq!(Image::read_exr(&exr).unwrap(), img);
+        let png = dir.join("a.png");
+        img.write_png(&png).unwrap();
+        assert!(std::fs::metadata(&png).unwrap().len() > 0);
+        // No temporary file is left behind.
+        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert_eq!(names.len(), 2);
+        assert!(Image::read_exr(&dir.join("missing.exr")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn srgb_curve_endpoints() {
+        assert_eq!(srgb_encode(0.0), 0);
+        assert_eq!(srgb_encode(1.0), 255);
+        assert_eq!(srgb_encode(7.0), 255);
+        assert_eq!(srgb_encode(f32::NAN), 0);
+        assert_eq!(srgb_encode(0.5), 188);
+    }
+}

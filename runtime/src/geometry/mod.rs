@@ -1,0 +1,11 @@
+//! Ray–scene intersection: a BVH over the scene's triangles ([`bvh`]), a watertight
+//! ray–triangle test ([`triangle`]) and self-intersection avoidance for spawned rays
+//! ([`offset`]).
+
+pub mod bvh;
+pub mod offset;
+pub mod triangle;
+
+pub use bvh::{Bvh, Hit};
+pub use offset::offset_ray_origin;
+pub use triangle::{RayPrecomp, intersect_triangle};

@@ -1,0 +1,54 @@
+//! Self-intersection avoidance for spawned rays, after Wächter and Binder, "A Fast and Robust
+//! Method for Avoiding Self-Intersection" (Ray Tracing Gems, ch. 6).
+//!
+//! A hit point computed in floating point lies slightly off its surface, by an amount that
+//! grows with the point's magnitude. A fixed epsilon is either too small far from the origin
+//! (rays re-hit their own surface: acne) or too large near it (rays skip thin gaps: leaks).
+//! Instead the origin is moved along the geometric normal by a fixed number of ulps of each
+//! coordinate, which scales with the coordinate's magnitude; near zero, where ulps vanish, a
+//! small absolute offset takes over.
+
+use glam::Vec3;
+
+/// Below this magnitude a coordinate is offset by an absolute amount.
+const ORIGIN: f32 = 1.0 / 32.0;
+/// The absolute offset scale used near the origin.
+const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+/// The offset in ulps per unit of normal component.
+const INT_SCALE: f32 = 256.0;
+
+/// Moves `p` off its surface to the side `n` points to. `p` should come from barycentric
+/// interpolation of the triangle's vertices (more accurate than origin + t·dir), and `n` is the
+/// unit geometric normal flipped toward the side the new ray leaves into.
+pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+    let axis = |p: f32, n: f32| -> f32 {
+        if p.abs() < ORIGIN {
+            return p + FLOAT_SCALE * n;
+        }
+        let ulps = (INT_SCALE * n) as i32;
+        // The bits of an IEEE float are sign–magnitude: adding to the magnitude of a negative
+        // number moves it toward −∞, so the step's sign follows p's to move along n.
+        let step = if p < 0.0 { -ulps } else { ulps };
+        f32::from_bits((p.to_bits() as i32).wrapping_add(step) as u32)
+    };
+    Vec3::new(axis(p.x, n.x), axis(p.y, n.y), axis(p.z, n.z))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn offset_moves_along_normal_at_every_magnitude() {
+        let n = Vec3::new(0.3, -0.5, 0.8).normalize();
+        for &s in &[0.0f32, 1e-3, 0.5, 3.0, -7.0, 1e3, -1e5] {
+            let p = Vec3::new(s, -s * 0.7, s * 0.3);
+            let q = offset_ray_origin(p, n);
+            let d = (q - p).dot(n);
+            assert!(d > 0.0, "no progress at scale {s}");
+            // Scaled to the point's magnitude: a few hundred ulps at most.
+            let bound = 1e-4 * (1.0 + p.abs().max_element());
+            assert!((q - p).length() < bound, "offset too large at scale {s}");
+        }
+    }
+}

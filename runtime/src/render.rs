@@ -1,0 +1,120 @@
+//! Whole-image rendering: the image is cut into tiles, each tile's samples into passes of a
+//! bounded number of camera rays (so memory stays bounded whatever the spp), and tiles run in
+//! parallel with rayon. Every pixel's sum is accumulated in the same order (its tile, pass by
+//! pass) whatever the thread count, and random numbers are keyed by ray identity, so the
+//! image is bit-identical for any number of threads.
+
+use rayon::prelude::*;
+use std::ops::Range;
+use std::time::Instant;
+
+use crate::film::{Film, Image};
+use crate::scene::Scene;
+use crate::wavefront::{TraceStats, Tracer};
+
+/// How to render.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed of the keyed random numbers.
+    pub seed: u64,
+    /// Worker threads; `None` uses rayon's global pool.
+    pub threads: Option<usize>,
+    /// Tile edge in pixels.
+    pub tile: u32,
+    /// Upper bound on camera rays in flight per tile and pass.
+    pub max_rays_per_pass: u32,
+}
+
+impl Default for RenderOptions {
+    fn default() -> RenderOptions {
+        RenderOptions {
+            spp: 16,
+            seed: 0,
+            threads: None,
+            tile: 16,
+            max_rays_per_pass: 4096,
+        }
+    }
+}
+
+/// A rendered image and what it cost.
+#[derive(Clone, Debug)]
+pub struct RenderOutput {
+    /// Mean of the samples in each pixel.
+    pub image: Image,
+    /// Rays traced.
+    pub stats: TraceStats,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+/// Renders samples `0..options.spp`.
+pub fn render(scene: &Scene, options: &RenderOptions) -> RenderOutput {
+    render_samples(scene, options, 0..options.spp)
+}
+
+/// Renders the given sample indices only: disjoint ranges give independent images whose
+/// average is the image of the union (used to estimate per-pixel variance).
+pub fn render_samples(scene: &Scene, options: &RenderOptions, samples: Range<u32>) -> RenderOutput {
+    let start = Instant::now();
+    let run = || render_tiles(scene, options, samples.clone());
+    let (image, stats) = match options.threads {
+        Some(n) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
+            Ok(pool) => pool.install(run),
+            Err(_) => run(),
+        },
+        None => run(),
+    };
+    RenderOutput {
+        image,
+        stats,
+        seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
+fn render_tiles(
+    scene: &Scene,
+    options: &RenderOptions,
+    samples: Range<u32>,
+) -> (Image, TraceStats) {
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let tile = options.tile.max(1);
+    let rects: Vec<(u32, u32, u32, u32)> = (0..h.div_ceil(tile))
+        .flat_map(|ty| {
+            (0..w.div_ceil(tile)).map(move |tx| {
+                let (x0, y0) = (tx * tile, ty * tile);
+                (x0, y0, tile.min(w - x0), tile.min(h - y0))
+            })
+        })
+        .collect();
+    let tracer = Tracer::new(scene, options.seed);
+    let results: Vec<(Film, TraceStats)> = rects
+        .par_iter()
+        .map(|&rect| {
+            let (x0, y0, rw, rh) = rect;
+            let mut film = Film::new(w, x0, y0, rw, rh);
+            let mut stats = TraceStats::default();
+            let per_pass = (options.max_rays_per_pass / (rw * rh)).max(1);
+            let mut camera = Vec::new();
+            let mut s = samples.start;
+            while s < samples.end {
+                let e = (s + per_pass).min(samples.end);
+                camera.clear();
+                tracer.camera_rays(rect, s..e, &mut camera);
+                stats.add(tracer.trace_all(&camera, &mut film));
+                s = e;
+            }
+            (film, stats)
+        })
+        .collect();
+    let mut image = Image::new(w as usize, h as usize);
+    let mut stats = TraceStats::default();
+    let count = f64::from(samples.end.saturating_sub(samples.start).max(1));
+    for (film, s) in &results {
+        film.resolve_into(&mut image, count);
+        stats.add(*s);
+    }
+    (image, stats)
+}

@@ -1,0 +1,334 @@
+//! OBJ/MTL loading with `tobj`.
+//!
+//! `tobj` reports errors without line numbers, so each file is first checked line by line for
+//! the mistakes that matter here (unparsable or non-finite numbers, face indices out of range,
+//! faces with fewer than three vertices, missing material libraries); only well-formed input
+//! reaches `tobj`.
+//!
+//! MTL → material mapping (linear RGB, parameters used as given):
+//! * `illum 7` (or any material with `Ni` and `Tf`): smooth dielectric, η = `Ni` (outside 1.0);
+//! * `illum 3` with `Ks`: a `Pr` roughness > 0 makes a GGX rough conductor with α = `Pr` and
+//!   reflectance `Ks`; otherwise a perfect mirror of reflectance `Ks`;
+//! * `illum 2` with non-zero `Ks` and `Kd`: a smooth specular coat over Lambertian `Kd`,
+//!   coat η = `Ni` (default 1.5);
+//! * anything else: Lambertian `Kd` (default 0);
+//! * `Ke`: emitted radiance (front side only), whatever the BSDF.
+
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+use super::{Group, Material, SceneError, TriangleInput};
+use crate::shading::Bsdf;
+
+/// Triangles, materials and groups read from an OBJ file.
+#[derive(Debug)]
+pub struct ObjData {
+    /// Triangles in file order (polygons fan-triangulated).
+    pub triangles: Vec<TriangleInput>,
+    /// Materials, in the order the MTL defines them, plus a default for faces without one.
+    pub materials: Vec<Material>,
+    /// `o`/`g` groups in file order.
+    pub groups: Vec<Group>,
+    /// Non-fatal problems.
+    pub warnings: Vec<String>,
+}
+
+fn read(path: &Path) -> Result<String, SceneError> {
+    std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn parse_error(path: &Path, line: usize, message: impl Into<String>) -> SceneError {
+    SceneError::Parse {
+        path: path.to_path_buf(),
+        line,
+        message: message.into(),
+    }
+}
+
+/// Parses `count` finite floats from `words`, or explains which is wrong.
+fn finite_floats<'a>(
+    words: impl Iterator<Item = &'a str>,
+    count: usize,
+    what: &str,
+) -> Result<(), String> {
+    let values: Vec<&str> = words.take(count).collect();
+    if values.len() < count {
+        return Err(format!("{what} needs {count} numbers"));
+    }
+    for w in values {
+        match w.parse::<f32>() {
+            Ok(x) if x.is_finite() => {}
+            Ok(_) => return Err(format!("{what} has a non-finite value `{w}`")),
+            Err(_) => return Err(format!("{what} has a malformed number `{w}`")),
+        }
+    }
+    Ok(())
+}
+
+/// Checks one OBJ index (1-based, or negative = relative) against the `n` elements so far.
+fn index_ok(word: &str, n: usize) -> bool {
+    match word.parse::<i64>() {
+        Ok(i) if i > 0 => (i as usize) <= n,
+        Ok(i) if i < 0 => i.unsigned_abs() as usize <= n,
+        _ => false,
+    }
+}
+
+/// What the line-by-line validation of an OBJ file learns.
+struct Prescan {
+    /// The MTL libraries named by `mtllib`.
+    libs: Vec<String>,
+    /// Per face: its line number and vertex count (to name the line of a degenerate face).
+    faces: Vec<(usize, usize)>,
+}
+
+/// Line-by-line validation of an OBJ file.
+fn prescan_obj(path: &Path, text: &str) -> Result<Prescan, SceneError> {
+    let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
+    let mut libs = Vec::new();
+    let mut faces = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                finite_floats(words, 3, "vertex").map_err(|m| parse_error(path, line_no, m))?;
+                nv += 1;
+            }
+            Some("vn") => {
+                finite_floats(words, 3, "normal").map_err(|m| parse_error(path, line_no, m))?;
+                nvn += 1;
+            }
+            Some("vt") => {
+                finite_floats(words, 1, "texture coordinate")
+                    .map_err(|m| parse_error(path, line_no, m))?;
+                nvt += 1;
+            }
+            Some("f") => {
+                let mut count = 0;
+                for corner in words {
+                    let mut parts = corner.split('/');
+                    let v = parts.next().unwrap_or("");
+                    if !index_ok(v, nv) {
+                        return Err(parse_error(
+                            path,
+                            line_no,
+                            format!("face vertex `{corner}` out of range (have {nv} vertices)"),
+                        ));
+                    }
+                    let t = parts.next().unwrap_or("");
+                    if !t.is_empty() && !index_ok(t, nvt) {
+                        return Err(parse_error(
+                            path,
+                            line_no,
+                            format!("face texture index in `{corner}` out of range"),
+                        ));
+                    }
+                    let n = parts.next().unwrap_or("");
+                    if !n.is_empty() && !index_ok(n, nvn) {
+                        return Err(parse_error(
+                            path,
+                            line_no,
+                            format!("face normal index in `{corner}` out of range"),
+                        ));
+                    }
+                    count += 1;
+                }
+                if count < 3 {
+                    return Err(parse_error(
+                        path,
+                        line_no,
+                        "face with fewer than 3 vertices",
+                    ));
+                }
+                faces.push((line_no, count));
+            }
+            Some("mtllib") => libs.extend(words.map(str::to_string)),
+            _ => {}
+        }
+    }
+    Ok(Prescan { libs, faces })
+}
+
+/// Line-by-line validation of the numeric MTL statements we use.
+fn prescan_mtl(path: &Path, text: &str) -> Result<(), SceneError> {
+    for (i, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        let check = match words.next() {
+            Some(k @ ("Kd" | "Ks" | "Ke" | "Ka" | "Tf")) => finite_floats(words, 3, k),
+            Some(k @ ("Ni" | "Pr" | "Ns" | "d")) => finite_floats(words, 1, k),
+            Some("illum") => match words.next().map(str::parse::<u8>) {
+                Some(Ok(_)) => Ok(()),
+                _ => Err("illum needs a small integer".to_string()),
+            },
+            _ => Ok(()),
+        };
+        check.map_err(|m| parse_error(path, i + 1, m))?;
+    }
+    Ok(())
+}
+
+fn vec3(a: Option<[f32; 3]>) -> Vec3 {
+    a.map_or(Vec3::ZERO, Vec3::from)
+}
+
+/// Maps one MTL material to our model (see the module documentation).
+pub fn material_from_mtl(m: &tobj::Material) -> Material {
+    let kd = vec3(m.diffuse);
+    let ks = vec3(m.specular);
+    let illum = m.illumination_model.unwrap_or(1);
+    let roughness = m
+        .unknown_param
+        .get("Pr")
+        .and_then(|s| s.trim().parse::<f32>().ok())
+        .unwrap_or(0.0);
+    let tf = m.unknown_param.contains_key("Tf");
+    let bsdf = if illum == 7 || (tf && m.optical_density.is_some()) {
+        Bsdf::Dielectric {
+            eta: m.optical_density.unwrap_or(1.5),
+        }
+    } else if illum == 3 && ks.max_element() > 0.0 {
+        if roughness > 0.0 {
+            Bsdf::RoughConductor {
+                alpha: roughness,
+                reflectance: ks,
+            }
+        } else {
+            Bsdf::Mirror { reflectance: ks }
+        }
+    } else if illum == 2 && ks.max_element() > 0.0 && kd.max_element() > 0.0 {
+        Bsdf::Coat {
+            albedo: kd,
+            eta: m.optical_density.unwrap_or(1.5),
+        }
+    } else {
+        Bsdf::Diffuse { albedo: kd }
+    };
+    Material {
+        name: m.name.clone(),
+        bsdf,
+        emission: vec3(m.emissive),
+    }
+}
+
+/// Loads an OBJ file and the MTL libraries it names (relative to the OBJ's folder).
+pub fn load_obj(path: &Path) -> Result<ObjData, SceneError> {
+    let text = read(path)?;
+    let Prescan {
+        libs,
+        faces: face_lines,
+    } = prescan_obj(path, &text)?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    for lib in &libs {
+        let mtl_path = dir.join(lib);
+        prescan_mtl(&mtl_path, &read(&mtl_path)?)?;
+    }
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    let format_error = |p: PathBuf, e: tobj::LoadError| SceneError::Format {
+        path: p,
+        message: e.to_string(),
+    };
+    let (models, materials) = tobj::load_obj_buf(&mut text.as_bytes(), &options, |p| {
+        tobj::load_mtl(dir.join(p))
+    })
+    .map_err(|e| format_error(path.to_path_buf(), e))?;
+    let mtl_path = || dir.join(libs.first().map(String::as_str).unwrap_or(""));
+    let tobj_materials = materials.map_err(|e| format_error(mtl_path(), e))?;
+    let mut materials: Vec<Material> = tobj_materials.iter().map(material_from_mtl).collect();
+    let default_material = materials.len() as u32;
+    materials.push(Material {
+        name: "(default)".to_string(),
+        bsdf: Bsdf::Diffuse {
+            albedo: Vec3::splat(0.5),
+        },
+        emission: Vec3::ZERO,
+    });
+
+    let mut warnings = Vec::new();
+    let mut triangles = Vec::new();
+    let mut groups: Vec<Group> = Vec::new();
+    // Triangle k of the file comes from face line `tri_lines[k]` (fan triangulation gives
+    // n − 2 triangles per n-gon, in file order).
+    let tri_lines: Vec<usize> = face_lines
+        .iter()
+        .flat_map(|&(line, n)| std::iter::repeat_n(line, n - 2))
+        .collect();
+    let mut without_material = false;
+    let mut file_triangle = 0usize;
+    for model in &models {
+        let mesh = &model.mesh;
+        let material = match mesh.material_id {
+            Some(id) if id < tobj_materials.len() => id as u32,
+            _ => {
+                without_material = true;
+                default_material
+            }
+        };
+        let first = triangles.len();
+        let pos = |i: u32| {
+            let i = 3 * i as usize;
+            Vec3::new(
+                mesh.positions[i],
+                mesh.positions[i + 1],
+                mesh.positions[i + 2],
+            )
+        };
+        let nrm = |i: u32| {
+            let i = 3 * i as usize;
+            Vec3::new(mesh.normals[i], mesh.normals[i + 1], mesh.normals[i + 2])
+        };
+        for (f, idx) in mesh.indices.chunks_exact(3).enumerate() {
+            let v = [pos(idx[0]), pos(idx[1]), pos(idx[2])];
+            let k = 3 * f;
+            let n = (mesh.normal_indices.len() >= k + 3).then(|| {
+                [
+                    nrm(mesh.normal_indices[k]),
+                    nrm(mesh.normal_indices[k + 1]),
+                    nrm(mesh.normal_indices[k + 2]),
+                ]
+            });
+            let line = tri_lines.get(file_triangle).copied();
+            file_triangle += 1;
+            let cross = (v[1] - v[0]).cross(v[2] - v[0]).length();
+            if !(cross > 0.0 && cross.is_finite()) {
+                let line = line.map_or(String::new(), |l| format!(":{l}"));
+                warnings.push(format!(
+                    "{}{line}: skipped degenerate face in group `{}`",
+                    path.display(),
+                    model.name
+                ));
+                continue;
+            }
+            triangles.push(TriangleInput { v, n, material });
+        }
+        let count = triangles.len() - first;
+        match groups.last_mut() {
+            Some(g) if g.name == model.name && g.first + g.count == first => g.count += count,
+            _ => groups.push(Group {
+                name: model.name.clone(),
+                first,
+                count,
+            }),
+        }
+    }
+    if without_material {
+        warnings.push(format!(
+            "{}: faces without a known material use a grey diffuse default",
+            path.display()
+        ));
+    }
+    Ok(ObjData {
+        triangles,
+        materials,
+        groups,
+        warnings,
+    })
+}

@@ -1,0 +1,345 @@
+//! The wavefront tracer: rays as explicit data, traced in batches of one component.
+//!
+//! A batch operation ([`Tracer::trace`]) takes rays, finds their hits, adds emission and
+//! next-event-estimated direct light (both MIS-weighted) to the film, and pushes each ray's
+//! continuation into the queue of the component of the lobe it was sampled from. A plan
+//! interpreter decides which queue runs when; draining every queue until all are empty
+//! ([`Tracer::trace_all`]) is the crex `(DGSTRM)*`, i.e. a full path tracer.
+//!
+//! Per vertex this is the reference's `path` integrator, step for step: emission at the hit
+//! (MIS against the light sampling that could have produced the segment, weight 1 after a
+//! delta lobe or from the camera), then, if one more segment is allowed, one light sample
+//! (non-delta BSDFs only), one BSDF sample, and Russian roulette from `rr_depth` on with
+//! survival q = min(max(throughput)·η², 0.95). The depth of a ray is the length of its path
+//! string plus one: the camera ray is segment 1.
+
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+
+use crate::component::{Component, PathString};
+use crate::film::{Film, Splat};
+use crate::geometry::offset_ray_origin;
+use crate::sampling::{Dim, RayKey};
+use crate::scene::Scene;
+use crate::shading::frame::Frame;
+use crate::shading::mis::power_heuristic;
+
+/// One ray of a path, with everything needed to continue it: a batch is just a slice of these.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathRay {
+    /// Origin, already offset off the surface it leaves.
+    pub origin: Vec3,
+    /// Unit direction.
+    pub dir: Vec3,
+    /// Product of sample weights so far (RGB).
+    pub throughput: Vec3,
+    /// Row-major pixel index.
+    pub pixel: u32,
+    /// Sample index within the pixel.
+    pub sample: u32,
+    /// Components from the camera to this ray (empty for camera rays).
+    pub path: PathString,
+    /// Product of the relative IORs crossed, for Russian roulette.
+    pub eta: f32,
+    /// Solid-angle density of the BSDF sampling that produced this ray (MIS of emitter hits).
+    pub prev_pdf: f32,
+    /// True after a delta lobe or for camera rays: an emitter hit gets MIS weight 1.
+    pub prev_delta: bool,
+}
+
+impl PathRay {
+    /// Segment index of this ray (1 for camera rays).
+    pub fn depth(&self) -> u32 {
+        self.path.len() as u32 + 1
+    }
+
+    /// The queue this ray waits in; `None` for camera rays (the base pass).
+    pub fn component(&self) -> Option<Component> {
+        self.path.last()
+    }
+}
+
+/// Pending rays, one queue per component.
+#[derive(Clone, Debug, Default)]
+pub struct Queues {
+    queues: [Vec<PathRay>; 6],
+}
+
+impl Queues {
+    /// Appends a ray to its component's queue.
+    pub fn push(&mut self, c: Component, ray: PathRay) {
+        self.queues[c.index()].push(ray);
+    }
+
+    /// Takes every ray of component `c`.
+    pub fn take(&mut self, c: Component) -> Vec<PathRay> {
+        std::mem::take(&mut self.queues[c.index()])
+    }
+
+    /// The rays of component `c`.
+    pub fn get(&self, c: Component) -> &[PathRay] {
+        &self.queues[c.index()]
+    }
+
+    /// Total pending rays.
+    pub fn len(&self) -> usize {
+        self.queues.iter().map(Vec::len).sum()
+    }
+
+    /// True when no ray is pending.
+    pub fn is_empty(&self) -> bool {
+        self.queues.iter().all(Vec::is_empty)
+    }
+
+    /// Moves every ray of `other` into `self`.
+    pub fn append(&mut self, other: &mut Queues) {
+        for (a, b) in self.queues.iter_mut().zip(other.queues.iter_mut()) {
+            a.append(b);
+        }
+    }
+}
+
+/// Ray counts, for throughput figures.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TraceStats {
+    /// Closest-hit rays traced (camera and continuation rays).
+    pub rays: u64,
+    /// Shadow rays traced for next-event estimation.
+    pub shadow_rays: u64,
+}
+
+impl TraceStats {
+    /// Adds another count.
+    pub fn add(&mut self, o: TraceStats) {
+        self.rays += o.rays;
+        self.shadow_rays += o.shadow_rays;
+    }
+
+    /// All rays.
+    pub fn total(&self) -> u64 {
+        self.rays + self.shadow_rays
+    }
+}
+
+/// Traces batches of rays through one scene with one seed.
+#[derive(Clone, Copy)]
+pub struct Tracer<'a> {
+    scene: &'a Scene,
+    seed: u64,
+    max_depth: u32,
+    rr_depth: u32,
+}
+
+impl<'a> Tracer<'a> {
+    /// A tracer with the scene's integrator settings.
+    pub fn new(scene: &'a Scene, seed: u64) -> Tracer<'a> {
+        Tracer {
+            scene,
+            seed,
+            max_depth: scene.settings.max_depth,
+            rr_depth: scene.settings.rr_depth,
+        }
+    }
+
+    /// The same tracer with another maximum depth (segments).
+    pub fn with_max_depth(mut self, max_depth: u32) -> Tracer<'a> {
+        self.max_depth = max_depth;
+        self
+    }
+
+    /// Camera rays for every pixel of the rectangle (x0, y0, w, h) and every sample in
+    /// `samples`; the position in the pixel is uniform (box filter).
+    pub fn camera_rays(
+        &self,
+        (x0, y0, w, h): (u32, u32, u32, u32),
+        samples: std::ops::Range<u32>,
+        out: &mut Vec<PathRay>,
+    ) {
+        let cam = &self.scene.camera;
+        for y in y0..y0 + h {
+            for x in x0..x0 + w {
+                let pixel = y * cam.width + x;
+                for sample in samples.clone() {
+                    let key = RayKey::new(self.seed, pixel, sample, PathString::EMPTY);
+                    let px = x as f32 + key.uniform(0, Dim::PixelX);
+                    let py = y as f32 + key.uniform(0, Dim::PixelY);
+                    out.push(PathRay {
+                        origin: cam.origin,
+                        dir: cam.direction(px, py),
+                        throughput: Vec3::ONE,
+                        pixel,
+                        sample,
+                        path: PathString::EMPTY,
+                        eta: 1.0,
+                        prev_pdf: 0.0,
+                        prev_delta: true,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Traces a batch: contributions go to `film`, continuations to `out`.
+    pub fn trace(&self, rays: &[PathRay], film: &mut impl Splat, out: &mut Queues) -> TraceStats {
+        let mut stats = TraceStats::default();
+        for ray in rays {
+            self.trace_one(ray, film, out, &mut stats);
+        }
+        stats
+    }
+
+    /// [`Tracer::trace`] on all threads: the batch is cut into fixed chunks of `chunk` rays,
+    /// each traced into its own film and queues, and the results are merged in chunk order, so
+    /// the outcome does not depend on the thread count. `film` must cover every ray's pixel.
+    pub fn trace_parallel(
+        &self,
+        rays: &[PathRay],
+        film: &mut Film,
+        out: &mut Queues,
+        chunk: usize,
+    ) -> TraceStats {
+        let shape = (film.image_width, film.x0, film.y0, film.width, film.height);
+        let parts: Vec<(Film, Queues, TraceStats)> = rays
+            .par_chunks(chunk.max(1))
+            .map(|batch| {
+                let mut f = Film::new(shape.0, shape.1, shape.2, shape.3, shape.4);
+                let mut q = Queues::default();
+                let s = self.trace(batch, &mut f, &mut q);
+                (f, q, s)
+            })
+            .collect();
+        let mut stats = TraceStats::default();
+        for (f, mut q, s) in parts {
+            film.add(&f);
+            out.append(&mut q);
+            stats.add(s);
+        }
+        stats
+    }
+
+    /// Traces `camera` rays and then every continuation until all queues are empty — the
+    /// crex `(DGSTRM)*`. Queues run in component order, each step taking the whole queue.
+    pub fn trace_all(&self, camera: &[PathRay], film: &mut impl Splat) -> TraceStats {
+        let mut pending = Queues::default();
+        let mut stats = self.trace(camera, film, &mut pending);
+        while !pending.is_empty() {
+            for c in Component::ALL {
+                let batch = pending.take(c);
+                if !batch.is_empty() {
+                    let mut next = Queues::default();
+                    stats.add(self.trace(&batch, film, &mut next));
+                    pending.append(&mut next);
+                }
+            }
+        }
+        stats
+    }
+
+    fn trace_one(
+        &self,
+        ray: &PathRay,
+        film: &mut impl Splat,
+        out: &mut Queues,
+        stats: &mut TraceStats,
+    ) {
+        let scene = self.scene;
+        stats.rays += 1;
+        let Some(hit) = scene.intersect(ray.origin, ray.dir, f32::INFINITY) else {
+            return;
+        };
+        let si = scene.surface(&hit);
+        let material = &scene.materials[si.material as usize];
+        let wi_world = -ray.dir;
+        let cos_wi = si.ns.dot(wi_world);
+
+        // Emission seen by this ray, front side only.
+        if material.emission.max_element() > 0.0 && cos_wi > 0.0 {
+            let weight = if ray.prev_delta {
+                1.0
+            } else {
+                let pdf_light = scene.lights().pdf_area() * hit.t * hit.t / cos_wi;
+                power_heuristic(ray.prev_pdf, pdf_light)
+            };
+            film.splat(ray.pixel, ray.throughput * material.emission * weight);
+        }
+
+        let depth = ray.depth();
+        if depth >= self.max_depth {
+            return;
+        }
+        let key = RayKey::new(self.seed, ray.pixel, ray.sample, ray.path);
+        let bsdf = material.bsdf;
+        let frame = Frame::from_normal(si.ns);
+        let wi = frame.to_local(wi_world);
+
+        // Next-event estimation: one point on the lights, MIS against BSDF sampling.
+        if bsdf.has_smooth() {
+            let u = Vec2::new(key.uniform(0, Dim::LightU), key.uniform(0, Dim::LightV));
+            if let Some(lp) = scene.lights().sample(key.uniform(0, Dim::LightPick), u) {
+                let to_light = lp.p - si.p;
+                let dist2 = to_light.length_squared();
+                let dist = dist2.sqrt();
+                let dir = to_light / dist;
+                let cos_light = -lp.n.dot(dir);
+                let wo = frame.to_local(dir);
+                let f = bsdf.eval(wi, wo);
+                if cos_light > 0.0 && dist > 0.0 && f.max_element() > 0.0 {
+                    let from = offset_ray_origin(si.p, side(si.ng, dir));
+                    let to = offset_ray_origin(lp.p, side(lp.ng, -dir));
+                    let seg = to - from;
+                    let len = seg.length();
+                    stats.shadow_rays += 1;
+                    if len > 0.0 && !scene.bvh().occluded(from, seg / len, len) {
+                        let pdf_light = lp.pdf_area * dist2 / cos_light;
+                        let w = power_heuristic(pdf_light, bsdf.pdf(wi, wo));
+                        let le = scene.material_of(lp.triangle as usize).emission;
+                        film.splat(ray.pixel, ray.throughput * f * le * (w / pdf_light));
+                    }
+                }
+            }
+        }
+
+        // BSDF sampling: the continuation, tagged with its lobe's component.
+        let u = Vec2::new(key.uniform(0, Dim::DirU), key.uniform(0, Dim::DirV));
+        let Some(bs) = bsdf.sample(wi, key.uniform(0, Dim::Lobe), u) else {
+            return;
+        };
+        let Some(path) = ray.path.push(bs.component) else {
+            return;
+        };
+        let dir = frame.to_world(bs.wo).normalize();
+        let mut throughput = ray.throughput * bs.weight;
+        let eta = ray.eta * bs.eta;
+        if depth >= self.rr_depth {
+            let q = (throughput.max_element() * eta * eta).min(0.95);
+            if key.uniform(0, Dim::Roulette) >= q {
+                return;
+            }
+            throughput /= q;
+        }
+        // Zero throughput cannot contribute; NaN or infinity would poison the pixel.
+        if !throughput.is_finite() || throughput.max_element() <= 0.0 {
+            return;
+        }
+        out.push(
+            bs.component,
+            PathRay {
+                origin: offset_ray_origin(si.p, side(si.ng, dir)),
+                dir,
+                throughput,
+                pixel: ray.pixel,
+                sample: ray.sample,
+                path,
+                eta,
+                prev_pdf: bs.pdf,
+                prev_delta: bs.delta,
+            },
+        );
+    }
+}
+
+/// The normal `n` flipped to the side of `dir`: the side a ray leaving along `dir` starts on.
+#[inline]
+fn side(n: Vec3, dir: Vec3) -> Vec3 {
+    if n.dot(dir) >= 0.0 { n } else { -n }
+}

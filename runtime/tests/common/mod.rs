@@ -1,0 +1,40 @@
+//! Helpers shared by the integration tests.
+
+#![allow(dead_code)]
+
+use crex_runtime::sampling::{Dim, RayKey};
+use crex_runtime::{PathString, RenderOptions, Scene, render_samples};
+use glam::Vec2;
+
+/// Deterministic uniform pair number `i` of stream `stream`.
+pub fn u2(stream: u32, i: u32) -> Vec2 {
+    let k = RayKey::new(0xC0FFEE, stream, i, PathString::EMPTY);
+    Vec2::new(k.uniform(0, Dim::DirU), k.uniform(0, Dim::DirV))
+}
+
+/// Deterministic uniform number `i` of stream `stream`.
+pub fn u1(stream: u32, i: u32) -> f32 {
+    RayKey::new(0xC0FFEE, stream, i, PathString::EMPTY).uniform(0, Dim::Lobe)
+}
+
+/// Upper critical value of the chi-square distribution with `dof` degrees of freedom at a
+/// standard-normal quantile `z` (Wilson–Hilferty approximation, accurate to a few per cent
+/// for dof ≥ 10).
+pub fn chi2_critical(dof: usize, z: f64) -> f64 {
+    let k = dof as f64;
+    let a = 2.0 / (9.0 * k);
+    k * (1.0 - a + z * a.sqrt()).powi(3)
+}
+
+/// Renders `parts` independent sub-renders of `spp / parts` samples each.
+pub fn sub_renders(scene: &Scene, spp: u32, parts: u32, seed: u64) -> Vec<crex_runtime::Image> {
+    let options = RenderOptions {
+        spp,
+        seed,
+        ..RenderOptions::default()
+    };
+    let step = spp / parts;
+    (0..parts)
+        .map(|k| render_samples(scene, &options, k * step..(k + 1) * step).image)
+        .collect()
+}

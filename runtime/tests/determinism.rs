@@ -1,0 +1,68 @@
+//! Determinism: images do not depend on the thread count, and the order in which component
+//! queues run changes nothing but floating-point summation order.
+
+use crex_runtime::film::Film;
+use crex_runtime::wavefront::Queues;
+use crex_runtime::{Component, RenderOptions, Tracer, builtin, render};
+
+#[test]
+fn one_thread_equals_two_threads_bit_for_bit() {
+    for name in builtin::NAMES {
+        let scene = builtin::load(name).unwrap();
+        let run = |threads| {
+            render(
+                &scene,
+                &RenderOptions {
+                    spp: 2,
+                    seed: 42,
+                    threads: Some(threads),
+                    ..RenderOptions::default()
+                },
+            )
+        };
+        let (a, b) = (run(1), run(2));
+        assert!(a.image.all_finite(), "{name}: non-finite pixels");
+        assert!(
+            a.image.pixels.iter().flatten().all(|&v| v >= 0.0),
+            "{name}: negative radiance"
+        );
+        assert_eq!(a.stats, b.stats, "{name}: different ray counts");
+        assert!(
+            a.image == b.image,
+            "{name}: images differ between 1 and 2 threads"
+        );
+    }
+}
+
+#[test]
+fn queue_order_does_not_change_the_image() {
+    // The same rays traced component by component in two different orders (and a different
+    // batching) contribute the same values: random numbers are keyed by ray identity.
+    let scene = builtin::load("cbox-spheres").unwrap();
+    let tracer = Tracer::new(&scene, 7);
+    let rect = (96, 120, 64, 48);
+    let mut camera = Vec::new();
+    tracer.camera_rays(rect, 0..2, &mut camera);
+    let mut forward = Film::new(256, rect.0, rect.1, rect.2, rect.3);
+    tracer.trace_all(&camera, &mut forward);
+
+    let mut reversed = Film::new(256, rect.0, rect.1, rect.2, rect.3);
+    let mut pending = Queues::default();
+    for chunk in camera.chunks(333).rev() {
+        tracer.trace(chunk, &mut reversed, &mut pending);
+    }
+    while !pending.is_empty() {
+        for c in Component::ALL.into_iter().rev() {
+            let batch = pending.take(c);
+            tracer.trace(&batch, &mut reversed, &mut pending);
+        }
+    }
+    for (a, b) in forward.sums.iter().zip(&reversed.sums) {
+        for c in 0..3 {
+            assert!(
+                (a[c] - b[c]).abs() <= 1e-9 * (1.0 + a[c].abs()),
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
+}

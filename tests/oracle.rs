@@ -119,6 +119,12 @@ proptest! {
 fn the_oracle_agrees_on_the_corpus() {
     for case in crex_tests::corpus::load("front-end.txt") {
         let has_error = case.expected.iter().any(|c| c.starts_with('E'));
-        assert_eq!(oracle_valid(&case.bytes), !has_error, "{}:{}", case.file, case.line);
+        assert_eq!(
+            oracle_valid(&case.bytes),
+            !has_error,
+            "{}:{}",
+            case.file,
+            case.line
+        );
     }
 }

@@ -33,7 +33,8 @@ const SHOWCASE: &[(&str, &[u8])] = &[
 #[test]
 fn every_code_is_showcased() {
     for &code in Code::ALL {
-        if code != Code::NestingTooDeep {
+        // E0011 needs 1025 brackets and W0006 a scene: both have tests below.
+        if code != Code::NestingTooDeep && code != Code::ComponentUnproducible {
             assert!(SHOWCASE.iter().any(|(c, _)| *c == code.as_str()), "{code}");
         }
     }
@@ -68,4 +69,31 @@ fn file_mode_names_the_file_and_line() {
     );
     assert_eq!(out.code, 1);
     insta::assert_snapshot!("human_file_mode", out.stderr);
+}
+
+#[test]
+fn scene_lints_name_the_scene_and_the_component() {
+    let out = crex([
+        "lint",
+        "--color=never",
+        "--scene",
+        "cbox-spheres",
+        "TT{TTMRSGD}2",
+    ]);
+    assert_eq!(out.code, 0, "warnings only");
+    insta::assert_snapshot!("human_W0006", out.stderr);
+    let json = crex(["lint", "--format=json", "--scene", "cbox", "D*G"]);
+    let doc: serde_json::Value = serde_json::from_str(&json.stdout).unwrap();
+    assert_eq!(doc["diagnostics"][0]["code"], "W0006");
+    assert_eq!(doc["diagnostics"][0]["span"]["start"], 2);
+    assert_eq!(doc["warnings"], 1);
+    assert_eq!(
+        crex(["lint", "--deny-warnings", "--scene", "cbox", "D*G"]).code,
+        1
+    );
+    assert_eq!(
+        crex(["lint", "--deny-warnings", "--scene", "cbox", "D*"]).code,
+        0
+    );
+    assert_eq!(crex(["lint", "--scene", "no-such-scene", "D"]).code, 2);
 }

@@ -69,6 +69,23 @@ fn codes_of(expr: &str) -> (bool, Vec<Code>) {
     }
 }
 
+/// Codes with a scene whose only material is diffuse (as `cbox`): what the
+/// W0006 section's examples are stated against.
+fn codes_in_diffuse_scene(expr: &str) -> (bool, Vec<Code>) {
+    match check_bytes(expr.as_bytes(), crex::Limits::default()) {
+        Ok(c) => {
+            let mut codes: Vec<Code> = c.warnings().iter().map(|d| d.code).collect();
+            codes.extend(
+                crex::check::scene_lints(&c, |k| k == crex::Component::D, "diffuse")
+                    .iter()
+                    .map(|d| d.code),
+            );
+            (true, codes)
+        }
+        Err(d) => (false, d.iter().map(|d| d.code).collect()),
+    }
+}
+
 #[test]
 fn every_example_in_the_spec_has_its_stated_verdict() {
     let examples = examples();
@@ -79,7 +96,11 @@ fn every_example_in_the_spec_has_its_stated_verdict() {
     );
     let mut failures = Vec::new();
     for ex in &examples {
-        let (valid, codes) = codes_of(&ex.expr);
+        let (valid, codes) = if ex.section == Some(Code::ComponentUnproducible) {
+            codes_in_diffuse_scene(&ex.expr)
+        } else {
+            codes_of(&ex.expr)
+        };
         let ok = match ex.verdict.as_str() {
             "valid" => valid,
             "fails" => {

@@ -18,6 +18,10 @@ pub struct Args {
     /// Print nothing; exit 1 unless every expression is already canonical.
     #[arg(long)]
     pub check: bool,
+    /// Print a shorter equivalent expression, found by rewrites that are
+    /// each re-checked by `crex equiv`.
+    #[arg(long)]
+    pub simplify: bool,
     #[arg(long, value_enum, default_value_t = Color::Auto)]
     pub color: Color,
     #[command(flatten)]
@@ -37,7 +41,13 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     input::for_each(args.exprs, &args.file, io.stdin, |input| {
         match crex::check_bytes(&input.bytes, limits) {
             Ok(checked) => {
-                let canonical = checked.canonical();
+                let canonical = if args.simplify {
+                    crex::verify::simplify::simplify(&checked, limits)
+                        .map_err(|e| UsageError(e.to_string()))?
+                        .canonical()
+                } else {
+                    checked.canonical()
+                };
                 if args.check {
                     failed |= canonical.as_bytes() != input.bytes.as_slice();
                 } else {

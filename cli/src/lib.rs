@@ -5,11 +5,16 @@
 //! warnings under `--deny-warnings`, or `equiv` found a difference), 2 a
 //! usage or I/O error.
 
+mod coverage;
 mod diagnostics;
+mod dry_run;
+mod equiv;
 mod explain;
 mod fmt;
 mod input;
 mod lint;
+mod plan;
+mod render;
 
 use clap::{Parser, Subcommand};
 use std::ffi::OsString;
@@ -38,6 +43,18 @@ enum Command {
     Fmt(fmt::Args),
     /// Print the long explanation of a diagnostic code, e.g. `crex explain E0012`.
     Explain(explain::Args),
+    /// Print the ray-queue execution plan, what each optimisation removed,
+    /// and the bound on its steps.
+    Plan(plan::Args),
+    /// Print the path strings an expression executes, and those it never does.
+    Coverage(coverage::Args),
+    /// Exit 0 when two expressions execute the same paths (1 with a witness
+    /// when not, 2 on invalid input).
+    Equiv(equiv::Args),
+    /// Run the plan on expected ray counts and print each step's rays.
+    DryRun(dry_run::Args),
+    /// Render a scene with the component tracer, executing the crex's plan.
+    Render(render::Args),
 }
 
 /// Everything the subcommands write to and read from.
@@ -72,6 +89,11 @@ pub fn run(
         Command::Lint(args) => lint::run(args, &mut io),
         Command::Fmt(args) => fmt::run(args, &mut io),
         Command::Explain(args) => explain::run(args, &mut io),
+        Command::Plan(args) => plan::run(args, &mut io),
+        Command::Coverage(args) => coverage::run(args, &mut io),
+        Command::Equiv(args) => equiv::run(args, &mut io),
+        Command::DryRun(args) => dry_run::run(args, &mut io),
+        Command::Render(args) => render::run(args, &mut io),
     };
     match result {
         Ok(code) => code,

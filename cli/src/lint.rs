@@ -44,8 +44,30 @@ pub struct Args {
     pub deny_warnings: bool,
     #[arg(long, value_enum, default_value_t = Color::Auto)]
     pub color: Color,
+    /// Also warn about components this scene cannot produce (W0006): a
+    /// built-in scene name or a `.toml` scene file.
+    #[arg(long, value_name = "SCENE")]
+    pub scene: Option<String>,
     #[command(flatten)]
     pub limits: LimitArgs,
+}
+
+/// Which components a scene's materials can produce.
+fn producible(scene: &str) -> Result<crex::plan::ComponentSet, UsageError> {
+    let scene = crate::render::load_scene(scene)?;
+    let graph = crex_runtime::backend::transition_graph(&scene);
+    Ok(crex::Component::ALL
+        .into_iter()
+        .filter(|&c| {
+            graph.first().contains(c)
+                || crex::Component::ALL
+                    .iter()
+                    .any(|&p| graph.next(p).contains(c))
+        })
+        .fold(crex::plan::ComponentSet::default(), |mut set, c| {
+            set.insert(c);
+            set
+        }))
 }
 
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
@@ -55,6 +77,10 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
         ));
     }
     let limits = args.limits.limits();
+    let scene = match &args.scene {
+        Some(name) => Some((name.clone(), producible(name)?)),
+        None => None,
+    };
     let color = args.color.enabled(std::io::stderr().is_terminal());
     let (mut errors, mut warnings) = (0usize, 0usize);
     let json = args.format == Format::Json;
@@ -65,7 +91,18 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     let mut first = true;
     let count = input::for_each(args.exprs, &args.file, io.stdin, |input| {
         let diags = match crex::check_bytes(&input.bytes, limits) {
-            Ok(checked) => checked.warnings().to_vec(),
+            Ok(checked) => {
+                let mut diags = checked.warnings().to_vec();
+                if let Some((name, set)) = &scene {
+                    diags.extend(crex::check::scene_lints(
+                        &checked,
+                        |c| set.contains(c),
+                        name,
+                    ));
+                    diags.sort_by_key(|d| (d.span.start, d.span.end, d.code));
+                }
+                diags
+            }
             Err(diags) => diags,
         };
         for d in &diags {

@@ -18,6 +18,13 @@
 //!   nom parser that bounds multipliers and nesting, and the canonical printer.
 //! * [`check`]: the static rules and lints, with stable codes; its output,
 //!   [`Checked`](check::Checked), is the only input later stages accept.
+//! * [`plan`]: `&Checked` → [`Plan`](plan::Plan), the ray-queue instruction
+//!   list, and the optimisation passes.
+//! * [`machine`]: the plan interpreter, generic over a
+//!   [`RayBackend`](machine::RayBackend); the abstract path-string backend;
+//!   the reference machine (the oracle).
+//! * [`verify`]: the executed-path language — coverage, equivalence, the
+//!   check of every optimisation pass, the dry run, `fmt --simplify`.
 //!
 //! ```
 //! let checked = crex::check::check_str("TT{TTMRSGD}2").unwrap();
@@ -27,7 +34,10 @@
 //! ```
 
 pub mod check;
+pub mod machine;
+pub mod plan;
 pub mod syntax;
+pub mod verify;
 
 pub use check::{Checked, Code, Diagnostic, Severity, check, check_bytes, check_str};
 pub use syntax::{Ast, Component, Limits, parse, print};

@@ -64,6 +64,7 @@ codes! {
     MultiplierLeadingZeros = "W0003", Warning, "leading zeros in a multiplier";
     ComponentStarved = "W0004", Warning, "component starved in `< >`";
     StarCannotFeed = "W0005", Warning, "`*` whose body cannot feed itself";
+    ComponentUnproducible = "W0006", Warning, "component the scene cannot produce";
 }
 
 impl std::str::FromStr for Code {

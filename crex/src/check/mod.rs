@@ -11,7 +11,7 @@ mod lints;
 pub use diagnostic::{Code, Diagnostic, Label, Severity};
 pub use explain::explain;
 
-use crate::syntax::{Ast, Atom, GroupKind, Limits, Parser};
+use crate::syntax::{Ast, Atom, Component, GroupKind, Limits, Parser};
 
 /// A crex that passed every static rule. It may carry warnings.
 #[derive(Clone, Debug)]
@@ -63,6 +63,38 @@ pub fn check_bytes(src: &[u8], limits: Limits) -> Result<Checked, Vec<Diagnostic
 /// Parse and check with the default limits.
 pub fn check_str(src: &str) -> Result<Checked, Vec<Diagnostic>> {
     check_bytes(src.as_bytes(), Limits::default())
+}
+
+/// Lints that need a scene: every component of the crex that no material
+/// of `scene` can produce (`producible` says which can). Such a step never
+/// receives a ray there; the planner removes it for that scene.
+pub fn scene_lints(
+    checked: &Checked,
+    producible: impl Fn(Component) -> bool,
+    scene: &str,
+) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    checked.ast.walk(|item, _| {
+        if let Atom::Component { component, span } = &item.atom {
+            if !producible(*component) {
+                out.push(
+                    Diagnostic::new(
+                        Code::ComponentUnproducible,
+                        *span,
+                        format!("`{component}` never receives a ray in scene `{scene}`"),
+                    )
+                    .label(format!(
+                        "no material of `{scene}` has a lobe for it ({})",
+                        component.name()
+                    ))
+                    .help(
+                        "remove it, or keep it for other scenes: rendering this scene prunes the step and costs nothing",
+                    ),
+                );
+            }
+        }
+    });
+    out
 }
 
 /// The rules about `{ }`: no `*` and no `{ }` anywhere inside one.

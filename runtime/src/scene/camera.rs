@@ -29,6 +29,11 @@ pub struct Camera {
     forward: Vec3,
     tan_x: f32,
     tan_y: f32,
+    /// What it was built from, so that it can be rebuilt at another size.
+    target: Vec3,
+    up_hint: Vec3,
+    fov_deg: f32,
+    axis: FovAxis,
     /// Image width in pixels.
     pub width: u32,
     /// Image height in pixels.
@@ -47,6 +52,7 @@ impl Camera {
         width: u32,
         height: u32,
     ) -> Camera {
+        let up_hint = up;
         let forward = (target - origin).normalize();
         let right = forward.cross(up).normalize();
         let up = right.cross(forward);
@@ -66,6 +72,10 @@ impl Camera {
                     forward,
                     tan_x: t * w / diag,
                     tan_y: t * h / diag,
+                    target,
+                    up_hint,
+                    fov_deg,
+                    axis,
                     width,
                     height,
                 };
@@ -83,9 +93,27 @@ impl Camera {
             forward,
             tan_x,
             tan_y,
+            target,
+            up_hint,
+            fov_deg,
+            axis,
             width,
             height,
         }
+    }
+
+    /// The same view at another image size: the field of view stays on its
+    /// axis, so the picture is cropped or extended, never stretched.
+    pub fn with_size(&self, width: u32, height: u32) -> Camera {
+        Camera::look_at(
+            self.origin,
+            self.target,
+            self.up_hint,
+            self.fov_deg,
+            self.axis,
+            width,
+            height,
+        )
     }
 
     /// Unit direction through film position (px, py) ∈ [0, W] × [0, H].

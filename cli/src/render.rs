@@ -1,0 +1,268 @@
+//! `crex render`: a checked crex, lowered and pruned for the scene, executed
+//! by the component tracer; the image written atomically as EXR or PNG.
+
+use crate::diagnostics;
+use crate::lint::LimitArgs;
+use crate::{EXIT_OK, Io, UsageError};
+use crex_runtime::backend::{render_plan_with_progress, tile_count, transition_graph};
+use crex_runtime::render::RenderOptions;
+use crex_runtime::scene::{Scene, builtin, file::SceneFile};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+/// Samples per pixel above this are refused: a render that would take
+/// days is a typo, not a request.
+pub const MAX_SPP: u32 = 1 << 20;
+pub const MAX_SIDE: u32 = crex_runtime::scene::file::MAX_SIDE;
+pub const MAX_PIXELS: u64 = crex_runtime::scene::file::MAX_PIXELS;
+/// Path strings hold at most this many components, so paths have at most
+/// one more segment.
+pub const MAX_DEPTH: u32 = crex_runtime::component::MAX_PATH_LEN as u32 + 1;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A built-in scene (`cbox`, `cbox-spheres`) or a `.toml` scene file.
+    #[arg(long, default_value = "cbox")]
+    pub scene: String,
+    /// The component regular expression to render.
+    #[arg(long, default_value = "(DGSTRM)*", allow_hyphen_values = true)]
+    pub crex: String,
+    /// Samples (camera rays) per pixel.
+    #[arg(long, default_value_t = 16)]
+    pub spp: u32,
+    /// Image size `WxH`; the field of view stays on the scene's axis.
+    #[arg(long, value_name = "WxH")]
+    pub size: Option<String>,
+    /// Maximum path segments (the scene's own by default; 8 for the built-ins).
+    #[arg(long, value_name = "N")]
+    pub max_depth: Option<u32>,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// No progress bar and no summary.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Execute the plan as written, without removing the steps for
+    /// components the scene cannot produce (for measuring what pruning saves).
+    #[arg(long)]
+    pub no_prune: bool,
+    /// The output image: `.exr` (linear float RGB) or `.png` (sRGB, 8 bit).
+    #[arg(short, long, value_name = "OUT")]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Exr,
+    Png,
+}
+
+fn output_format(path: &Path) -> Result<Format, UsageError> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("exr") => Ok(Format::Exr),
+        Some("png") => Ok(Format::Png),
+        _ => Err(UsageError(format!(
+            "output `{}`: the file name must end in .exr or .png",
+            path.display()
+        ))),
+    }
+}
+
+/// Fail before rendering if the output cannot be written: create and remove
+/// a file in its directory.
+fn check_writable(path: &Path) -> Result<(), UsageError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let probe = dir.join(format!(".crex-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| {
+        UsageError(format!(
+            "output `{}` cannot be written: {e}",
+            path.display()
+        ))
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    if path.is_dir() {
+        return Err(UsageError(format!(
+            "output `{}` is a directory",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), UsageError> {
+    let bad = || UsageError(format!("--size `{s}`: expected WIDTHxHEIGHT, e.g. 512x384"));
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let w: u64 = w.trim().parse().map_err(|_| bad())?;
+    let h: u64 = h.trim().parse().map_err(|_| bad())?;
+    if w == 0 || h == 0 || w > u64::from(MAX_SIDE) || h > u64::from(MAX_SIDE) {
+        return Err(UsageError(format!(
+            "--size {w}x{h}: each side must be 1 to {MAX_SIDE} pixels"
+        )));
+    }
+    if w * h > MAX_PIXELS {
+        return Err(UsageError(format!(
+            "--size {w}x{h}: {} pixels is above the limit of {MAX_PIXELS}",
+            w * h
+        )));
+    }
+    Ok((w as u32, h as u32))
+}
+
+/// A built-in scene by name, or a scene file by path.
+pub fn load_scene(name: &str) -> Result<Scene, UsageError> {
+    if builtin::NAMES.contains(&name) {
+        return builtin::load(name).map_err(|e| UsageError(e.to_string()));
+    }
+    let path = Path::new(name);
+    if path.extension().is_some_and(|e| e == "toml") {
+        let file = SceneFile::read(path).map_err(|e| UsageError(e.to_string()))?;
+        return file
+            .load()
+            .map(|(scene, _tags)| scene)
+            .map_err(|e| UsageError(e.to_string()));
+    }
+    Err(UsageError(format!(
+        "scene `{name}`: expected a built-in scene ({}) or a .toml scene file",
+        builtin::NAMES.join(", ")
+    )))
+}
+
+pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
+    // Everything that can be refused is refused before any ray is traced.
+    if args.spp == 0 || args.spp > MAX_SPP {
+        return Err(UsageError(format!(
+            "--spp {}: must be 1 to {MAX_SPP}",
+            args.spp
+        )));
+    }
+    if let Some(d) = args.max_depth {
+        if d == 0 || d > MAX_DEPTH {
+            return Err(UsageError(format!(
+                "--max-depth {d}: must be 1 to {MAX_DEPTH}"
+            )));
+        }
+    }
+    if args.threads == Some(0) {
+        return Err(UsageError("--threads 0: need at least one thread".into()));
+    }
+    let size = args.size.as_deref().map(parse_size).transpose()?;
+    let format = output_format(&args.output)?;
+    check_writable(&args.output)?;
+    let checked = match crex::check_bytes(args.crex.as_bytes(), args.limits.limits()) {
+        Ok(c) => c,
+        Err(diags) => {
+            let input = crate::input::Input {
+                index: 0,
+                bytes: args.crex.into_bytes(),
+                origin: crate::input::Origin::Arg,
+            };
+            let text = diagnostics::render_human(&input, &diags, io_color());
+            io.stderr.write_all(text.as_bytes())?;
+            return Err(UsageError(
+                "the crex has errors; nothing was rendered".into(),
+            ));
+        }
+    };
+    let mut scene = load_scene(&args.scene)?;
+    if let Some((w, h)) = size {
+        scene.camera = scene.camera.with_size(w, h);
+    }
+    if let Some(d) = args.max_depth {
+        scene.settings.max_depth = d;
+    }
+    for w in &scene.warnings {
+        writeln!(io.stderr, "warning: {}: {w}", args.scene)?;
+    }
+    let plan = crex::plan::lower(&checked);
+    let (plan, pruned) = if args.no_prune {
+        (plan, 0)
+    } else {
+        let (optimised, reports) = crex::plan::optimize(&plan, &transition_graph(&scene));
+        (
+            optimised,
+            reports.iter().map(|r| r.removed.len()).sum::<usize>(),
+        )
+    };
+    let options = RenderOptions {
+        spp: args.spp,
+        seed: args.seed,
+        threads: args.threads,
+        ..RenderOptions::default()
+    };
+    let bar = indicatif::ProgressBar::new(tile_count(&scene, &options));
+    if args.quiet || !std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    } else if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{spinner} {elapsed_precise} [{wide_bar}] {pos}/{len} tiles, ETA {eta}",
+    ) {
+        bar.set_style(style);
+    }
+    let tick = || bar.inc(1);
+    let (out, stats) = render_plan_with_progress(&scene, &plan, &options, None, &tick)
+        .map_err(|e| UsageError(format!("render stopped: {e}")))?;
+    bar.finish_and_clear();
+    if !out.image.all_finite() {
+        return Err(UsageError(
+            "the render produced non-finite pixels; nothing was written".into(),
+        ));
+    }
+    match format {
+        Format::Exr => out.image.write_exr(&args.output),
+        Format::Png => out.image.write_png(&args.output),
+    }
+    .map_err(|e| UsageError(e.to_string()))?;
+    if !args.quiet {
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        let camera = u64::from(w) * u64::from(h) * u64::from(args.spp);
+        let total = out.stats.total();
+        writeln!(
+            io.stderr,
+            "rendered {} {w}x{h}, {} spp, crex {} in {:.2} s ({:.2} Mrays/s)",
+            scene.name,
+            args.spp,
+            checked.canonical(),
+            out.seconds,
+            total as f64 / out.seconds.max(1e-9) / 1e6
+        )?;
+        let per: Vec<String> = crex::Component::ALL
+            .iter()
+            .zip(stats.per_component)
+            .filter(|(_, n)| *n > 0)
+            .map(|(c, n)| format!("{c} {n}"))
+            .collect();
+        writeln!(
+            io.stderr,
+            "rays: camera {camera}, {}, shadow {}; total {total}; {} pending rays dropped at the end{}",
+            if per.is_empty() {
+                "no component rays".to_string()
+            } else {
+                per.join(", ")
+            },
+            out.stats.shadow_rays,
+            stats.dropped,
+            if pruned > 0 {
+                format!("; {pruned} plan steps pruned for this scene")
+            } else {
+                String::new()
+            }
+        )?;
+        writeln!(io.stderr, "wrote {}", args.output.display())?;
+    }
+    Ok(EXIT_OK)
+}
+
+fn io_color() -> bool {
+    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
+}

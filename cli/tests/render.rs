@@ -1,0 +1,126 @@
+//! `crex render` as a user runs it: images written atomically, and every
+//! kind of bad input refused before rendering, with exit code 2 and a
+//! message that names the problem.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn crex(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_crex"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("crex-render-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn renders_exr_and_png_with_a_summary() {
+    for ext in ["exr", "png"] {
+        let out = tmp(&format!("small.{ext}"));
+        let o = crex(&[
+            "render",
+            "--scene",
+            "cbox-spheres",
+            "--size",
+            "24x16",
+            "--spp",
+            "2",
+            "--crex",
+            "TT{TTMRSGD}2",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let bytes = std::fs::read(&out).expect("image written");
+        let magic: &[u8] = if ext == "exr" {
+            &[0x76, 0x2f, 0x31, 0x01]
+        } else {
+            b"\x89PNG"
+        };
+        assert!(bytes.starts_with(magic), "{ext} magic");
+        let e = stderr(&o);
+        assert!(
+            e.contains("24x16") && e.contains("Mrays/s") && e.contains("camera 768"),
+            "{e}"
+        );
+        let leftovers: Vec<_> = std::fs::read_dir(out.parent().unwrap())
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+            .collect();
+        assert!(leftovers.is_empty(), "temporary files left behind");
+    }
+}
+
+#[test]
+fn bad_input_is_refused_before_rendering() {
+    let out = tmp("never.exr");
+    let o = out.to_str().unwrap();
+    let bad_toml = tmp("bad.toml");
+    std::fs::write(
+        &bad_toml,
+        "obj = \"x.obj\"\n[camera]\norigin = [0, 0, 1]\ntarget = [0, 0, 0]\nfov = 400\n",
+    )
+    .unwrap();
+    let missing_obj = tmp("missing.toml");
+    std::fs::write(
+        &missing_obj,
+        "obj = \"nowhere.obj\"\n[camera]\norigin = [0, 0, 1]\ntarget = [0, 0, 0]\nfov = 40\n",
+    )
+    .unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["--size".into(), "100000x100000".into()], "16384"),
+        (vec!["--size".into(), "16384x16384".into()], "limit"),
+        (vec!["--size".into(), "wide".into()], "WIDTHxHEIGHT"),
+        (vec!["--spp".into(), "1000000000".into()], "--spp"),
+        (vec!["--spp".into(), "0".into()], "--spp"),
+        (vec!["--max-depth".into(), "0".into()], "--max-depth"),
+        (vec!["--scene".into(), "no-such-scene".into()], "built-in"),
+        (
+            vec!["--scene".into(), "/no/such/scene.toml".into()],
+            "/no/such/scene.toml",
+        ),
+        (
+            vec!["--scene".into(), bad_toml.to_str().unwrap().into()],
+            ":5:",
+        ),
+        (
+            vec!["--scene".into(), missing_obj.to_str().unwrap().into()],
+            "nowhere.obj",
+        ),
+        (vec!["--crex".into(), "{D*}".into()], "E0012"),
+    ];
+    for (extra, needle) in cases {
+        let mut args = vec![
+            "render".to_string(),
+            "--spp".into(),
+            "1".into(),
+            "-o".into(),
+            o.into(),
+        ];
+        args.extend(extra.clone());
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        let r = crex(&argv);
+        assert_eq!(r.status.code(), Some(2), "{extra:?}: {}", stderr(&r));
+        assert!(
+            stderr(&r).contains(needle),
+            "{extra:?}: `{}` lacks `{needle}`",
+            stderr(&r)
+        );
+        assert!(!out.exists(), "{extra:?} wrote an image");
+    }
+    for bad_out in ["/no/such/dir/x.exr", "/tmp/image.jpg"] {
+        let r = crex(&["render", "--spp", "1", "--size", "4x4", "-o", bad_out]);
+        assert_eq!(r.status.code(), Some(2), "{bad_out}");
+        assert!(stderr(&r).contains(bad_out), "{}", stderr(&r));
+    }
+}

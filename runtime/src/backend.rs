@@ -1,0 +1,264 @@
+//! The tracer as a crex ray backend: plans executed on real rays.
+//!
+//! [`TileBackend`] implements [`crex::machine::RayBackend`] over
+//! [`Tracer`]: the plan interpreter decides which queue of which scope runs
+//! under which importance mask; the backend traces a batch, splats its
+//! emission and direct light into the tile's film, and hands back the
+//! children tagged by the component of the lobe they were sampled from.
+//!
+//! [`render_plan`] runs one interpreter per tile and sample pass, in
+//! parallel. That is exact, not an approximation of one global run: rays of
+//! different pixels or samples never meet (a step takes *every* admissible
+//! ray of its component, and masks read only the ray's own pixel), and a
+//! `*` loop that keeps running globally after a tile's view has no rays of
+//! its body's components only executes nothing in that tile. So every tile
+//! executes exactly the rays a whole-image run would, and with random numbers
+//! keyed by ray identity the image is the same for any tiling and any
+//! thread count.
+
+use rayon::prelude::*;
+use std::ops::Range;
+use std::time::Instant;
+
+use crex::machine::{Budget, Graph, Queues as PlanQueues, RayBackend};
+use crex::plan::{ComponentSet, Plan, Ratio};
+
+use crate::component::Component;
+use crate::film::{Film, Image};
+use crate::render::{RenderOptions, RenderOutput};
+use crate::scene::Scene;
+use crate::shading::Bsdf;
+use crate::wavefront::{PathRay, Queues, TraceStats, Tracer};
+
+fn to_crex(c: Component) -> crex::Component {
+    crex::Component::from_char(c.letter()).expect("the same six letters")
+}
+
+fn from_crex(c: crex::Component) -> Component {
+    Component::from_letter(c.as_char()).expect("the same six letters")
+}
+
+/// The components a material's lobes spawn.
+pub fn lobes(bsdf: &Bsdf) -> ComponentSet {
+    let mut set = ComponentSet::default();
+    let cs: &[crex::Component] = match bsdf {
+        Bsdf::Diffuse { .. } => &[crex::Component::D],
+        Bsdf::Mirror { .. } => &[crex::Component::M],
+        Bsdf::Dielectric { .. } => &[crex::Component::T, crex::Component::R],
+        Bsdf::RoughConductor { .. } => &[crex::Component::G],
+        Bsdf::Coat { .. } => &[crex::Component::S, crex::Component::D],
+    };
+    for &c in cs {
+        set.insert(c);
+    }
+    set
+}
+
+/// The scene's component-transition graph: any ray may hit any surface, so
+/// the camera and every component can be followed by any lobe of any
+/// material the scene has, and by nothing else.
+pub fn transition_graph(scene: &Scene) -> Graph {
+    let all = scene
+        .materials
+        .iter()
+        .fold(ComponentSet::default(), |acc, m| acc.union(lobes(&m.bsdf)));
+    Graph::new(all, [all; 6])
+}
+
+/// Per-pixel importance in [0, 1], row-major over the whole image.
+#[derive(Clone, Copy)]
+pub struct Importance<'a>(pub &'a [f32]);
+
+/// One tile and sample range of a render, as a ray backend.
+pub struct TileBackend<'a, 'f> {
+    tracer: Tracer<'a>,
+    film: &'f mut Film,
+    rect: (u32, u32, u32, u32),
+    samples: Range<u32>,
+    importance: Option<Importance<'a>>,
+    /// Rays traced so far, per component of the batch.
+    pub stats: TraceStats,
+    pub per_component: [u64; 6],
+}
+
+impl<'a, 'f> TileBackend<'a, 'f> {
+    pub fn new(
+        tracer: Tracer<'a>,
+        film: &'f mut Film,
+        samples: Range<u32>,
+        importance: Option<Importance<'a>>,
+    ) -> TileBackend<'a, 'f> {
+        let rect = (film.x0, film.y0, film.width, film.height);
+        TileBackend {
+            tracer,
+            film,
+            rect,
+            samples,
+            importance,
+            stats: TraceStats::default(),
+            per_component: [0; 6],
+        }
+    }
+
+    fn hand_over(out: &mut Queues, sink: &mut PlanQueues<PathRay>) {
+        for c in Component::ALL {
+            sink.get_mut(to_crex(c)).append(&mut out.take(c));
+        }
+    }
+}
+
+impl RayBackend for TileBackend<'_, '_> {
+    type Ray = PathRay;
+
+    fn base(&mut self, sink: &mut PlanQueues<PathRay>) -> f64 {
+        let mut camera = Vec::new();
+        self.tracer
+            .camera_rays(self.rect, self.samples.clone(), &mut camera);
+        let mut out = Queues::default();
+        self.stats
+            .add(self.tracer.trace(&camera, self.film, &mut out));
+        Self::hand_over(&mut out, sink);
+        camera.len() as f64
+    }
+
+    fn trace(&mut self, batch: PlanQueues<PathRay>, children: &mut PlanQueues<PathRay>) {
+        let mut out = Queues::default();
+        for c in crex::Component::ALL {
+            let rays = batch.get(c);
+            if !rays.is_empty() {
+                self.per_component[from_crex(c).index()] += rays.len() as u64;
+                self.stats.add(self.tracer.trace(rays, self.film, &mut out));
+            }
+        }
+        Self::hand_over(&mut out, children);
+    }
+
+    fn admits(&self, ray: &PathRay, threshold: Ratio) -> bool {
+        let importance = match self.importance {
+            Some(Importance(map)) => map[ray.pixel as usize],
+            None => 1.0,
+        };
+        threshold.below_f32(importance)
+    }
+}
+
+/// What a plan render cost, beyond [`RenderOutput`].
+#[derive(Clone, Debug, Default)]
+pub struct PlanStats {
+    /// Rays traced after the camera rays, per component (D G S T R M).
+    pub per_component: [u64; 6],
+    /// Rays still pending when the plan ended: the selective truncation.
+    pub dropped: u64,
+}
+
+/// Renders `plan` (lowered from a checked crex, optimised for this scene or
+/// not) with the options' spp, tiles and seed. `importance`, if given, has
+/// one value in [0, 1] per pixel; without it every pixel has importance 1.
+pub fn render_plan(
+    scene: &Scene,
+    plan: &Plan,
+    options: &RenderOptions,
+    importance: Option<Importance<'_>>,
+) -> Result<(RenderOutput, PlanStats), crex::machine::Error> {
+    render_plan_with_progress(scene, plan, options, importance, &|| {})
+}
+
+/// How many tiles [`render_plan`] cuts the image into.
+pub fn tile_count(scene: &Scene, options: &RenderOptions) -> u64 {
+    let tile = options.tile.max(1);
+    u64::from(scene.camera.width.div_ceil(tile)) * u64::from(scene.camera.height.div_ceil(tile))
+}
+
+/// [`render_plan`], calling `tile_done` (from any thread) as each tile ends.
+pub fn render_plan_with_progress(
+    scene: &Scene,
+    plan: &Plan,
+    options: &RenderOptions,
+    importance: Option<Importance<'_>>,
+    tile_done: &(dyn Fn() + Sync),
+) -> Result<(RenderOutput, PlanStats), crex::machine::Error> {
+    let start = Instant::now();
+    let run = || render_tiles(scene, plan, options, importance, tile_done);
+    let result = match options.threads {
+        Some(n) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
+            Ok(pool) => pool.install(run),
+            Err(_) => run(),
+        },
+        None => run(),
+    }?;
+    let (image, stats, plan_stats) = result;
+    Ok((
+        RenderOutput {
+            image,
+            stats,
+            seconds: start.elapsed().as_secs_f64(),
+        },
+        plan_stats,
+    ))
+}
+
+type TileResult = (Film, TraceStats, PlanStats);
+
+fn render_tiles(
+    scene: &Scene,
+    plan: &Plan,
+    options: &RenderOptions,
+    importance: Option<Importance<'_>>,
+    tile_done: &(dyn Fn() + Sync),
+) -> Result<(Image, TraceStats, PlanStats), crex::machine::Error> {
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let tile = options.tile.max(1);
+    let rects: Vec<(u32, u32, u32, u32)> = (0..h.div_ceil(tile))
+        .flat_map(|ty| {
+            (0..w.div_ceil(tile)).map(move |tx| {
+                let (x0, y0) = (tx * tile, ty * tile);
+                (x0, y0, tile.min(w - x0), tile.min(h - y0))
+            })
+        })
+        .collect();
+    let tracer = Tracer::new(scene, options.seed);
+    // The depth bounds every loop; the budget only guards against a plan
+    // the interpreter's own bound would not stop.
+    let budget = Budget { work: u64::MAX };
+    let results: Vec<Result<TileResult, crex::machine::Error>> = rects
+        .par_iter()
+        .map(|&(x0, y0, rw, rh)| {
+            let mut film = Film::new(w, x0, y0, rw, rh);
+            let mut stats = TraceStats::default();
+            let mut plan_stats = PlanStats::default();
+            let per_pass = (options.max_rays_per_pass / (rw * rh)).max(1);
+            let mut s = 0;
+            while s < options.spp {
+                let e = (s + per_pass).min(options.spp);
+                let mut backend = TileBackend::new(tracer, &mut film, s..e, importance);
+                let run = crex::machine::run(plan, &mut backend, budget)?;
+                stats.add(backend.stats);
+                for (a, b) in plan_stats
+                    .per_component
+                    .iter_mut()
+                    .zip(backend.per_component)
+                {
+                    *a += b;
+                }
+                plan_stats.dropped += run.dropped as u64;
+                s = e;
+            }
+            tile_done();
+            Ok((film, stats, plan_stats))
+        })
+        .collect();
+    let mut image = Image::new(w as usize, h as usize);
+    let mut stats = TraceStats::default();
+    let mut plan_stats = PlanStats::default();
+    let count = f64::from(options.spp.max(1));
+    for r in results {
+        let (film, s, p) = r?;
+        film.resolve_into(&mut image, count);
+        stats.add(s);
+        for (a, b) in plan_stats.per_component.iter_mut().zip(p.per_component) {
+            *a += b;
+        }
+        plan_stats.dropped += p.dropped;
+    }
+    Ok((image, stats, plan_stats))
+}

@@ -11,16 +11,22 @@ use std::ffi::OsString;
 pub struct Args {
     #[arg(value_name = "CREX")]
     pub expr: OsString,
-    /// Maximum depth (path length).
-    #[arg(long, default_value_t = 4, value_name = "N", value_parser = depth_parser())]
-    pub depth: u32,
+    /// Maximum depth (path length); default 4, or the scene's (its maximum
+    /// number of segments less one) with `--scene`.
+    #[arg(long, value_name = "N", value_parser = depth_parser())]
+    pub depth: Option<u32>,
+    /// Take the transition graph, the depth, the camera rays (one per pixel)
+    /// and the branching (measured by a small probe render) from a scene:
+    /// a built-in name or a `.toml` scene file.
+    #[arg(long, value_name = "SCENE", conflicts_with = "graph")]
+    pub scene: Option<String>,
     /// Expected children per executed ray, per component: `D=1,G=0.5`
     /// (components not named: 1).
     #[arg(long, value_name = "C=X,…", value_parser = dry_run::Branching::parse)]
     pub branching: Option<dry_run::Branching>,
-    /// Camera rays (pixels × samples).
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    pub pixels: u64,
+    /// Camera rays (pixels × samples); default 1, or the scene's pixel count.
+    #[arg(long, value_name = "N")]
+    pub pixels: Option<u64>,
     /// Every pixel's importance (`1`, `0.5`, `1/3`), or `uniform` over [0, 1].
     #[arg(long, default_value = "1", value_name = "X|uniform", value_parser = parse_importance)]
     pub importance: dry_run::Importance,
@@ -45,17 +51,45 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     let Some(checked) = check_arg(&args.expr, 0, &args.limits, args.color, io)? else {
         return Ok(EXIT_FAIL);
     };
-    let graph = args.graph.graph;
-    let result = verify::optimise(&checked, &graph, args.depth).and_then(|o| {
-        dry_run::dry_run(
-            &o.plan,
-            &graph,
-            args.depth,
+    let (graph, depth, branching, pixels) = match &args.scene {
+        None => (
+            args.graph.graph,
+            args.depth.unwrap_or(4),
             args.branching.unwrap_or_default(),
-            args.pixels,
-            args.importance,
-        )
-    });
+            args.pixels.unwrap_or(1),
+        ),
+        Some(name) => {
+            let mut scene = crate::render::load_scene(name)?;
+            let graph = crex_runtime::backend::transition_graph(&scene);
+            let depth = args
+                .depth
+                .unwrap_or(scene.settings.max_depth.saturating_sub(1).max(1))
+                .min(crex::machine::MAX_DEPTH);
+            let pixels = args
+                .pixels
+                .unwrap_or(u64::from(scene.camera.width) * u64::from(scene.camera.height));
+            let branching = match args.branching {
+                Some(b) => b,
+                None => {
+                    let measured = crex_runtime::backend::probe_branching(&mut scene, 2, 1);
+                    writeln!(
+                        io.stderr,
+                        "branching measured on `{name}` (64x64, 2 spp): {}",
+                        crex::Component::ALL
+                            .iter()
+                            .zip(measured)
+                            .map(|(c, b)| format!("{c}={b:.3}"))
+                            .collect::<Vec<_>>()
+                            .join(",")
+                    )?;
+                    dry_run::Branching(measured)
+                }
+            };
+            (graph, depth, branching, pixels)
+        }
+    };
+    let result = verify::optimise(&checked, &graph, depth)
+        .and_then(|o| dry_run::dry_run(&o.plan, &graph, depth, branching, pixels, args.importance));
     let report = match result {
         Ok(r) => r,
         Err(e) => {

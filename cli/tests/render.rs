@@ -124,3 +124,56 @@ fn bad_input_is_refused_before_rendering() {
         assert!(stderr(&r).contains(bad_out), "{}", stderr(&r));
     }
 }
+
+/// `dry-run --scene` takes the graph, depth and camera rays from the scene
+/// and the branching from a probe, and predicts the rays a real render
+/// traces within the accuracy of an expected-count model.
+#[test]
+fn dry_run_with_a_scene_predicts_the_render() {
+    let o = crex(&[
+        "dry-run",
+        "--scene",
+        "cbox",
+        "--format",
+        "json",
+        "T(DGSTRM)*",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(doc["pixels"], 65536);
+    assert_eq!(
+        doc["depth"], 7,
+        "8 segments = paths of at most 7 components"
+    );
+    assert_eq!(doc["dropped"].as_f64(), Some(0.0));
+    let steps = doc["steps"].as_array().unwrap();
+    let execs: Vec<&str> = steps
+        .iter()
+        .map(|s| s["instruction"].as_str().unwrap())
+        .filter(|i| i.starts_with("exec"))
+        .collect();
+    assert_eq!(execs, vec!["exec D"], "cbox has only diffuse surfaces");
+    let predicted = doc["executed"].as_f64().unwrap();
+    let out = tmp("dry.exr");
+    let r = crex(&[
+        "render",
+        "--scene",
+        "cbox",
+        "--spp",
+        "1",
+        "--crex",
+        "T(DGSTRM)*",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let summary = stderr(&r);
+    let real: f64 = summary
+        .split(", ")
+        .find_map(|part| part.strip_prefix("D ").and_then(|n| n.parse().ok()))
+        .unwrap_or_else(|| panic!("no D count in {summary}"));
+    let ratio = predicted / real;
+    assert!(
+        (0.8..1.25).contains(&ratio),
+        "predicted {predicted}, rendered {real}"
+    );
+}

@@ -262,3 +262,30 @@ fn render_tiles(
     }
     Ok((image, stats, plan_stats))
 }
+
+/// Expected children of each component (D G S T R M) per executed ray, as
+/// the dry run models branching: measured by a small full render
+/// (`(DGSTRM)*` at no more than 64 × 64 pixels, `spp` samples). Each child a
+/// full render spawns is traced, so the children of component `c` are the
+/// rays of `c` it traced, and every ray traced — camera rays included — is
+/// one executed ray.
+/// The scene's camera is swapped for a small one during the probe and
+/// restored afterwards.
+pub fn probe_branching(scene: &mut Scene, spp: u32, seed: u64) -> [f64; 6] {
+    let (w, h) = (scene.camera.width.min(64), scene.camera.height.min(64));
+    let small = scene.camera.with_size(w, h);
+    let full = std::mem::replace(&mut scene.camera, small);
+    let checked = crex::check_str("(DGSTRM)*").expect("the full crex is valid");
+    let plan = crex::plan::lower(&checked);
+    let options = RenderOptions {
+        spp: spp.max(1),
+        seed,
+        ..RenderOptions::default()
+    };
+    let probed = render_plan(scene, &plan, &options, None);
+    scene.camera = full;
+    let (_, stats) = probed.expect("the full crex runs on any scene");
+    let camera = f64::from(w) * f64::from(h) * f64::from(spp.max(1));
+    let executed = camera + stats.per_component.iter().map(|&n| n as f64).sum::<f64>();
+    stats.per_component.map(|n| n as f64 / executed)
+}

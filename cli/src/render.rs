@@ -6,7 +6,7 @@ use crate::lint::LimitArgs;
 use crate::{EXIT_OK, Io, UsageError};
 use crex_runtime::backend::{render_plan_with_progress, tile_count, transition_graph};
 use crex_runtime::render::RenderOptions;
-use crex_runtime::scene::{Scene, builtin, file::SceneFile};
+use crex_runtime::scene::Scene;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -120,23 +120,12 @@ fn parse_size(s: &str) -> Result<(u32, u32), UsageError> {
     Ok((w as u32, h as u32))
 }
 
-/// A built-in scene by name, or a scene file by path.
+/// A built-in scene by name, a `.toml` scene file, a `.json` scene
+/// description (the reference renderer's export), or a folder holding one.
 pub fn load_scene(name: &str) -> Result<Scene, UsageError> {
-    if builtin::NAMES.contains(&name) {
-        return builtin::load(name).map_err(|e| UsageError(e.to_string()));
-    }
-    let path = Path::new(name);
-    if path.extension().is_some_and(|e| e == "toml") {
-        let file = SceneFile::read(path).map_err(|e| UsageError(e.to_string()))?;
-        return file
-            .load()
-            .map(|(scene, _tags)| scene)
-            .map_err(|e| UsageError(e.to_string()));
-    }
-    Err(UsageError(format!(
-        "scene `{name}`: expected a built-in scene ({}) or a .toml scene file",
-        builtin::NAMES.join(", ")
-    )))
+    crex_runtime::scene::json::resolve(name)
+        .map(|(scene, _tags)| scene)
+        .map_err(|e| UsageError(e.to_string()))
 }
 
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {

@@ -6,6 +6,7 @@ pub mod builtin;
 pub mod camera;
 pub mod error;
 pub mod file;
+pub mod json;
 pub mod obj;
 pub mod shapes;
 

@@ -1,0 +1,430 @@
+//! Scenes described by the reference renderer's JSON export (the format of
+//! `runtime/scenes/*/NAME.json`): the OBJ beside it gives the triangles, and
+//! the JSON — which is authoritative — gives every shape's BSDF and emitter,
+//! the camera, the film size and the integrator's depths. This is how a
+//! scene rendered by the reference, and not shipped with crex, is rendered
+//! with exactly the reference's settings.
+//!
+//! Supported models are the ones our lobes compute exactly (see
+//! `shared/design/materials.md`): `diffuse`, `conductor` with `material:
+//! none` (mirror), `dielectric`, and `roughconductor` with a GGX
+//! distribution and `material: none`. Anything else is an error that names
+//! the BSDF, never a silent approximation.
+
+use glam::Vec3;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+use super::{Camera, FovAxis, Material, Scene, SceneError, Settings, obj};
+use crate::shading::Bsdf;
+
+fn invalid(path: &Path, message: String) -> SceneError {
+    SceneError::Format {
+        path: path.to_path_buf(),
+        message,
+    }
+}
+
+fn number(v: &Value, what: &str, path: &Path) -> Result<f32, SceneError> {
+    v.as_f64()
+        .map(|x| x as f32)
+        .filter(|x| x.is_finite())
+        .ok_or_else(|| invalid(path, format!("{what} must be a finite number, not {v}")))
+}
+
+/// Three numbers, or one number for all three channels.
+fn rgb(v: &Value, what: &str, path: &Path) -> Result<Vec3, SceneError> {
+    if v.is_number() {
+        return Ok(Vec3::splat(number(v, what, path)?));
+    }
+    let a = v
+        .as_array()
+        .filter(|a| a.len() == 3)
+        .ok_or_else(|| invalid(path, format!("{what} must be three numbers, not {v}")))?;
+    Ok(Vec3::new(
+        number(&a[0], what, path)?,
+        number(&a[1], what, path)?,
+        number(&a[2], what, path)?,
+    ))
+}
+
+fn vec3(v: &Value, what: &str, path: &Path) -> Result<Vec3, SceneError> {
+    if v.is_number() {
+        return Err(invalid(
+            path,
+            format!("{what} must be three numbers, not {v}"),
+        ));
+    }
+    rgb(v, what, path)
+}
+
+fn bsdf(name: &str, b: &Value, path: &Path) -> Result<Bsdf, SceneError> {
+    let kind = b["type"].as_str().unwrap_or("");
+    let field = |k: &str| format!("bsdf `{name}`: {k}");
+    let none_material = |b: &Value| match b.get("material").and_then(Value::as_str) {
+        None | Some("none") => Ok(()),
+        Some(m) => Err(invalid(
+            path,
+            format!(
+                "bsdf `{name}`: conductor material `{m}` is not supported (only `none`, reflectance 1)"
+            ),
+        )),
+    };
+    Ok(match kind {
+        "diffuse" => {
+            let r = b.get("reflectance_rgb").or_else(|| b.get("reflectance"));
+            let albedo = match r {
+                Some(v) => rgb(v, &field("reflectance"), path)?,
+                None => Vec3::splat(0.5),
+            };
+            Bsdf::Diffuse { albedo }
+        }
+        "conductor" => {
+            none_material(b)?;
+            let reflectance = match b.get("specular_reflectance") {
+                Some(v) => rgb(v, &field("specular_reflectance"), path)?,
+                None => Vec3::ONE,
+            };
+            Bsdf::Mirror { reflectance }
+        }
+        "dielectric" => {
+            let int = b
+                .get("int_ior")
+                .map(|v| number(v, &field("int_ior"), path))
+                .transpose()?
+                .unwrap_or(1.5046);
+            // Mitsuba's default exterior is air (1.000277); the exports set it.
+            let ext = b
+                .get("ext_ior")
+                .map(|v| number(v, &field("ext_ior"), path))
+                .transpose()?
+                .unwrap_or(1.000277);
+            for k in ["specular_reflectance", "specular_transmittance"] {
+                if let Some(v) = b.get(k) {
+                    if rgb(v, &field(k), path)? != Vec3::ONE {
+                        return Err(invalid(
+                            path,
+                            format!("bsdf `{name}`: {k} other than 1 is not supported"),
+                        ));
+                    }
+                }
+            }
+            if !(int > 0.0 && ext > 0.0) {
+                return Err(invalid(
+                    path,
+                    format!("bsdf `{name}`: indices of refraction must be positive"),
+                ));
+            }
+            Bsdf::Dielectric { eta: int / ext }
+        }
+        "roughconductor" => {
+            none_material(b)?;
+            if let Some(d) = b.get("distribution").and_then(Value::as_str) {
+                if d != "ggx" {
+                    return Err(invalid(
+                        path,
+                        format!("bsdf `{name}`: distribution `{d}` is not supported (only ggx)"),
+                    ));
+                }
+            }
+            let alpha = match (b.get("alpha"), b.get("alpha_u"), b.get("alpha_v")) {
+                (Some(a), _, _) => number(a, &field("alpha"), path)?,
+                (None, Some(u), Some(v)) if u == v => number(u, &field("alpha_u"), path)?,
+                (None, Some(_), Some(_)) => {
+                    return Err(invalid(
+                        path,
+                        format!("bsdf `{name}`: anisotropic roughness is not supported"),
+                    ));
+                }
+                _ => 0.1,
+            };
+            if !(alpha > 0.0 && alpha <= 1.0) {
+                return Err(invalid(
+                    path,
+                    format!("bsdf `{name}`: alpha {alpha} must lie in (0, 1]"),
+                ));
+            }
+            let reflectance = match b.get("specular_reflectance") {
+                Some(v) => rgb(v, &field("specular_reflectance"), path)?,
+                None => Vec3::ONE,
+            };
+            Bsdf::RoughConductor { alpha, reflectance }
+        }
+        other => {
+            return Err(invalid(
+                path,
+                format!(
+                    "bsdf `{name}`: type `{other}` is not supported (diffuse, conductor, dielectric, roughconductor)"
+                ),
+            ));
+        }
+    })
+}
+
+fn axis(s: &str, path: &Path) -> Result<FovAxis, SceneError> {
+    Ok(match s {
+        "x" => FovAxis::X,
+        "y" => FovAxis::Y,
+        "smaller" => FovAxis::Smaller,
+        "larger" => FovAxis::Larger,
+        "diagonal" => FovAxis::Diagonal,
+        other => {
+            return Err(invalid(
+                path,
+                format!("camera fov_axis `{other}` is not one of x, y, smaller, larger, diagonal"),
+            ));
+        }
+    })
+}
+
+/// Loads a scene from its JSON description and the OBJ beside it.
+pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let doc: Value = serde_json::from_str(&text).map_err(|e| SceneError::Parse {
+        path: path.to_path_buf(),
+        line: e.line(),
+        message: e.to_string(),
+    })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let obj_path: PathBuf = match doc.get("obj").and_then(Value::as_str) {
+        Some(o) => dir.join(o),
+        None => dir.join(format!("{stem}.obj")),
+    };
+    let mut data = obj::load_obj(&obj_path)?;
+
+    let cam = &doc["camera"];
+    let width = cam["width"].as_u64().unwrap_or(256);
+    let height = cam["height"].as_u64().unwrap_or(256);
+    let max = u64::from(super::file::MAX_SIDE);
+    if width == 0
+        || height == 0
+        || width > max
+        || height > max
+        || width * height > super::file::MAX_PIXELS
+    {
+        return Err(invalid(
+            path,
+            format!(
+                "camera size {width}x{height} is outside 1..={max} per side or above {} pixels",
+                super::file::MAX_PIXELS
+            ),
+        ));
+    }
+    let fov = number(&cam["fov_deg"], "camera fov_deg", path)?;
+    if !(fov > 0.0 && fov < 180.0) {
+        return Err(invalid(
+            path,
+            format!("camera fov_deg {fov} must lie strictly between 0 and 180"),
+        ));
+    }
+    let origin = vec3(&cam["origin"], "camera origin", path)?;
+    let target = vec3(&cam["target"], "camera target", path)?;
+    let up = match cam.get("up") {
+        Some(u) => vec3(u, "camera up", path)?,
+        None => Vec3::Y,
+    };
+    if (target - origin).length_squared() == 0.0
+        || (target - origin).normalize().cross(up).length() < 1e-6
+    {
+        return Err(invalid(
+            path,
+            "camera target must differ from the origin and not lie along `up`".into(),
+        ));
+    }
+    let fov_axis = axis(
+        cam.get("fov_axis").and_then(Value::as_str).unwrap_or("x"),
+        path,
+    )?;
+    let camera = Camera::look_at(
+        origin,
+        target,
+        up,
+        fov,
+        fov_axis,
+        width as u32,
+        height as u32,
+    );
+
+    let integrator = &doc["integrator"];
+    if integrator.get("hide_emitters").and_then(Value::as_bool) == Some(true) {
+        return Err(invalid(
+            path,
+            "integrator hide_emitters = true is not supported".into(),
+        ));
+    }
+    let max_depth = integrator
+        .get("max_depth")
+        .and_then(Value::as_i64)
+        .unwrap_or(8);
+    if !(1..=i64::from(super::file::MAX_DEPTH)).contains(&max_depth) {
+        return Err(invalid(
+            path,
+            format!(
+                "integrator max_depth {max_depth} must be 1 to {} (-1, unbounded, is not supported)",
+                super::file::MAX_DEPTH
+            ),
+        ));
+    }
+    let rr_depth = integrator
+        .get("rr_depth")
+        .and_then(Value::as_i64)
+        .unwrap_or(5)
+        .clamp(1, i64::from(u32::MAX)) as u32;
+    let settings = Settings {
+        max_depth: max_depth as u32,
+        rr_depth,
+    };
+
+    let bsdfs = doc["bsdfs"]
+        .as_object()
+        .ok_or_else(|| invalid(path, "no `bsdfs` object".into()))?;
+    let shapes = doc["shapes"]
+        .as_array()
+        .ok_or_else(|| invalid(path, "no `shapes` array".into()))?;
+    let mut listed = Vec::new();
+    for s in shapes {
+        let name = s["name"]
+            .as_str()
+            .ok_or_else(|| invalid(path, "a shape has no name".into()))?;
+        let group = s.get("obj_group").and_then(Value::as_str).unwrap_or(name);
+        let bsdf_name = s["bsdf"]
+            .as_str()
+            .ok_or_else(|| invalid(path, format!("shape `{name}` names no bsdf")))?;
+        let b = bsdfs
+            .get(bsdf_name)
+            .ok_or_else(|| invalid(path, format!("shape `{name}`: no bsdf `{bsdf_name}`")))?;
+        let scattering = bsdf(bsdf_name, b, path)?;
+        let emission = match s.get("emitter").filter(|e| !e.is_null()) {
+            None => Vec3::ZERO,
+            Some(e) => {
+                if e["type"].as_str() != Some("area") {
+                    return Err(invalid(
+                        path,
+                        format!("shape `{name}`: only area emitters are supported"),
+                    ));
+                }
+                let r = e
+                    .get("radiance_rgb")
+                    .or_else(|| e.get("radiance"))
+                    .ok_or_else(|| {
+                        invalid(path, format!("shape `{name}`: emitter without radiance"))
+                    })?;
+                let r = rgb(r, "emitter radiance", path)?;
+                if r.min_element() < 0.0 {
+                    return Err(invalid(path, format!("shape `{name}`: negative radiance")));
+                }
+                r
+            }
+        };
+        // An emitter shares its BSDF with other shapes (the light is white
+        // like the walls), so each shape gets the material it needs.
+        let material_name = if emission == Vec3::ZERO {
+            bsdf_name.to_string()
+        } else {
+            format!("{bsdf_name}+{name}")
+        };
+        let index =
+            match data.materials.iter().position(|m| {
+                m.name == material_name && m.bsdf == scattering && m.emission == emission
+            }) {
+                Some(i) => i,
+                None => {
+                    data.materials.push(Material {
+                        name: material_name,
+                        bsdf: scattering,
+                        emission,
+                    });
+                    data.materials.len() - 1
+                }
+            };
+        let g = data
+            .groups
+            .iter()
+            .find(|g| g.name == group)
+            .ok_or_else(|| {
+                invalid(
+                    path,
+                    format!(
+                        "shape `{name}`: no group `{group}` in {}",
+                        obj_path.display()
+                    ),
+                )
+            })?;
+        for t in &mut data.triangles[g.first..g.first + g.count] {
+            t.material = index as u32;
+        }
+        listed.push(group.to_string());
+    }
+    for g in &data.groups {
+        if !listed.contains(&g.name) {
+            data.warnings.push(format!(
+                "group `{}` of {} is not a shape of {}: it keeps its MTL material",
+                g.name,
+                obj_path.display(),
+                path.display()
+            ));
+        }
+    }
+    let mut scene = Scene::new(&stem, data.triangles, data.materials, camera, settings)?;
+    scene.groups = data.groups;
+    scene.warnings.extend(data.warnings);
+    Ok(scene)
+}
+
+/// A scene named on the command line: a built-in name, a `.toml` scene
+/// file, a `.json` description, or a folder holding one (`DIR/DIR.json`,
+/// else its only `.json` or `.toml`).
+pub fn resolve(name: &str) -> Result<(Scene, super::file::ObjectTags), SceneError> {
+    if super::builtin::NAMES.contains(&name) {
+        return Ok((super::builtin::load(name)?, Default::default()));
+    }
+    let path = Path::new(name);
+    if path.is_dir() {
+        let own = path.join(format!(
+            "{}.json",
+            path.file_name()
+                .map(|s| s.to_string_lossy())
+                .unwrap_or_default()
+        ));
+        if own.is_file() {
+            return Ok((load(&own)?, Default::default()));
+        }
+        let entries: Vec<PathBuf> = std::fs::read_dir(path)
+            .map_err(|source| SceneError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "json" || e == "toml"))
+            .filter(|p| !p.file_name().is_some_and(|n| n == "ref.json"))
+            .collect();
+        return match entries.as_slice() {
+            [one] => resolve(&one.to_string_lossy()),
+            [] => Err(SceneError::Invalid(format!(
+                "folder `{name}` holds no scene (.json or .toml)"
+            ))),
+            many => Err(SceneError::Invalid(format!(
+                "folder `{name}` holds several scenes ({}); name one",
+                many.iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))),
+        };
+    }
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("toml") => super::file::SceneFile::read(path)?.load(),
+        Some("json") => Ok((load(path)?, Default::default())),
+        _ => Err(SceneError::Invalid(format!(
+            "scene `{name}`: expected a built-in scene ({}), a .toml scene file, a .json scene description or a folder holding one",
+            super::builtin::NAMES.join(", ")
+        ))),
+    }
+}

@@ -1,0 +1,143 @@
+//! Scenes given by the reference renderer's JSON export load with exactly
+//! the reference's materials, camera and depths: the built-in scenes loaded
+//! from their JSON render the very same image as the built-in loader.
+
+use crex_runtime::Image;
+use crex_runtime::render::{RenderOptions, render};
+use crex_runtime::scene::{Scene, builtin, json};
+use crex_runtime::shading::Bsdf;
+use std::path::PathBuf;
+
+fn small(mut scene: Scene) -> Scene {
+    scene.camera = scene.camera.with_size(24, 24);
+    scene
+}
+
+fn image(scene: &Scene) -> Image {
+    let opts = RenderOptions {
+        spp: 2,
+        seed: 5,
+        threads: Some(2),
+        ..RenderOptions::default()
+    };
+    render(scene, &opts).image
+}
+
+fn json_of(name: &str) -> PathBuf {
+    builtin::scene_dir(name).join(format!("{name}.json"))
+}
+
+#[test]
+fn built_in_scenes_from_their_json_render_identically() {
+    for name in builtin::NAMES {
+        let from_json = json::load(&json_of(name)).expect("loads");
+        assert_eq!(
+            from_json.settings,
+            builtin::load(name).unwrap().settings,
+            "{name}"
+        );
+        let (a, b) = (
+            image(&small(from_json)),
+            image(&small(builtin::load(name).unwrap())),
+        );
+        assert_eq!(a.pixels, b.pixels, "{name}: JSON and built-in differ");
+        // A folder resolves to the JSON named after it.
+        let (by_dir, _) =
+            json::resolve(builtin::scene_dir(name).to_str().unwrap()).expect("folder");
+        assert_eq!(image(&small(by_dir)).pixels, a.pixels, "{name} by folder");
+    }
+}
+
+/// A copy of cbox's description with the boxes made of GGX rough metal.
+fn glossy_cbox(dir: &std::path::Path, bsdf: serde_json::Value) -> PathBuf {
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(json_of("cbox")).unwrap()).unwrap();
+    doc["bsdfs"]["metal"] = bsdf;
+    for s in doc["shapes"].as_array_mut().unwrap() {
+        if s["name"].as_str().unwrap().ends_with("-box") {
+            s["bsdf"] = "metal".into();
+        }
+    }
+    doc["obj"] = builtin::scene_dir("cbox")
+        .join("cbox.obj")
+        .to_string_lossy()
+        .into_owned()
+        .into();
+    std::fs::create_dir_all(dir).unwrap();
+    let path = dir.join("glossy.json");
+    std::fs::write(&path, doc.to_string()).unwrap();
+    path
+}
+
+#[test]
+fn a_rough_conductor_scene_loads_as_ggx_and_renders_finite() {
+    let dir = std::env::temp_dir().join(format!("crex-json-{}", std::process::id()));
+    let path = glossy_cbox(
+        &dir,
+        serde_json::json!({"type": "roughconductor", "distribution": "ggx", "alpha": 0.2, "material": "none"}),
+    );
+    let scene = json::load(&path).expect("loads");
+    let g = scene.groups.iter().find(|g| g.name == "small-box").unwrap();
+    assert!(
+        matches!(scene.material_of(g.first).bsdf, Bsdf::RoughConductor { alpha, .. } if alpha == 0.2)
+    );
+    let light = scene.groups.iter().find(|g| g.name == "light").unwrap();
+    assert!(
+        scene.material_of(light.first).emission.max_element() > 18.0,
+        "the light keeps its emitter"
+    );
+    let floor = scene.groups.iter().find(|g| g.name == "floor").unwrap();
+    assert_eq!(
+        scene.material_of(floor.first).emission.max_element(),
+        0.0,
+        "the floor shares `white` but emits nothing"
+    );
+    let img = image(&small(scene));
+    assert!(img.all_finite() && img.mean() > 0.0);
+}
+
+#[test]
+fn unsupported_or_broken_descriptions_name_the_problem() {
+    let dir = std::env::temp_dir().join(format!("crex-json-bad-{}", std::process::id()));
+    for (bsdf, needle) in [
+        (
+            serde_json::json!({"type": "plastic"}),
+            "`plastic` is not supported",
+        ),
+        (
+            serde_json::json!({"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2}),
+            "beckmann",
+        ),
+        (
+            serde_json::json!({"type": "conductor", "material": "Au"}),
+            "`Au`",
+        ),
+        (
+            serde_json::json!({"type": "roughconductor", "alpha": 0.0}),
+            "alpha",
+        ),
+        (
+            serde_json::json!({"type": "diffuse", "reflectance_rgb": [0.5, "x", 0.5]}),
+            "reflectance",
+        ),
+    ] {
+        let path = glossy_cbox(&dir, bsdf);
+        let e = json::load(&path).err().expect("an error").to_string();
+        assert!(
+            e.contains(needle) && e.contains("glossy.json"),
+            "`{e}` lacks `{needle}`"
+        );
+    }
+    let broken = dir.join("broken.json");
+    std::fs::write(&broken, "{\n  \"shapes\": [\n  oops\n}").unwrap();
+    let e = json::load(&broken).err().unwrap().to_string();
+    assert!(e.contains("broken.json:3"), "{e}");
+    assert!(json::resolve("/no/such/scene.json").is_err());
+    assert!(
+        json::resolve("scene.obj")
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("expected a built-in scene")
+    );
+}

@@ -15,6 +15,7 @@ mod input;
 mod lint;
 mod plan;
 mod render;
+mod saliency;
 
 use clap::{Parser, Subcommand};
 use std::ffi::OsString;
@@ -55,6 +56,8 @@ enum Command {
     DryRun(dry_run::Args),
     /// Render a scene with the component tracer, executing the crex's plan.
     Render(render::Args),
+    /// Write the bottom-up saliency map of an image (Itti, Koch & Niebur).
+    Saliency(saliency::Args),
 }
 
 /// Everything the subcommands write to and read from.
@@ -94,6 +97,7 @@ pub fn run(
         Command::Equiv(args) => equiv::run(args, &mut io),
         Command::DryRun(args) => dry_run::run(args, &mut io),
         Command::Render(args) => render::run(args, &mut io),
+        Command::Saliency(args) => saliency::run(args, &mut io),
     };
     match result {
         Ok(code) => code,

@@ -44,6 +44,11 @@ pub struct Args {
     /// No progress bar and no summary.
     #[arg(long)]
     pub quiet: bool,
+    /// Per-pixel importance for the `{ }` masks: `file:PATH` (a grey PNG of
+    /// 8 or 16 bits or an EXR, resampled to the image, clamped to [0, 1]).
+    /// Without it every pixel has importance 1.
+    #[arg(long, value_name = "SOURCE")]
+    pub importance: Option<String>,
     /// Execute the plan as written, without removing the steps for
     /// components the scene cannot produce (for measuring what pruning saves).
     #[arg(long)]
@@ -199,7 +204,21 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
         bar.set_style(style);
     }
     let tick = || bar.inc(1);
-    let (out, stats) = render_plan_with_progress(&scene, &plan, &options, None, &tick)
+    let importance = match args.importance.as_deref() {
+        None => None,
+        Some(source) => {
+            let Some(path) = source.strip_prefix("file:") else {
+                return Err(UsageError(format!(
+                    "--importance `{source}`: the sources are file:PATH (saliency and task maps arrive with the importance issue)"
+                )));
+            };
+            let map = crex_runtime::importance::read_map(Path::new(path)).map_err(|e| UsageError(e.to_string()))?;
+            let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+            Some(crex_runtime::importance::for_image(&map, w, h))
+        }
+    };
+    let importance_ref = importance.as_deref().map(crex_runtime::backend::Importance);
+    let (out, stats) = render_plan_with_progress(&scene, &plan, &options, importance_ref, &tick)
         .map_err(|e| UsageError(format!("render stopped: {e}")))?;
     bar.finish_and_clear();
     if !out.image.all_finite() {

@@ -177,3 +177,77 @@ fn dry_run_with_a_scene_predicts_the_render() {
         "predicted {predicted}, rendered {real}"
     );
 }
+
+fn read_exr(path: &std::path::Path) -> crex_runtime::Image {
+    crex_runtime::Image::read_exr(path).expect("an EXR")
+}
+
+/// The importance issue's criterion, through the command line: with a ramp
+/// importance file, every pixel of `{DMT}` equals the render of the prefix
+/// its band selects (the base pass alone, `D`, `DM`, `DMT`), to 1e-5.
+#[test]
+fn a_ramp_importance_file_selects_per_pixel_prefixes() {
+    use crex_runtime::importance::{Map, read_map, write_map};
+    let n = 24usize;
+    let ramp = Map { width: n, height: n, data: (0..n * n).map(|i| (i % n) as f32 / (n - 1) as f32).collect() };
+    let ramp_path = tmp("ramp.png");
+    write_map(&ramp, &ramp_path).unwrap();
+    let levels = read_map(&ramp_path).unwrap().data;
+    let render = |crex_expr: &str, name: &str, importance: bool| {
+        let out = tmp(name);
+        let file = format!("file:{}", ramp_path.display());
+        let mut args = vec!["render", "--scene", "cbox-spheres", "--size", "24x24", "--spp", "2", "--crex", crex_expr, "-o", out.to_str().unwrap()];
+        if importance {
+            args.extend(["--importance", file.as_str()]);
+        }
+        let o = crex(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        read_exr(&out)
+    };
+    let selective = render("{DMT}", "sel.exr", true);
+    // `G` executes nothing in cbox-spheres: the base pass alone.
+    let prefixes = [render("G", "p0.exr", false), render("D", "p1.exr", false), render("(DM)", "p2.exr", false), render("(DMT)", "p3.exr", false)];
+    for (i, &level) in levels.iter().enumerate() {
+        let band = if level > 2.0 / 3.0 { 3 } else if level > 1.0 / 3.0 { 2 } else if level > 0.0 { 1 } else { 0 };
+        let (p, q) = (selective.pixels[i], prefixes[band].pixels[i]);
+        for c in 0..3 {
+            assert!((p[c] - q[c]).abs() <= 1e-5, "pixel {i}: importance {level}, band {band}");
+        }
+    }
+    let nan = tmp("nan.exr");
+    let mut bad = crex_runtime::Image::new(2, 2);
+    bad.pixels[3] = [f32::NAN; 3];
+    bad.write_exr(&nan).unwrap();
+    let o = crex(&["render", "--size", "4x4", "--spp", "1", "--crex", "{D}", "--importance", &format!("file:{}", nan.display()), "-o", tmp("x.exr").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("NaN"), "{}", stderr(&o));
+    let o = crex(&["render", "--size", "4x4", "--spp", "1", "--importance", "file:/no/such/map.png", "-o", tmp("x.exr").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("/no/such/map.png"));
+}
+
+#[test]
+fn saliency_puts_its_maximum_on_the_planted_disc() {
+    let (w, h) = (200u32, 150u32);
+    let (cx, cy, r) = (140.0f32, 50.0f32, 14.0f32);
+    let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([60, 60, 60]));
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        let grey_disc = [(40.0, 40.0), (40.0, 110.0), (100.0, 100.0), (160.0, 115.0)]
+            .iter()
+            .any(|&(gx, gy): &(f32, f32)| (x as f32 - gx).hypot(y as f32 - gy) <= r);
+        if (x as f32 - cx).hypot(y as f32 - cy) <= r {
+            *p = image::Rgb([200, 70, 60]);
+        } else if grey_disc {
+            *p = image::Rgb([110, 110, 110]);
+        }
+    }
+    let input = tmp("discs.png");
+    img.save(&input).unwrap();
+    let map_path = tmp("discs-saliency.png");
+    let o = crex(&["saliency", input.to_str().unwrap(), "-o", map_path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let map = crex_runtime::importance::read_map(&map_path).unwrap();
+    let (x, y) = map.argmax();
+    assert!((x as f32 + 0.5 - cx).hypot(y as f32 + 0.5 - cy) <= r, "maximum at ({x}, {y})");
+    assert_eq!(crex(&["saliency", "/no/such.png", "-o", map_path.to_str().unwrap()]).status.code(), Some(2));
+}

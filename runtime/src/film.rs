@@ -47,13 +47,13 @@ impl fmt::Display for FilmError {
 
 impl std::error::Error for FilmError {}
 
-fn temp_path(path: &Path) -> PathBuf {
+pub(crate) fn temp_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
     name.push(format!(".tmp{}", std::process::id()));
     path.with_file_name(name)
 }
 
-fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
+pub(crate) fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
     std::fs::rename(tmp, path).map_err(|source| {
         let _ = std::fs::remove_file(tmp);
         FilmError::Io {

@@ -11,6 +11,7 @@ pub mod backend;
 pub mod component;
 pub mod film;
 pub mod geometry;
+pub mod importance;
 pub mod reference;
 pub mod render;
 pub mod sampling;

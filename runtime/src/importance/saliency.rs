@@ -34,7 +34,11 @@ pub struct Map {
 
 impl Map {
     pub fn new(width: usize, height: usize) -> Map {
-        Map { width, height, data: vec![0.0; width * height] }
+        Map {
+            width,
+            height,
+            data: vec![0.0; width * height],
+        }
     }
 
     pub fn get(&self, x: usize, y: usize) -> f32 {
@@ -48,7 +52,11 @@ impl Map {
     }
 
     fn map(&self, f: impl Fn(f32) -> f32) -> Map {
-        Map { width: self.width, height: self.height, data: self.data.iter().map(|&v| f(v)).collect() }
+        Map {
+            width: self.width,
+            height: self.height,
+            data: self.data.iter().map(|&v| f(v)).collect(),
+        }
     }
 
     fn zip(&self, other: &Map, f: impl Fn(f32, f32) -> f32) -> Map {
@@ -56,7 +64,12 @@ impl Map {
         Map {
             width: self.width,
             height: self.height,
-            data: self.data.iter().zip(&other.data).map(|(&a, &b)| f(a, b)).collect(),
+            data: self
+                .data
+                .iter()
+                .zip(&other.data)
+                .map(|(&a, &b)| f(a, b))
+                .collect(),
         }
     }
 
@@ -89,7 +102,10 @@ impl Map {
                 rows.data[y * self.width + x] = s;
             }
         }
-        let (w2, h2) = (self.width.div_ceil(2).max(1), self.height.div_ceil(2).max(1));
+        let (w2, h2) = (
+            self.width.div_ceil(2).max(1),
+            self.height.div_ceil(2).max(1),
+        );
         let mut out = Map::new(w2, h2);
         for y in 0..h2 {
             for x in 0..w2 {
@@ -118,7 +134,8 @@ impl Map {
                 let fx = ((x as f32 + 0.5) * sx - 0.5).max(0.0);
                 let (x0, tx) = (fx.floor() as isize, fx.fract());
                 let a = self.at_clamped(x0, y0) * (1.0 - tx) + self.at_clamped(x0 + 1, y0) * tx;
-                let b = self.at_clamped(x0, y0 + 1) * (1.0 - tx) + self.at_clamped(x0 + 1, y0 + 1) * tx;
+                let b =
+                    self.at_clamped(x0, y0 + 1) * (1.0 - tx) + self.at_clamped(x0 + 1, y0 + 1) * tx;
                 out.data[y * width + x] = a * (1.0 - ty) + b * ty;
             }
         }
@@ -134,7 +151,10 @@ impl Map {
                 let mut s = 0.0;
                 for ky in 0..side {
                     for kx in 0..side {
-                        let v = self.at_clamped(x as isize + kx as isize - radius as isize, y as isize + ky as isize - radius as isize);
+                        let v = self.at_clamped(
+                            x as isize + kx as isize - radius as isize,
+                            y as isize + ky as isize - radius as isize,
+                        );
                         s += kernel[ky * side + kx] * v;
                     }
                 }
@@ -198,7 +218,11 @@ pub fn normalise(map: &Map) -> Map {
             }
         }
     }
-    let mean = if count == 0 { 0.0 } else { (sum / count as f64) as f32 };
+    let mean = if count == 0 {
+        0.0
+    } else {
+        (sum / count as f64) as f32
+    };
     let w = (1.0 - mean).powi(2);
     m.map(|v| v * w)
 }
@@ -235,13 +259,31 @@ pub fn saliency(rgb: &[[f32; 3]], width: usize, height: usize) -> Map {
     if width == 0 || height == 0 {
         return Map::new(width, height);
     }
-    let clean = |v: f32| if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
-    let px: Vec<[f32; 3]> = rgb.iter().map(|p| [clean(p[0]), clean(p[1]), clean(p[2])]).collect();
-    let intensity = Map { width, height, data: px.iter().map(|p| (p[0] + p[1] + p[2]) / 3.0).collect() };
+    let clean = |v: f32| {
+        if v.is_finite() {
+            v.clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    };
+    let px: Vec<[f32; 3]> = rgb
+        .iter()
+        .map(|p| [clean(p[0]), clean(p[1]), clean(p[2])])
+        .collect();
+    let intensity = Map {
+        width,
+        height,
+        data: px.iter().map(|p| (p[0] + p[1] + p[2]) / 3.0).collect(),
+    };
     // Hue is decoupled from intensity by dividing by it, only where the
     // intensity is above a tenth of its maximum (dark hues are unreliable).
     let imax = intensity.max();
-    let mut chans = [Map::new(width, height), Map::new(width, height), Map::new(width, height), Map::new(width, height)];
+    let mut chans = [
+        Map::new(width, height),
+        Map::new(width, height),
+        Map::new(width, height),
+        Map::new(width, height),
+    ];
     for (i, p) in px.iter().enumerate() {
         let iv = intensity.data[i];
         if iv <= 0.1 * imax || iv <= 0.0 {
@@ -310,7 +352,11 @@ pub fn saliency(rgb: &[[f32; 3]], width: usize, height: usize) -> Map {
         .zip(&normalise(&o_bar), |a, b| (a + b) / 3.0);
     let full = combined.resample(width, height);
     let max = full.max();
-    if max > 0.0 { full.map(|v| v / max) } else { full }
+    if max > 0.0 {
+        full.map(|v| v / max)
+    } else {
+        full
+    }
 }
 
 #[cfg(test)]
@@ -325,7 +371,11 @@ mod tests {
 
     impl Canvas {
         fn new(w: usize, h: usize, bg: [f32; 3]) -> Canvas {
-            Canvas { w, h, px: vec![bg; w * h] }
+            Canvas {
+                w,
+                h,
+                px: vec![bg; w * h],
+            }
         }
         fn disc(&mut self, cx: f32, cy: f32, r: f32, c: [f32; 3]) {
             for y in 0..self.h {
@@ -363,16 +413,38 @@ mod tests {
 
     #[test]
     fn a_colour_disc_among_grey_discs_holds_the_maximum() {
-        let grid = [(40.0, 40.0), (128.0, 40.0), (216.0, 40.0), (40.0, 128.0), (128.0, 128.0), (216.0, 128.0), (40.0, 216.0), (128.0, 216.0), (216.0, 216.0)];
+        let grid = [
+            (40.0, 40.0),
+            (128.0, 40.0),
+            (216.0, 40.0),
+            (40.0, 128.0),
+            (128.0, 128.0),
+            (216.0, 128.0),
+            (40.0, 216.0),
+            (128.0, 216.0),
+            (216.0, 216.0),
+        ];
         for target in 0..grid.len() {
             let mut c = Canvas::new(256, 256, [0.2, 0.2, 0.2]);
             for (i, &(x, y)) in grid.iter().enumerate() {
-                let colour = if i == target { [0.9, 0.25, 0.2] } else { [0.45, 0.45, 0.45] };
+                let colour = if i == target {
+                    [0.9, 0.25, 0.2]
+                } else {
+                    [0.45, 0.45, 0.45]
+                };
                 c.disc(x, y, 18.0, colour);
             }
             let m = c.saliency();
-            assert!(inside(&m, grid[target].0, grid[target].1, 18.0), "target {target}: max at {:?}", m.argmax());
-            assert!(m.data.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)));
+            assert!(
+                inside(&m, grid[target].0, grid[target].1, 18.0),
+                "target {target}: max at {:?}",
+                m.argmax()
+            );
+            assert!(
+                m.data
+                    .iter()
+                    .all(|v| v.is_finite() && (0.0..=1.0).contains(v))
+            );
         }
     }
 
@@ -391,7 +463,11 @@ mod tests {
                 c.bar(x, y, 30.0, 6.0, deg, [0.8, 0.8, 0.8]);
             }
             let m = c.saliency();
-            assert!(inside(&m, grid[target].0, grid[target].1, 18.0), "target {target}: max at {:?}", m.argmax());
+            assert!(
+                inside(&m, grid[target].0, grid[target].1, 18.0),
+                "target {target}: max at {:?}",
+                m.argmax()
+            );
         }
     }
 
@@ -403,7 +479,11 @@ mod tests {
             c.disc(cx, cy, r, [0.9, 0.9, 0.9]);
             let m = c.saliency();
             assert_eq!((m.width, m.height), (w, h));
-            assert!(inside(&m, cx, cy, r * 1.5), "{w}x{h}: max at {:?}", m.argmax());
+            assert!(
+                inside(&m, cx, cy, r * 1.5),
+                "{w}x{h}: max at {:?}",
+                m.argmax()
+            );
         }
     }
 

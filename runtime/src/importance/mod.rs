@@ -1,0 +1,249 @@
+//! Importance maps: one value in [0, 1] per pixel, read by the `{ }` masks.
+//!
+//! Sources so far: a map read from a file ([`read_map`]: a grey PNG of 8 or
+//! 16 bits, or an EXR, resampled to the image and clamped to [0, 1]) and the
+//! bottom-up [`saliency`] of an image. Task maps and the snapshot-driven
+//! pipeline build on these.
+
+pub mod saliency;
+
+pub use saliency::{Map, saliency};
+
+use crate::film::{FilmError, Image, commit, temp_path};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug)]
+pub enum ImportanceError {
+    /// The file could not be read or decoded.
+    Read { path: PathBuf, message: String },
+    /// A NaN, which has no importance to clamp to.
+    NotANumber { path: PathBuf, x: usize, y: usize },
+    /// The file could not be written.
+    Write(FilmError),
+    /// Neither `.png` nor `.exr`.
+    Format { path: PathBuf },
+}
+
+impl fmt::Display for ImportanceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ImportanceError::Read { path, message } => write!(f, "{}: {message}", path.display()),
+            ImportanceError::NotANumber { path, x, y } => write!(
+                f,
+                "{}: pixel ({x}, {y}) is NaN; an importance map needs numbers (values outside [0, 1] are clamped)",
+                path.display()
+            ),
+            ImportanceError::Write(e) => write!(f, "{e}"),
+            ImportanceError::Format { path } => {
+                write!(
+                    f,
+                    "{}: an importance map or image is a .png or an .exr",
+                    path.display()
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for ImportanceError {}
+
+fn kind(path: &Path) -> Option<&'static str> {
+    match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+        "png" => Some("png"),
+        "exr" => Some("exr"),
+        _ => None,
+    }
+}
+
+fn read_err(path: &Path, e: impl fmt::Display) -> ImportanceError {
+    ImportanceError::Read {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Rec. 709 luminance.
+fn luminance(p: [f32; 3]) -> f32 {
+    0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
+}
+
+/// Reads an importance map at its own resolution. PNG values are used as
+/// they are (0 to the largest code value), EXR values as numbers (the
+/// luminance of RGB, which is the value itself for a grey map); NaN is an
+/// error, everything else is clamped to [0, 1].
+pub fn read_map(path: &Path) -> Result<Map, ImportanceError> {
+    let (width, height, values) = match kind(path) {
+        Some("png") => {
+            let img = image::open(path)
+                .map_err(|e| read_err(path, e))?
+                .to_luma32f();
+            let (w, h) = img.dimensions();
+            (w as usize, h as usize, img.into_raw())
+        }
+        Some(_) => {
+            let img = Image::read_exr(path).map_err(|e| read_err(path, e))?;
+            let values = img.pixels.iter().map(|&p| luminance(p)).collect();
+            (img.width, img.height, values)
+        }
+        None => {
+            return Err(ImportanceError::Format {
+                path: path.to_path_buf(),
+            });
+        }
+    };
+    if let Some(i) = values.iter().position(|v| v.is_nan()) {
+        return Err(ImportanceError::NotANumber {
+            path: path.to_path_buf(),
+            x: i % width.max(1),
+            y: i / width.max(1),
+        });
+    }
+    Ok(Map {
+        width,
+        height,
+        data: values.into_iter().map(|v| v.clamp(0.0, 1.0)).collect(),
+    })
+}
+
+/// The map at the image's size (bilinear, pixel centres aligned), clamped.
+pub fn for_image(map: &Map, width: usize, height: usize) -> Vec<f32> {
+    map.resample(width, height)
+        .data
+        .into_iter()
+        .map(|v| v.clamp(0.0, 1.0))
+        .collect()
+}
+
+/// An image as saliency sees it: display-referred RGB in [0, 1]. PNG values
+/// are already display-referred; EXR (linear radiance) is clamped and put
+/// through the sRGB curve, as a screen would show it.
+pub fn read_display_rgb(path: &Path) -> Result<(Vec<[f32; 3]>, usize, usize), ImportanceError> {
+    match kind(path) {
+        Some("png") => {
+            let img = image::open(path)
+                .map_err(|e| read_err(path, e))?
+                .to_rgb32f();
+            let (w, h) = img.dimensions();
+            let px = img.pixels().map(|p| p.0).collect();
+            Ok((px, w as usize, h as usize))
+        }
+        Some(_) => {
+            let img = Image::read_exr(path).map_err(|e| read_err(path, e))?;
+            Ok((display(&img), img.width, img.height))
+        }
+        None => Err(ImportanceError::Format {
+            path: path.to_path_buf(),
+        }),
+    }
+}
+
+/// A rendered image as a screen shows it (clamped, sRGB curve).
+pub fn display(img: &Image) -> Vec<[f32; 3]> {
+    let curve = |x: f32| {
+        let x = if x.is_finite() {
+            x.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        if x <= 0.003_130_8 {
+            12.92 * x
+        } else {
+            1.055 * x.powf(1.0 / 2.4) - 0.055
+        }
+    };
+    img.pixels
+        .iter()
+        .map(|p| [curve(p[0]), curve(p[1]), curve(p[2])])
+        .collect()
+}
+
+/// Writes a map atomically: a 16-bit grey PNG or a grey float EXR.
+pub fn write_map(map: &Map, path: &Path) -> Result<(), ImportanceError> {
+    match kind(path) {
+        Some("png") => {
+            let codes: Vec<u16> = map
+                .data
+                .iter()
+                .map(|v| (v.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16)
+                .collect();
+            let buffer = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(
+                map.width as u32,
+                map.height as u32,
+                codes,
+            )
+            .ok_or_else(|| read_err(path, "map size overflow"))?;
+            let tmp = temp_path(path);
+            buffer
+                .save_with_format(&tmp, image::ImageFormat::Png)
+                .map_err(|e| {
+                    let _ = std::fs::remove_file(&tmp);
+                    ImportanceError::Write(FilmError::Codec {
+                        path: path.to_path_buf(),
+                        message: e.to_string(),
+                    })
+                })?;
+            commit(&tmp, path).map_err(ImportanceError::Write)
+        }
+        Some(_) => {
+            let mut img = Image::new(map.width, map.height);
+            for (p, &v) in img.pixels.iter_mut().zip(&map.data) {
+                *p = [v; 3];
+            }
+            img.write_exr(path).map_err(ImportanceError::Write)
+        }
+        None => Err(ImportanceError::Format {
+            path: path.to_path_buf(),
+        }),
+    }
+}
+
+#[cfg(test)]
+mod file_tests {
+    use super::*;
+
+    fn dir() -> PathBuf {
+        let d = std::env::temp_dir().join(format!("crex-importance-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn maps_round_trip_through_png_and_exr_and_resample() {
+        let map = Map {
+            width: 4,
+            height: 2,
+            data: vec![0.0, 0.25, 0.5, 1.0, 1.0, 0.5, 0.25, 0.0],
+        };
+        for ext in ["png", "exr"] {
+            let path = dir().join(format!("ramp.{ext}"));
+            write_map(&map, &path).unwrap();
+            let back = read_map(&path).unwrap();
+            assert_eq!((back.width, back.height), (4, 2));
+            for (a, b) in back.data.iter().zip(&map.data) {
+                assert!((a - b).abs() < 1e-4, "{ext}: {a} vs {b}");
+            }
+            let big = for_image(&back, 8, 4);
+            assert_eq!(big.len(), 32);
+            assert!(big.iter().all(|v| (0.0..=1.0).contains(v)));
+        }
+    }
+
+    #[test]
+    fn nan_is_an_error_and_out_of_range_values_are_clamped() {
+        let path = dir().join("bad.exr");
+        let mut img = Image::new(3, 1);
+        img.pixels = vec![[f32::NAN; 3], [2.0; 3], [-1.0; 3]];
+        img.write_exr(&path).unwrap();
+        let e = read_map(&path).err().expect("NaN refused").to_string();
+        assert!(e.contains("(0, 0)") && e.contains("NaN"), "{e}");
+        img.pixels[0] = [0.5; 3];
+        img.write_exr(&path).unwrap();
+        assert_eq!(read_map(&path).unwrap().data, vec![0.5, 1.0, 0.0]);
+        assert!(read_map(&dir().join("missing.png")).is_err());
+        assert!(matches!(
+            read_map(&dir().join("map.jpg")),
+            Err(ImportanceError::Format { .. })
+        ));
+    }
+}

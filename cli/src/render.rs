@@ -45,8 +45,10 @@ pub struct Args {
     #[arg(long)]
     pub quiet: bool,
     /// Per-pixel importance for the `{ }` masks: `file:PATH` (a grey PNG of
-    /// 8 or 16 bits or an EXR, resampled to the image, clamped to [0, 1]).
-    /// Without it every pixel has importance 1.
+    /// 8 or 16 bits or an EXR, resampled to the image, clamped to [0, 1]), or
+    /// `saliency` (of a 1-spp snapshot of the crex's part before its first
+    /// `{`, or of direct light when it starts with `{`). Without it every
+    /// pixel has importance 1.
     #[arg(long, value_name = "SOURCE")]
     pub importance: Option<String>,
     /// Execute the plan as written, without removing the steps for
@@ -206,13 +208,17 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     let tick = || bar.inc(1);
     let importance = match args.importance.as_deref() {
         None => None,
+        Some("saliency") => Some(crex_runtime::importance::saliency_importance(
+            &mut scene, &checked, args.seed,
+        )),
         Some(source) => {
             let Some(path) = source.strip_prefix("file:") else {
                 return Err(UsageError(format!(
-                    "--importance `{source}`: the sources are file:PATH (saliency and task maps arrive with the importance issue)"
+                    "--importance `{source}`: the sources are `file:PATH` and `saliency`"
                 )));
             };
-            let map = crex_runtime::importance::read_map(Path::new(path)).map_err(|e| UsageError(e.to_string()))?;
+            let map = crex_runtime::importance::read_map(Path::new(path))
+                .map_err(|e| UsageError(e.to_string()))?;
             let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
             Some(crex_runtime::importance::for_image(&map, w, h))
         }

@@ -189,14 +189,32 @@ fn read_exr(path: &std::path::Path) -> crex_runtime::Image {
 fn a_ramp_importance_file_selects_per_pixel_prefixes() {
     use crex_runtime::importance::{Map, read_map, write_map};
     let n = 24usize;
-    let ramp = Map { width: n, height: n, data: (0..n * n).map(|i| (i % n) as f32 / (n - 1) as f32).collect() };
+    let ramp = Map {
+        width: n,
+        height: n,
+        data: (0..n * n)
+            .map(|i| (i % n) as f32 / (n - 1) as f32)
+            .collect(),
+    };
     let ramp_path = tmp("ramp.png");
     write_map(&ramp, &ramp_path).unwrap();
     let levels = read_map(&ramp_path).unwrap().data;
     let render = |crex_expr: &str, name: &str, importance: bool| {
         let out = tmp(name);
         let file = format!("file:{}", ramp_path.display());
-        let mut args = vec!["render", "--scene", "cbox-spheres", "--size", "24x24", "--spp", "2", "--crex", crex_expr, "-o", out.to_str().unwrap()];
+        let mut args = vec![
+            "render",
+            "--scene",
+            "cbox-spheres",
+            "--size",
+            "24x24",
+            "--spp",
+            "2",
+            "--crex",
+            crex_expr,
+            "-o",
+            out.to_str().unwrap(),
+        ];
         if importance {
             args.extend(["--importance", file.as_str()]);
         }
@@ -206,22 +224,60 @@ fn a_ramp_importance_file_selects_per_pixel_prefixes() {
     };
     let selective = render("{DMT}", "sel.exr", true);
     // `G` executes nothing in cbox-spheres: the base pass alone.
-    let prefixes = [render("G", "p0.exr", false), render("D", "p1.exr", false), render("(DM)", "p2.exr", false), render("(DMT)", "p3.exr", false)];
+    let prefixes = [
+        render("G", "p0.exr", false),
+        render("D", "p1.exr", false),
+        render("(DM)", "p2.exr", false),
+        render("(DMT)", "p3.exr", false),
+    ];
     for (i, &level) in levels.iter().enumerate() {
-        let band = if level > 2.0 / 3.0 { 3 } else if level > 1.0 / 3.0 { 2 } else if level > 0.0 { 1 } else { 0 };
+        let band = if level > 2.0 / 3.0 {
+            3
+        } else if level > 1.0 / 3.0 {
+            2
+        } else if level > 0.0 {
+            1
+        } else {
+            0
+        };
         let (p, q) = (selective.pixels[i], prefixes[band].pixels[i]);
         for c in 0..3 {
-            assert!((p[c] - q[c]).abs() <= 1e-5, "pixel {i}: importance {level}, band {band}");
+            assert!(
+                (p[c] - q[c]).abs() <= 1e-5,
+                "pixel {i}: importance {level}, band {band}"
+            );
         }
     }
     let nan = tmp("nan.exr");
     let mut bad = crex_runtime::Image::new(2, 2);
     bad.pixels[3] = [f32::NAN; 3];
     bad.write_exr(&nan).unwrap();
-    let o = crex(&["render", "--size", "4x4", "--spp", "1", "--crex", "{D}", "--importance", &format!("file:{}", nan.display()), "-o", tmp("x.exr").to_str().unwrap()]);
+    let o = crex(&[
+        "render",
+        "--size",
+        "4x4",
+        "--spp",
+        "1",
+        "--crex",
+        "{D}",
+        "--importance",
+        &format!("file:{}", nan.display()),
+        "-o",
+        tmp("x.exr").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("NaN"), "{}", stderr(&o));
-    let o = crex(&["render", "--size", "4x4", "--spp", "1", "--importance", "file:/no/such/map.png", "-o", tmp("x.exr").to_str().unwrap()]);
+    let o = crex(&[
+        "render",
+        "--size",
+        "4x4",
+        "--spp",
+        "1",
+        "--importance",
+        "file:/no/such/map.png",
+        "-o",
+        tmp("x.exr").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("/no/such/map.png"));
 }
@@ -244,10 +300,55 @@ fn saliency_puts_its_maximum_on_the_planted_disc() {
     let input = tmp("discs.png");
     img.save(&input).unwrap();
     let map_path = tmp("discs-saliency.png");
-    let o = crex(&["saliency", input.to_str().unwrap(), "-o", map_path.to_str().unwrap()]);
+    let o = crex(&[
+        "saliency",
+        input.to_str().unwrap(),
+        "-o",
+        map_path.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let map = crex_runtime::importance::read_map(&map_path).unwrap();
     let (x, y) = map.argmax();
-    assert!((x as f32 + 0.5 - cx).hypot(y as f32 + 0.5 - cy) <= r, "maximum at ({x}, {y})");
-    assert_eq!(crex(&["saliency", "/no/such.png", "-o", map_path.to_str().unwrap()]).status.code(), Some(2));
+    assert!(
+        (x as f32 + 0.5 - cx).hypot(y as f32 + 0.5 - cy) <= r,
+        "maximum at ({x}, {y})"
+    );
+    assert_eq!(
+        crex(&["saliency", "/no/such.png", "-o", map_path.to_str().unwrap()])
+            .status
+            .code(),
+        Some(2)
+    );
+}
+
+/// A selective render executes a superset of its pre-selective prefix's
+/// rays and a subset of the full crex's; contributions are non-negative and
+/// keyed by ray identity, so per pixel: prefix <= selective <= gold.
+#[test]
+fn saliency_importance_lies_between_the_prefix_and_the_gold_render() {
+    let render = |crex_expr: &str, name: &str, saliency: bool| {
+        let out = tmp(name);
+        let mut args = vec!["render", "--scene", "cbox-spheres", "--size", "32x32", "--spp", "2", "--crex", crex_expr, "-o", out.to_str().unwrap()];
+        if saliency {
+            args.extend(["--importance", "saliency"]);
+        }
+        let o = crex(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        read_exr(&out)
+    };
+    let prefix = render("TT", "tt.exr", false);
+    let selective = render("TT{TTMRSGD}2", "sel-s.exr", true);
+    let gold = render("TT{TTMRSGD}2", "gold.exr", false);
+    let mut strictly_between = 0;
+    for i in 0..prefix.pixels.len() {
+        for c in 0..3 {
+            let (p, s, g) = (prefix.pixels[i][c], selective.pixels[i][c], gold.pixels[i][c]);
+            assert!(p <= s + 1e-5 && s <= g + 1e-5, "pixel {i}: {p} {s} {g}");
+            if s > p + 1e-4 && s < g - 1e-4 {
+                strictly_between += 1;
+            }
+        }
+    }
+    assert!(strictly_between > 0, "saliency selected nothing or everything");
+    assert!(selective.mean() < gold.mean() && selective.mean() > prefix.mean());
 }

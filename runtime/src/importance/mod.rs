@@ -247,3 +247,101 @@ mod file_tests {
         ));
     }
 }
+
+/// The part of a crex before its first `{`: the top-level items that come
+/// before the one holding it, as a crex of its own (`None` when the crex
+/// starts with `{`, or has none).
+pub fn pre_selective(checked: &crex::Checked) -> Option<String> {
+    let items = &checked.ast().seq.items;
+    let holds_brace = |item: &crex::syntax::Item| {
+        let single = crex::Ast {
+            seq: crex::syntax::Seq {
+                items: vec![item.clone()],
+                span: item.span,
+            },
+        };
+        crex::print(&single).contains('{')
+    };
+    let first = items.iter().position(holds_brace)?;
+    if first == 0 {
+        return None;
+    }
+    let prefix = crex::Ast {
+        seq: crex::syntax::Seq {
+            items: items[..first].to_vec(),
+            span: items[0].span.to(items[first - 1].span),
+        },
+    };
+    Some(crex::print(&prefix))
+}
+
+/// The snapshot the importance is computed from: a fast first estimate of
+/// the frame — the crex's pre-selective part at 1 spp, or, when the crex
+/// starts with `{`, a 1-spp pass of emission and direct light only.
+pub fn snapshot(scene: &mut crate::scene::Scene, checked: &crex::Checked, seed: u64) -> Image {
+    let options = crate::render::RenderOptions {
+        spp: 1,
+        seed,
+        ..crate::render::RenderOptions::default()
+    };
+    match pre_selective(checked) {
+        Some(prefix) => {
+            let prefix = crex::check_str(&prefix).expect("a prefix of a checked crex is valid");
+            let plan = crex::plan::lower(&prefix);
+            crate::backend::render_plan(scene, &plan, &options, None)
+                .expect("the prefix has no `{ }` and its loops are bounded by depth")
+                .0
+                .image
+        }
+        None => {
+            // Two segments: what the camera sees lit directly.
+            let depth = scene.settings.max_depth;
+            scene.settings.max_depth = depth.min(2);
+            let image = crate::render::render(scene, &options).image;
+            scene.settings.max_depth = depth;
+            image
+        }
+    }
+}
+
+/// Importance from the saliency of the snapshot, one value per pixel.
+pub fn saliency_importance(
+    scene: &mut crate::scene::Scene,
+    checked: &crex::Checked,
+    seed: u64,
+) -> Vec<f32> {
+    let shot = snapshot(scene, checked, seed);
+    saliency(&display(&shot), shot.width, shot.height).data
+}
+
+#[cfg(test)]
+mod snapshot_tests {
+    use super::*;
+
+    #[test]
+    fn the_pre_selective_part_is_what_comes_before_the_first_brace() {
+        let pre = |s: &str| pre_selective(&crex::check_str(s).unwrap());
+        assert_eq!(pre("TTM{RSGDTTRSG}").as_deref(), Some("TTM"));
+        assert_eq!(pre("TT{TTMRSGD}2").as_deref(), Some("TT"));
+        assert_eq!(pre("M T(D{S})").as_deref(), Some("MT"));
+        assert_eq!(pre("{DMT}"), None);
+        assert_eq!(pre("(DGSTRM)*"), None);
+    }
+
+    #[test]
+    fn a_saliency_map_from_a_snapshot_covers_the_frame_in_unit_range() {
+        let mut scene = crate::scene::builtin::load("cbox-spheres").unwrap();
+        scene.camera = scene.camera.with_size(48, 48);
+        let settings = scene.settings;
+        for src in ["T{RSGM}", "{DMT}"] {
+            let map = saliency_importance(&mut scene, &crex::check_str(src).unwrap(), 1);
+            assert_eq!(map.len(), 48 * 48);
+            assert!(map.iter().all(|v| (0.0..=1.0).contains(v)));
+            assert!(
+                map.iter().any(|&v| v == 1.0) && map.iter().any(|&v| v < 0.5),
+                "{src}: a flat map"
+            );
+            assert_eq!(scene.settings, settings, "the snapshot restores the depth");
+        }
+    }
+}

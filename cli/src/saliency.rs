@@ -17,10 +17,16 @@ pub struct Args {
 }
 
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
-    let (rgb, w, h) = importance::read_display_rgb(&args.image).map_err(|e| UsageError(e.to_string()))?;
+    let (rgb, w, h) =
+        importance::read_display_rgb(&args.image).map_err(|e| UsageError(e.to_string()))?;
     let map = importance::saliency(&rgb, w, h);
     importance::write_map(&map, &args.output).map_err(|e| UsageError(e.to_string()))?;
     let (x, y) = map.argmax();
-    writeln!(io.stderr, "saliency of {} ({w}x{h}): maximum at ({x}, {y}); wrote {}", args.image.display(), args.output.display())?;
+    writeln!(
+        io.stderr,
+        "saliency of {} ({w}x{h}): maximum at ({x}, {y}); wrote {}",
+        args.image.display(),
+        args.output.display()
+    )?;
     Ok(EXIT_OK)
 }

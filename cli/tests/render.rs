@@ -328,7 +328,19 @@ fn saliency_puts_its_maximum_on_the_planted_disc() {
 fn saliency_importance_lies_between_the_prefix_and_the_gold_render() {
     let render = |crex_expr: &str, name: &str, saliency: bool| {
         let out = tmp(name);
-        let mut args = vec!["render", "--scene", "cbox-spheres", "--size", "32x32", "--spp", "2", "--crex", crex_expr, "-o", out.to_str().unwrap()];
+        let mut args = vec![
+            "render",
+            "--scene",
+            "cbox-spheres",
+            "--size",
+            "32x32",
+            "--spp",
+            "2",
+            "--crex",
+            crex_expr,
+            "-o",
+            out.to_str().unwrap(),
+        ];
         if saliency {
             args.extend(["--importance", "saliency"]);
         }
@@ -342,13 +354,20 @@ fn saliency_importance_lies_between_the_prefix_and_the_gold_render() {
     let mut strictly_between = 0;
     for i in 0..prefix.pixels.len() {
         for c in 0..3 {
-            let (p, s, g) = (prefix.pixels[i][c], selective.pixels[i][c], gold.pixels[i][c]);
+            let (p, s, g) = (
+                prefix.pixels[i][c],
+                selective.pixels[i][c],
+                gold.pixels[i][c],
+            );
             assert!(p <= s + 1e-5 && s <= g + 1e-5, "pixel {i}: {p} {s} {g}");
             if s > p + 1e-4 && s < g - 1e-4 {
                 strictly_between += 1;
             }
         }
     }
-    assert!(strictly_between > 0, "saliency selected nothing or everything");
+    assert!(
+        strictly_between > 0,
+        "saliency selected nothing or everything"
+    );
     assert!(selective.mean() < gold.mean() && selective.mean() > prefix.mean());
 }

@@ -235,3 +235,59 @@ pub fn compare(
     cmp.worst_blocks = blocks;
     cmp
 }
+
+/// The factor by which a pixel must outshine its neighbourhood to count as a firefly.
+pub const FIREFLY_RATIO: f64 = 100.0;
+
+/// Counts fireflies: pixels whose luminance (Rec. 709 weights of linear RGB) exceeds
+/// [`FIREFLY_RATIO`] times the median luminance of their 3×3 neighbourhood (the 8 neighbours,
+/// fewer at the image border; the pixel itself is left out so that it cannot raise its own
+/// median). In black regions the median is 0 and any lit pixel would count, including the
+/// partly covered pixels at the corners of a lit region (a convex corner has only a quarter of
+/// its neighbourhood lit, so its median is 0 whatever the window), so the median is floored
+/// at a tenth of the image's mean luminance: there a pixel must outshine the image's average
+/// tenfold to count. Non-finite pixels always count. A converged image of a scene without
+/// sub-pixel highlights has none; at low spp they come from rare high-weight paths (caustics
+/// found by BSDF sampling only).
+pub fn fireflies(image: &Image) -> usize {
+    let (w, h) = (image.width, image.height);
+    let luminance = |p: &[f32; 3]| {
+        0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2])
+    };
+    let lum: Vec<f64> = image.pixels.iter().map(luminance).collect();
+    let finite: Vec<f64> = lum.iter().copied().filter(|v| v.is_finite()).collect();
+    let floor = 0.1 * finite.iter().sum::<f64>() / finite.len().max(1) as f64;
+    let mut count = 0;
+    let mut neighbours = Vec::with_capacity(8);
+    for y in 0..h {
+        for x in 0..w {
+            let v = lum[y * w + x];
+            if !v.is_finite() {
+                count += 1;
+                continue;
+            }
+            neighbours.clear();
+            for ny in y.saturating_sub(1)..(y + 2).min(h) {
+                for nx in x.saturating_sub(1)..(x + 2).min(w) {
+                    if (nx, ny) != (x, y) {
+                        neighbours.push(lum[ny * w + nx]);
+                    }
+                }
+            }
+            if neighbours.is_empty() {
+                continue;
+            }
+            neighbours.sort_by(f64::total_cmp);
+            let k = neighbours.len();
+            let median = if k % 2 == 1 {
+                neighbours[k / 2]
+            } else {
+                0.5 * (neighbours[k / 2 - 1] + neighbours[k / 2])
+            };
+            if v > FIREFLY_RATIO * median.max(floor) {
+                count += 1;
+            }
+        }
+    }
+    count
+}

@@ -1,15 +1,27 @@
-//! Bounding volume hierarchy over the scene's triangles, built and traversed by `obvhs`
-//! (a compressed 8-wide BVH), with our own watertight triangle test at the leaves.
+//! Bounding volume hierarchy over the scene's triangles: built by `obvhs` (PLOC, reinsertion
+//! optimisation and SAH leaf collapsing, as its `medium_build`), then collapsed into a 4-wide
+//! BVH with full-precision boxes stored as SIMD lanes and traversed here, with our own
+//! watertight triangle test at the leaves.
+//!
+//! Why not obvhs's own CWBVH traversal: its 8-wide nodes store boxes quantised to bytes, and
+//! decoding them costs about 300 instructions per node on SSE2 (measured with callgrind: 3 900
+//! instructions per camera ray on a 1M-triangle mesh, 11 nodes per ray), and each traversal
+//! zeroes a 256-byte stack. A 4-wide node with `f32` boxes is tested with 18 vector operations.
+//!
+//! Robustness: a node is entered when the ray's slab interval [near, far] is non-empty, with
+//! `far` scaled by 1 + 2γ₃ (Ize, "Robust BVH Ray Traversal", JCGT 2013), so rounding never
+//! culls a box the ray touches (the boxes are the exact bounds of their triangles). Where a
+//! direction component is zero and the origin lies on a slab plane, 0·∞ gives NaN; the min/max
+//! chains are ordered so a NaN lane drops out of them (that axis then does not cull).
 
-use glam::{Vec3, Vec3A};
+use glam::{Vec3, Vec3A, Vec4};
 use obvhs::BvhBuildParams;
-use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::builder::build_cwbvh_from_tris;
-use obvhs::ray::Ray as BvhRay;
+use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::triangle::Triangle as BvhTriangle;
 use std::time::Duration;
 
-use super::triangle::{RayPrecomp, intersect_triangle};
+use super::triangle::RayPrecomp;
 
 /// The closest hit of a ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -24,13 +36,223 @@ pub struct Hit {
     pub b2: f32,
 }
 
+/// Leaf bit of a child reference; the other bits are the packet index and lane count.
+const LEAF: u32 = 1 << 31;
+/// A child slot with nothing in it (its box is empty, so it is never entered).
+const EMPTY: u32 = u32::MAX;
+/// Leaf references hold the number of used lanes in bits 28..31 and the packet in 0..28.
+const LEAF_COUNT_SHIFT: u32 = 28;
+const LEAF_PACKET_MASK: u32 = (1 << LEAF_COUNT_SHIFT) - 1;
+/// Entries of the traversal stack kept inline; deeper trees spill to the heap.
+const STACK: usize = 16;
+/// 1 + 2γ₃ with γₙ = nu / (1 − nu), u = 2⁻²⁴ (Ize 2013), rounded up.
+const FAR_SCALE: f32 = 1.000_000_4;
+
+/// A 4-wide node: the children's boxes as lanes (`bounds[0]` minima, `bounds[1]` maxima, each
+/// x, y, z), two cache lines per node.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct Node {
+    bounds: [[Vec4; 3]; 2],
+    /// Child reference: a node index, `LEAF | lanes << 28 | packet`, or `EMPTY`.
+    child: [u32; 4],
+}
+
+/// Up to four triangles as lanes (`v[vertex][axis]`), tested together; a leaf is one packet.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+struct Packet {
+    v: [[Vec4; 3]; 3],
+}
+
+/// Per-ray constants of the box test.
+struct BoxRay {
+    origin: [Vec4; 3],
+    inv: [Vec4; 3],
+    /// Per axis: 1 when the direction is negative (the near plane is then the maximum).
+    neg: [usize; 3],
+}
+
+impl BoxRay {
+    #[inline(always)]
+    fn new(origin: Vec3, dir: Vec3) -> BoxRay {
+        let inv = dir.recip();
+        BoxRay {
+            origin: [
+                Vec4::splat(origin.x),
+                Vec4::splat(origin.y),
+                Vec4::splat(origin.z),
+            ],
+            inv: [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)],
+            neg: [
+                usize::from(dir.x.is_sign_negative()),
+                usize::from(dir.y.is_sign_negative()),
+                usize::from(dir.z.is_sign_negative()),
+            ],
+        }
+    }
+
+    /// Entry distances of the four children and the mask of those the ray enters within
+    /// (0, tmax).
+    #[inline(always)]
+    fn test(&self, node: &Node, tmax: f32) -> (Vec4, u32) {
+        let b = &node.bounds;
+        let (nx, ny, nz) = (self.neg[0] & 1, self.neg[1] & 1, self.neg[2] & 1);
+        let near_x = (b[nx][0] - self.origin[0]) * self.inv[0];
+        let near_y = (b[ny][1] - self.origin[1]) * self.inv[1];
+        let near_z = (b[nz][2] - self.origin[2]) * self.inv[2];
+        let far_x = (b[1 - nx][0] - self.origin[0]) * self.inv[0];
+        let far_y = (b[1 - ny][1] - self.origin[1]) * self.inv[1];
+        let far_z = (b[1 - nz][2] - self.origin[2]) * self.inv[2];
+        // `a.max(acc)` yields `acc` when `a` is NaN (SSE `maxps` and `f32::max` alike), so NaN
+        // lanes fall out while `acc` never becomes NaN.
+        let near = near_z.max(near_y.max(near_x.max(Vec4::ZERO)));
+        let far = far_z.min(far_y.min(far_x.min(Vec4::INFINITY))) * FAR_SCALE;
+        let far = far.min(Vec4::splat(tmax));
+        (near, near.cmple(far).bitmask())
+    }
+}
+
+/// Per-ray constants of the packet triangle test: the watertight test's axis permutation and
+/// shear (see [`RayPrecomp`]) as lanes.
+struct PacketRay {
+    /// kx, ky, kz.
+    k: [usize; 3],
+    /// Origin along kx, ky, kz.
+    o: [Vec4; 3],
+    sx: Vec4,
+    sy: Vec4,
+    sz: Vec4,
+}
+
+impl PacketRay {
+    #[inline(always)]
+    fn new(pre: &RayPrecomp) -> PacketRay {
+        let (k, o, s) = pre.permutation();
+        PacketRay {
+            k,
+            o: o.map(Vec4::splat),
+            sx: Vec4::splat(s[0]),
+            sy: Vec4::splat(s[1]),
+            sz: Vec4::splat(s[2]),
+        }
+    }
+
+    /// The watertight test of [`super::intersect_triangle`] on the first `lanes` triangles of `p`,
+    /// lane for lane the same arithmetic (so the same results, bit for bit). Returns the lane
+    /// mask of hits within (0, tmax) and (T, det, U·, V, W) to finish them.
+    #[inline(always)]
+    fn test(&self, p: &Packet, lanes: u32, tmax: f32) -> (u32, [Vec4; 4]) {
+        let [kx, ky, kz] = self.k;
+        // Sheared vertex: (a[kx] − sx·a[kz], a[ky] − sy·a[kz], sz·a[kz]) with a = v − origin.
+        let shear = |v: &[Vec4; 3]| {
+            let az = v[kz] - self.o[2];
+            (
+                (v[kx] - self.o[0]) - self.sx * az,
+                (v[ky] - self.o[1]) - self.sy * az,
+                self.sz * az,
+            )
+        };
+        let (ax, ay, az) = shear(&p.v[0]);
+        let (bx, by, bz) = shear(&p.v[1]);
+        let (cx, cy, cz) = shear(&p.v[2]);
+        let mut u = cx * by - cy * bx;
+        let mut v = ax * cy - ay * cx;
+        let mut w = bx * ay - by * ax;
+        let used = (1u32 << lanes) - 1;
+        let zero = Vec4::ZERO;
+        let zeros = (u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero)).bitmask() & used;
+        if zeros != 0 {
+            // Rare: decide exact zeros in double precision, lane by lane, as the scalar test.
+            let (axa, aya, bxa, bya, cxa, cya) = (
+                ax.to_array(),
+                ay.to_array(),
+                bx.to_array(),
+                by.to_array(),
+                cx.to_array(),
+                cy.to_array(),
+            );
+            let (mut ua, mut va, mut wa) = (u.to_array(), v.to_array(), w.to_array());
+            for l in 0..4 {
+                if zeros & (1 << l) != 0 {
+                    let (ax, ay, bx, by, cx, cy) = (
+                        f64::from(axa[l]),
+                        f64::from(aya[l]),
+                        f64::from(bxa[l]),
+                        f64::from(bya[l]),
+                        f64::from(cxa[l]),
+                        f64::from(cya[l]),
+                    );
+                    ua[l] = (cx * by - cy * bx) as f32;
+                    va[l] = (ax * cy - ay * cx) as f32;
+                    wa[l] = (bx * ay - by * ax) as f32;
+                }
+            }
+            (u, v, w) = (Vec4::from(ua), Vec4::from(va), Vec4::from(wa));
+        }
+        let any_neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
+        let any_pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
+        let det = u + v + w;
+        let t = u * az + v * bz + w * cz;
+        let limit = Vec4::splat(tmax) * det;
+        let front = det.cmpgt(zero) & t.cmpgt(zero) & t.cmplt(limit);
+        let back = det.cmplt(zero) & t.cmplt(zero) & t.cmpgt(limit);
+        let mask = ((front | back).bitmask() & !(any_neg & any_pos).bitmask()) & used;
+        (mask, [t, det, v, w])
+    }
+}
+
+/// A traversal stack of child references and their entry distances, packed as
+/// `near.to_bits() << 32 | reference` (entry distances are never negative or NaN, so their bits
+/// order like the values; one u64 per entry keeps the inline array cheap to initialise).
+struct Stack {
+    items: [u64; STACK],
+    len: usize,
+    spill: Vec<u64>,
+}
+
+impl Stack {
+    #[inline(always)]
+    fn new() -> Stack {
+        Stack {
+            items: [0; STACK],
+            len: 0,
+            spill: Vec::new(),
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, (reference, near): (u32, f32)) {
+        let item = (u64::from(near.to_bits()) << 32) | u64::from(reference);
+        if self.len < STACK {
+            self.items[self.len] = item;
+            self.len += 1;
+        } else {
+            self.spill.push(item);
+        }
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<(u32, f32)> {
+        let item = if let Some(item) = self.spill.pop() {
+            item
+        } else if self.len == 0 {
+            return None;
+        } else {
+            self.len -= 1;
+            self.items[self.len]
+        };
+        Some((item as u32, f32::from_bits((item >> 32) as u32)))
+    }
+}
+
 /// An acceleration structure over a fixed triangle list.
 pub struct Bvh {
-    /// `None` for an empty scene (obvhs needs at least one primitive).
-    tree: Option<CwBvh>,
-    /// Triangles in the BVH's leaf order, so a leaf reads contiguous memory.
-    triangles: Vec<[Vec3; 3]>,
-    /// Leaf slot → index in the caller's triangle list.
+    /// Node 0 is the root; empty for an empty scene.
+    nodes: Vec<Node>,
+    /// The leaves' triangles, four lanes per packet.
+    packets: Vec<Packet>,
+    /// Packet lane (4·packet + lane) → index in the caller's triangle list.
     original: Vec<u32>,
 }
 
@@ -39,8 +261,8 @@ impl Bvh {
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         if triangles.is_empty() {
             return Bvh {
-                tree: None,
-                triangles: Vec::new(),
+                nodes: Vec::new(),
+                packets: Vec::new(),
                 original: Vec::new(),
             };
         }
@@ -52,55 +274,361 @@ impl Bvh {
                 v2: Vec3A::from(t[2]),
             })
             .collect();
-        let tree = build_cwbvh_from_tris(
-            &prims,
-            BvhBuildParams::medium_build(),
-            &mut Duration::default(),
-        );
-        let original = tree.primitive_indices.clone();
-        let ordered = original.iter().map(|&i| triangles[i as usize]).collect();
-        Bvh {
-            tree: Some(tree),
-            triangles: ordered,
-            original,
-        }
+        let params = BvhBuildParams {
+            max_prims_per_leaf: 4,
+            ..BvhBuildParams::medium_build()
+        };
+        let bvh2 = build_bvh2_from_tris(&prims, params, &mut Duration::default());
+        collapse(&bvh2, triangles)
     }
 
     /// Closest hit of `origin + t·dir` with 0 < t < tmax.
     pub fn intersect(&self, origin: Vec3, dir: Vec3, tmax: f32) -> Option<Hit> {
-        let tree = self.tree.as_ref()?;
+        if self.nodes.is_empty() {
+            return None;
+        }
         let pre = RayPrecomp::new(origin, dir);
-        let mut best: Option<Hit> = None;
-        let ray = BvhRay::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, tmax);
-        let mut record = obvhs::ray::RayHit::none();
-        tree.ray_traverse(ray, &mut record, |r, slot| {
-            let [v0, v1, v2] = self.triangles[slot];
-            match intersect_triangle(&pre, v0, v1, v2, r.tmax) {
-                Some((t, b1, b2)) => {
-                    best = Some(Hit {
-                        t,
-                        triangle: self.original[slot],
-                        b1,
-                        b2,
-                    });
-                    t
+        let tri = PacketRay::new(&pre);
+        let ray = BoxRay::new(origin, dir);
+        let mut tmax = tmax;
+        let mut best: Option<(u32, f32, f32)> = None;
+        let mut stack = Stack::new();
+        let mut current = 0u32;
+        loop {
+            if current & LEAF == 0 {
+                let node = &self.nodes[current as usize];
+                let (near, mask) = ray.test(node, tmax);
+                match mask {
+                    0 => {}
+                    // One child: descend without touching the stack.
+                    1 | 2 | 4 | 8 => {
+                        current = node.child[mask.trailing_zeros() as usize];
+                        continue;
+                    }
+                    _ => {
+                        // Several: the nearest is next, the others go on the stack farthest
+                        // first, so they come back near to far.
+                        let near = near.to_array();
+                        let mut hits = [(0u32, 0.0f32); 4];
+                        let mut n = 0;
+                        let mut m = mask;
+                        while m != 0 {
+                            let i = m.trailing_zeros() as usize;
+                            m &= m - 1;
+                            let mut j = n;
+                            while j > 0 && hits[j - 1].1 < near[i] {
+                                hits[j] = hits[j - 1];
+                                j -= 1;
+                            }
+                            hits[j] = (node.child[i], near[i]);
+                            n += 1;
+                        }
+                        for &h in &hits[..n - 1] {
+                            stack.push(h);
+                        }
+                        current = hits[n - 1].0;
+                        continue;
+                    }
                 }
-                None => f32::INFINITY,
+            } else {
+                let packet = (current & LEAF_PACKET_MASK) as usize;
+                let lanes = (current & !LEAF) >> LEAF_COUNT_SHIFT;
+                let (mask, [t, det, v, w]) = tri.test(&self.packets[packet], lanes, tmax);
+                if mask != 0 {
+                    // The nearest hit lane (the first one on ties), finished as the scalar test.
+                    let (t, det, v, w) = (t.to_array(), det.to_array(), v.to_array(), w.to_array());
+                    let mut m = mask;
+                    let mut pick: Option<(usize, f32, f32)> = None;
+                    while m != 0 {
+                        let l = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let inv = 1.0 / det[l];
+                        let tl = t[l] * inv;
+                        if pick.is_none_or(|p| tl < p.1) {
+                            pick = Some((l, tl, inv));
+                        }
+                    }
+                    if let Some((l, tl, inv)) = pick {
+                        tmax = tl;
+                        best = Some(((4 * packet + l) as u32, v[l] * inv, w[l] * inv));
+                    }
+                }
             }
-        });
+            // Next: the nearest pending child still in front of the closest hit.
+            loop {
+                match stack.pop() {
+                    Some((c, near)) if near <= tmax => {
+                        current = c;
+                        break;
+                    }
+                    Some(_) => {}
+                    None => {
+                        return best.map(|(slot, b1, b2)| Hit {
+                            t: tmax,
+                            triangle: self.original[slot as usize],
+                            b1,
+                            b2,
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    /// True when something lies on `origin + t·dir` for 0 < t < tmax (shadow rays): stops at
+    /// the first hit found, children in node order.
+    pub fn occluded(&self, origin: Vec3, dir: Vec3, tmax: f32) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let pre = RayPrecomp::new(origin, dir);
+        let tri = PacketRay::new(&pre);
+        let ray = BoxRay::new(origin, dir);
+        let mut stack = Stack::new();
+        let mut current = 0u32;
+        loop {
+            if current & LEAF == 0 {
+                let node = &self.nodes[current as usize];
+                let (_, mut mask) = ray.test(node, tmax);
+                if mask != 0 {
+                    current = node.child[mask.trailing_zeros() as usize];
+                    mask &= mask - 1;
+                    while mask != 0 {
+                        stack.push((node.child[mask.trailing_zeros() as usize], 0.0));
+                        mask &= mask - 1;
+                    }
+                    continue;
+                }
+            } else {
+                let packet = (current & LEAF_PACKET_MASK) as usize;
+                let lanes = (current & !LEAF) >> LEAF_COUNT_SHIFT;
+                if tri.test(&self.packets[packet], lanes, tmax).0 != 0 {
+                    return true;
+                }
+            }
+            match stack.pop() {
+                Some((c, _)) => current = c,
+                None => return false,
+            }
+        }
+    }
+}
+
+/// Collapses obvhs's binary tree into 4-wide nodes with packet leaves. A subtree of at most
+/// four triangles becomes one leaf (a packet costs about one triangle test); otherwise a node
+/// takes its BVH2 node's two children and keeps opening the child with the largest surface
+/// area (among those with more than four triangles) until it has four.
+fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
+    let b2 = &bvh2.nodes;
+    // Triangles under each BVH2 node (post-order over an explicit stack).
+    let mut under = vec![0u32; b2.len()];
+    let mut order = vec![(0usize, false)];
+    while let Some((i, done)) = order.pop() {
+        if b2[i].is_leaf() {
+            under[i] = b2[i].prim_count;
+        } else if done {
+            let f = b2[i].first_index as usize;
+            under[i] = under[f] + under[f + 1];
+        } else {
+            let f = b2[i].first_index as usize;
+            order.extend([(i, true), (f, false), (f + 1, false)]);
+        }
+    }
+    let empty = Node {
+        bounds: [[Vec4::INFINITY; 3], [Vec4::NEG_INFINITY; 3]],
+        child: [EMPTY; 4],
+    };
+    let mut out = Bvh {
+        nodes: vec![empty],
+        packets: Vec::new(),
+        original: Vec::new(),
+    };
+    let splittable = |k: usize| under[k] > 4 && !b2[k].is_leaf();
+    // (BVH2 node, index of the 4-wide node to fill)
+    let mut work = vec![(0usize, 0usize)];
+    while let Some((src, dst)) = work.pop() {
+        let mut kids: Vec<usize> = if splittable(src) {
+            let f = b2[src].first_index as usize;
+            vec![f, f + 1]
+        } else {
+            vec![src]
+        };
+        while kids.len() < 4 {
+            let open = kids
+                .iter()
+                .enumerate()
+                .filter(|&(_, &k)| splittable(k))
+                .max_by(|a, b| {
+                    b2[*a.1]
+                        .aabb
+                        .half_area()
+                        .total_cmp(&b2[*b.1].aabb.half_area())
+                })
+                .map(|(i, _)| i);
+            let Some(i) = open else { break };
+            let f = b2[kids[i]].first_index as usize;
+            kids.swap_remove(i);
+            kids.extend([f, f + 1]);
+        }
+        let mut node = empty;
+        for (lane, &k) in kids.iter().enumerate() {
+            let bb = b2[k].aabb;
+            for axis in 0..3 {
+                node.bounds[0][axis][lane] = bb.min[axis];
+                node.bounds[1][axis][lane] = bb.max[axis];
+            }
+            if splittable(k) {
+                let idx = out.nodes.len();
+                out.nodes.push(empty);
+                node.child[lane] = idx as u32;
+                work.push((k, idx));
+            } else if under[k] <= 4 {
+                node.child[lane] = out.leaf(bvh2, k, triangles);
+            } else {
+                // A BVH2 leaf of more than four triangles (obvhs caps leaves at four, so this
+                // is only a safeguard): a node of packets of four.
+                let idx = out.nodes.len();
+                out.nodes.push(empty);
+                node.child[lane] = idx as u32;
+                let first = b2[k].first_index as usize;
+                let prims = &bvh2.primitive_indices[first..first + b2[k].prim_count as usize];
+                assert!(prims.len() <= 16, "BVH leaf of {} triangles", prims.len());
+                let mut sub = empty;
+                for (l, chunk) in prims.chunks(4).enumerate() {
+                    let (lo, hi) = chunk
+                        .iter()
+                        .flat_map(|&p| triangles[p as usize])
+                        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| {
+                            (lo.min(v), hi.max(v))
+                        });
+                    for axis in 0..3 {
+                        sub.bounds[0][axis][l] = lo[axis];
+                        sub.bounds[1][axis][l] = hi[axis];
+                    }
+                    sub.child[l] = out.packet(chunk, triangles);
+                }
+                out.nodes[idx] = sub;
+            }
+        }
+        out.nodes[dst] = node;
+    }
+    out
+}
+
+impl Bvh {
+    /// A packet of the triangles under BVH2 node `k` (at most four); returns its reference.
+    fn leaf(&mut self, bvh2: &Bvh2, k: usize, triangles: &[[Vec3; 3]]) -> u32 {
+        let mut prims = Vec::with_capacity(4);
+        let mut todo = vec![k];
+        while let Some(i) = todo.pop() {
+            let n = &bvh2.nodes[i];
+            let f = n.first_index as usize;
+            if n.is_leaf() {
+                prims.extend_from_slice(&bvh2.primitive_indices[f..f + n.prim_count as usize]);
+            } else {
+                todo.extend([f + 1, f]);
+            }
+        }
+        self.packet(&prims, triangles)
+    }
+
+    /// A packet of `prims` (triangle indices, at most four); returns its leaf reference.
+    fn packet(&mut self, prims: &[u32], triangles: &[[Vec3; 3]]) -> u32 {
+        let index = self.packets.len();
+        assert!(index as u32 <= LEAF_PACKET_MASK, "too many BVH leaves");
+        let mut p = Packet {
+            v: [[Vec4::ZERO; 3]; 3],
+        };
+        for (lane, &t) in prims.iter().enumerate() {
+            for (vertex, v) in triangles[t as usize].iter().enumerate() {
+                for axis in 0..3 {
+                    p.v[vertex][axis][lane] = v[axis];
+                }
+            }
+        }
+        self.packets.push(p);
+        self.original.extend(prims.iter().copied());
+        self.original
+            .extend(std::iter::repeat_n(u32::MAX, 4 - prims.len()));
+        LEAF | ((prims.len() as u32) << LEAF_COUNT_SHIFT) | index as u32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::intersect_triangle;
+    use super::super::workload::{BenchRay, displaced_sphere, random_rays};
+    use super::*;
+
+    /// Closest hit by testing every triangle with the scalar watertight test.
+    fn brute(tris: &[[Vec3; 3]], r: &BenchRay) -> Option<(f32, u32)> {
+        let pre = RayPrecomp::new(r.origin, r.dir);
+        let mut best: Option<(f32, u32)> = None;
+        for (i, t) in tris.iter().enumerate() {
+            let tmax = best.map_or(r.tmax, |b| b.0);
+            if let Some((t, _, _)) = intersect_triangle(&pre, t[0], t[1], t[2], tmax) {
+                best = Some((t, i as u32));
+            }
+        }
         best
     }
 
-    /// True when something lies on `origin + t·dir` for 0 < t < tmax (shadow rays).
-    pub fn occluded(&self, origin: Vec3, dir: Vec3, tmax: f32) -> bool {
-        let Some(tree) = self.tree.as_ref() else {
-            return false;
-        };
-        let pre = RayPrecomp::new(origin, dir);
-        let ray = BvhRay::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, tmax);
-        !tree.ray_traverse_miss(ray, |r, slot| {
-            let [v0, v1, v2] = self.triangles[slot];
-            intersect_triangle(&pre, v0, v1, v2, r.tmax).map_or(f32::INFINITY, |h| h.0)
-        })
+    #[test]
+    fn closest_and_any_hit_match_brute_force() {
+        let tris = displaced_sphere(5);
+        let bvh = Bvh::build(&tris);
+        let mut rays = random_rays(Vec3::splat(-1.3), Vec3::splat(1.3), 3000, 5);
+        // Axis-parallel rays from points on box planes (0·∞ in the slab test).
+        for &(o, d) in &[
+            (Vec3::new(0.0, 0.0, 3.0), Vec3::NEG_Z),
+            (Vec3::new(0.0, 3.0, 0.0), Vec3::NEG_Y),
+            (Vec3::new(-3.0, 0.0, 0.0), Vec3::X),
+            (tris[7][0] + Vec3::Z * 3.0, Vec3::NEG_Z),
+            (tris[9][1] - Vec3::X * 3.0, Vec3::X),
+        ] {
+            rays.push(BenchRay {
+                origin: o,
+                dir: d,
+                tmax: f32::INFINITY,
+            });
+        }
+        for r in &rays {
+            let want = brute(&tris, r);
+            let got = bvh.intersect(r.origin, r.dir, r.tmax);
+            // The same distance; the triangle may differ only on ties (rays through a vertex
+            // hit every triangle around it at the same t).
+            assert_eq!(got.map(|h| h.t), want.map(|w| w.0), "ray {r:?}");
+            if let Some(h) = got {
+                let t = tris[h.triangle as usize];
+                let pre = RayPrecomp::new(r.origin, r.dir);
+                let again = intersect_triangle(&pre, t[0], t[1], t[2], r.tmax);
+                assert_eq!(again, Some((h.t, h.b1, h.b2)), "ray {r:?}");
+            }
+            assert_eq!(bvh.occluded(r.origin, r.dir, r.tmax), want.is_some());
+            if let Some((t, _)) = want {
+                // Just short of the hit: nothing in the way (the hit is the closest).
+                assert!(!bvh.occluded(r.origin, r.dir, t * 0.999_99));
+            }
+        }
+    }
+
+    #[test]
+    fn empty_and_single_triangle_scenes() {
+        let empty = Bvh::build(&[]);
+        assert!(
+            empty
+                .intersect(Vec3::ZERO, Vec3::Z, f32::INFINITY)
+                .is_none()
+        );
+        assert!(!empty.occluded(Vec3::ZERO, Vec3::Z, 1.0));
+        let one = Bvh::build(&[[
+            Vec3::new(-1.0, -1.0, 1.0),
+            Vec3::new(1.0, -1.0, 1.0),
+            Vec3::new(0.0, 1.0, 1.0),
+        ]]);
+        let h = one.intersect(Vec3::ZERO, Vec3::Z, f32::INFINITY).unwrap();
+        assert_eq!((h.t, h.triangle), (1.0, 0));
+        assert!(one.occluded(Vec3::ZERO, Vec3::Z, 2.0));
+        assert!(!one.occluded(Vec3::ZERO, Vec3::Z, 0.5));
     }
 }

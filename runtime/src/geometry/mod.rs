@@ -1,10 +1,11 @@
 //! Ray–scene intersection: a BVH over the scene's triangles ([`bvh`]), a watertight
 //! ray–triangle test ([`triangle`]) and self-intersection avoidance for spawned rays
-//! ([`offset`]).
+//! ([`offset`]); [`workload`] holds the ray-throughput benchmark workloads.
 
 pub mod bvh;
 pub mod offset;
 pub mod triangle;
+pub mod workload;
 
 pub use bvh::{Bvh, Hit};
 pub use offset::offset_ray_origin;

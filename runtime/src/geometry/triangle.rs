@@ -7,70 +7,82 @@
 //! same value for it with opposite sign: a ray can hit the edge of one, the other or both, but
 //! never slip between them. Möller–Trumbore lacks this property, hence our own test.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 /// Per-ray constants of the test: the axis permutation and the shear.
+///
+/// With kz the dominant axis of the direction and (kx, ky) the other two (swapped when the
+/// direction along kz is negative, to keep the winding), the test needs, for each vertex
+/// relative to the origin `a`, the sheared coordinates (a[kx] − sx·a[kz], a[ky] − sy·a[kz],
+/// sz·a[kz]). Watertightness only needs those to be a function of the vertex alone (so a
+/// shared edge gets the same edge function in both triangles), which they are.
 #[derive(Clone, Copy, Debug)]
 pub struct RayPrecomp {
-    origin: Vec3,
-    kx: usize,
-    ky: usize,
-    kz: usize,
-    sx: f32,
-    sy: f32,
-    sz: f32,
+    /// kx, ky, kz.
+    k: [usize; 3],
+    /// The origin along kx, ky, kz.
+    o: [f32; 3],
+    /// sx, sy, sz.
+    s: [f32; 3],
 }
 
 impl RayPrecomp {
     /// Prepares the ray `origin + t * dir` (dir need not be normalised; t is in its units).
+    #[inline(always)]
     pub fn new(origin: Vec3, dir: Vec3) -> RayPrecomp {
         let a = dir.abs();
         // The dominant axis becomes z, which keeps the shear bounded (|sx|, |sy| <= 1).
-        let kz = if a.x >= a.y && a.x >= a.z {
-            0
+        // (kx, ky) follow cyclically, swapped when the view flips to keep the winding (and so
+        // the edge functions' signs).
+        let d = dir.to_array();
+        let k = if a.x >= a.y && a.x >= a.z {
+            if d[0] < 0.0 { [2, 1, 0] } else { [1, 2, 0] }
         } else if a.y >= a.z {
-            1
+            if d[1] < 0.0 { [0, 2, 1] } else { [2, 0, 1] }
+        } else if d[2] < 0.0 {
+            [1, 0, 2]
         } else {
-            2
+            [0, 1, 2]
         };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        // Keep the winding (and so the edge functions' signs) when the view flips.
-        if dir[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let o = origin.to_array();
+        let dz = d[k[2]];
         RayPrecomp {
-            origin,
-            kx,
-            ky,
-            kz,
-            sx: dir[kx] / dir[kz],
-            sy: dir[ky] / dir[kz],
-            sz: 1.0 / dir[kz],
+            k,
+            o: [o[k[0]], o[k[1]], o[k[2]]],
+            s: [d[k[0]] / dz, d[k[1]] / dz, 1.0 / dz],
         }
+    }
+
+    /// The axes (kx, ky, kz), the origin along them and the shear (sx, sy, sz), for tests that
+    /// apply the permutation themselves.
+    #[inline(always)]
+    pub(crate) fn permutation(&self) -> ([usize; 3], [f32; 3], [f32; 3]) {
+        (self.k, self.o, self.s)
     }
 }
 
 /// Hit of the ray prepared in `pre` with triangle (v0, v1, v2) at 0 < t < tmax: returns
 /// (t, b1, b2), the barycentric weights of v1 and v2 (v0's is 1 − b1 − b2). Both faces count.
-#[inline]
+#[inline(always)]
 pub fn intersect_triangle(
     pre: &RayPrecomp,
-    v0: Vec3,
-    v1: Vec3,
-    v2: Vec3,
+    v0: impl Into<Vec3A>,
+    v1: impl Into<Vec3A>,
+    v2: impl Into<Vec3A>,
     tmax: f32,
 ) -> Option<(f32, f32, f32)> {
-    let a = v0 - pre.origin;
-    let b = v1 - pre.origin;
-    let c = v2 - pre.origin;
-    let (kx, ky, kz) = (pre.kx, pre.ky, pre.kz);
-    let ax = a[kx] - pre.sx * a[kz];
-    let ay = a[ky] - pre.sy * a[kz];
-    let bx = b[kx] - pre.sx * b[kz];
-    let by = b[ky] - pre.sy * b[kz];
-    let cx = c[kx] - pre.sx * c[kz];
-    let cy = c[ky] - pre.sy * c[kz];
+    let [kx, ky, kz] = pre.k;
+    let shear = |v: Vec3A| {
+        let v = v.to_array();
+        let az = v[kz] - pre.o[2];
+        Vec3::new(
+            (v[kx] - pre.o[0]) - pre.s[0] * az,
+            (v[ky] - pre.o[1]) - pre.s[1] * az,
+            pre.s[2] * az,
+        )
+    };
+    let (a, b, c) = (shear(v0.into()), shear(v1.into()), shear(v2.into()));
+    let (ax, ay, bx, by, cx, cy) = (a.x, a.y, b.x, b.y, c.x, c.y);
     let mut u = cx * by - cy * bx;
     let mut v = ax * cy - ay * cx;
     let mut w = bx * ay - by * ax;
@@ -96,10 +108,7 @@ pub fn intersect_triangle(
     if det == 0.0 {
         return None;
     }
-    let az = pre.sz * a[kz];
-    let bz = pre.sz * b[kz];
-    let cz = pre.sz * c[kz];
-    let t_scaled = u * az + v * bz + w * cz;
+    let t_scaled = u * a.z + v * b.z + w * c.z;
     // Compare t = t_scaled / det against (0, tmax) without dividing, minding det's sign.
     if det > 0.0 {
         if t_scaled <= 0.0 || t_scaled >= tmax * det {

@@ -235,7 +235,7 @@ mod file_tests {
         let mut img = Image::new(3, 1);
         img.pixels = vec![[f32::NAN; 3], [2.0; 3], [-1.0; 3]];
         img.write_exr(&path).unwrap();
-        let e = read_map(&path).err().expect("NaN refused").to_string();
+        let e = read_map(&path).expect_err("NaN refused").to_string();
         assert!(e.contains("(0, 0)") && e.contains("NaN"), "{e}");
         img.pixels[0] = [0.5; 3];
         img.write_exr(&path).unwrap();
@@ -338,7 +338,7 @@ mod snapshot_tests {
             assert_eq!(map.len(), 48 * 48);
             assert!(map.iter().all(|v| (0.0..=1.0).contains(v)));
             assert!(
-                map.iter().any(|&v| v == 1.0) && map.iter().any(|&v| v < 0.5),
+                map.contains(&1.0) && map.iter().any(|&v| v < 0.5),
                 "{src}: a flat map"
             );
             assert_eq!(scene.settings, settings, "the snapshot restores the depth");

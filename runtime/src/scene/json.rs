@@ -403,7 +403,7 @@ pub fn resolve(name: &str) -> Result<(Scene, super::file::ObjectTags), SceneErro
             })?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().is_some_and(|e| e == "json" || e == "toml"))
-            .filter(|p| !p.file_name().is_some_and(|n| n == "ref.json"))
+            .filter(|p| p.file_name().is_none_or(|n| n != "ref.json"))
             .collect();
         return match entries.as_slice() {
             [one] => resolve(&one.to_string_lossy()),

@@ -83,6 +83,90 @@ pub struct Surface {
     pub material: u32,
 }
 
+/// The largest coordinate magnitude a triangle may have. The watertight ray–triangle test
+/// works in f32 and its scaled hit distance is a sum of products of three coordinate
+/// differences, which overflows f32 (3.4e38) once coordinates reach about 7e12 and turns a
+/// hit into an infinity or a NaN; 1e12 leaves room for differences of twice the magnitude and
+/// for the sum of three products.
+pub const MAX_COORDINATE: f32 = 1e12;
+
+/// Why a triangle cannot be rendered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Defect {
+    /// A vertex has a NaN or infinite coordinate.
+    NonFinite,
+    /// A coordinate exceeds [`MAX_COORDINATE`] in magnitude.
+    TooLarge,
+    /// The vertices are collinear or coincide: no area, no normal.
+    ZeroArea,
+}
+
+impl std::fmt::Display for Defect {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Defect::NonFinite => write!(f, "non-finite vertex coordinate"),
+            Defect::TooLarge => write!(f, "a coordinate beyond ±{MAX_COORDINATE:e}"),
+            Defect::ZeroArea => write!(f, "zero area (collinear or coincident vertices)"),
+        }
+    }
+}
+
+/// Area and unit geometric (front) normal of a triangle, or why it cannot be rendered. Computed
+/// in f64: in f32 the squared length of the cross product overflows for edges longer than
+/// about 4e9 and underflows for edges shorter than about 1e-11, which would drop valid
+/// triangles as degenerate; in f64 only exactly collinear vertices have zero area.
+pub fn triangle_geometry(v: &[Vec3; 3]) -> Result<(f64, Vec3), Defect> {
+    if !v.iter().all(|p| p.is_finite()) {
+        return Err(Defect::NonFinite);
+    }
+    if v.iter().any(|p| p.abs().max_element() > MAX_COORDINATE) {
+        return Err(Defect::TooLarge);
+    }
+    let [a, b, c] = v.map(|p| p.as_dvec3());
+    let cross = (b - a).cross(c - a);
+    let len = cross.length();
+    if !(len > 0.0 && len.is_finite()) {
+        return Err(Defect::ZeroArea);
+    }
+    Ok((0.5 * len, (cross / len).as_vec3()))
+}
+
+/// `n` scaled to unit length, also when its squared length over- or underflows f32.
+fn unit(n: Vec3) -> Option<Vec3> {
+    let d = n.as_dvec3();
+    let len = d.length();
+    (len > 0.0 && len.is_finite()).then(|| (d / len).as_vec3())
+}
+
+/// Ulps (of the triangle's largest coordinate) by which [`into_triangle`] moves a point.
+const INTO_TRIANGLE_ULPS: f32 = 8.0;
+
+/// `p`, a hit point interpolated from barycentrics, moved a few ulps toward the centroid of
+/// its triangle `v`, never more than halfway.
+///
+/// Why: rounding leaves the interpolated point up to a few ulps off the triangle, also
+/// sideways, beyond an edge. Where another face meets the triangle at a concave edge (a
+/// floor and a wall) that puts the point on or behind that face, and the offset along the
+/// normal (RTG ch. 6) does not help, since it only moves the point along its own normal: a
+/// ray spawned there starts behind the wall and leaks through it (measured: 0.2 % of the
+/// continuations of camera rays grazing a box's floor–wall edge 1e-6 away started outside
+/// the box). Moving toward the centroid by more than that rounding puts the point strictly
+/// inside the triangle; 8 ulps is a relative shift of 1e-6, far below anything visible and
+/// well below the normal offset.
+fn into_triangle(p: Vec3, v: [Vec3; 3]) -> Vec3 {
+    let c = (v[0] + v[1] + v[2]) / 3.0;
+    let d = c - p;
+    let dist = d.abs().max_element();
+    if dist == 0.0 {
+        return p;
+    }
+    let scale = v[0].abs().max(v[1].abs()).max(v[2].abs()).max_element();
+    // The ulp of `scale` (positive and finite for any triangle the scene keeps).
+    let ulp = f32::from_bits(scale.to_bits() + 1) - scale;
+    let s = (INTO_TRIANGLE_ULPS * ulp / dist).min(0.5);
+    p + s * d
+}
+
 /// A scene ready to render.
 pub struct Scene {
     /// Name, for reports.
@@ -106,9 +190,10 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Builds a scene. Non-finite coordinates and unknown materials are errors; degenerate
-    /// triangles (zero or non-finite area) are skipped with a warning, and unusable vertex
-    /// normals are replaced by the geometric normal with a warning.
+    /// Builds a scene. Non-finite coordinates and unknown materials are errors; triangles with
+    /// zero area or coordinates beyond [`MAX_COORDINATE`] are skipped with a warning (see
+    /// [`triangle_geometry`]), and unusable vertex normals (zero, non-finite) are replaced by
+    /// the geometric normal with a warning.
     pub fn new(
         name: &str,
         input: Vec<TriangleInput>,
@@ -123,12 +208,6 @@ impl Scene {
         let mut triangle_material = Vec::with_capacity(input.len());
         let mut skipped = 0usize;
         for (i, t) in input.iter().enumerate() {
-            if !t.v.iter().all(|v| v.is_finite()) {
-                return Err(SceneError::Invalid(format!(
-                    "triangle {i} has a non-finite vertex {:?}",
-                    t.v
-                )));
-            }
             if t.material as usize >= materials.len() {
                 return Err(SceneError::Invalid(format!(
                     "triangle {i} uses material {} of {}",
@@ -136,16 +215,22 @@ impl Scene {
                     materials.len()
                 )));
             }
-            let cross = (t.v[1] - t.v[0]).cross(t.v[2] - t.v[0]);
-            let len = cross.length();
-            if !(len > 0.0 && len.is_finite()) {
-                skipped += 1;
-                continue;
-            }
-            let ng = cross / len;
+            let ng = match triangle_geometry(&t.v) {
+                Ok((_, ng)) => ng,
+                Err(Defect::NonFinite) => {
+                    return Err(SceneError::Invalid(format!(
+                        "triangle {i} has a non-finite vertex {:?}",
+                        t.v
+                    )));
+                }
+                Err(Defect::TooLarge | Defect::ZeroArea) => {
+                    skipped += 1;
+                    continue;
+                }
+            };
             let normals = match t.n {
-                Some(n) if n.iter().all(|v| v.is_finite() && v.length() > 0.0) => {
-                    Some(n.map(|v| v.normalize()))
+                Some(n) if n.iter().all(|v| unit(*v).is_some()) => {
+                    Some(n.map(|v| unit(v).unwrap_or(ng)))
                 }
                 Some(_) => {
                     warnings.push(format!(
@@ -161,7 +246,9 @@ impl Scene {
             triangle_material.push(t.material);
         }
         if skipped > 0 {
-            warnings.push(format!("skipped {skipped} degenerate triangle(s)"));
+            warnings.push(format!(
+                "skipped {skipped} triangle(s) with zero area or a coordinate beyond ±{MAX_COORDINATE:e}"
+            ));
         }
         let bvh = Bvh::build(&triangles);
         let lights = LightSet::new(&triangles, &geometric_normals, &vertex_normals, |i| {
@@ -226,7 +313,7 @@ impl Scene {
         let i = hit.triangle as usize;
         let [v0, v1, v2] = self.triangles[i];
         let b0 = 1.0 - hit.b1 - hit.b2;
-        let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
+        let p = into_triangle(b0 * v0 + hit.b1 * v1 + hit.b2 * v2, [v0, v1, v2]);
         let ng = self.geometric_normals[i];
         let ns = match self.vertex_normals[i] {
             Some([n0, n1, n2]) => {

@@ -17,7 +17,7 @@
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 
-use super::{Group, Material, SceneError, TriangleInput};
+use super::{Group, Material, SceneError, TriangleInput, triangle_geometry};
 use crate::shading::Bsdf;
 
 /// Triangles, materials and groups read from an OBJ file.
@@ -297,11 +297,10 @@ pub fn load_obj(path: &Path) -> Result<ObjData, SceneError> {
             });
             let line = tri_lines.get(file_triangle).copied();
             file_triangle += 1;
-            let cross = (v[1] - v[0]).cross(v[2] - v[0]).length();
-            if !(cross > 0.0 && cross.is_finite()) {
+            if let Err(defect) = triangle_geometry(&v) {
                 let line = line.map_or(String::new(), |l| format!(":{l}"));
                 warnings.push(format!(
-                    "{}{line}: skipped degenerate face in group `{}`",
+                    "{}{line}: skipped face in group `{}`: {defect}",
                     path.display(),
                     model.name
                 ));

@@ -50,7 +50,10 @@ impl LightSet {
             if !emissive(i) {
                 continue;
             }
-            let area = 0.5 * f64::from((t[1] - t[0]).cross(t[2] - t[0]).length());
+            // In f64: the squared length of an f32 cross product overflows for edges beyond
+            // about 4e9, which would make the total area, and so every light pdf, meaningless.
+            let [a, b, c] = t.map(|p| p.as_dvec3());
+            let area = 0.5 * (b - a).cross(c - a).length();
             if area <= 0.0 {
                 continue;
             }

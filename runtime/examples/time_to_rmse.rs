@@ -1,0 +1,99 @@
+//! Time to a target RMSE on `cbox`: renders at increasing spp on all cores, measures the
+//! process's CPU seconds (user + system, all threads) and the RMSE against the Mitsuba
+//! reference `scenes/cbox/ref.exr`, and interpolates the CPU time at RMSE 0.0233 (Mitsuba
+//! 3.9.1 `llvm_ad_rgb` at 64 spp, 2.07 CPU-s on this machine) and 0.02.
+//!
+//! cargo run --release --example time_to_rmse -- [scene] [max-spp] [seeds]
+//!
+//! RMSE is over all pixels and channels, sqrt(mean((img − ref)²)); the reference's own noise
+//! (mean variance 3.7e-6) is included, as in Mitsuba's figure. Each spp is rendered with
+//! `seeds` different seeds (default 3) and the MSE and CPU time averaged, since one render's
+//! RMSE is itself noisy. Interpolation is linear in log(CPU) against log(RMSE) between the
+//! two bracketing spp; a least-squares power law over all points is printed as a check.
+
+use crex_runtime::reference::Reference;
+use crex_runtime::{RenderOptions, builtin, render};
+use std::time::Instant;
+
+/// CPU seconds of this process so far (all threads, user + system), from /proc/self/stat.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the command name (which is in parentheses and may contain spaces).
+    let rest = stat.rsplit_once(')').map_or("", |r| r.1);
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
+    // utime and stime are fields 14 and 15 of the whole line: 12 and 13 after the name.
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let name = args.first().map_or("cbox", String::as_str);
+    let max_spp: u32 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(128);
+    let seeds: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3);
+    let scene = builtin::load(name).expect("built-in scene");
+    let reference = Reference::load_builtin(name).expect("reference");
+    println!(
+        "{name}: {} threads; spp, CPU s, wall s, RMSE (mean of {seeds} seeds)",
+        rayon::current_num_threads()
+    );
+    let mut points = Vec::new();
+    let mut spp = 4;
+    while spp <= max_spp {
+        let (mut cpu, mut wall, mut mse) = (0.0, 0.0, 0.0);
+        for seed in 0..seeds {
+            let options = RenderOptions {
+                spp,
+                seed: 1000 + seed,
+                ..RenderOptions::default()
+            };
+            let (c0, w0) = (cpu_seconds(), Instant::now());
+            let out = render(&scene, &options);
+            cpu += cpu_seconds() - c0;
+            wall += w0.elapsed().as_secs_f64();
+            mse += out.image.mse(&reference.image);
+        }
+        let k = seeds as f64;
+        let (cpu, wall, rmse) = (cpu / k, wall / k, (mse / k).sqrt());
+        println!("{spp:5} {cpu:9.3} {wall:8.3} {rmse:.5}");
+        points.push((spp, cpu, rmse));
+        spp *= 2;
+    }
+    for target in [0.0233, 0.02] {
+        let bracket = points
+            .windows(2)
+            .find(|w| w[0].2 >= target && w[1].2 <= target);
+        match bracket {
+            Some(w) => {
+                let (a, b) = (w[0], w[1]);
+                let f = (target.ln() - a.2.ln()) / (b.2.ln() - a.2.ln());
+                let cpu = (a.1.ln() + f * (b.1.ln() - a.1.ln())).exp();
+                let spp =
+                    (f64::from(a.0).ln() + f * (f64::from(b.0).ln() - f64::from(a.0).ln())).exp();
+                println!(
+                    "RMSE {target}: {cpu:.3} CPU-s (≈ {spp:.1} spp); {:.3}× Mitsuba's 2.07 CPU-s",
+                    cpu / 2.07
+                );
+            }
+            None => println!("RMSE {target}: not bracketed by the rendered spp"),
+        }
+    }
+    // Power-law fit log(rmse) = a + b·log(cpu) over all points.
+    let n = points.len() as f64;
+    let (sx, sy) = points
+        .iter()
+        .fold((0.0, 0.0), |(x, y), p| (x + p.1.ln(), y + p.2.ln()));
+    let (mx, my) = (sx / n, sy / n);
+    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(xy, xx), p| {
+        let (dx, dy) = (p.1.ln() - mx, p.2.ln() - my);
+        (xy + dx * dy, xx + dx * dx)
+    });
+    let b = sxy / sxx;
+    let a = my - b * mx;
+    for target in [0.0233f64, 0.02] {
+        println!(
+            "fit rmse ∝ cpu^{b:.3}: RMSE {target} at {:.3} CPU-s",
+            ((target.ln() - a) / b).exp()
+        );
+    }
+}

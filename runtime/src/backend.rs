@@ -25,7 +25,7 @@ use crex::plan::{ComponentSet, Plan, Ratio};
 
 use crate::component::Component;
 use crate::film::{Film, Image};
-use crate::render::{RenderOptions, RenderOutput};
+use crate::render::{RenderOptions, RenderOutput, tile_rects};
 use crate::scene::Scene;
 use crate::shading::Bsdf;
 use crate::wavefront::{PathRay, Queues, TraceStats, Tracer};
@@ -165,8 +165,7 @@ pub fn render_plan(
 
 /// How many tiles [`render_plan`] cuts the image into.
 pub fn tile_count(scene: &Scene, options: &RenderOptions) -> u64 {
-    let tile = options.tile.max(1);
-    u64::from(scene.camera.width.div_ceil(tile)) * u64::from(scene.camera.height.div_ceil(tile))
+    tile_rects(scene.camera.width, scene.camera.height, options.tile).len() as u64
 }
 
 /// [`render_plan`], calling `tile_done` (from any thread) as each tile ends.
@@ -207,15 +206,7 @@ fn render_tiles(
     tile_done: &(dyn Fn() + Sync),
 ) -> Result<(Image, TraceStats, PlanStats), crex::machine::Error> {
     let (w, h) = (scene.camera.width, scene.camera.height);
-    let tile = options.tile.max(1);
-    let rects: Vec<(u32, u32, u32, u32)> = (0..h.div_ceil(tile))
-        .flat_map(|ty| {
-            (0..w.div_ceil(tile)).map(move |tx| {
-                let (x0, y0) = (tx * tile, ty * tile);
-                (x0, y0, tile.min(w - x0), tile.min(h - y0))
-            })
-        })
-        .collect();
+    let rects = tile_rects(w, h, options.tile);
     let tracer = Tracer::new(scene, options.seed);
     // The depth bounds every loop; the budget only guards against a plan
     // the interpreter's own bound would not stop.

@@ -74,21 +74,27 @@ pub fn render_samples(scene: &Scene, options: &RenderOptions, samples: Range<u32
     }
 }
 
+/// The image cut into tiles of `tile` × `tile` pixels (smaller at the right
+/// and bottom edges), row by row: (x0, y0, width, height).
+pub fn tile_rects(width: u32, height: u32, tile: u32) -> Vec<(u32, u32, u32, u32)> {
+    let tile = tile.max(1);
+    (0..height.div_ceil(tile))
+        .flat_map(|ty| {
+            (0..width.div_ceil(tile)).map(move |tx| {
+                let (x0, y0) = (tx * tile, ty * tile);
+                (x0, y0, tile.min(width - x0), tile.min(height - y0))
+            })
+        })
+        .collect()
+}
+
 fn render_tiles(
     scene: &Scene,
     options: &RenderOptions,
     samples: Range<u32>,
 ) -> (Image, TraceStats) {
     let (w, h) = (scene.camera.width, scene.camera.height);
-    let tile = options.tile.max(1);
-    let rects: Vec<(u32, u32, u32, u32)> = (0..h.div_ceil(tile))
-        .flat_map(|ty| {
-            (0..w.div_ceil(tile)).map(move |tx| {
-                let (x0, y0) = (tx * tile, ty * tile);
-                (x0, y0, tile.min(w - x0), tile.min(h - y0))
-            })
-        })
-        .collect();
+    let rects = tile_rects(w, h, options.tile);
     let tracer = Tracer::new(scene, options.seed);
     let results: Vec<(Film, TraceStats)> = rects
         .par_iter()

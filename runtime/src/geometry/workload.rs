@@ -30,47 +30,6 @@ pub struct BenchRay {
     pub tmax: f32,
 }
 
-/// The twelve vertices of the icosahedron (unnormalised) and its twenty outward faces.
-const ICO_V: [[f32; 3]; 12] = {
-    const G: f32 = 1.618_034;
-    [
-        [-1.0, G, 0.0],
-        [1.0, G, 0.0],
-        [-1.0, -G, 0.0],
-        [1.0, -G, 0.0],
-        [0.0, -1.0, G],
-        [0.0, 1.0, G],
-        [0.0, -1.0, -G],
-        [0.0, 1.0, -G],
-        [G, 0.0, -1.0],
-        [G, 0.0, 1.0],
-        [-G, 0.0, -1.0],
-        [-G, 0.0, 1.0],
-    ]
-};
-const ICO_F: [[usize; 3]; 20] = [
-    [0, 11, 5],
-    [0, 5, 1],
-    [0, 1, 7],
-    [0, 7, 10],
-    [0, 10, 11],
-    [1, 5, 9],
-    [5, 11, 4],
-    [11, 10, 2],
-    [10, 7, 6],
-    [7, 1, 8],
-    [3, 9, 4],
-    [3, 4, 2],
-    [3, 2, 6],
-    [3, 6, 8],
-    [3, 8, 9],
-    [4, 9, 5],
-    [2, 4, 11],
-    [6, 2, 10],
-    [8, 6, 7],
-    [9, 8, 1],
-];
-
 /// Radial displacement of the unit sphere in direction `d`: a few octaves of products of
 /// sines, deterministic and smooth, ±0.2 at most.
 fn displacement(d: Vec3) -> f32 {
@@ -96,10 +55,10 @@ fn displacement(d: Vec3) -> f32 {
 /// triangles in a fraction of a second.
 pub fn displaced_sphere(n: u32) -> Vec<[Vec3; 3]> {
     let n = n.max(1) as usize;
-    let ico: Vec<Vec3> = ICO_V.iter().map(|&v| Vec3::from(v).normalize()).collect();
+    let (ico, faces) = crate::scene::shapes::icosahedron();
     let mut out = Vec::with_capacity(20 * n * n);
     let mut grid = Vec::with_capacity((n + 1) * (n + 2) / 2);
-    for face in ICO_F {
+    for face in faces {
         grid.clear();
         for i in 0..=n {
             for j in 0..=n - i {

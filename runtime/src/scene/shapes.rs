@@ -39,18 +39,10 @@ pub fn cuboid(min: Vec3, max: Vec3, inward: bool, material: u32) -> Vec<Triangle
     out
 }
 
-/// An icosphere: the icosahedron with each triangle split into four `level` times, new
-/// vertices projected onto the sphere; shared vertices, outward winding. With `smooth`, vertex
-/// normals point from the centre through each vertex.
-pub fn icosphere(
-    center: Vec3,
-    radius: f32,
-    level: u32,
-    smooth: bool,
-    material: u32,
-) -> Vec<TriangleInput> {
+/// The icosahedron: twelve unit vertices and twenty faces wound outward.
+pub(crate) fn icosahedron() -> (Vec<Vec3>, Vec<[usize; 3]>) {
     let g = (1.0 + 5.0f32.sqrt()) / 2.0;
-    let mut verts: Vec<Vec3> = [
+    let verts: Vec<Vec3> = [
         (-1.0, g, 0.0),
         (1.0, g, 0.0),
         (-1.0, -g, 0.0),
@@ -67,7 +59,7 @@ pub fn icosphere(
     .iter()
     .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
     .collect();
-    let mut faces: Vec<[usize; 3]> = vec![
+    let faces: Vec<[usize; 3]> = vec![
         [0, 11, 5],
         [0, 5, 1],
         [0, 1, 7],
@@ -89,6 +81,20 @@ pub fn icosphere(
         [8, 6, 7],
         [9, 8, 1],
     ];
+    (verts, faces)
+}
+
+/// An icosphere: the icosahedron with each triangle split into four `level` times, new
+/// vertices projected onto the sphere; shared vertices, outward winding. With `smooth`, vertex
+/// normals point from the centre through each vertex.
+pub fn icosphere(
+    center: Vec3,
+    radius: f32,
+    level: u32,
+    smooth: bool,
+    material: u32,
+) -> Vec<TriangleInput> {
+    let (mut verts, mut faces) = icosahedron();
     for _ in 0..level {
         let mut midpoints = std::collections::HashMap::new();
         let mut mid = |a: usize, b: usize, verts: &mut Vec<Vec3>| -> usize {

@@ -30,14 +30,6 @@ use crate::scene::Scene;
 use crate::shading::Bsdf;
 use crate::wavefront::{PathRay, Queues, TraceStats, Tracer};
 
-fn to_crex(c: Component) -> crex::Component {
-    crex::Component::from_char(c.letter()).expect("the same six letters")
-}
-
-fn from_crex(c: crex::Component) -> Component {
-    Component::from_letter(c.as_char()).expect("the same six letters")
-}
-
 /// The components a material's lobes spawn.
 pub fn lobes(bsdf: &Bsdf) -> ComponentSet {
     let mut set = ComponentSet::default();
@@ -102,7 +94,7 @@ impl<'a, 'f> TileBackend<'a, 'f> {
 
     fn hand_over(out: &mut Queues, sink: &mut PlanQueues<PathRay>) {
         for c in Component::ALL {
-            sink.get_mut(to_crex(c)).append(&mut out.take(c));
+            sink.get_mut(c).append(&mut out.take(c));
         }
     }
 }
@@ -126,7 +118,7 @@ impl RayBackend for TileBackend<'_, '_> {
         for c in crex::Component::ALL {
             let rays = batch.get(c);
             if !rays.is_empty() {
-                self.per_component[from_crex(c).index()] += rays.len() as u64;
+                self.per_component[c.index()] += rays.len() as u64;
                 self.stats.add(self.tracer.trace(rays, self.film, &mut out));
             }
         }

@@ -4,66 +4,13 @@
 
 use std::fmt;
 
-/// The material lobe a ray was sampled from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-#[repr(u8)]
-pub enum Component {
-    /// Lambertian diffuse.
-    D = 0,
-    /// GGX rough conductor.
-    G = 1,
-    /// Smooth specular coat.
-    S = 2,
-    /// Dielectric refraction.
-    T = 3,
-    /// Dielectric reflection.
-    R = 4,
-    /// Perfect mirror.
-    M = 5,
-}
+/// The material lobe a ray was sampled from: the language's own type, so
+/// that queues, plans and path strings all speak of the same six
+/// components (in the same order, `D G S T R M`).
+pub use crex::Component;
 
-impl Component {
-    /// Every component, in queue order.
-    pub const ALL: [Component; 6] = [
-        Component::D,
-        Component::G,
-        Component::S,
-        Component::T,
-        Component::R,
-        Component::M,
-    ];
-
-    /// Dense index for per-component arrays.
-    pub fn index(self) -> usize {
-        self as usize
-    }
-
-    /// The letter used in crex expressions and path strings.
-    pub fn letter(self) -> char {
-        match self {
-            Component::D => 'D',
-            Component::G => 'G',
-            Component::S => 'S',
-            Component::T => 'T',
-            Component::R => 'R',
-            Component::M => 'M',
-        }
-    }
-
-    /// Inverse of [`Component::letter`].
-    pub fn from_letter(c: char) -> Option<Component> {
-        Component::ALL.into_iter().find(|k| k.letter() == c)
-    }
-
-    fn from_index(i: u32) -> Component {
-        Component::ALL[i as usize]
-    }
-}
-
-impl fmt::Display for Component {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.letter())
-    }
+fn component_from_index(i: u32) -> Component {
+    Component::ALL[i as usize]
 }
 
 /// Longest path string that fits the packed representation (3 bits per component). A path
@@ -104,14 +51,14 @@ impl PathString {
             return None;
         }
         Some(PathString {
-            code: self.code | ((c as u64 + 1) << (3 * u64::from(self.len))),
+            code: self.code | ((c.index() as u64 + 1) << (3 * u64::from(self.len))),
             len: self.len + 1,
         })
     }
 
     /// Component at position `i` (0 = the one spawned at the camera ray's hit).
     pub fn get(self, i: usize) -> Option<Component> {
-        (i < self.len()).then(|| Component::from_index(((self.code >> (3 * i)) & 7) as u32 - 1))
+        (i < self.len()).then(|| component_from_index(((self.code >> (3 * i)) & 7) as u32 - 1))
     }
 
     /// The last component: the queue this ray belongs to. `None` for camera rays.
@@ -127,7 +74,7 @@ impl PathString {
     /// Parses a string of component letters, e.g. `"TTM"`.
     pub fn parse(s: &str) -> Option<PathString> {
         s.chars().try_fold(PathString::EMPTY, |p, c| {
-            Component::from_letter(c).and_then(|c| p.push(c))
+            Component::from_char(c).and_then(|c| p.push(c))
         })
     }
 }

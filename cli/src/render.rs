@@ -164,7 +164,11 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
                 bytes: args.crex.into_bytes(),
                 origin: crate::input::Origin::Arg,
             };
-            let text = diagnostics::render_human(&input, &diags, io_color());
+            let text = diagnostics::render_human(
+                &input,
+                &diags,
+                diagnostics::Color::Auto.enabled(std::io::stderr().is_terminal()),
+            );
             io.stderr.write_all(text.as_bytes())?;
             return Err(UsageError(
                 "the crex has errors; nothing was rendered".into(),
@@ -275,8 +279,4 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
         writeln!(io.stderr, "wrote {}", args.output.display())?;
     }
     Ok(EXIT_OK)
-}
-
-fn io_color() -> bool {
-    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
 }

@@ -25,7 +25,7 @@ use crex::plan::{ComponentSet, Plan, Ratio};
 
 use crate::component::Component;
 use crate::film::{Film, Image};
-use crate::render::{RenderOptions, RenderOutput, tile_rects};
+use crate::render::{RenderOptions, RenderOutput, in_pool, tile_rects};
 use crate::scene::Scene;
 use crate::shading::Bsdf;
 use crate::wavefront::{PathRay, Queues, TraceStats, Tracer};
@@ -169,15 +169,9 @@ pub fn render_plan_with_progress(
     tile_done: &(dyn Fn() + Sync),
 ) -> Result<(RenderOutput, PlanStats), crex::machine::Error> {
     let start = Instant::now();
-    let run = || render_tiles(scene, plan, options, importance, tile_done);
-    let result = match options.threads {
-        Some(n) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
-            Ok(pool) => pool.install(run),
-            Err(_) => run(),
-        },
-        None => run(),
-    }?;
-    let (image, stats, plan_stats) = result;
+    let (image, stats, plan_stats) = in_pool(options.threads, || {
+        render_tiles(scene, plan, options, importance, tile_done)
+    })?;
     Ok((
         RenderOutput {
             image,

@@ -47,13 +47,30 @@ impl fmt::Display for FilmError {
 
 impl std::error::Error for FilmError {}
 
-pub(crate) fn temp_path(path: &Path) -> PathBuf {
+fn temp_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
     name.push(format!(".tmp{}", std::process::id()));
     path.with_file_name(name)
 }
 
-pub(crate) fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
+/// Writes `path` all or nothing: `write` fills a temporary file beside it,
+/// which is renamed over `path` only if writing succeeded and removed if not.
+pub(crate) fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), String>,
+) -> Result<(), FilmError> {
+    let tmp = temp_path(path);
+    write(&tmp).map_err(|message| {
+        let _ = std::fs::remove_file(&tmp);
+        FilmError::Codec {
+            path: path.to_path_buf(),
+            message,
+        }
+    })?;
+    commit(&tmp, path)
+}
+
+fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
     std::fs::rename(tmp, path).map_err(|source| {
         let _ = std::fs::remove_file(tmp);
         FilmError::Io {
@@ -143,19 +160,13 @@ impl Image {
 
     /// Writes a float32 RGB EXR.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
-        let tmp = temp_path(path);
-        exr::prelude::write_rgb_file(&tmp, self.width, self.height, |x, y| {
-            let p = self.get(x, y);
-            (p[0], p[1], p[2])
+        write_atomically(path, |tmp| {
+            exr::prelude::write_rgb_file(tmp, self.width, self.height, |x, y| {
+                let p = self.get(x, y);
+                (p[0], p[1], p[2])
+            })
+            .map_err(|e| e.to_string())
         })
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            FilmError::Codec {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            }
-        })?;
-        commit(&tmp, path)
     }
 
     /// Writes an 8-bit sRGB PNG (values clamped to [0, 1], no tone mapping).
@@ -171,17 +182,11 @@ impl Image {
                 path: path.to_path_buf(),
                 message: "image size overflow".to_string(),
             })?;
-        let tmp = temp_path(path);
-        buffer
-            .save_with_format(&tmp, image::ImageFormat::Png)
-            .map_err(|e| {
-                let _ = std::fs::remove_file(&tmp);
-                FilmError::Codec {
-                    path: path.to_path_buf(),
-                    message: e.to_string(),
-                }
-            })?;
-        commit(&tmp, path)
+        write_atomically(path, |tmp| {
+            buffer
+                .save_with_format(tmp, image::ImageFormat::Png)
+                .map_err(|e| e.to_string())
+        })
     }
 }
 

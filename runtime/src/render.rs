@@ -59,18 +59,22 @@ pub fn render(scene: &Scene, options: &RenderOptions) -> RenderOutput {
 /// average is the image of the union (used to estimate per-pixel variance).
 pub fn render_samples(scene: &Scene, options: &RenderOptions, samples: Range<u32>) -> RenderOutput {
     let start = Instant::now();
-    let run = || render_tiles(scene, options, samples.clone());
-    let (image, stats) = match options.threads {
-        Some(n) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
-            Ok(pool) => pool.install(run),
-            Err(_) => run(),
-        },
-        None => run(),
-    };
+    let (image, stats) = in_pool(options.threads, || {
+        render_tiles(scene, options, samples.clone())
+    });
     RenderOutput {
         image,
         stats,
         seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
+/// Runs `f` on a pool of `threads` workers, or on rayon's global pool when
+/// `threads` is `None` (or a pool cannot be built).
+pub fn in_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> T {
+    match threads.map(|n| rayon::ThreadPoolBuilder::new().num_threads(n).build()) {
+        Some(Ok(pool)) => pool.install(f),
+        _ => f(),
     }
 }
 

@@ -9,7 +9,7 @@ pub mod saliency;
 
 pub use saliency::{Map, saliency};
 
-use crate::film::{FilmError, Image, commit, temp_path};
+use crate::film::{FilmError, Image, write_atomically};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -173,17 +173,12 @@ pub fn write_map(map: &Map, path: &Path) -> Result<(), ImportanceError> {
                 codes,
             )
             .ok_or_else(|| read_err(path, "map size overflow"))?;
-            let tmp = temp_path(path);
-            buffer
-                .save_with_format(&tmp, image::ImageFormat::Png)
-                .map_err(|e| {
-                    let _ = std::fs::remove_file(&tmp);
-                    ImportanceError::Write(FilmError::Codec {
-                        path: path.to_path_buf(),
-                        message: e.to_string(),
-                    })
-                })?;
-            commit(&tmp, path).map_err(ImportanceError::Write)
+            write_atomically(path, |tmp| {
+                buffer
+                    .save_with_format(tmp, image::ImageFormat::Png)
+                    .map_err(|e| e.to_string())
+            })
+            .map_err(ImportanceError::Write)
         }
         Some(_) => {
             let mut img = Image::new(map.width, map.height);

@@ -59,7 +59,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             args.pixels.unwrap_or(1),
         ),
         Some(name) => {
-            let mut scene = crate::render::load_scene(name)?;
+            let (mut scene, _) = crate::render::load_scene(name)?;
             let graph = crex_runtime::backend::transition_graph(&scene);
             let depth = args
                 .depth

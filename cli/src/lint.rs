@@ -54,7 +54,7 @@ pub struct Args {
 
 /// Which components a scene's materials can produce.
 fn producible(scene: &str) -> Result<crex::plan::ComponentSet, UsageError> {
-    let scene = crate::render::load_scene(scene)?;
+    let (scene, _) = crate::render::load_scene(scene)?;
     let graph = crex_runtime::backend::transition_graph(&scene);
     Ok(crex::Component::ALL
         .into_iter()

@@ -5,8 +5,10 @@ use crate::diagnostics;
 use crate::lint::LimitArgs;
 use crate::{EXIT_OK, Io, UsageError};
 use crex_runtime::backend::{render_plan_with_progress, tile_count, transition_graph};
+use crex_runtime::importance::{Context, Source, Viewing};
 use crex_runtime::render::RenderOptions;
 use crex_runtime::scene::Scene;
+use crex_runtime::scene::file::ObjectTags;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -44,13 +46,8 @@ pub struct Args {
     /// No progress bar and no summary.
     #[arg(long)]
     pub quiet: bool,
-    /// Per-pixel importance for the `{ }` masks: `file:PATH` (a grey PNG of
-    /// 8 or 16 bits or an EXR, resampled to the image, clamped to [0, 1]), or
-    /// `saliency` (of a 1-spp snapshot of the crex's part before its first
-    /// `{`, or of direct light when it starts with `{`). Without it every
-    /// pixel has importance 1.
-    #[arg(long, value_name = "SOURCE")]
-    pub importance: Option<String>,
+    #[command(flatten)]
+    pub importance: ImportanceArgs,
     /// Execute the plan as written, without removing the steps for
     /// components the scene cannot produce (for measuring what pruning saves).
     #[arg(long)]
@@ -60,6 +57,86 @@ pub struct Args {
     pub output: PathBuf,
     #[command(flatten)]
     pub limits: LimitArgs,
+}
+
+/// Where the `{ }` masks' per-pixel importance comes from (shared by
+/// `render` and `bench`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct ImportanceArgs {
+    /// Per-pixel importance for the `{ }` masks: `saliency` (of a 1-spp
+    /// snapshot of the crex's part before its first `{`, or of direct light
+    /// when it starts with `{`), `task` or `task:TAG` (objects with that tag
+    /// in the scene file, 1 on them, falling off over the foveal angle),
+    /// `file:PATH` (a grey PNG of 8 or 16 bits or an EXR, resampled to the
+    /// image, clamped to [0, 1]), `max:A,B,...` or `mix:A=w,B=w,...`.
+    /// Without it every pixel has importance 1.
+    #[arg(long, value_name = "SOURCE")]
+    pub importance: Option<String>,
+    /// Task maps: the angle in degrees over which importance falls from 1 at
+    /// a task object's border to 0.
+    #[arg(long, value_name = "DEG", default_value_t = Viewing::default().foveal_angle)]
+    pub foveal_angle: f64,
+    /// Task maps: eye to screen, in metres.
+    #[arg(long, value_name = "M", default_value_t = Viewing::default().viewing_distance)]
+    pub viewing_distance: f64,
+    /// Task maps: the width of the displayed image, in metres.
+    #[arg(long, value_name = "M", default_value_t = Viewing::default().screen_width)]
+    pub screen_width: f64,
+}
+
+impl ImportanceArgs {
+    /// The source, parsed, and the viewing conditions checked — before any
+    /// rendering.
+    pub fn source(&self) -> Result<Option<Source>, UsageError> {
+        self.viewing()
+            .validate()
+            .map_err(|e| UsageError(format!("task maps: {e}")))?;
+        self.importance
+            .as_deref()
+            .map(|s| {
+                s.parse::<Source>()
+                    .map_err(|e| UsageError(format!("--importance {e}")))
+            })
+            .transpose()
+    }
+
+    pub fn viewing(&self) -> Viewing {
+        Viewing {
+            foveal_angle: self.foveal_angle,
+            viewing_distance: self.viewing_distance,
+            screen_width: self.screen_width,
+        }
+    }
+
+    /// The map for the scene's view (warnings to `stderr`), or `None` when
+    /// no source was given.
+    pub fn evaluate(
+        &self,
+        source: Option<&Source>,
+        scene: &mut Scene,
+        tags: &ObjectTags,
+        checked: &crex::Checked,
+        seed: u64,
+        stderr: &mut dyn std::io::Write,
+    ) -> Result<Option<Vec<f32>>, UsageError> {
+        let Some(source) = source else {
+            return Ok(None);
+        };
+        let mut cx = Context {
+            scene,
+            tags,
+            checked,
+            seed,
+            viewing: self.viewing(),
+        };
+        let out = source
+            .evaluate(&mut cx)
+            .map_err(|e| UsageError(format!("--importance: {e}")))?;
+        for w in &out.warnings {
+            writeln!(stderr, "warning: --importance: {w}")?;
+        }
+        Ok(Some(out.values))
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -129,10 +206,8 @@ fn parse_size(s: &str) -> Result<(u32, u32), UsageError> {
 
 /// A built-in scene by name, a `.toml` scene file, a `.json` scene
 /// description (the reference renderer's export), or a folder holding one.
-pub fn load_scene(name: &str) -> Result<Scene, UsageError> {
-    crex_runtime::scene::json::resolve(name)
-        .map(|(scene, _tags)| scene)
-        .map_err(|e| UsageError(e.to_string()))
+pub fn load_scene(name: &str) -> Result<(Scene, ObjectTags), UsageError> {
+    crex_runtime::scene::json::resolve(name).map_err(|e| UsageError(e.to_string()))
 }
 
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
@@ -175,7 +250,8 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             ));
         }
     };
-    let mut scene = load_scene(&args.scene)?;
+    let source = args.importance.source()?;
+    let (mut scene, tags) = load_scene(&args.scene)?;
     if let Some((w, h)) = size {
         scene.camera = scene.camera.with_size(w, h);
     }
@@ -210,23 +286,14 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
         bar.set_style(style);
     }
     let tick = || bar.inc(1);
-    let importance = match args.importance.as_deref() {
-        None => None,
-        Some("saliency") => Some(crex_runtime::importance::saliency_importance(
-            &mut scene, &checked, args.seed,
-        )),
-        Some(source) => {
-            let Some(path) = source.strip_prefix("file:") else {
-                return Err(UsageError(format!(
-                    "--importance `{source}`: the sources are `file:PATH` and `saliency`"
-                )));
-            };
-            let map = crex_runtime::importance::read_map(Path::new(path))
-                .map_err(|e| UsageError(e.to_string()))?;
-            let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
-            Some(crex_runtime::importance::for_image(&map, w, h))
-        }
-    };
+    let importance = args.importance.evaluate(
+        source.as_ref(),
+        &mut scene,
+        &tags,
+        &checked,
+        args.seed,
+        io.stderr,
+    )?;
     let importance_ref = importance.as_deref().map(crex_runtime::backend::Importance);
     let (out, stats) = render_plan_with_progress(&scene, &plan, &options, importance_ref, &tick)
         .map_err(|e| UsageError(format!("render stopped: {e}")))?;

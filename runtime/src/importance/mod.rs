@@ -1,13 +1,18 @@
 //! Importance maps: one value in [0, 1] per pixel, read by the `{ }` masks.
 //!
-//! Sources so far: a map read from a file ([`read_map`]: a grey PNG of 8 or
-//! 16 bits, or an EXR, resampled to the image and clamped to [0, 1]) and the
-//! bottom-up [`saliency`] of an image. Task maps and the snapshot-driven
-//! pipeline build on these.
+//! Sources ([`source::Source`], as named by `crex render --importance`): a
+//! map read from a file ([`read_map`]: a grey PNG of 8 or 16 bits, or an
+//! EXR, resampled to the image and clamped to [0, 1]), the bottom-up
+//! [`saliency`] of the [`snapshot`], the [`task`] map of tagged objects with
+//! its foveal fall-off, and their maximum or weighted mean.
 
 pub mod saliency;
+pub mod source;
+pub mod task;
 
 pub use saliency::{Map, saliency};
+pub use source::{Context, Evaluated, Source};
+pub use task::Viewing;
 
 use crate::film::{FilmError, Image, write_atomically};
 use std::fmt;
@@ -23,6 +28,9 @@ pub enum ImportanceError {
     Write(FilmError),
     /// Neither `.png` nor `.exr`.
     Format { path: PathBuf },
+    /// A source that cannot be evaluated for this scene (e.g. a task tag
+    /// that names no object), with the reason.
+    Invalid(String),
 }
 
 impl fmt::Display for ImportanceError {
@@ -35,6 +43,7 @@ impl fmt::Display for ImportanceError {
                 path.display()
             ),
             ImportanceError::Write(e) => write!(f, "{e}"),
+            ImportanceError::Invalid(message) => f.write_str(message),
             ImportanceError::Format { path } => {
                 write!(
                     f,

@@ -1,0 +1,252 @@
+//! Where a render's importance map comes from, as named on the command line:
+//!
+//! | source | map |
+//! |---|---|
+//! | `saliency` | saliency of the snapshot ([`super::snapshot`]) |
+//! | `task` / `task:TAG` | the task map of objects tagged `task` / `TAG` ([`super::task`]) |
+//! | `file:PATH` | a grey PNG (8/16 bit) or EXR, resampled to the image, clamped |
+//! | `max:A,B,…` | the per-pixel maximum of the sources |
+//! | `mix:A=w,B=w,…` | their weighted mean, weights ≥ 0 normalised by their sum |
+//!
+//! `max:` and `mix:` take plain sources (not `max:`/`mix:` again); a path
+//! with a comma cannot be named inside them. Every source is computed once
+//! per evaluation even when named twice.
+
+use super::task::{Viewing, task_map};
+use super::{ImportanceError, Map, for_image, read_map, saliency_importance};
+use crate::scene::Scene;
+use crate::scene::file::ObjectTags;
+use std::path::PathBuf;
+
+/// One source of importance.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Source {
+    Saliency,
+    Task(String),
+    File(PathBuf),
+    Max(Vec<Source>),
+    Mix(Vec<(Source, f64)>),
+}
+
+/// A source that does not parse, with the reason.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SourceError(pub String);
+
+impl std::fmt::Display for SourceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for SourceError {}
+
+const SOURCES: &str = "saliency, task, task:TAG, file:PATH, max:A,B,... and mix:A=w,B=w,...";
+
+fn plain(s: &str) -> Result<Source, SourceError> {
+    let s = s.trim();
+    if s == "saliency" {
+        return Ok(Source::Saliency);
+    }
+    if s == "task" {
+        return Ok(Source::Task("task".into()));
+    }
+    if let Some(tag) = s.strip_prefix("task:") {
+        if tag.is_empty() {
+            return Err(SourceError("`task:` needs a tag name".into()));
+        }
+        return Ok(Source::Task(tag.into()));
+    }
+    if let Some(path) = s.strip_prefix("file:") {
+        if path.is_empty() {
+            return Err(SourceError("`file:` needs a path".into()));
+        }
+        return Ok(Source::File(path.into()));
+    }
+    if s.starts_with("max:") || s.starts_with("mix:") {
+        return Err(SourceError(format!(
+            "`{s}`: `max:` and `mix:` take plain sources, not `max:` or `mix:` again"
+        )));
+    }
+    Err(SourceError(format!(
+        "`{s}` is not an importance source (have {SOURCES})"
+    )))
+}
+
+impl std::str::FromStr for Source {
+    type Err = SourceError;
+
+    fn from_str(s: &str) -> Result<Source, SourceError> {
+        let list = |rest: &str, what: &str| -> Result<Vec<String>, SourceError> {
+            let parts: Vec<String> = rest.split(',').map(|p| p.trim().to_string()).collect();
+            if parts.iter().any(String::is_empty) || parts.is_empty() {
+                return Err(SourceError(format!(
+                    "`{s}`: `{what}:` takes a comma-separated list of sources"
+                )));
+            }
+            Ok(parts)
+        };
+        if let Some(rest) = s.strip_prefix("max:") {
+            return list(rest, "max")?
+                .iter()
+                .map(|p| plain(p))
+                .collect::<Result<_, _>>()
+                .map(Source::Max);
+        }
+        if let Some(rest) = s.strip_prefix("mix:") {
+            let mut out = Vec::new();
+            for part in list(rest, "mix")? {
+                let (name, w) = part.rsplit_once('=').ok_or_else(|| {
+                    SourceError(format!("`{part}` in `{s}`: a mix entry is SOURCE=WEIGHT"))
+                })?;
+                let w: f64 = w.trim().parse().map_err(|_| {
+                    SourceError(format!("`{part}` in `{s}`: the weight must be a number"))
+                })?;
+                if !(w.is_finite() && w >= 0.0) {
+                    return Err(SourceError(format!(
+                        "`{part}` in `{s}`: a weight must be finite and not negative"
+                    )));
+                }
+                out.push((plain(name)?, w));
+            }
+            if out.iter().map(|(_, w)| w).sum::<f64>() <= 0.0 {
+                return Err(SourceError(format!(
+                    "`{s}`: the weights sum to 0; give one a positive weight"
+                )));
+            }
+            return Ok(Source::Mix(out));
+        }
+        plain(s)
+    }
+}
+
+/// What a source is evaluated against.
+pub struct Context<'a> {
+    pub scene: &'a mut Scene,
+    pub tags: &'a ObjectTags,
+    pub checked: &'a crex::Checked,
+    pub seed: u64,
+    pub viewing: Viewing,
+}
+
+/// An evaluated map: one value in [0, 1] per pixel, and what the user
+/// should know about it (e.g. a task object out of view).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluated {
+    pub values: Vec<f32>,
+    pub warnings: Vec<String>,
+}
+
+impl Source {
+    /// The importance of every pixel of the scene's camera view.
+    pub fn evaluate(&self, cx: &mut Context<'_>) -> Result<Evaluated, ImportanceError> {
+        let mut cache: Vec<(Source, Vec<f32>)> = Vec::new();
+        let mut warnings = Vec::new();
+        let values = match self {
+            Source::Max(parts) => {
+                let maps = parts
+                    .iter()
+                    .map(|p| p.cached(cx, &mut cache, &mut warnings))
+                    .collect::<Result<Vec<_>, _>>()?;
+                (0..maps[0].len())
+                    .map(|i| maps.iter().map(|m| m[i]).fold(0.0, f32::max))
+                    .collect()
+            }
+            Source::Mix(parts) => {
+                let total: f64 = parts.iter().map(|(_, w)| w).sum();
+                let mut acc = vec![0.0f64; pixels(cx.scene)];
+                for (p, w) in parts {
+                    let m = p.cached(cx, &mut cache, &mut warnings)?;
+                    for (a, v) in acc.iter_mut().zip(m) {
+                        *a += w / total * f64::from(v);
+                    }
+                }
+                acc.into_iter()
+                    .map(|v| (v as f32).clamp(0.0, 1.0))
+                    .collect()
+            }
+            plain => plain.cached(cx, &mut cache, &mut warnings)?,
+        };
+        Ok(Evaluated { values, warnings })
+    }
+
+    fn cached(
+        &self,
+        cx: &mut Context<'_>,
+        cache: &mut Vec<(Source, Vec<f32>)>,
+        warnings: &mut Vec<String>,
+    ) -> Result<Vec<f32>, ImportanceError> {
+        if let Some((_, m)) = cache.iter().find(|(s, _)| s == self) {
+            return Ok(m.clone());
+        }
+        let (w, h) = (
+            cx.scene.camera.width as usize,
+            cx.scene.camera.height as usize,
+        );
+        let map = match self {
+            Source::Saliency => saliency_importance(cx.scene, cx.checked, cx.seed),
+            Source::File(path) => for_image(&read_map(path)?, w, h),
+            Source::Task(tag) => {
+                cx.viewing.validate().map_err(ImportanceError::Invalid)?;
+                let (map, visible): (Map, bool) = task_map(cx.scene, cx.tags, tag, &cx.viewing)
+                    .map_err(|e| ImportanceError::Invalid(e.to_string()))?;
+                if !visible {
+                    warnings.push(format!(
+                        "no object tagged `{tag}` is in view: the task map is 0 everywhere"
+                    ));
+                }
+                map.data
+            }
+            Source::Max(_) | Source::Mix(_) => unreachable!("max: and mix: hold plain sources"),
+        };
+        cache.push((self.clone(), map.clone()));
+        Ok(map)
+    }
+}
+
+fn pixels(scene: &Scene) -> usize {
+    scene.camera.width as usize * scene.camera.height as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sources_parse_and_mistakes_are_explained() {
+        let p = |s: &str| s.parse::<Source>();
+        assert_eq!(p("saliency"), Ok(Source::Saliency));
+        assert_eq!(p("task"), Ok(Source::Task("task".into())));
+        assert_eq!(p("task:exit"), Ok(Source::Task("exit".into())));
+        assert_eq!(p("file:a/b.png"), Ok(Source::File("a/b.png".into())));
+        assert_eq!(
+            p("max:saliency,task"),
+            Ok(Source::Max(vec![
+                Source::Saliency,
+                Source::Task("task".into())
+            ]))
+        );
+        assert_eq!(
+            p("mix:saliency=1,file:m.exr=3"),
+            Ok(Source::Mix(vec![
+                (Source::Saliency, 1.0),
+                (Source::File("m.exr".into()), 3.0)
+            ]))
+        );
+        for (bad, says) in [
+            ("sal", "not an importance source"),
+            ("file:", "needs a path"),
+            ("task:", "needs a tag"),
+            ("max:", "comma-separated"),
+            ("max:saliency,,task", "comma-separated"),
+            ("max:mix:task=1", "plain sources"),
+            ("mix:saliency", "SOURCE=WEIGHT"),
+            ("mix:saliency=x", "must be a number"),
+            ("mix:saliency=-1", "not negative"),
+            ("mix:saliency=inf", "finite"),
+            ("mix:saliency=0,task=0", "sum to 0"),
+        ] {
+            let e = p(bad).expect_err(bad).0;
+            assert!(e.contains(says), "{bad}: {e}");
+        }
+    }
+}

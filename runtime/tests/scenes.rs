@@ -19,7 +19,7 @@ fn rgb(v: &Value) -> Vec3 {
 
 #[test]
 fn builtin_scenes_match_their_json() {
-    for name in builtin::NAMES {
+    for name in builtin::WITH_REFERENCE {
         let dir = builtin::scene_dir(name);
         let json: Value = serde_json::from_str(
             &std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap(),
@@ -236,6 +236,23 @@ fn degenerate_faces_are_skipped_with_a_warning() {
     assert_eq!(data.warnings.len(), 2, "{:?}", data.warnings);
     assert!(data.warnings[0].contains(":8:"), "{:?}", data.warnings);
     assert!(data.warnings[1].contains(":9:"), "{:?}", data.warnings);
+}
+
+/// A file where some faces name normals and others do not: the latter have no shading
+/// normals (they shade with the geometric normal), in the same group and in other groups.
+#[test]
+fn faces_without_normals_do_not_borrow_another_faces_normals() {
+    let dir = TempDir::new("mixed-normals");
+    dir.file("m.mtl", MTL);
+    let path = dir.file(
+        "n.obj",
+        "mtllib m.mtl\nusemtl w\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvn 1 0 0\n\
+         o smooth\nf 1//1 2//1 3//1\nf 1 2 3\no flat\nf 1 2 3\nf 1/ 2/ 3/\n",
+    );
+    let data = obj::load_obj(&path).unwrap();
+    let normals: Vec<_> = data.triangles.iter().map(|t| t.n).collect();
+    assert_eq!(normals[0], Some([Vec3::X; 3]));
+    assert_eq!(&normals[1..], &[None, None, None], "{normals:?}");
 }
 
 #[test]

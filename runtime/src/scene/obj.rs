@@ -81,8 +81,9 @@ fn index_ok(word: &str, n: usize) -> bool {
 struct Prescan {
     /// The MTL libraries named by `mtllib`.
     libs: Vec<String>,
-    /// Per face: its line number and vertex count (to name the line of a degenerate face).
-    faces: Vec<(usize, usize)>,
+    /// Per face: its line number, vertex count (to name the line of a degenerate face) and
+    /// whether every corner names a normal.
+    faces: Vec<(usize, usize, bool)>,
 }
 
 /// Line-by-line validation of an OBJ file.
@@ -109,6 +110,7 @@ fn prescan_obj(path: &Path, text: &str) -> Result<Prescan, SceneError> {
             }
             Some("f") => {
                 let mut count = 0;
+                let mut with_normals = true;
                 for corner in words {
                     let mut parts = corner.split('/');
                     let v = parts.next().unwrap_or("");
@@ -128,6 +130,7 @@ fn prescan_obj(path: &Path, text: &str) -> Result<Prescan, SceneError> {
                         ));
                     }
                     let n = parts.next().unwrap_or("");
+                    with_normals &= !n.is_empty();
                     if !n.is_empty() && !index_ok(n, nvn) {
                         return Err(parse_error(
                             path,
@@ -144,7 +147,7 @@ fn prescan_obj(path: &Path, text: &str) -> Result<Prescan, SceneError> {
                         "face with fewer than 3 vertices",
                     ));
                 }
-                faces.push((line_no, count));
+                faces.push((line_no, count, with_normals));
             }
             Some("mtllib") => libs.extend(words.map(str::to_string)),
             _ => {}
@@ -256,10 +259,11 @@ pub fn load_obj(path: &Path) -> Result<ObjData, SceneError> {
     let mut triangles = Vec::new();
     let mut groups: Vec<Group> = Vec::new();
     // Triangle k of the file comes from face line `tri_lines[k]` (fan triangulation gives
-    // n − 2 triangles per n-gon, in file order).
-    let tri_lines: Vec<usize> = face_lines
+    // n − 2 triangles per n-gon, in file order). Whether it has normals is read from the file
+    // too: tobj gives faces without normals index 0 when other faces of the file have some.
+    let tri_lines: Vec<(usize, bool)> = face_lines
         .iter()
-        .flat_map(|&(line, n)| std::iter::repeat_n(line, n - 2))
+        .flat_map(|&(line, n, normals)| std::iter::repeat_n((line, normals), n - 2))
         .collect();
     let mut without_material = false;
     let mut file_triangle = 0usize;
@@ -288,15 +292,18 @@ pub fn load_obj(path: &Path) -> Result<ObjData, SceneError> {
         for (f, idx) in mesh.indices.chunks_exact(3).enumerate() {
             let v = [pos(idx[0]), pos(idx[1]), pos(idx[2])];
             let k = 3 * f;
-            let n = (mesh.normal_indices.len() >= k + 3).then(|| {
+            let (line, with_normals) = match tri_lines.get(file_triangle) {
+                Some(&(line, normals)) => (Some(line), normals),
+                None => (None, false),
+            };
+            file_triangle += 1;
+            let n = (with_normals && mesh.normal_indices.len() >= k + 3).then(|| {
                 [
                     nrm(mesh.normal_indices[k]),
                     nrm(mesh.normal_indices[k + 1]),
                     nrm(mesh.normal_indices[k + 2]),
                 ]
             });
-            let line = tri_lines.get(file_triangle).copied();
-            file_triangle += 1;
             if let Err(defect) = triangle_geometry(&v) {
                 let line = line.map_or(String::new(), |l| format!(":{l}"));
                 warnings.push(format!(

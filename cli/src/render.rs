@@ -52,6 +52,13 @@ pub struct Args {
     /// components the scene cannot produce (for measuring what pruning saves).
     #[arg(long)]
     pub no_prune: bool,
+    /// Extra outputs, comma-separated: `importance` (the map) and
+    /// `components` (which `{ }` items each pixel received, colour-coded).
+    /// An EXR output gets them as layers (`importance.Y`,
+    /// `components.R/G/B`); either way PNGs are written beside the output:
+    /// `NAME.importance.png` and `NAME.components.png` (with a legend).
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub aov: Vec<String>,
     /// The output image: `.exr` (linear float RGB) or `.png` (sRGB, 8 bit).
     #[arg(short, long, value_name = "OUT")]
     pub output: PathBuf,
@@ -137,6 +144,100 @@ impl ImportanceArgs {
         }
         Ok(Some(out.values))
     }
+}
+
+/// The AOVs asked for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Aovs {
+    importance: bool,
+    components: bool,
+}
+
+fn parse_aovs(list: &[String]) -> Result<Aovs, UsageError> {
+    let mut aovs = Aovs::default();
+    for name in list {
+        match name.trim() {
+            "importance" => aovs.importance = true,
+            "components" => aovs.components = true,
+            other => {
+                return Err(UsageError(format!(
+                    "--aov `{other}`: the AOVs are `importance` and `components`"
+                )));
+            }
+        }
+    }
+    Ok(aovs)
+}
+
+/// `dir/name.exr` → `dir/name.SUFFIX.png`.
+fn beside(output: &Path, suffix: &str) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    output.with_file_name(format!("{stem}.{suffix}.png"))
+}
+
+/// Writes the image and the AOVs; returns the files written.
+fn write_outputs(
+    args: &Args,
+    format: Format,
+    aovs: Aovs,
+    image: &crex_runtime::Image,
+    importance: Option<&[f32]>,
+    checked: &crex::Checked,
+) -> Result<Vec<PathBuf>, UsageError> {
+    use crex_runtime::aov;
+    let err = |e: crex_runtime::film::FilmError| UsageError(e.to_string());
+    let (w, h) = (image.width, image.height);
+    let ones;
+    let importance = match importance {
+        Some(map) => map,
+        None => {
+            ones = vec![1.0; w * h];
+            &ones
+        }
+    };
+    let groups = aov::brace_groups(checked);
+    let bands = aov::bands(&groups);
+    let per_pixel = aov::component_bands(&bands, importance);
+    let mut layers = Vec::new();
+    if aovs.importance {
+        layers.push(("importance.Y".to_string(), importance.to_vec()));
+    }
+    if aovs.components {
+        let colours = aov::component_colours(&bands, &per_pixel);
+        for (c, name) in ["R", "G", "B"].iter().enumerate() {
+            layers.push((
+                format!("components.{name}"),
+                colours.iter().map(|p| p[c]).collect(),
+            ));
+        }
+    }
+    match format {
+        Format::Exr if !layers.is_empty() => {
+            aov::write_exr_with_layers(image, &layers, &args.output).map_err(err)?
+        }
+        Format::Exr => image.write_exr(&args.output).map_err(err)?,
+        Format::Png => image.write_png(&args.output).map_err(err)?,
+    }
+    let mut written = vec![args.output.clone()];
+    if aovs.importance {
+        let path = beside(&args.output, "importance");
+        let map = crex_runtime::importance::Map {
+            width: w,
+            height: h,
+            data: importance.to_vec(),
+        };
+        crex_runtime::importance::write_map(&map, &path).map_err(|e| UsageError(e.to_string()))?;
+        written.push(path);
+    }
+    if aovs.components {
+        let path = beside(&args.output, "components");
+        aov::component_map_png(&groups, &bands, &per_pixel, w, h, &path).map_err(err)?;
+        written.push(path);
+    }
+    Ok(written)
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -230,6 +331,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     }
     let size = args.size.as_deref().map(parse_size).transpose()?;
     let format = output_format(&args.output)?;
+    let aovs = parse_aovs(&args.aov)?;
     check_writable(&args.output)?;
     let checked = match crex::check_bytes(args.crex.as_bytes(), args.limits.limits()) {
         Ok(c) => c,
@@ -303,11 +405,14 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             "the render produced non-finite pixels; nothing was written".into(),
         ));
     }
-    match format {
-        Format::Exr => out.image.write_exr(&args.output),
-        Format::Png => out.image.write_png(&args.output),
-    }
-    .map_err(|e| UsageError(e.to_string()))?;
+    let written = write_outputs(
+        &args,
+        format,
+        aovs,
+        &out.image,
+        importance.as_deref(),
+        &checked,
+    )?;
     if !args.quiet {
         let (w, h) = (scene.camera.width, scene.camera.height);
         let camera = u64::from(w) * u64::from(h) * u64::from(args.spp);
@@ -343,7 +448,9 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
                 String::new()
             }
         )?;
-        writeln!(io.stderr, "wrote {}", args.output.display())?;
+        for path in &written {
+            writeln!(io.stderr, "wrote {}", path.display())?;
+        }
     }
     Ok(EXIT_OK)
 }

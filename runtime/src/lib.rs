@@ -7,6 +7,7 @@
 //! (images, EXR/PNG) and [`mod@render`] (parallel whole-image rendering). [`mod@reference`] compares
 //! images with the Mitsuba references shipped with the built-in scenes.
 
+pub mod aov;
 pub mod backend;
 pub mod component;
 pub mod film;

@@ -29,7 +29,7 @@ fn json_of(name: &str) -> PathBuf {
 
 #[test]
 fn built_in_scenes_from_their_json_render_identically() {
-    for name in builtin::NAMES {
+    for name in builtin::WITH_REFERENCE {
         let from_json = json::load(&json_of(name)).expect("loads");
         assert_eq!(
             from_json.settings,

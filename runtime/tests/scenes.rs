@@ -345,3 +345,40 @@ fn odd_but_valid_input_loads_without_panicking() {
         Err(SceneError::Invalid(_))
     ));
 }
+
+/// The corridor is the importance work's scene: every component occurs in it, and each of
+/// its three exit signs (the task objects) is in view of its camera.
+#[test]
+fn the_corridor_has_every_component_and_its_task_objects_in_view() {
+    use crex_runtime::importance::task;
+    use crex_runtime::scene::file::ObjectTags;
+    let (scene, tags) = builtin::load_with_tags("corridor").unwrap();
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let graph = crex_runtime::backend::transition_graph(&scene);
+    assert_eq!(graph.producible().len(), 6, "D G S T R M all producible");
+    let signs = tags.groups_with("task");
+    assert_eq!(
+        signs,
+        vec!["exit-sign-far", "exit-sign-left", "exit-sign-right"]
+    );
+    for sign in signs {
+        let only = ObjectTags {
+            by_group: [(sign.to_string(), vec!["task".to_string()])].into(),
+        };
+        let covered = task::coverage(&scene, &only, "task").unwrap();
+        let n = covered.iter().filter(|&&b| b).count();
+        assert!(n >= 20, "{sign}: {n} pixels in view");
+    }
+    // Every sign emits: a task object is also something worth looking at.
+    for g in scene
+        .groups
+        .iter()
+        .filter(|g| g.name.starts_with("exit-sign-") && !g.name.ends_with("-backing"))
+    {
+        assert!(
+            scene.material_of(g.first).emission.max_element() > 1.0,
+            "{}",
+            g.name
+        );
+    }
+}

@@ -2,21 +2,33 @@
 //! references, and located through the crate's manifest directory so they load from any
 //! working directory.
 //!
-//! Both are `mi.cornell_box()` variants whose JSON descriptions are authoritative; the OBJ/MTL
-//! mapping of [`super::obj`] reproduces them exactly (the `builtin_scenes_match_their_json`
-//! test checks every shape, material, emitter and camera parameter):
+//! The two Cornell boxes are `mi.cornell_box()` variants whose JSON descriptions are
+//! authoritative; the OBJ/MTL mapping of [`super::obj`] reproduces them exactly (the
+//! `builtin_scenes_match_their_json` test checks every shape, material, emitter and camera
+//! parameter):
 //! * `cbox`: the Cornell box, all-diffuse, one area light;
 //! * `cbox-spheres`: the box without its blocks, plus a smooth-shaded mirror sphere
 //!   (`conductor`, `material: none`) and a smooth-shaded glass sphere (`dielectric`,
 //!   int_ior 1.5, ext_ior 1.0).
+//!
+//! `corridor` is our own scene file (no external reference): a closed corridor with ceiling
+//! lights, three emissive exit signs tagged `task`, a mirror, a glossy cabinet, a glass sphere
+//! and a specular-coated floor, so that task maps and every component have something to do.
 
 use glam::Vec3;
 use std::path::PathBuf;
 
+use super::file::{ObjectTags, SceneFile};
 use super::{Camera, FovAxis, Scene, SceneError, Settings, obj};
 
 /// Names of the built-in scenes.
-pub const NAMES: [&str; 2] = ["cbox", "cbox-spheres"];
+pub const NAMES: [&str; 3] = ["cbox", "cbox-spheres", "corridor"];
+
+/// The built-in scenes that ship the reference renderer's JSON description and images.
+pub const WITH_REFERENCE: [&str; 2] = ["cbox", "cbox-spheres"];
+
+/// The built-in scenes described by a scene file (with tags) rather than by OBJ/MTL alone.
+const SCENE_FILES: [&str; 1] = ["corridor"];
 
 /// Folder of a built-in scene's files (OBJ, MTL, JSON, README, reference images).
 pub fn scene_dir(name: &str) -> PathBuf {
@@ -41,11 +53,19 @@ pub fn cbox_camera() -> Camera {
 
 /// Loads a built-in scene by name.
 pub fn load(name: &str) -> Result<Scene, SceneError> {
+    load_with_tags(name).map(|(scene, _)| scene)
+}
+
+/// Loads a built-in scene by name, with its objects' tags.
+pub fn load_with_tags(name: &str) -> Result<(Scene, ObjectTags), SceneError> {
     if !NAMES.contains(&name) {
         return Err(SceneError::Invalid(format!(
             "unknown built-in scene `{name}` (have {})",
             NAMES.join(", ")
         )));
+    }
+    if SCENE_FILES.contains(&name) {
+        return SceneFile::read(&scene_dir(name).join(format!("{name}.toml")))?.load();
     }
     let path = scene_dir(name).join(format!("{name}.obj"));
     let data = obj::load_obj(&path)?;
@@ -61,5 +81,5 @@ pub fn load(name: &str) -> Result<Scene, SceneError> {
     )?;
     scene.groups = data.groups;
     scene.warnings.extend(data.warnings);
-    Ok(scene)
+    Ok((scene, ObjectTags::default()))
 }

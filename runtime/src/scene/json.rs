@@ -383,7 +383,7 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
 /// else its only `.json` or `.toml`).
 pub fn resolve(name: &str) -> Result<(Scene, super::file::ObjectTags), SceneError> {
     if super::builtin::NAMES.contains(&name) {
-        return Ok((super::builtin::load(name)?, Default::default()));
+        return super::builtin::load_with_tags(name);
     }
     let path = Path::new(name);
     if path.is_dir() {

@@ -1,0 +1,422 @@
+//! Arbitrary output variables of a selective render: the importance map and
+//! the *component map* — which `{ }` items each pixel received, colour-coded
+//! with a legend (the seed paper's Figure 3, right).
+//!
+//! The component map is computed from the crex and the importance alone, by
+//! the same rule the masks apply (item k of n in `{ }` runs for importance
+//! `> (k−1)/n`), so it shows what the plan was asked to do per pixel. The
+//! thresholds of all `{ }` groups cut [0, 1] into *bands*
+//! [0, t1], (t1, t2], …, (tm, 1]; every pixel of a band receives the same
+//! items, so one colour per band says everything.
+//!
+//! Files: the EXR gets extra channels in the usual layer-prefix convention
+//! (`importance.Y`, `components.R/G/B` beside the image's `R`, `G`, `B`), read
+//! by compositing tools as layers; PNGs beside the output show the maps.
+
+use crate::film::{FilmError, Image, write_atomically};
+use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
+use crex::plan::Ratio;
+use crex::syntax::{Atom, GroupKind, Seq};
+use std::path::Path;
+
+/// The font of the legends (DejaVu Sans; its licence is beside it).
+pub const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+
+/// One `{ }` group of the crex: its top-level items as printed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BraceGroup {
+    pub items: Vec<String>,
+}
+
+/// The `{ }` groups of a checked crex, in source order. `{ }` never nests
+/// (E0013), so every group is found once however often it repeats.
+pub fn brace_groups(checked: &crex::Checked) -> Vec<BraceGroup> {
+    fn walk(seq: &Seq, out: &mut Vec<BraceGroup>) {
+        for item in &seq.items {
+            if let Atom::Group(g) = &item.atom {
+                if g.kind == GroupKind::Brace {
+                    out.push(BraceGroup {
+                        items: g
+                            .seq
+                            .items
+                            .iter()
+                            .map(|i| {
+                                crex::print(&crex::Ast {
+                                    seq: Seq {
+                                        items: vec![i.clone()],
+                                        span: i.span,
+                                    },
+                                })
+                            })
+                            .collect(),
+                    });
+                } else {
+                    walk(&g.seq, out);
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(&checked.ast().seq, &mut out);
+    out
+}
+
+/// A range of importance in which every pixel receives the same items.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Band {
+    /// Exclusive lower bound; `None` for the first band, which starts at 0
+    /// inclusive.
+    pub above: Option<Ratio>,
+    /// Inclusive upper bound.
+    pub upto: Ratio,
+    /// Per `{ }` group, how many of its items (the first ones) run.
+    pub received: Vec<usize>,
+}
+
+impl Band {
+    /// The band as text: `I = 0`, `1/4 < I ≤ 1/2`, …
+    pub fn range(&self) -> String {
+        match self.above {
+            None if self.upto == Ratio::ZERO => "I = 0".to_string(),
+            None => format!("I ≤ {}", self.upto),
+            Some(a) => format!("{a} < I ≤ {}", self.upto),
+        }
+    }
+
+    /// What the band's pixels receive: every group's received items, in
+    /// braces, e.g. `{R S}`.
+    pub fn label(&self, groups: &[BraceGroup]) -> String {
+        groups
+            .iter()
+            .zip(&self.received)
+            .map(|(g, &n)| format!("{{{}}}", g.items[..n].join(" ")))
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+}
+
+/// The bands of a crex's `{ }` groups; one band (everything) without any.
+pub fn bands(groups: &[BraceGroup]) -> Vec<Band> {
+    let mut cuts: Vec<Ratio> = groups
+        .iter()
+        .flat_map(|g| {
+            let n = g.items.len() as u64;
+            (0..n).map(move |k| Ratio::new(k, n).expect("0 ≤ k < n"))
+        })
+        .collect();
+    cuts.push(Ratio::ONE);
+    cuts.sort();
+    cuts.dedup();
+    let received = |above: Option<Ratio>| -> Vec<usize> {
+        groups
+            .iter()
+            .map(|g| {
+                let n = g.items.len() as u64;
+                // Item k runs for I > (k−1)/n: in (a, b] when (k−1)/n ≤ a.
+                above.map_or(0, |a| {
+                    (0..n)
+                        .filter(|&k| Ratio::new(k, n).expect("0 ≤ k < n") <= a)
+                        .count()
+                })
+            })
+            .collect()
+    };
+    let mut out = Vec::with_capacity(cuts.len());
+    let mut above = None;
+    for upto in cuts {
+        out.push(Band {
+            above,
+            upto,
+            received: received(above),
+        });
+        above = Some(upto);
+    }
+    out
+}
+
+/// The band of an importance value (as the masks compare: exactly).
+pub fn band_of(bands: &[Band], importance: f32) -> usize {
+    bands
+        .iter()
+        .position(|b| !b.upto.below_f32(importance))
+        .unwrap_or(bands.len() - 1)
+}
+
+/// The colour of band `i` of `n`: dark grey for the first (no `{ }` item),
+/// then viridis from dark blue to yellow as importance rises.
+pub fn band_colour(i: usize, n: usize) -> [f32; 3] {
+    const VIRIDIS: [[f32; 3]; 5] = [
+        [0.267, 0.005, 0.329],
+        [0.229, 0.322, 0.546],
+        [0.128, 0.567, 0.551],
+        [0.369, 0.789, 0.383],
+        [0.993, 0.906, 0.144],
+    ];
+    if i == 0 || n < 2 {
+        return [0.15, 0.15, 0.15];
+    }
+    let t = if n == 2 {
+        1.0
+    } else {
+        (i - 1) as f32 / (n - 2) as f32
+    };
+    let x = t * (VIRIDIS.len() - 1) as f32;
+    let j = (x.floor() as usize).min(VIRIDIS.len() - 2);
+    let f = x - j as f32;
+    std::array::from_fn(|c| VIRIDIS[j][c] * (1.0 - f) + VIRIDIS[j + 1][c] * f)
+}
+
+/// Per pixel, its band index.
+pub fn component_bands(bands: &[Band], importance: &[f32]) -> Vec<usize> {
+    importance.iter().map(|&v| band_of(bands, v)).collect()
+}
+
+/// The component map as display colours (sRGB in [0, 1]).
+pub fn component_colours(bands: &[Band], per_pixel: &[usize]) -> Vec<[f32; 3]> {
+    per_pixel
+        .iter()
+        .map(|&b| band_colour(b, bands.len()))
+        .collect()
+}
+
+/// Writes the image as an EXR with extra float channels (`name` →
+/// values, one per pixel), atomically.
+pub fn write_exr_with_layers(
+    image: &Image,
+    layers: &[(String, Vec<f32>)],
+    path: &Path,
+) -> Result<(), FilmError> {
+    use exr::prelude::*;
+    let (w, h) = (image.width, image.height);
+    let plane = |c: usize| -> Vec<f32> { image.pixels.iter().map(|p| p[c]).collect() };
+    let mut channels: Vec<AnyChannel<FlatSamples>> = vec![
+        AnyChannel::new("R", FlatSamples::F32(plane(0))),
+        AnyChannel::new("G", FlatSamples::F32(plane(1))),
+        AnyChannel::new("B", FlatSamples::F32(plane(2))),
+    ];
+    for (name, values) in layers {
+        assert_eq!(
+            values.len(),
+            w * h,
+            "layer `{name}` has one value per pixel"
+        );
+        channels.push(AnyChannel::new(
+            name.as_str(),
+            FlatSamples::F32(values.clone()),
+        ));
+    }
+    let layer = Layer::new(
+        (w, h),
+        LayerAttributes::default(),
+        Encoding::FAST_LOSSLESS,
+        AnyChannels::sort(channels.into()),
+    );
+    write_atomically(path, |tmp| {
+        exr::prelude::Image::from_layer(layer)
+            .write()
+            .to_file(tmp)
+            .map_err(|e| e.to_string())
+    })
+}
+
+/// Reads one float channel of an EXR by name (e.g. `importance.Y`), from
+/// whichever layer holds it.
+pub fn read_exr_channel(path: &Path, name: &str) -> Result<Vec<f32>, FilmError> {
+    use exr::prelude::*;
+    let codec = |message: String| FilmError::Codec {
+        path: path.to_path_buf(),
+        message,
+    };
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| codec(e.to_string()))?;
+    image
+        .layer_data
+        .iter()
+        .flat_map(|layer| layer.channel_data.list.iter())
+        .find(|c| c.name == *name)
+        .map(|c| c.sample_data.values_as_f32().collect())
+        .ok_or_else(|| codec(format!("no channel `{name}`")))
+}
+
+/// A legend row's height and the text size, in pixels.
+const ROW: usize = 18;
+const TEXT: f32 = 13.0;
+
+/// The component map with its legend below: one row per band present in
+/// the image (colour, importance range, items received, share of pixels).
+/// Returns the canvas (sRGB, 8 bit) and its size.
+pub fn component_map_png(
+    groups: &[BraceGroup],
+    bands: &[Band],
+    per_pixel: &[usize],
+    width: usize,
+    height: usize,
+    path: &Path,
+) -> Result<(), FilmError> {
+    let font = FontRef::try_from_slice(FONT).expect("the bundled font parses");
+    let mut counts = vec![0usize; bands.len()];
+    for &b in per_pixel {
+        counts[b] += 1;
+    }
+    let rows: Vec<(usize, String)> = (0..bands.len())
+        .filter(|&b| counts[b] > 0)
+        .map(|b| {
+            let share = 100.0 * counts[b] as f64 / per_pixel.len().max(1) as f64;
+            (
+                b,
+                format!(
+                    "{}: {}  ({share:.1}%)",
+                    bands[b].range(),
+                    bands[b].label(groups)
+                ),
+            )
+        })
+        .collect();
+    let scaled = font.as_scaled(PxScale::from(TEXT));
+    let text_width =
+        |s: &str| -> f32 { s.chars().map(|c| scaled.h_advance(font.glyph_id(c))).sum() };
+    let legend_width = rows
+        .iter()
+        .map(|(_, s)| 8 + ROW + 6 + text_width(s).ceil() as usize + 8)
+        .max()
+        .unwrap_or(0);
+    let canvas_w = width.max(legend_width);
+    let canvas_h = height + 6 + rows.len() * ROW + 4;
+    let mut rgb = vec![[1.0f32; 3]; canvas_w * canvas_h];
+    for y in 0..height {
+        for x in 0..width {
+            rgb[y * canvas_w + x] = band_colour(per_pixel[y * width + x], bands.len());
+        }
+    }
+    for (row, (b, text)) in rows.iter().enumerate() {
+        let top = height + 6 + row * ROW;
+        for y in top + 2..top + ROW - 2 {
+            for x in 8..8 + ROW - 4 {
+                rgb[y * canvas_w + x] = band_colour(*b, bands.len());
+            }
+        }
+        let mut pen = (8 + ROW + 2) as f32;
+        let baseline = top as f32 + scaled.ascent() + (ROW as f32 - scaled.height()) * 0.5;
+        for c in text.chars() {
+            let id = font.glyph_id(c);
+            let glyph = id.with_scale_and_position(PxScale::from(TEXT), point(pen, baseline));
+            pen += scaled.h_advance(id);
+            if let Some(outline) = font.outline_glyph(glyph) {
+                let bounds = outline.px_bounds();
+                outline.draw(|gx, gy, coverage| {
+                    let x = bounds.min.x as i64 + i64::from(gx);
+                    let y = bounds.min.y as i64 + i64::from(gy);
+                    if (0..canvas_w as i64).contains(&x) && (0..canvas_h as i64).contains(&y) {
+                        let p = &mut rgb[y as usize * canvas_w + x as usize];
+                        for v in p.iter_mut() {
+                            *v *= 1.0 - coverage.clamp(0.0, 1.0);
+                        }
+                    }
+                });
+            }
+        }
+    }
+    let bytes: Vec<u8> = rgb
+        .iter()
+        .flatten()
+        .map(|&v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
+        .collect();
+    let buffer =
+        image::RgbImage::from_raw(canvas_w as u32, canvas_h as u32, bytes).ok_or_else(|| {
+            FilmError::Codec {
+                path: path.to_path_buf(),
+                message: "image size overflow".to_string(),
+            }
+        })?;
+    write_atomically(path, |tmp| {
+        buffer
+            .save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| e.to_string())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn groups(src: &str) -> Vec<BraceGroup> {
+        brace_groups(&crex::check_str(src).unwrap())
+    }
+
+    #[test]
+    fn brace_groups_are_found_wherever_they_stand() {
+        assert_eq!(
+            groups("T{RSGM}"),
+            vec![BraceGroup {
+                items: vec!["R".into(), "S".into(), "G".into(), "M".into()]
+            }]
+        );
+        let g = groups("TT{TTMRSGD}2");
+        assert_eq!(g.len(), 1);
+        assert_eq!(g[0].items.len(), 7);
+        let g = groups("M(D{S(DG)}){D2}");
+        assert_eq!(g.len(), 2);
+        assert_eq!(g[0].items, vec!["S".to_string(), "(DG)".to_string()]);
+        assert_eq!(g[1].items, vec!["D2".to_string()]);
+        assert!(groups("(DGSTRM)*").is_empty());
+    }
+
+    #[test]
+    fn bands_follow_the_mask_rule() {
+        let g = groups("T{RSGM}");
+        let b = bands(&g);
+        // [0,0], (0,1/4], (1/4,1/2], (1/2,3/4], (3/4,1]
+        assert_eq!(b.len(), 5);
+        assert_eq!(
+            b.iter().map(|b| b.received[0]).collect::<Vec<_>>(),
+            vec![0, 1, 2, 3, 4]
+        );
+        assert_eq!(b[0].range(), "I = 0");
+        assert_eq!(b[2].range(), "1/4 < I ≤ 1/2");
+        assert_eq!(b[2].label(&g), "{R S}");
+        assert_eq!(band_of(&b, 0.0), 0);
+        assert_eq!(band_of(&b, 0.25), 1, "1/4 is not above 1/4");
+        assert_eq!(band_of(&b, 0.2500001), 2);
+        assert_eq!(band_of(&b, 1.0), 4);
+        // Two groups of different sizes: cuts 0, 1/3, 1/2, 2/3, 1.
+        let g = groups("{DD}{DDD}");
+        let b = bands(&g);
+        assert_eq!(
+            b.iter().map(|b| b.received.clone()).collect::<Vec<_>>(),
+            vec![vec![0, 0], vec![1, 1], vec![1, 2], vec![2, 2], vec![2, 3]]
+        );
+        // Brute force: for any importance, the band's counts equal the rule's.
+        for i in 0..=120 {
+            let v = i as f32 / 120.0;
+            let band = &b[band_of(&b, v)];
+            for (gi, grp) in g.iter().enumerate() {
+                let n = grp.items.len() as u64;
+                let want = (0..n)
+                    .filter(|&k| Ratio::new(k, n).unwrap().below_f32(v))
+                    .count();
+                assert_eq!(band.received[gi], want, "I = {v}, group {gi}");
+            }
+        }
+        // No braces: one band, everything.
+        assert_eq!(bands(&[]).len(), 1);
+    }
+
+    #[test]
+    fn colours_tell_bands_apart() {
+        for n in 1..12 {
+            let c: Vec<_> = (0..n).map(|i| band_colour(i, n)).collect();
+            for i in 0..n {
+                for j in 0..i {
+                    let d: f32 = (0..3).map(|k| (c[i][k] - c[j][k]).abs()).sum();
+                    assert!(d > 0.02, "{n} bands: {i} and {j} look alike");
+                }
+            }
+        }
+    }
+}

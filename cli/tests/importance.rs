@@ -271,3 +271,27 @@ fn the_component_map_colours_each_pixel_by_the_items_it_received() {
         assert!((f32::from(code) / 65535.0 - v).abs() < 1e-4);
     }
 }
+
+/// The stated fallbacks for a map file of another size and out-of-range values: it is
+/// resampled (bilinear, pixel centres aligned) to the image, and clamped to [0, 1].
+#[test]
+fn a_map_of_another_size_is_resampled_and_out_of_range_values_are_clamped() {
+    let path = tmp("small.exr");
+    let mut img = crex_runtime::Image::new(4, 2);
+    img.pixels = [2.0, -1.0, 0.25, 0.5, 0.0, 1.0, 7.0, -3.0]
+        .iter()
+        .map(|&v| [v; 3])
+        .collect();
+    img.write_exr(&path).unwrap();
+    let (map, _) = corridor_importance(&format!("file:{}", path.display()), "rs.exr", &[]);
+    let expected = crex_runtime::importance::for_image(
+        &crex_runtime::importance::read_map(&path).unwrap(),
+        80,
+        60,
+    );
+    assert_eq!(map, expected);
+    assert!(map.iter().all(|v| (0.0..=1.0).contains(v)));
+    // Corners keep their (clamped) source values: 2 → 1, −3 → 0.
+    assert_eq!(map[0], 1.0);
+    assert_eq!(map[80 * 60 - 1], 0.0);
+}

@@ -348,4 +348,54 @@ mod snapshot_tests {
             assert_eq!(scene.settings, settings, "the snapshot restores the depth");
         }
     }
+
+    /// The snapshot test on cbox: the saliency of its direct-light snapshot peaks on the
+    /// light (the brightest, highest-contrast object), which stands out from the frame as a
+    /// whole. The light's pixels come from the scene's own geometry.
+    #[test]
+    fn cbox_saliency_peaks_on_the_light() {
+        use crate::scene::file::ObjectTags;
+        let mut scene = crate::scene::builtin::load("cbox").unwrap();
+        let checked = crex::check_str("{D}").unwrap();
+        let map = saliency_importance(&mut scene, &checked, 0);
+        let w = scene.camera.width as usize;
+        let region = |group: &str| {
+            let tags = ObjectTags {
+                by_group: [(group.to_string(), vec!["x".to_string()])].into(),
+            };
+            task::coverage(&scene, &tags, "x").unwrap()
+        };
+        let light = region("light");
+        let (best, _) =
+            map.iter().enumerate().fold(
+                (0, f32::MIN),
+                |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
+            );
+        let near_light = (0..light.len()).filter(|&i| light[i]).any(|i| {
+            let (dx, dy) = (
+                (i % w) as i64 - (best % w) as i64,
+                (i / w) as i64 - (best / w) as i64,
+            );
+            dx * dx + dy * dy <= 16
+        });
+        assert!(
+            near_light,
+            "maximum at ({}, {}) is not on the light",
+            best % w,
+            best / w
+        );
+        let mean = |mask: &[bool]| {
+            let (sum, n) = mask
+                .iter()
+                .zip(&map)
+                .filter(|(m, _)| **m)
+                .fold((0.0f64, 0usize), |(s, n), (_, &v)| {
+                    (s + f64::from(v), n + 1)
+                });
+            sum / n.max(1) as f64
+        };
+        let frame = mean(&vec![true; map.len()]);
+        let lit = mean(&light);
+        assert!(lit > 1.5 * frame, "light {lit:.3} vs frame {frame:.3}");
+    }
 }

@@ -5,6 +5,7 @@
 //! warnings under `--deny-warnings`, or `equiv` found a difference), 2 a
 //! usage or I/O error.
 
+mod bench;
 mod coverage;
 mod diagnostics;
 mod dry_run;
@@ -58,6 +59,8 @@ enum Command {
     Render(render::Args),
     /// Write the bottom-up saliency map of an image (Itti, Koch & Niebur).
     Saliency(saliency::Args),
+    /// Measure run time against error: references, metrics, tables, plots, peers, stress.
+    Bench(bench::Args),
 }
 
 /// Everything the subcommands write to and read from.
@@ -98,6 +101,7 @@ pub fn run(
         Command::DryRun(args) => dry_run::run(args, &mut io),
         Command::Render(args) => render::run(args, &mut io),
         Command::Saliency(args) => saliency::run(args, &mut io),
+        Command::Bench(args) => bench::run(args, &mut io),
     };
     match result {
         Ok(code) => code,

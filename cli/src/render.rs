@@ -163,7 +163,7 @@ fn output_format(path: &Path) -> Result<Format, UsageError> {
 
 /// Fail before rendering if the output cannot be written: create and remove
 /// a file in its directory.
-fn check_writable(path: &Path) -> Result<(), UsageError> {
+pub(crate) fn check_writable(path: &Path) -> Result<(), UsageError> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -185,7 +185,7 @@ fn check_writable(path: &Path) -> Result<(), UsageError> {
     Ok(())
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), UsageError> {
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), UsageError> {
     let bad = || UsageError(format!("--size `{s}`: expected WIDTHxHEIGHT, e.g. 512x384"));
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
     let w: u64 = w.trim().parse().map_err(|_| bad())?;
@@ -202,6 +202,33 @@ fn parse_size(s: &str) -> Result<(u32, u32), UsageError> {
         )));
     }
     Ok((w as u32, h as u32))
+}
+
+/// The crex checked, or its diagnostics written to `stderr` and an error: nothing is
+/// rendered for an expression with errors.
+pub(crate) fn check_crex(
+    text: &str,
+    limits: &LimitArgs,
+    stderr: &mut dyn std::io::Write,
+) -> Result<crex::Checked, UsageError> {
+    crex::check_bytes(text.as_bytes(), limits.limits()).map_err(|diags| {
+        let input = crate::input::Input {
+            index: 0,
+            bytes: text.as_bytes().to_vec(),
+            origin: crate::input::Origin::Arg,
+        };
+        let rendered = diagnostics::render_human(
+            &input,
+            &diags,
+            diagnostics::Color::Auto.enabled(std::io::stderr().is_terminal()),
+        );
+        match stderr.write_all(rendered.as_bytes()) {
+            Ok(()) => UsageError(format!(
+                "the crex `{text}` has errors; nothing was rendered"
+            )),
+            Err(e) => UsageError::from(e),
+        }
+    })
 }
 
 /// A built-in scene by name, a `.toml` scene file, a `.json` scene
@@ -231,25 +258,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     let size = args.size.as_deref().map(parse_size).transpose()?;
     let format = output_format(&args.output)?;
     check_writable(&args.output)?;
-    let checked = match crex::check_bytes(args.crex.as_bytes(), args.limits.limits()) {
-        Ok(c) => c,
-        Err(diags) => {
-            let input = crate::input::Input {
-                index: 0,
-                bytes: args.crex.into_bytes(),
-                origin: crate::input::Origin::Arg,
-            };
-            let text = diagnostics::render_human(
-                &input,
-                &diags,
-                diagnostics::Color::Auto.enabled(std::io::stderr().is_terminal()),
-            );
-            io.stderr.write_all(text.as_bytes())?;
-            return Err(UsageError(
-                "the crex has errors; nothing was rendered".into(),
-            ));
-        }
-    };
+    let checked = check_crex(&args.crex, &args.limits, io.stderr)?;
     let source = args.importance.source()?;
     let (mut scene, tags) = load_scene(&args.scene)?;
     if let Some((w, h)) = size {

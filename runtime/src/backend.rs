@@ -168,9 +168,24 @@ pub fn render_plan_with_progress(
     importance: Option<Importance<'_>>,
     tile_done: &(dyn Fn() + Sync),
 ) -> Result<(RenderOutput, PlanStats), crex::machine::Error> {
+    render_plan_samples(scene, plan, options, importance, 0..options.spp, tile_done)
+}
+
+/// [`render_plan_with_progress`] of the sample indices `samples` only (`options.spp` is
+/// ignored): disjoint ranges give independent images, and the count-weighted mean of the
+/// images of consecutive ranges is the image of their union (up to rounding), so a render can
+/// be continued pass by pass (time budgets) or split in halves (variance estimates).
+pub fn render_plan_samples(
+    scene: &Scene,
+    plan: &Plan,
+    options: &RenderOptions,
+    importance: Option<Importance<'_>>,
+    samples: Range<u32>,
+    tile_done: &(dyn Fn() + Sync),
+) -> Result<(RenderOutput, PlanStats), crex::machine::Error> {
     let start = Instant::now();
     let (image, stats, plan_stats) = in_pool(options.threads, || {
-        render_tiles(scene, plan, options, importance, tile_done)
+        render_tiles(scene, plan, options, importance, samples, tile_done)
     })?;
     Ok((
         RenderOutput {
@@ -189,6 +204,7 @@ fn render_tiles(
     plan: &Plan,
     options: &RenderOptions,
     importance: Option<Importance<'_>>,
+    samples: Range<u32>,
     tile_done: &(dyn Fn() + Sync),
 ) -> Result<(Image, TraceStats, PlanStats), crex::machine::Error> {
     let (w, h) = (scene.camera.width, scene.camera.height);
@@ -204,9 +220,9 @@ fn render_tiles(
             let mut stats = TraceStats::default();
             let mut plan_stats = PlanStats::default();
             let per_pass = (options.max_rays_per_pass / (rw * rh)).max(1);
-            let mut s = 0;
-            while s < options.spp {
-                let e = (s + per_pass).min(options.spp);
+            let mut s = samples.start;
+            while s < samples.end {
+                let e = (s + per_pass).min(samples.end);
                 let mut backend = TileBackend::new(tracer, &mut film, s..e, importance);
                 let run = crex::machine::run(plan, &mut backend, budget)?;
                 stats.add(backend.stats);
@@ -227,7 +243,7 @@ fn render_tiles(
     let mut image = Image::new(w as usize, h as usize);
     let mut stats = TraceStats::default();
     let mut plan_stats = PlanStats::default();
-    let count = f64::from(options.spp.max(1));
+    let count = f64::from(samples.end.saturating_sub(samples.start).max(1));
     for r in results {
         let (film, s, p) = r?;
         film.resolve_into(&mut image, count);

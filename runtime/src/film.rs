@@ -55,7 +55,7 @@ fn temp_path(path: &Path) -> PathBuf {
 
 /// Writes `path` all or nothing: `write` fills a temporary file beside it,
 /// which is renamed over `path` only if writing succeeded and removed if not.
-pub(crate) fn write_atomically(
+pub fn write_atomically(
     path: &Path,
     write: impl FnOnce(&Path) -> Result<(), String>,
 ) -> Result<(), FilmError> {
@@ -80,8 +80,9 @@ fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
     })
 }
 
-/// The sRGB transfer curve, for display only.
-fn srgb_encode(x: f32) -> u8 {
+/// The sRGB transfer curve of a value clamped to [0, 1], to 8 bits: for display, and the
+/// tone mapping the perceptual metrics see.
+pub fn srgb_encode(x: f32) -> u8 {
     let x = x.clamp(0.0, 1.0);
     let y = if x <= 0.003_130_8 {
         12.92 * x
@@ -156,6 +157,25 @@ impl Image {
             message: e.to_string(),
         })?;
         Ok(image.layer_data.channel_data.pixels)
+    }
+
+    /// The channel names of an EXR file's first layer, to check its layout before reading.
+    pub fn exr_channels(path: &Path) -> Result<Vec<String>, FilmError> {
+        let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| match e {
+            exr::error::Error::Io(source) => FilmError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+            e => FilmError::Codec {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            },
+        })?;
+        Ok(meta
+            .headers
+            .first()
+            .map(|h| h.channels.list.iter().map(|c| c.name.to_string()).collect())
+            .unwrap_or_default())
     }
 
     /// Writes a float32 RGB EXR.

@@ -4,7 +4,8 @@
 //! [`geometry`] (BVH, watertight triangle test, self-intersection offsets), [`shading`] (one
 //! module per lobe, area lights, MIS), [`sampling`] (random numbers keyed by ray identity),
 //! [`wavefront`] (rays as data, batches per component, per-component queues), [`film`]
-//! (images, EXR/PNG) and [`mod@render`] (parallel whole-image rendering). [`mod@reference`] compares
+//! (images, EXR/PNG) and [`mod@render`] (parallel whole-image rendering). [`metrics`] measures
+//! error against a reference (RMSE, relMSE, ꟻLIP, inside and outside an importance mask). [`mod@reference`] compares
 //! images with the Mitsuba references shipped with the built-in scenes.
 
 pub mod backend;
@@ -12,6 +13,7 @@ pub mod component;
 pub mod film;
 pub mod geometry;
 pub mod importance;
+pub mod metrics;
 pub mod reference;
 pub mod render;
 pub mod sampling;

@@ -116,6 +116,20 @@ impl Camera {
         )
     }
 
+    /// The same view of the scene scaled by `s` about the origin: eye and target scaled,
+    /// the field of view (scale-free) kept.
+    pub fn scaled(&self, s: f32) -> Camera {
+        Camera::look_at(
+            self.origin * s,
+            self.target * s,
+            self.up_hint,
+            self.fov_deg,
+            self.axis,
+            self.width,
+            self.height,
+        )
+    }
+
     /// Unit direction through film position (px, py) ∈ [0, W] × [0, H].
     pub fn direction(&self, px: f32, py: f32) -> Vec3 {
         let x = (2.0 * px / self.width as f32 - 1.0) * self.tan_x;

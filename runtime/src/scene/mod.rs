@@ -293,6 +293,18 @@ impl Scene {
         &self.materials[self.triangle_material[i] as usize]
     }
 
+    /// The scene's triangles as [`Scene::new`] takes them, to build a variant of the scene
+    /// (moved, scaled, with other materials).
+    pub fn triangle_inputs(&self) -> Vec<TriangleInput> {
+        (0..self.triangles.len())
+            .map(|i| TriangleInput {
+                v: self.triangles[i],
+                n: self.vertex_normals[i],
+                material: self.triangle_material[i],
+            })
+            .collect()
+    }
+
     /// The acceleration structure.
     pub fn bvh(&self) -> &Bvh {
         &self.bvh

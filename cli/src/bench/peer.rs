@@ -1,0 +1,98 @@
+//! A peer renderer's images, read into the bench as extra rows.
+//!
+//! `--peer NAME=DIR` reads `DIR/NAME.json`, the timings file `bench/mitsuba_render.py`
+//! writes:
+//!
+//! ```json
+//! {"results": [{"spp": 16, "seconds": 0.41, "cpu_seconds": 0.77}, ...], "repeat": 3}
+//! ```
+//!
+//! and, for each entry, the image `DIR/NAME_sppN.exr` (linear RGB at the bench's size). The
+//! peer's numbers are its own measurements on the machine the script ran on; they are
+//! comparable with ours only when both ran side by side.
+
+use crate::UsageError;
+use crex_runtime::film::Image;
+use std::path::Path;
+
+/// The peer's levels: (spp, wall seconds, CPU seconds, image).
+pub struct Peer {
+    pub name: String,
+    pub repeats: usize,
+    pub levels: Vec<(u32, f64, f64, Image)>,
+}
+
+impl Peer {
+    /// Parses `NAME=DIR` and reads everything, checking each image's size and channels.
+    pub fn load(spec: &str, size: (u32, u32)) -> Result<Peer, UsageError> {
+        let (name, dir) = spec.split_once('=').ok_or_else(|| {
+            UsageError(format!(
+                "--peer `{spec}`: expected NAME=DIR, e.g. mitsuba=target/mitsuba-cbox"
+            ))
+        })?;
+        let ok_name = !name.is_empty()
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.');
+        if !ok_name {
+            return Err(UsageError(format!(
+                "--peer `{spec}`: the name must be letters, digits, `-`, `_` or `.`"
+            )));
+        }
+        let dir = Path::new(dir);
+        let json_path = dir.join(format!("{name}.json"));
+        let bad =
+            |why: String| UsageError(format!("--peer {name}: `{}`: {why}", json_path.display()));
+        let text = std::fs::read_to_string(&json_path).map_err(|e| bad(e.to_string()))?;
+        let json: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
+        let results = json
+            .get("results")
+            .and_then(|r| r.as_array())
+            .ok_or_else(|| bad("no `results` list".into()))?;
+        if results.is_empty() {
+            return Err(bad("`results` is empty".into()));
+        }
+        let repeats = json
+            .get("repeat")
+            .and_then(serde_json::Value::as_u64)
+            .unwrap_or(1) as usize;
+        let mut levels = Vec::new();
+        for (i, r) in results.iter().enumerate() {
+            let num = |key: &str| {
+                r.get(key)
+                    .and_then(serde_json::Value::as_f64)
+                    .filter(|v| v.is_finite() && *v >= 0.0)
+                    .ok_or_else(|| bad(format!("results[{i}] has no valid `{key}`")))
+            };
+            let spp = r
+                .get("spp")
+                .and_then(serde_json::Value::as_u64)
+                .filter(|&s| s > 0 && s <= u64::from(u32::MAX))
+                .ok_or_else(|| bad(format!("results[{i}] has no valid `spp`")))?
+                as u32;
+            let (seconds, cpu) = (num("seconds")?, num("cpu_seconds")?);
+            let image_path = dir.join(format!("{name}_spp{spp}.exr"));
+            let image = super::reference::read_rgb_exr(&image_path, &format!("--peer {name}"))?;
+            if (image.width as u32, image.height as u32) != size {
+                return Err(UsageError(format!(
+                    "--peer {name}: `{}` is {}x{} but the render is {}x{} (render the peer at --size {}x{})",
+                    image_path.display(),
+                    image.width,
+                    image.height,
+                    size.0,
+                    size.1,
+                    size.0,
+                    size.1
+                )));
+            }
+            levels.push((spp, seconds, cpu, image));
+        }
+        levels.sort_by_key(|l| l.0);
+        Ok(Peer {
+            name: name.to_string(),
+            repeats,
+            levels,
+        })
+    }
+}

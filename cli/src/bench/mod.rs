@@ -47,11 +47,16 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true)]
     pub gold: Option<String>,
     /// Samples per pixel of the levels, comma-separated.
-    #[arg(long, value_name = "N,N,...", conflicts_with = "time_list")]
+    #[arg(
+        long,
+        value_name = "N,N,...",
+        conflicts_with = "time_list",
+        allow_hyphen_values = true
+    )]
     pub spp_list: Option<String>,
     /// Wall-clock budgets in seconds, comma-separated: each level renders sample passes until
     /// its budget is spent and reports the spp reached.
-    #[arg(long, value_name = "S,S,...")]
+    #[arg(long, value_name = "S,S,...", allow_hyphen_values = true)]
     pub time_list: Option<String>,
     /// Image size `WxH` (default: the scene's own).
     #[arg(long, value_name = "WxH")]
@@ -434,7 +439,12 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     let source = args.importance.source()?;
     check_out_dir(&args.out)?;
     if let Some(t) = &args.table {
-        crate::render::check_writable(t)?;
+        if t.is_dir() {
+            return Err(UsageError(format!("--table `{}` is a folder", t.display())));
+        }
+        if let Some(parent) = t.parent().filter(|p| !p.as_os_str().is_empty()) {
+            check_out_dir(parent)?;
+        }
     }
 
     if args.stress {

@@ -542,6 +542,10 @@ pub fn write_all(args: &Args, outcome: &Outcome, io: &mut Io<'_>) -> Result<(), 
         plots.push(stem);
     }
     if let Some(t) = &args.table {
+        if let Some(parent) = t.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent)
+                .map_err(|e| UsageError(format!("--table `{}`: {e}", t.display())))?;
+        }
         write_text(t, &markdown(args, outcome))?;
     }
     for r in &outcome.references {

@@ -7,8 +7,9 @@
 //!   is scale-free, so the energy ratio should be 1 within noise.
 //! * `tiny-emitter`: each emitter shrunk about its centre to a hundredth of its size (a
 //!   ten-thousandth of its area) with 1e4 times the radiance: the same power from a much
-//!   brighter, smaller source (high dynamic range; the ratio should stay near 1, except where
-//!   the emitter itself is seen).
+//!   brighter, smaller source (high dynamic range). The light it casts is unchanged, but a
+//!   camera ray rarely hits the emitter itself, so at low spp the mean falls short by the
+//!   share of the image that is the directly seen light.
 //! * `grazing-light`: each emitter tilted by 89° about its centre, so its light reaches the
 //!   surfaces beside it at grazing angles. The energy changes by design; the check is for
 //!   NaN, Inf and fireflies.
@@ -24,11 +25,13 @@ use crex_runtime::scene::{Scene, TriangleInput};
 use glam::{Quat, Vec3};
 use serde_json::json;
 
-/// A variant and whether its energy should equal the unscaled scene's.
+/// A variant and what its energy should be against the unscaled scene's.
 struct Variant {
     name: &'static str,
     scene: Scene,
-    same_energy: bool,
+    /// `1`; `1 off the light` (the directly seen emitter is a rare hit, so at low spp the
+    /// image mean falls short by the emitter's own share); or `differs`.
+    expected: &'static str,
 }
 
 fn rebuild(scene: &Scene, name: &str, triangles: Vec<TriangleInput>) -> Result<Scene, UsageError> {
@@ -56,7 +59,7 @@ fn scaled(scene: &Scene, s: f32, name: &'static str) -> Result<Variant, UsageErr
     Ok(Variant {
         name,
         scene: v,
-        same_energy: true,
+        expected: "1",
     })
 }
 
@@ -98,7 +101,7 @@ fn variants(scene: &Scene) -> Result<Vec<Variant>, UsageError> {
         Variant {
             name: "unscaled",
             scene: rebuild(scene, "unscaled", scene.triangle_inputs())?,
-            same_energy: true,
+            expected: "1",
         },
         scaled(scene, 1e-4, "scale-1e-4")?,
         scaled(scene, 1e4, "scale-1e4")?,
@@ -117,7 +120,7 @@ fn variants(scene: &Scene) -> Result<Vec<Variant>, UsageError> {
     out.push(Variant {
         name: "tiny-emitter",
         scene: s,
-        same_energy: true,
+        expected: "1 off the light",
     });
     let grazing = emitters_moved(scene, |p, c, n| {
         let axis = n.any_orthonormal_vector();
@@ -126,7 +129,7 @@ fn variants(scene: &Scene) -> Result<Vec<Variant>, UsageError> {
     out.push(Variant {
         name: "grazing-light",
         scene: rebuild(scene, "grazing-light", grazing)?,
-        same_energy: false,
+        expected: "differs",
     });
     Ok(out)
 }
@@ -204,7 +207,7 @@ pub fn run(
                     fireflies(&out.image),
                     finite_mean,
                     finite_mean / base,
-                    v.same_energy,
+                    v.expected,
                     out.seconds,
                 ));
             }
@@ -212,10 +215,10 @@ pub fn run(
     }
     bar.finish_and_clear();
     let mut csv = String::from(
-        "scene,crex,variant,spp,nan,inf,fireflies,mean,energy_ratio,energy_expected_equal,seconds\n",
+        "scene,crex,variant,spp,nan,inf,fireflies,mean,energy_ratio,energy_expected,seconds\n",
     );
     let mut table = String::from(
-        "variant         crex                 nan    inf  fireflies        mean  energy ratio  expected\n",
+        "variant         crex                 nan    inf  fireflies        mean  energy ratio  expected ratio\n",
     );
     for r in &rows {
         let crex_field = if r.1.contains([',', '"']) {
@@ -228,15 +231,8 @@ pub fn run(
             r.0, r.2, r.3, r.4, r.5, r.6, r.7, r.8, r.9
         ));
         table.push_str(&format!(
-            "{:<15} {:<18} {:>5} {:>6} {:>10} {:>11.4e} {:>13.4} {:>9}\n",
-            r.2,
-            r.1,
-            r.3,
-            r.4,
-            r.5,
-            r.6,
-            r.7,
-            if r.8 { "1" } else { "differs" }
+            "{:<15} {:<18} {:>5} {:>6} {:>10} {:>11.4e} {:>13.4}  {}\n",
+            r.2, r.1, r.3, r.4, r.5, r.6, r.7, r.8
         ));
     }
     let json = json!({
@@ -247,7 +243,7 @@ pub fn run(
         "rows": rows.iter().map(|r| json!({
             "scene": r.0, "crex": r.1, "variant": r.2, "nan": r.3, "inf": r.4,
             "fireflies": r.5, "mean": r.6, "energy_ratio": r.7,
-            "energy_expected_equal": r.8, "seconds": r.9,
+            "energy_expected": r.8, "seconds": r.9,
         })).collect::<Vec<_>>(),
     });
     let write = |name: &str, text: String| {

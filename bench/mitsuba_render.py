@@ -11,13 +11,21 @@ Setup (not part of CI):
     apt-get install libllvm19          # DRJIT_LIBLLVM_PATH is found automatically
 
 Usage:
-    python3 bench/mitsuba_render.py --scene runtime/scenes/cbox/cbox.json \
-        --spp 1,4,16,64 --out target/mitsuba-cbox [--repeat 3] [--seed 7]
+    python3 bench/mitsuba_render.py --scene cbox --spp 1,4,16,64 --out target/mitsuba-cbox \
+        [--size 64x64] [--max-depth 8] [--repeat 3] [--seed 7] [--name mitsuba]
 
-Writes OUT/mitsuba_spp<N>.exr for each spp and OUT/mitsuba.json with wall and
-CPU seconds (median of --repeat renders after one warm-up that compiles the
-kernels) and, where the scene folder has ref.exr/ref_var.exr, the RMSE and the
-noise-corrected MSE against the reference.
+--scene is a built-in scene name (cbox, cbox-spheres: runtime/scenes/NAME/NAME.json) or
+the path of a JSON scene description. --size overrides the film size; the field of view
+stays on its axis, as in `crex bench --size`.
+
+Writes OUT/NAME_spp<N>.exr for each spp and OUT/NAME.json with wall and CPU seconds per
+spp (median of --repeat renders after one warm-up that compiles the kernels) and, where
+the scene folder has ref.exr/ref_var.exr at the same size, the RMSE and the
+noise-corrected MSE against the reference. `crex bench --peer NAME=OUT` reads exactly
+these files, so one bench run prints our rows and Mitsuba's side by side:
+
+    crex bench --scene cbox --crex '(DGSTRM)*' --spp-list 1,4,16,64 --size 64x64 \
+        --peer mitsuba=target/mitsuba-cbox --out target/bench-cbox
 """
 
 import argparse
@@ -107,14 +115,14 @@ def bsdf_dict(b):
     sys.exit(f"mitsuba_render: BSDF type {t!r} is not supported by this script")
 
 
-def scene_dict(desc, scene_dir, tmp, spp, mi):
+def scene_dict(desc, scene_dir, tmp, spp, mi, size=None, max_depth=None):
     obj = os.path.join(scene_dir, desc.get("obj", os.path.basename(scene_dir) + ".obj"))
     meshes = split_obj(obj, tmp)
     cam = desc["camera"]
-    width, height = cam.get("width", 256), cam.get("height", 256)
+    width, height = size or (cam.get("width", 256), cam.get("height", 256))
     d = {
         "type": "scene",
-        "integrator": {"type": "path", "max_depth": desc["integrator"]["max_depth"],
+        "integrator": {"type": "path", "max_depth": max_depth or desc["integrator"]["max_depth"],
                        "rr_depth": desc["integrator"].get("rr_depth", 5),
                        "hide_emitters": desc["integrator"].get("hide_emitters", False)},
         "sensor": {
@@ -142,13 +150,41 @@ def scene_dict(desc, scene_dir, tmp, spp, mi):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scene", required=True, help="the scene's JSON description")
+    ap.add_argument("--scene", required=True,
+                    help="a built-in scene name (cbox, cbox-spheres) or a JSON scene description")
     ap.add_argument("--spp", default="1,4,16,64")
     ap.add_argument("--out", required=True)
+    ap.add_argument("--size", help="film size WxH (default: the scene's)")
+    ap.add_argument("--max-depth", type=int, help="path depth (default: the scene's)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--variant", default="llvm_ad_rgb")
+    ap.add_argument("--name", default="mitsuba", help="file prefix and the row label in crex bench")
     args = ap.parse_args()
+    # Everything is checked before Mitsuba is imported (slow) or anything is written.
+    try:
+        spps = [int(s) for s in args.spp.split(",")]
+    except ValueError:
+        sys.exit(f"mitsuba_render: --spp {args.spp!r}: expected positive integers, e.g. 1,4,16")
+    if not spps or min(spps) <= 0:
+        sys.exit("mitsuba_render: spp must be positive")
+    if args.repeat <= 0:
+        sys.exit("mitsuba_render: --repeat must be positive")
+    size = None
+    if args.size:
+        try:
+            w, h = (int(v) for v in args.size.lower().split("x"))
+            assert w > 0 and h > 0
+        except (ValueError, AssertionError):
+            sys.exit(f"mitsuba_render: --size {args.size!r}: expected WIDTHxHEIGHT, e.g. 64x64")
+        size = (w, h)
+    if not all(c.isalnum() or c in "-_." for c in args.name):
+        sys.exit("mitsuba_render: --name must be letters, digits, '-', '_' or '.'")
+    if not args.scene.endswith(".json"):
+        here = os.path.dirname(os.path.abspath(__file__))
+        args.scene = os.path.join(here, "..", "runtime", "scenes", args.scene, args.scene + ".json")
+    if not os.path.isfile(args.scene):
+        sys.exit(f"mitsuba_render: no scene description {args.scene}")
 
     find_llvm()
     import mitsuba as mi
@@ -163,13 +199,13 @@ def main():
         ref = np.array(mi.Bitmap(os.path.join(scene_dir, "ref.exr")))[..., :3]
         if os.path.exists(os.path.join(scene_dir, "ref_var.exr")):
             var = np.array(mi.Bitmap(os.path.join(scene_dir, "ref_var.exr")))[..., :3]
+        if size and ref.shape[:2] != (size[1], size[0]):
+            ref = var = None  # crex bench compares at other sizes (box-downsampled)
 
     results = []
     with tempfile.TemporaryDirectory() as tmp:
-        for spp in [int(s) for s in args.spp.split(",")]:
-            if spp <= 0:
-                sys.exit("mitsuba_render: spp must be positive")
-            scene = mi.load_dict(scene_dict(desc, scene_dir, tmp, spp, mi))
+        for spp in spps:
+            scene = mi.load_dict(scene_dict(desc, scene_dir, tmp, spp, mi, size, args.max_depth))
             mi.render(scene, spp=spp, seed=args.seed)  # warm-up: compiles the kernels
             walls, cpus, img = [], [], None
             for r in range(args.repeat):
@@ -178,7 +214,7 @@ def main():
                 arr = np.array(img)
                 walls.append(time.perf_counter() - w0)
                 cpus.append(time.process_time() - c0)
-            path = os.path.join(args.out, f"mitsuba_spp{spp}.exr")
+            path = os.path.join(args.out, f"{args.name}_spp{spp}.exr")
             tmp_path = path + ".tmp.exr"
             mi.util.write_bitmap(tmp_path, img, write_async=False)
             os.replace(tmp_path, path)
@@ -194,9 +230,11 @@ def main():
                 row["mean_ratio_rgb"] = [float(arr[..., c].mean() / ref[..., c].mean()) for c in range(3)]
             results.append(row)
             print(json.dumps(row))
-    with open(os.path.join(args.out, "mitsuba.json.tmp"), "w") as f:
-        json.dump({"scene": args.scene, "results": results}, f, indent=1)
-    os.replace(os.path.join(args.out, "mitsuba.json.tmp"), os.path.join(args.out, "mitsuba.json"))
+    out_json = os.path.join(args.out, f"{args.name}.json")
+    with open(out_json + ".tmp", "w") as f:
+        json.dump({"scene": args.scene, "repeat": args.repeat, "seed": args.seed,
+                   "size": list(size) if size else None, "results": results}, f, indent=1)
+    os.replace(out_json + ".tmp", out_json)
 
 
 if __name__ == "__main__":

@@ -338,6 +338,24 @@ pub fn load_scene(name: &str) -> Result<(Scene, ObjectTags), UsageError> {
     crex_runtime::scene::json::resolve(name).map_err(|e| UsageError(e.to_string()))
 }
 
+/// The limits on `--max-depth` and `--threads` (shared with `bench`).
+pub(crate) fn check_depth_and_threads(
+    max_depth: Option<u32>,
+    threads: Option<usize>,
+) -> Result<(), UsageError> {
+    if let Some(d) = max_depth {
+        if d == 0 || d > MAX_DEPTH {
+            return Err(UsageError(format!(
+                "--max-depth {d}: must be 1 to {MAX_DEPTH}"
+            )));
+        }
+    }
+    if threads == Some(0) {
+        return Err(UsageError("--threads 0: need at least one thread".into()));
+    }
+    Ok(())
+}
+
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     // Everything that can be refused is refused before any ray is traced.
     if args.spp == 0 || args.spp > MAX_SPP {
@@ -346,16 +364,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             args.spp
         )));
     }
-    if let Some(d) = args.max_depth {
-        if d == 0 || d > MAX_DEPTH {
-            return Err(UsageError(format!(
-                "--max-depth {d}: must be 1 to {MAX_DEPTH}"
-            )));
-        }
-    }
-    if args.threads == Some(0) {
-        return Err(UsageError("--threads 0: need at least one thread".into()));
-    }
+    check_depth_and_threads(args.max_depth, args.threads)?;
     let size = args.size.as_deref().map(parse_size).transpose()?;
     let format = output_format(&args.output)?;
     let aovs = parse_aovs(&args.aov)?;

@@ -13,7 +13,7 @@
 //! (`importance.Y`, `components.R/G/B` beside the image's `R`, `G`, `B`), read
 //! by compositing tools as layers; PNGs beside the output show the maps.
 
-use crate::film::{FilmError, Image, write_atomically};
+use crate::film::{FilmError, Image, write_atomically, write_rgb8_png};
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
 use crex::plan::Ratio;
 use crex::syntax::{Atom, GroupKind, Seq};
@@ -327,18 +327,7 @@ pub fn component_map_png(
         .flatten()
         .map(|&v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
         .collect();
-    let buffer =
-        image::RgbImage::from_raw(canvas_w as u32, canvas_h as u32, bytes).ok_or_else(|| {
-            FilmError::Codec {
-                path: path.to_path_buf(),
-                message: "image size overflow".to_string(),
-            }
-        })?;
-    write_atomically(path, |tmp| {
-        buffer
-            .save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| e.to_string())
-    })
+    write_rgb8_png(path, canvas_w, canvas_h, bytes)
 }
 
 #[cfg(test)]

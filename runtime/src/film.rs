@@ -197,17 +197,29 @@ impl Image {
             .flatten()
             .map(|&v| srgb_encode(v))
             .collect();
-        let buffer = image::RgbImage::from_raw(self.width as u32, self.height as u32, bytes)
-            .ok_or_else(|| FilmError::Codec {
+        write_rgb8_png(path, self.width, self.height, bytes)
+    }
+}
+
+/// Writes 8-bit RGB bytes (row-major, 3 a pixel) as a PNG, atomically.
+pub fn write_rgb8_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    bytes: Vec<u8>,
+) -> Result<(), FilmError> {
+    let buffer =
+        image::RgbImage::from_raw(width as u32, height as u32, bytes).ok_or_else(|| {
+            FilmError::Codec {
                 path: path.to_path_buf(),
                 message: "image size overflow".to_string(),
-            })?;
-        write_atomically(path, |tmp| {
-            buffer
-                .save_with_format(tmp, image::ImageFormat::Png)
-                .map_err(|e| e.to_string())
-        })
-    }
+            }
+        })?;
+    write_atomically(path, |tmp| {
+        buffer
+            .save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| e.to_string())
+    })
 }
 
 /// Where the tracer puts radiance: one call per contribution of a path to its pixel.

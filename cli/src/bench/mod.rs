@@ -16,7 +16,7 @@ mod report;
 mod stress;
 
 use crate::lint::LimitArgs;
-use crate::render::{ImportanceArgs, MAX_DEPTH, MAX_SPP, check_crex, load_scene, parse_size};
+use crate::render::{ImportanceArgs, MAX_SPP, check_crex, load_scene, parse_size};
 use crate::{EXIT_OK, Io, UsageError};
 use crex_runtime::backend::{Importance, render_plan_samples, transition_graph};
 use crex_runtime::film::Image;
@@ -396,16 +396,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             args.repeat
         )));
     }
-    if let Some(d) = args.max_depth {
-        if d == 0 || d > MAX_DEPTH {
-            return Err(UsageError(format!(
-                "--max-depth {d}: must be 1 to {MAX_DEPTH}"
-            )));
-        }
-    }
-    if args.threads == Some(0) {
-        return Err(UsageError("--threads 0: need at least one thread".into()));
-    }
+    crate::render::check_depth_and_threads(args.max_depth, args.threads)?;
     if !(args.flip_ppd.is_finite() && args.flip_ppd > 0.0) {
         return Err(UsageError(format!(
             "--flip-ppd {}: must be a positive number",

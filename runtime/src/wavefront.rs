@@ -284,8 +284,8 @@ impl<'a> Tracer<'a> {
                 let wo = frame.to_local(dir);
                 let f = bsdf.eval(wi, wo);
                 if cos_light > 0.0 && dist > 0.0 && f.max_element() > 0.0 {
-                    let from = offset_ray_origin(si.p, side(si.ng, dir));
-                    let to = offset_ray_origin(lp.p, side(lp.ng, -dir));
+                    let from = offset_ray_origin(si.p, side(si.ng, dir), si.scale);
+                    let to = offset_ray_origin(lp.p, side(lp.ng, -dir), lp.scale);
                     let seg = to - from;
                     let len = seg.length();
                     stats.shadow_rays += 1;
@@ -324,7 +324,7 @@ impl<'a> Tracer<'a> {
         out.push(
             bs.component,
             PathRay {
-                origin: offset_ray_origin(si.p, side(si.ng, dir)),
+                origin: offset_ray_origin(si.p, side(si.ng, dir), si.scale),
                 dir,
                 throughput,
                 pixel: ray.pixel,

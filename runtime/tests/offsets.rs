@@ -70,14 +70,14 @@ fn spawned_rays_never_rehit_their_surface() {
             let frame = Frame::from_normal(si.ng);
             // Outward: the convex mesh must not be hit again.
             let out = frame.to_world(cosine_hemisphere(u2(stream, i + 7777)));
-            let o = offset_ray_origin(si.p, si.ng);
+            let o = offset_ray_origin(si.p, si.ng, si.scale);
             assert!(
                 scene.intersect(o, out, f32::INFINITY).is_none(),
                 "sphere {k}: outward ray re-hit the surface"
             );
             // Inward: it must hit the far side, not its own triangle.
             let inward = -out;
-            let o = offset_ray_origin(si.p, -si.ng);
+            let o = offset_ray_origin(si.p, -si.ng, si.scale);
             let again = scene
                 .intersect(o, inward, f32::INFINITY)
                 .expect("inward ray escaped the closed mesh");

@@ -16,16 +16,12 @@
 //!
 //! Images are small and spp low so the whole file stays in seconds; the statistical
 //! assertions use the images' own noise (independent sub-renders), not fixed tolerances.
-//!
-//! Two cases are `#[ignore]`d because they fail on bugs in `geometry/` (each test says which):
-//! the 1e-4 scale (the offset's absolute fallback) and the grazing view 8 ulps from the walls
-//! (a BVH traversal miss). Run them with `cargo test --test stress -- --ignored`.
 
 mod common;
 
 use common::{sub_renders, u1, u2};
 use crex_runtime::film::Film;
-use crex_runtime::geometry::offset_ray_origin;
+use crex_runtime::geometry::{offset_ray_origin, triangle_scale};
 use crex_runtime::reference::{fireflies, mean_and_variance};
 use crex_runtime::scene::shapes::cuboid;
 use crex_runtime::scene::{Camera, FovAxis, Material, Settings, TriangleInput, builtin, obj};
@@ -201,13 +197,10 @@ fn cbox_scaled_by_1e4_renders_the_same_image() {
     scale_check(1e4);
 }
 
-/// Fails with the current `geometry/offset.rs`: below |coordinate| < 1/32 it offsets spawned
-/// rays by the absolute 1/65536, which in a box 2e-4 wide is 0.15 box units (7.5 % of its
-/// width), so contact shadows and the ceiling around the lamp change (measured: block
-/// z-scores up to 21, channel means 2 % low). With that fallback scaled by 1e-4 the test
-/// passes. Run with `--ignored` once the offset scales with the scene.
+/// The offset's absolute fallback near zero coordinates scales with the triangle (see
+/// `geometry/offset.rs`); an absolute 1/65536 in a box 2e-4 wide is 7.5 % of its width
+/// (measured with it: block z-scores up to 21, channel means 2 % low).
 #[test]
-#[ignore = "geometry/offset.rs: the near-origin absolute offset (1/65536) is not scale-aware"]
 fn cbox_scaled_by_1e_minus_4_renders_the_same_image() {
     scale_check(1e-4);
 }
@@ -289,13 +282,11 @@ fn closed_box_lit_from_outside_is_black_inside_at_grazing_views() {
     closed_box_lit_from_outside(&GRAZING_HEIGHTS[..2]);
 }
 
-/// Fails with the current `geometry/bvh.rs`: from the camera 1e-6 (8 ulps) inside the box's
-/// floor–wall edge, `Bvh::intersect` misses the wall at t = 2.7e-6 for
-/// o = (0.999999, −0.999999, 0.95), d = (0.36982635, −0.36984232, −0.85231745) when the
-/// outer box is in the scene (the triangle test alone finds it, and so does the BVH of the
-/// inner box alone), so camera rays reach the light outside.
+/// From the camera 1e-6 (8 ulps) inside the box's floor–wall edge, the triangle test puts
+/// the hit of o = (0.999999, −0.999999, 0.95), d = (0.36982635, −0.36984232, −0.85231745) on
+/// the wall at t = 2.7e-6, just outside the wall's flat box; the BVH enlarges its boxes for
+/// that (see `geometry/bvh.rs`), else camera rays reach the light outside.
 #[test]
-#[ignore = "geometry/bvh.rs: traversal misses a hit at t = 2.7e-6 next to a flat node"]
 fn closed_box_lit_from_outside_is_black_inside_8_ulps_from_the_walls() {
     closed_box_lit_from_outside(&GRAZING_HEIGHTS[2..]);
 }
@@ -448,7 +439,7 @@ fn light_inside_a_closed_box_obeys_energy_balance() {
             .to_world(cosine_hemisphere(u2(3, i)))
             .normalize();
         rays.push(PathRay {
-            origin: offset_ray_origin(point, ng),
+            origin: offset_ray_origin(point, ng, triangle_scale([p, q, r])),
             dir,
             throughput: Vec3::ONE,
             pixel: i,

@@ -9,10 +9,20 @@
 //! zeroes a 256-byte stack. A 4-wide node with `f32` boxes is tested with 18 vector operations.
 //!
 //! Robustness: a node is entered when the ray's slab interval [near, far] is non-empty, with
-//! `far` scaled by 1 + 2γ₃ (Ize, "Robust BVH Ray Traversal", JCGT 2013), so rounding never
-//! culls a box the ray touches (the boxes are the exact bounds of their triangles). Where a
-//! direction component is zero and the origin lies on a slab plane, 0·∞ gives NaN; the min/max
-//! chains are ordered so a NaN lane drops out of them (that axis then does not cull).
+//! `far` scaled by 1 + 2γ₃ (Ize, "Robust BVH Ray Traversal", JCGT 2013), so rounding of the box
+//! test never culls a box the ray touches. That is not enough on its own: the watertight
+//! triangle test is conservative but not exact (Woop et al. 2013 say as much: the traversal
+//! must enlarge the bounds). It works on vertices relative to the ray origin, so it may report
+//! a hit up to a few ulps of max(|vertex|, |origin|) outside its triangle, and its distance
+//! carries an absolute error of that size: a ray through the edge where a floor meets a wall,
+//! 1e-6 from both, hit the wall at t = 2.7387e-6 while the wall's flat box spans
+//! [2.73988e-6, 2.73976e-6] (empty: exactly, the ray crosses the floor first), and the hit
+//! was lost. So every box is enlarged by [`PAD`] times its largest coordinate magnitude when
+//! it is built, and per ray the origin is moved by [`PAD`]·max|origin| away from the near
+//! planes and toward the far ones (equivalent to enlarging every box by that much, at no cost
+//! per node). Where a direction component is zero and the origin lies on a slab plane, 0·∞
+//! gives NaN; the min/max chains are ordered so a NaN lane drops out of them (that axis then
+//! does not cull).
 
 use glam::{Vec3, Vec3A, Vec4};
 use obvhs::BvhBuildParams;
@@ -47,6 +57,12 @@ const LEAF_PACKET_MASK: u32 = (1 << LEAF_COUNT_SHIFT) - 1;
 const STACK: usize = 16;
 /// 1 + 2γ₃ with γₙ = nu / (1 − nu), u = 2⁻²⁴ (Ize 2013), rounded up.
 const FAR_SCALE: f32 = 1.000_000_4;
+/// Enlargement of the boxes for the triangle test's rounding, relative to the magnitude of
+/// the coordinates: 16 u with u = 2⁻²⁴. The test's error is a few u of the vertex–origin
+/// differences (one rounding in the difference, two in the shear, about four in the distance,
+/// times √3 from the shear's axis); 16 u covers that with a margin and loosens a box by 1e-6
+/// of its magnitude, which culls no measurably fewer nodes.
+const PAD: f32 = 1.0 / 1_048_576.0;
 
 /// A 4-wide node: the children's boxes as lanes (`bounds[0]` minima, `bounds[1]` maxima, each
 /// x, y, z), two cache lines per node.
@@ -67,7 +83,10 @@ struct Packet {
 
 /// Per-ray constants of the box test.
 struct BoxRay {
-    origin: [Vec4; 3],
+    /// The origin for the near planes and for the far planes, moved by [`PAD`]·max|origin| so
+    /// that the interval is that much wider on both ends.
+    near_origin: [Vec4; 3],
+    far_origin: [Vec4; 3],
     inv: [Vec4; 3],
     /// Per axis: 1 when the direction is negative (the near plane is then the maximum).
     neg: [usize; 3],
@@ -77,12 +96,17 @@ impl BoxRay {
     #[inline(always)]
     fn new(origin: Vec3, dir: Vec3) -> BoxRay {
         let inv = dir.recip();
+        // Along each axis the near plane's distance falls when the origin moves forward
+        // (along the direction's sign) and the far plane's grows when it moves back.
+        let pad = Vec3::splat(PAD * origin.abs().max_element()).copysign(dir);
+        let (near, far) = (origin + pad, origin - pad);
         BoxRay {
-            origin: [
-                Vec4::splat(origin.x),
-                Vec4::splat(origin.y),
-                Vec4::splat(origin.z),
+            near_origin: [
+                Vec4::splat(near.x),
+                Vec4::splat(near.y),
+                Vec4::splat(near.z),
             ],
+            far_origin: [Vec4::splat(far.x), Vec4::splat(far.y), Vec4::splat(far.z)],
             inv: [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)],
             neg: [
                 usize::from(dir.x.is_sign_negative()),
@@ -98,12 +122,13 @@ impl BoxRay {
     fn test(&self, node: &Node, tmax: f32) -> (Vec4, u32) {
         let b = &node.bounds;
         let (nx, ny, nz) = (self.neg[0] & 1, self.neg[1] & 1, self.neg[2] & 1);
-        let near_x = (b[nx][0] - self.origin[0]) * self.inv[0];
-        let near_y = (b[ny][1] - self.origin[1]) * self.inv[1];
-        let near_z = (b[nz][2] - self.origin[2]) * self.inv[2];
-        let far_x = (b[1 - nx][0] - self.origin[0]) * self.inv[0];
-        let far_y = (b[1 - ny][1] - self.origin[1]) * self.inv[1];
-        let far_z = (b[1 - nz][2] - self.origin[2]) * self.inv[2];
+        let (o, f) = (&self.near_origin, &self.far_origin);
+        let near_x = (b[nx][0] - o[0]) * self.inv[0];
+        let near_y = (b[ny][1] - o[1]) * self.inv[1];
+        let near_z = (b[nz][2] - o[2]) * self.inv[2];
+        let far_x = (b[1 - nx][0] - f[0]) * self.inv[0];
+        let far_y = (b[1 - ny][1] - f[1]) * self.inv[1];
+        let far_z = (b[1 - nz][2] - f[2]) * self.inv[2];
         // `a.max(acc)` yields `acc` when `a` is NaN (SSE `maxps` and `f32::max` alike), so NaN
         // lanes fall out while `acc` never becomes NaN.
         let near = near_z.max(near_y.max(near_x.max(Vec4::ZERO)));
@@ -473,10 +498,7 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
         let mut node = empty;
         for (lane, &k) in kids.iter().enumerate() {
             let bb = b2[k].aabb;
-            for axis in 0..3 {
-                node.bounds[0][axis][lane] = bb.min[axis];
-                node.bounds[1][axis][lane] = bb.max[axis];
-            }
+            set_lane(&mut node, lane, bb.min.into(), bb.max.into());
             if splittable(k) {
                 let idx = out.nodes.len();
                 out.nodes.push(empty);
@@ -501,10 +523,7 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
                         .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| {
                             (lo.min(v), hi.max(v))
                         });
-                    for axis in 0..3 {
-                        sub.bounds[0][axis][l] = lo[axis];
-                        sub.bounds[1][axis][l] = hi[axis];
-                    }
+                    set_lane(&mut sub, l, lo, hi);
                     sub.child[l] = out.packet(chunk, triangles);
                 }
                 out.nodes[idx] = sub;
@@ -513,6 +532,17 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
         out.nodes[dst] = node;
     }
     out
+}
+
+/// Stores the box [lo, hi] in lane `lane` of `node`, enlarged by [`PAD`] times its largest
+/// coordinate magnitude (over all axes: a flat box at x = 0 still needs room in x for the
+/// rounding of its other coordinates).
+fn set_lane(node: &mut Node, lane: usize, lo: Vec3, hi: Vec3) {
+    let pad = PAD * lo.abs().max(hi.abs()).max_element();
+    for axis in 0..3 {
+        node.bounds[0][axis][lane] = lo[axis] - pad;
+        node.bounds[1][axis][lane] = hi[axis] + pad;
+    }
 }
 
 impl Bvh {
@@ -559,6 +589,7 @@ mod tests {
     use super::super::intersect_triangle;
     use super::super::workload::{BenchRay, displaced_sphere, random_rays};
     use super::*;
+    use crate::scene::shapes::cuboid;
 
     /// Closest hit by testing every triangle with the scalar watertight test.
     fn brute(tris: &[[Vec3; 3]], r: &BenchRay) -> Option<(f32, u32)> {
@@ -609,6 +640,32 @@ mod tests {
                 // Just short of the hit: nothing in the way (the hit is the closest).
                 assert!(!bvh.occluded(r.origin, r.dir, t * 0.999_99));
             }
+        }
+    }
+
+    #[test]
+    fn hit_beside_a_flat_box_at_a_concave_edge_is_found() {
+        // The ray of `tests/stress.rs` 8 ulps from a box's floor–wall edge: the triangle test
+        // puts its hit on the wall, just outside the wall's flat box (see the module doc).
+        let unit: Vec<[Vec3; 3]> = cuboid(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0)
+            .into_iter()
+            .chain(cuboid(Vec3::splat(-4.0), Vec3::splat(4.0), true, 1))
+            .map(|t| t.v)
+            .collect();
+        // Also 1e4 times larger and away from the world origin.
+        for (scale, shift) in [(1.0, Vec3::ZERO), (1e4, Vec3::new(3e4, 0.0, 0.0))] {
+            let tris: Vec<[Vec3; 3]> = unit.iter().map(|t| t.map(|v| v * scale + shift)).collect();
+            let r = BenchRay {
+                origin: Vec3::new(0.999_999, -0.999_999, 0.95) * scale + shift,
+                dir: Vec3::new(0.369_826_35, -0.369_842_32, -0.852_317_45),
+                tmax: f32::INFINITY,
+            };
+            let bvh = Bvh::build(&tris);
+            let want = brute(&tris, &r).unwrap();
+            assert!(want.0 < 1e-5 * scale, "{want:?}");
+            let got = bvh.intersect(r.origin, r.dir, r.tmax).map(|h| h.t);
+            assert_eq!(got, Some(want.0), "scale {scale}");
+            assert!(bvh.occluded(r.origin, r.dir, 1e-5 * scale));
         }
     }
 

@@ -7,23 +7,34 @@
 //! Instead the origin is moved along the geometric normal by a fixed number of ulps of each
 //! coordinate, which scales with the coordinate's magnitude; near zero, where ulps vanish, a
 //! small absolute offset takes over.
+//!
+//! That absolute offset is relative to the hit triangle's magnitude (its largest vertex
+//! coordinate), not a constant: near a zero coordinate the hit point's error is set by the
+//! vertices it is interpolated from, not by the point itself. The chapter's constants (below
+//! 1/32 offset by 1/65536) are for a scene of unit size; with them a box 2e-4 wide would be
+//! offset by 7.5 % of its width. With `scale` = 1 this is exactly the chapter's method.
 
 use glam::Vec3;
 
-/// Below this magnitude a coordinate is offset by an absolute amount.
+/// Below this magnitude, relative to the triangle's, a coordinate is offset by an absolute
+/// amount.
 const ORIGIN: f32 = 1.0 / 32.0;
-/// The absolute offset scale used near the origin.
+/// The absolute offset near the origin, relative to the triangle's magnitude.
 const FLOAT_SCALE: f32 = 1.0 / 65536.0;
 /// The offset in ulps per unit of normal component.
 const INT_SCALE: f32 = 256.0;
 
 /// Moves `p` off its surface to the side `n` points to. `p` should come from barycentric
-/// interpolation of the triangle's vertices (more accurate than origin + t·dir), and `n` is the
-/// unit geometric normal flipped toward the side the new ray leaves into.
-pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+/// interpolation of the triangle's vertices (more accurate than origin + t·dir), `n` is the
+/// unit geometric normal flipped toward the side the new ray leaves into, and `scale` is the
+/// largest coordinate magnitude of the triangle's vertices ([`triangle_scale`]).
+#[inline]
+pub fn offset_ray_origin(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
+    let origin = ORIGIN * scale;
+    let float = FLOAT_SCALE * scale;
     let axis = |p: f32, n: f32| -> f32 {
-        if p.abs() < ORIGIN {
-            return p + FLOAT_SCALE * n;
+        if p.abs() < origin {
+            return p + float * n;
         }
         let ulps = (INT_SCALE * n) as i32;
         // The bits of an IEEE float are sign–magnitude: adding to the magnitude of a negative
@@ -32,6 +43,13 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
         f32::from_bits((p.to_bits() as i32).wrapping_add(step) as u32)
     };
     Vec3::new(axis(p.x, n.x), axis(p.y, n.y), axis(p.z, n.z))
+}
+
+/// The `scale` of [`offset_ray_origin`] for a triangle: its largest vertex coordinate
+/// magnitude.
+#[inline]
+pub fn triangle_scale(v: [Vec3; 3]) -> f32 {
+    v[0].abs().max(v[1].abs()).max(v[2].abs()).max_element()
 }
 
 #[cfg(test)]
@@ -43,12 +61,26 @@ mod tests {
         let n = Vec3::new(0.3, -0.5, 0.8).normalize();
         for &s in &[0.0f32, 1e-3, 0.5, 3.0, -7.0, 1e3, -1e5] {
             let p = Vec3::new(s, -s * 0.7, s * 0.3);
-            let q = offset_ray_origin(p, n);
+            let q = offset_ray_origin(p, n, p.abs().max_element().max(1.0));
             let d = (q - p).dot(n);
             assert!(d > 0.0, "no progress at scale {s}");
             // Scaled to the point's magnitude: a few hundred ulps at most.
             let bound = 1e-4 * (1.0 + p.abs().max_element());
             assert!((q - p).length() < bound, "offset too large at scale {s}");
+        }
+    }
+
+    #[test]
+    fn offset_scales_with_the_triangle() {
+        // The same point and triangle scaled by a power of two: the offset scales exactly,
+        // in the absolute regime near a zero coordinate as in the ulp regime.
+        let n = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let p = Vec3::new(0.0, 0.01, -0.7);
+        let base = offset_ray_origin(p, n, 1.0) - p;
+        for k in [-20i32, -13, 0, 7, 20] {
+            let s = 2f32.powi(k);
+            let q = offset_ray_origin(p * s, n, s) - p * s;
+            assert_eq!(q, base * s, "scale 2^{k}");
         }
     }
 }

@@ -15,7 +15,7 @@ pub use error::SceneError;
 
 use glam::Vec3;
 
-use crate::geometry::{Bvh, Hit};
+use crate::geometry::{Bvh, Hit, triangle_scale};
 use crate::shading::Bsdf;
 use crate::shading::light::LightSet;
 
@@ -81,6 +81,9 @@ pub struct Surface {
     pub ns: Vec3,
     /// Material index.
     pub material: u32,
+    /// Largest vertex coordinate magnitude of the triangle: the `scale` of
+    /// [`offset_ray_origin`](crate::geometry::offset_ray_origin).
+    pub scale: f32,
 }
 
 /// The largest coordinate magnitude a triangle may have. The watertight ray–triangle test
@@ -160,7 +163,7 @@ fn into_triangle(p: Vec3, v: [Vec3; 3]) -> Vec3 {
     if dist == 0.0 {
         return p;
     }
-    let scale = v[0].abs().max(v[1].abs()).max(v[2].abs()).max_element();
+    let scale = triangle_scale(v);
     // The ulp of `scale` (positive and finite for any triangle the scene keeps).
     let ulp = f32::from_bits(scale.to_bits() + 1) - scale;
     let s = (INTO_TRIANGLE_ULPS * ulp / dist).min(0.5);
@@ -328,6 +331,7 @@ impl Scene {
             ng,
             ns,
             material: self.triangle_material[i],
+            scale: triangle_scale([v0, v1, v2]),
         }
     }
 }

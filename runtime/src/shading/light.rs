@@ -7,6 +7,8 @@
 
 use glam::{Vec2, Vec3};
 
+use crate::geometry::triangle_scale;
+
 /// A sampled point on a light.
 #[derive(Clone, Copy, Debug)]
 pub struct LightPoint {
@@ -21,6 +23,8 @@ pub struct LightPoint {
     pub ng: Vec3,
     /// Area density (1 / total emitting area).
     pub pdf_area: f32,
+    /// Largest vertex coordinate magnitude of the triangle (to offset the shadow ray's end).
+    pub scale: f32,
 }
 
 /// The emitting triangles and the distribution NEE samples them from.
@@ -106,6 +110,7 @@ impl LightSet {
             n,
             ng: self.normals[k],
             pdf_area: 1.0 / self.total_area,
+            scale: triangle_scale([a, b, c]),
         })
     }
 }

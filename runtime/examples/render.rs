@@ -3,8 +3,9 @@
 //!
 //! cargo run --release --example render -- [scene] [spp] [out-prefix] [threads] [seed]
 //! e.g. `cargo run --release --example render -- cbox 64 /tmp/cbox` writes /tmp/cbox.exr and
-//! /tmp/cbox.png. The spp are rendered as 16 (or 4) independent sub-renders (disjoint sample ranges)
-//! so the image's own noise can be estimated and the error corrected for it.
+//! /tmp/cbox.png. The spp are rendered as 16 (or 4) independent sub-renders (the same samples
+//! with different seeds: the sample ranges of one seed are stratified against each other) so
+//! the image's own noise can be estimated and the error corrected for it.
 
 use crex_runtime::reference::{Reference, compare, mean_and_variance};
 use crex_runtime::{RenderOptions, builtin, render_samples};
@@ -47,7 +48,11 @@ fn main() -> ExitCode {
     let mut subs = Vec::new();
     let (mut seconds, mut rays) = (0.0, 0u64);
     for k in 0..parts {
-        let r = render_samples(&scene, &options, k * step..(k + 1) * step);
+        let options = RenderOptions {
+            seed: (seed << 16) | u64::from(k),
+            ..options.clone()
+        };
+        let r = render_samples(&scene, &options, 0..step);
         seconds += r.seconds;
         rays += r.stats.total();
         subs.push(r.image);

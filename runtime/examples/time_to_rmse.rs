@@ -3,7 +3,10 @@
 //! reference `scenes/cbox/ref.exr`, and interpolates the CPU time at RMSE 0.0233 (Mitsuba
 //! 3.9.1 `llvm_ad_rgb` at 64 spp, 2.07 CPU-s on this machine) and 0.02.
 //!
-//! cargo run --release --example time_to_rmse -- [scene] [max-spp] [seeds]
+//! cargo run --release --example time_to_rmse -- [scene] [max-spp] [seeds] [sampler]
+//!
+//! `sampler` is `sobol` (the default), `independent`, or `both`: both samplers at each spp and
+//! seed, interleaved, so that their CPU times are taken under the same machine load.
 //!
 //! RMSE is over all pixels and channels, sqrt(mean((img − ref)²)); the reference's own noise
 //! (mean variance 3.7e-6) is included, as in Mitsuba's figure. Each spp is rendered with
@@ -12,7 +15,7 @@
 //! two bracketing spp; a least-squares power law over all points is printed as a check.
 
 use crex_runtime::reference::Reference;
-use crex_runtime::{RenderOptions, builtin, render};
+use crex_runtime::{RenderOptions, Sampler, builtin, render};
 use std::time::Instant;
 
 /// CPU seconds of this process so far (all threads, user + system), from /proc/self/stat.
@@ -31,34 +34,55 @@ fn main() {
     let name = args.first().map_or("cbox", String::as_str);
     let max_spp: u32 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(128);
     let seeds: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3);
+    let samplers: Vec<Sampler> = match args.get(3).map_or("sobol", String::as_str) {
+        "sobol" => vec![Sampler::Sobol],
+        "independent" => vec![Sampler::Independent],
+        "both" => vec![Sampler::Sobol, Sampler::Independent],
+        other => panic!("unknown sampler {other:?} (sobol, independent, both)"),
+    };
     let scene = builtin::load(name).expect("built-in scene");
     let reference = Reference::load_builtin(name).expect("reference");
     println!(
-        "{name}: {} threads; spp, CPU s, wall s, RMSE (mean of {seeds} seeds)",
+        "{name}: {} threads; sampler, spp, CPU s, wall s, RMSE (mean of {seeds} seeds)",
         rayon::current_num_threads()
     );
-    let mut points = Vec::new();
+    let mut points = vec![Vec::new(); samplers.len()];
     let mut spp = 4;
     while spp <= max_spp {
-        let (mut cpu, mut wall, mut mse) = (0.0, 0.0, 0.0);
+        let mut sums = vec![(0.0, 0.0, 0.0); samplers.len()];
         for seed in 0..seeds {
-            let options = RenderOptions {
-                spp,
-                seed: 1000 + seed,
-                ..RenderOptions::default()
-            };
-            let (c0, w0) = (cpu_seconds(), Instant::now());
-            let out = render(&scene, &options);
-            cpu += cpu_seconds() - c0;
-            wall += w0.elapsed().as_secs_f64();
-            mse += out.image.mse(&reference.image);
+            for (k, &sampler) in samplers.iter().enumerate() {
+                let options = RenderOptions {
+                    spp,
+                    seed: 1000 + seed,
+                    sampler,
+                    ..RenderOptions::default()
+                };
+                let (c0, w0) = (cpu_seconds(), Instant::now());
+                let out = render(&scene, &options);
+                sums[k].0 += cpu_seconds() - c0;
+                sums[k].1 += w0.elapsed().as_secs_f64();
+                sums[k].2 += out.image.mse(&reference.image);
+            }
         }
-        let k = seeds as f64;
-        let (cpu, wall, rmse) = (cpu / k, wall / k, (mse / k).sqrt());
-        println!("{spp:5} {cpu:9.3} {wall:8.3} {rmse:.5}");
-        points.push((spp, cpu, rmse));
+        let n = seeds as f64;
+        for (k, &(cpu, wall, mse)) in sums.iter().enumerate() {
+            let (cpu, wall, rmse) = (cpu / n, wall / n, (mse / n).sqrt());
+            println!(
+                "{:<12} {spp:5} {cpu:9.3} {wall:8.3} {rmse:.5}",
+                format!("{:?}", samplers[k])
+            );
+            points[k].push((spp, cpu, rmse));
+        }
         spp *= 2;
     }
+    for (k, points) in points.iter().enumerate() {
+        report(&format!("{:?}", samplers[k]), points);
+    }
+}
+
+/// The interpolated and the fitted CPU time at the target RMSEs.
+fn report(sampler: &str, points: &[(u32, f64, f64)]) {
     for target in [0.0233, 0.02] {
         let bracket = points
             .windows(2)
@@ -71,11 +95,11 @@ fn main() {
                 let spp =
                     (f64::from(a.0).ln() + f * (f64::from(b.0).ln() - f64::from(a.0).ln())).exp();
                 println!(
-                    "RMSE {target}: {cpu:.3} CPU-s (≈ {spp:.1} spp); {:.3}× Mitsuba's 2.07 CPU-s",
+                    "{sampler}: RMSE {target}: {cpu:.3} CPU-s (≈ {spp:.1} spp); {:.3}× Mitsuba's 2.07 CPU-s",
                     cpu / 2.07
                 );
             }
-            None => println!("RMSE {target}: not bracketed by the rendered spp"),
+            None => println!("{sampler}: RMSE {target}: not bracketed by the rendered spp"),
         }
     }
     // Power-law fit log(rmse) = a + b·log(cpu) over all points.
@@ -92,7 +116,7 @@ fn main() {
     let a = my - b * mx;
     for target in [0.0233f64, 0.02] {
         println!(
-            "fit rmse ∝ cpu^{b:.3}: RMSE {target} at {:.3} CPU-s",
+            "{sampler}: fit rmse ∝ cpu^{b:.3}: RMSE {target} at {:.3} CPU-s",
             ((target.ln() - a) / b).exp()
         );
     }

@@ -193,7 +193,7 @@ fn render_tiles(
 ) -> Result<(Image, TraceStats, PlanStats), crex::machine::Error> {
     let (w, h) = (scene.camera.width, scene.camera.height);
     let rects = tile_rects(w, h, options.tile);
-    let tracer = Tracer::new(scene, options.seed);
+    let tracer = Tracer::new(scene, options.seed).with_sampler(options.sampler);
     // The depth bounds every loop; the budget only guards against a plan
     // the interpreter's own bound would not stop.
     let budget = Budget { work: u64::MAX };

@@ -22,5 +22,6 @@ pub mod wavefront;
 pub use component::{Component, PathString};
 pub use film::{Image, Splat};
 pub use render::{RenderOptions, RenderOutput, render, render_samples};
+pub use sampling::Sampler;
 pub use scene::{Scene, builtin};
 pub use wavefront::{PathRay, Queues, Tracer};

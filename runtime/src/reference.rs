@@ -5,7 +5,8 @@
 //! mean σ²ᵢ, E[(img − ref)²] = σ²ᵢ + ref_varᵢ, so the noise-corrected error
 //! `mse − mean(ref_var) − mean(σ²)` has expectation zero exactly when the image is unbiased;
 //! its standard error follows from the per-pixel terms, giving a z-score. σ² is estimated from
-//! independent sub-renders (disjoint sample ranges) by [`mean_and_variance`].
+//! independent sub-renders (different seeds: with the default stratified sampler, disjoint
+//! sample ranges of one seed are not independent) by [`mean_and_variance`].
 
 use std::path::Path;
 
@@ -142,6 +143,21 @@ pub fn compare(
     own_variance: Option<&Image>,
     spp: u32,
 ) -> Comparison {
+    compare_with_noise(image, reference, own_variance, spp, None)
+}
+
+/// [`compare`] with `expected_variance`, when given, in place of the reference-derived
+/// variance at `spp` (for the block test, the mean ratios' σ and the noise ratio): the
+/// per-pixel variance of another, independent render made the same way. For an estimator
+/// less noisy than the reference's (a stratified sampler) the reference-derived variance
+/// would loosen those tests, and its per-pixel shape is not the estimator's.
+pub fn compare_with_noise(
+    image: &Image,
+    reference: &Reference,
+    own_variance: Option<&Image>,
+    spp: u32,
+    expected_variance: Option<&Image>,
+) -> Comparison {
     let r = &reference.image;
     let rv = &reference.variance;
     let n = image.pixels.len();
@@ -150,7 +166,9 @@ pub fn compare(
     let img_mean = image.mean_rgb();
     let ref_mean = r.mean_rgb();
     let mean_ratio = [0, 1, 2].map(|c| img_mean[c] / ref_mean[c]);
-    let scaled = reference.scaled_variance(spp);
+    let scaled = expected_variance
+        .cloned()
+        .or_else(|| reference.scaled_variance(spp));
     let mut cmp = Comparison {
         mse,
         ref_noise,

@@ -9,6 +9,7 @@ use std::ops::Range;
 use std::time::Instant;
 
 use crate::film::{Film, Image};
+use crate::sampling::Sampler;
 use crate::scene::Scene;
 use crate::wavefront::{TraceStats, Tracer};
 
@@ -25,6 +26,8 @@ pub struct RenderOptions {
     pub tile: u32,
     /// Upper bound on camera rays in flight per tile and pass.
     pub max_rays_per_pass: u32,
+    /// How random numbers are drawn.
+    pub sampler: Sampler,
 }
 
 impl Default for RenderOptions {
@@ -35,6 +38,7 @@ impl Default for RenderOptions {
             threads: None,
             tile: 16,
             max_rays_per_pass: 4096,
+            sampler: Sampler::default(),
         }
     }
 }
@@ -99,7 +103,7 @@ fn render_tiles(
 ) -> (Image, TraceStats) {
     let (w, h) = (scene.camera.width, scene.camera.height);
     let rects = tile_rects(w, h, options.tile);
-    let tracer = Tracer::new(scene, options.seed);
+    let tracer = Tracer::new(scene, options.seed).with_sampler(options.sampler);
     let results: Vec<(Film, TraceStats)> = rects
         .par_iter()
         .map(|&rect| {

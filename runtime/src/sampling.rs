@@ -4,6 +4,22 @@
 //! dimension), computed by hashing, with no generator state. So a ray's samples do not depend
 //! on which thread traced it, in which batch or in what order: an image is bit-identical for
 //! any thread count, and two plans that execute the same rays render the same image.
+//!
+//! Two samplers ([`Sampler`]):
+//! * [`Sampler::Sobol`] (the default): per pixel, path string, lobe and dimension pair, the
+//!   pixel's samples are the points of a 2D Sobol (0, 2)-sequence, shuffled and
+//!   Owen-scrambled by hashes of that key (Burley, "Practical Hash-based Owen Scrambling",
+//!   JCGT 2020; pbrt-v4's `PaddedSobolSampler` and its `FastOwenScrambler`). The first 2^m
+//!   samples of a pixel are stratified in every 2^a × 2^b grid with a + b = m, in each pair
+//!   of dimensions that belong together (sub-pixel position, BSDF direction, light point) and
+//!   in each single one (lobe, light pick, roulette); different pairs and different path
+//!   strings are scrambled independently ("padding"). Each number is still uniform on its
+//!   own, so every estimate stays unbiased, but the samples of one pixel are no longer
+//!   independent of one another: disjoint sample ranges of one seed are negatively
+//!   correlated (they fill each other's strata), while renders with different seeds are
+//!   independent.
+//! * [`Sampler::Independent`]: every number hashed on its own, independent across samples
+//!   (the tracer's original sampler; images are bit-identical to it).
 
 use crate::component::PathString;
 
@@ -15,6 +31,72 @@ fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
+}
+
+/// Nested uniform (Owen) scrambling of a 32-bit fraction, keyed by `seed` (pbrt-v4's
+/// `FastOwenScrambler`, after Burley 2020): each output bit is the input bit flipped by a
+/// hash of the more significant bits. On bit-reversed values, multiplication by an even
+/// constant, addition and multiplication by an odd one all change a bit only as a function of
+/// the bits below it, hence the reversals. Applied to a sample index it is a permutation that
+/// maps every aligned block of 2^m indices onto an aligned block (the shuffle of Burley's
+/// paper): the first 2^m samples then take a whole net of the sequence.
+#[inline]
+fn owen(v: u32, seed: u32) -> u32 {
+    let mut v = v.reverse_bits();
+    v ^= v.wrapping_mul(0x3d20_adea);
+    v = v.wrapping_add(seed);
+    v = v.wrapping_mul((seed >> 16) | 1);
+    v ^= v.wrapping_mul(0x0552_6c56);
+    v ^= v.wrapping_mul(0x53a2_2864);
+    v.reverse_bits()
+}
+
+/// The second dimension of the Sobol sequence (primitive polynomial x + 1, direction numbers
+/// vₖ = vₖ₋₁ ⊕ vₖ₋₁/2 from v₀ = 1/2) as a table per index byte: the point of index i is the
+/// XOR of the four bytes' entries.
+const SOBOL1: [[u32; 256]; 4] = {
+    let mut v = [0u32; 32];
+    v[0] = 1 << 31;
+    let mut k = 1;
+    while k < 32 {
+        v[k] = v[k - 1] ^ (v[k - 1] >> 1);
+        k += 1;
+    }
+    let mut table = [[0u32; 256]; 4];
+    let mut byte = 0;
+    while byte < 4 {
+        let mut b = 0;
+        while b < 256 {
+            let mut x = 0;
+            let mut bit = 0;
+            while bit < 8 {
+                if b & (1 << bit) != 0 {
+                    x ^= v[8 * byte + bit];
+                }
+                bit += 1;
+            }
+            table[byte][b] = x;
+            b += 1;
+        }
+        byte += 1;
+    }
+    table
+};
+
+#[inline]
+fn sobol1(i: u32) -> u32 {
+    let b = i.to_le_bytes();
+    SOBOL1[0][b[0] as usize]
+        ^ SOBOL1[1][b[1] as usize]
+        ^ SOBOL1[2][b[2] as usize]
+        ^ SOBOL1[3][b[3] as usize]
+}
+
+/// A 32-bit fraction as a uniform number in [0, 1) with its 24 leading bits (every value is
+/// exactly representable, and 1.0 is never returned).
+#[inline]
+fn unit(x: u32) -> f32 {
+    (x >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
 /// What a random number is used for at one path vertex. Each use has its own dimension so
@@ -42,25 +124,139 @@ pub enum Dim {
     Roulette,
 }
 
-/// The hashed identity of one ray; [`RayKey::uniform`] derives its random numbers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct RayKey(u64);
+/// Dimensions used together as one 2D sample; [`Sampler::Sobol`] stratifies them jointly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pair {
+    /// [`Dim::PixelX`], [`Dim::PixelY`].
+    Pixel,
+    /// [`Dim::DirU`], [`Dim::DirV`].
+    Dir,
+    /// [`Dim::LightU`], [`Dim::LightV`].
+    Light,
+}
 
-impl RayKey {
+impl Pair {
+    fn dims(self) -> (Dim, Dim) {
+        match self {
+            Pair::Pixel => (Dim::PixelX, Dim::PixelY),
+            Pair::Dir => (Dim::DirU, Dim::DirV),
+            Pair::Light => (Dim::LightU, Dim::LightV),
+        }
+    }
+}
+
+impl Dim {
+    /// The pair `self` belongs to and whether it is the pair's second coordinate.
+    fn pair(self) -> Option<(Pair, bool)> {
+        match self {
+            Dim::PixelX => Some((Pair::Pixel, false)),
+            Dim::PixelY => Some((Pair::Pixel, true)),
+            Dim::DirU => Some((Pair::Dir, false)),
+            Dim::DirV => Some((Pair::Dir, true)),
+            Dim::LightU => Some((Pair::Light, false)),
+            Dim::LightV => Some((Pair::Light, true)),
+            Dim::Lobe | Dim::LightPick | Dim::Roulette => None,
+        }
+    }
+}
+
+/// How the random numbers of a render are drawn (see the module doc).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Sampler {
+    /// Owen-scrambled Sobol points per pixel, stratified over the pixel's samples.
+    #[default]
+    Sobol,
+    /// Independent hashed numbers.
+    Independent,
+}
+
+impl Sampler {
     /// Key of the ray (pixel, sample, path) of a render with `seed`.
     #[inline]
-    pub fn new(seed: u64, pixel: u32, sample: u32, path: PathString) -> RayKey {
+    pub fn key(self, seed: u64, pixel: u32, sample: u32, path: PathString) -> RayKey {
         let h = mix64(seed ^ 0x9e37_79b9_7f4a_7c15);
-        let h = mix64(h ^ ((u64::from(pixel) << 32) | u64::from(sample)));
-        RayKey(mix64(h ^ mix64(path.code())))
+        match self {
+            // The sample is the index into the pixel's sequence, not part of the hash.
+            Sampler::Sobol => RayKey {
+                hash: mix64(mix64(h ^ (u64::from(pixel) << 32)) ^ mix64(path.code())),
+                sample,
+                sobol: true,
+            },
+            Sampler::Independent => {
+                let h = mix64(h ^ ((u64::from(pixel) << 32) | u64::from(sample)));
+                RayKey {
+                    hash: mix64(h ^ mix64(path.code())),
+                    sample,
+                    sobol: false,
+                }
+            }
+        }
+    }
+}
+
+/// The hashed identity of one ray; [`RayKey::uniform`] derives its random numbers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct RayKey {
+    /// Hash of (seed, pixel, path), and of the sample too for the independent sampler.
+    hash: u64,
+    sample: u32,
+    sobol: bool,
+}
+
+impl RayKey {
+    /// Key of the ray (pixel, sample, path) of a render with `seed`, for the default sampler.
+    #[inline]
+    pub fn new(seed: u64, pixel: u32, sample: u32, path: PathString) -> RayKey {
+        Sampler::Sobol.key(seed, pixel, sample, path)
+    }
+
+    /// The same for [`Sampler::Independent`].
+    #[inline]
+    pub fn independent(seed: u64, pixel: u32, sample: u32, path: PathString) -> RayKey {
+        Sampler::Independent.key(seed, pixel, sample, path)
+    }
+
+    /// The hash of this key's (lobe, dimension) stream.
+    #[inline]
+    fn stream(self, lobe: u32, dim: Dim) -> u64 {
+        mix64(self.hash ^ mix64((u64::from(lobe) << 8) | dim as u64))
     }
 
     /// A uniform number in [0, 1) with 24 random bits (every value is exactly representable,
-    /// and 1.0 is never returned).
+    /// and 1.0 is never returned). For a dimension of a [`Pair`] it is that coordinate of
+    /// [`RayKey::uniform2`].
     #[inline]
     pub fn uniform(self, lobe: u32, dim: Dim) -> f32 {
-        let h = mix64(self.0 ^ mix64((u64::from(lobe) << 8) | dim as u64));
-        (h >> 40) as f32 * (1.0 / 16_777_216.0)
+        if !self.sobol {
+            return unit((self.stream(lobe, dim) >> 32) as u32);
+        }
+        match dim.pair() {
+            Some((pair, second)) => {
+                let (a, b) = self.uniform2(lobe, pair);
+                if second { b } else { a }
+            }
+            None => {
+                let s = self.stream(lobe, dim);
+                // Dimension 0 of the sequence (van der Corput), shuffled and scrambled.
+                let index = owen(self.sample, s as u32);
+                unit(owen(index.reverse_bits(), (s >> 32) as u32))
+            }
+        }
+    }
+
+    /// The two coordinates of `pair`, each as [`RayKey::uniform`].
+    #[inline]
+    pub fn uniform2(self, lobe: u32, pair: Pair) -> (f32, f32) {
+        let (first, second) = pair.dims();
+        if !self.sobol {
+            return (self.uniform(lobe, first), self.uniform(lobe, second));
+        }
+        let s = self.stream(lobe, first);
+        let index = owen(self.sample, s as u32);
+        (
+            unit(owen(index.reverse_bits(), (s >> 32) as u32)),
+            unit(owen(sobol1(index), mix64(s) as u32)),
+        )
     }
 }
 
@@ -70,30 +266,108 @@ mod tests {
 
     #[test]
     fn uniform_in_unit_interval_and_roughly_uniform() {
-        let mut hist = [0u32; 16];
-        let n = 160_000;
-        for i in 0..n {
-            let u = RayKey::new(7, i, 0, PathString::EMPTY).uniform(0, Dim::DirU);
-            assert!((0.0..1.0).contains(&u));
-            hist[(u * 16.0) as usize] += 1;
+        for sampler in [Sampler::Sobol, Sampler::Independent] {
+            let mut hist = [0u32; 16];
+            let n = 160_000;
+            for i in 0..n {
+                let u = sampler
+                    .key(7, i, 0, PathString::EMPTY)
+                    .uniform(0, Dim::DirU);
+                assert!((0.0..1.0).contains(&u));
+                hist[(u * 16.0) as usize] += 1;
+            }
+            let expected = n as f64 / 16.0;
+            let chi2: f64 = hist
+                .iter()
+                .map(|&c| (c as f64 - expected).powi(2) / expected)
+                .sum();
+            // 15 degrees of freedom; 37.7 is the 0.1% critical value.
+            assert!(chi2 < 37.7, "{sampler:?}: chi2 = {chi2}");
         }
-        let expected = n as f64 / 16.0;
-        let chi2: f64 = hist
-            .iter()
-            .map(|&c| (c as f64 - expected).powi(2) / expected)
-            .sum();
-        // 15 degrees of freedom; 37.7 is the 0.1% critical value.
-        assert!(chi2 < 37.7, "chi2 = {chi2}");
     }
 
     #[test]
     fn keys_differ_by_every_field() {
-        let base = RayKey::new(1, 2, 3, PathString::parse("D").unwrap());
-        assert_ne!(base, RayKey::new(2, 2, 3, PathString::parse("D").unwrap()));
-        assert_ne!(base, RayKey::new(1, 3, 3, PathString::parse("D").unwrap()));
-        assert_ne!(base, RayKey::new(1, 2, 4, PathString::parse("D").unwrap()));
-        assert_ne!(base, RayKey::new(1, 2, 3, PathString::parse("G").unwrap()));
-        assert_ne!(base.uniform(0, Dim::DirU), base.uniform(1, Dim::DirU));
-        assert_ne!(base.uniform(0, Dim::DirU), base.uniform(0, Dim::DirV));
+        for s in [Sampler::Sobol, Sampler::Independent] {
+            let d = PathString::parse("D").unwrap();
+            let base = s.key(1, 2, 3, d);
+            assert_ne!(base, s.key(2, 2, 3, d));
+            assert_ne!(base, s.key(1, 3, 3, d));
+            assert_ne!(base, s.key(1, 2, 4, d));
+            assert_ne!(base, s.key(1, 2, 3, PathString::parse("G").unwrap()));
+            assert_ne!(base.uniform(0, Dim::DirU), base.uniform(1, Dim::DirU));
+            assert_ne!(base.uniform(0, Dim::DirU), base.uniform(0, Dim::DirV));
+        }
+    }
+
+    #[test]
+    fn sobol_samples_of_a_pixel_are_stratified_in_pairs_and_singles() {
+        // 256 samples of one pixel: in each of the 9 elementary grids 2^a × 2^b (a + b = 8)
+        // every cell holds exactly one point, and in 1D each of 256 intervals one number.
+        let d = PathString::parse("DD").unwrap();
+        for pixel in [0, 17, 40_000] {
+            let keys: Vec<RayKey> = (0..256).map(|i| RayKey::new(5, pixel, i, d)).collect();
+            for pair in [Pair::Pixel, Pair::Dir, Pair::Light] {
+                let pts: Vec<(f32, f32)> = keys.iter().map(|k| k.uniform2(1, pair)).collect();
+                for a in 0..=8 {
+                    let (nx, ny) = (1usize << a, 1usize << (8 - a));
+                    let mut cells = vec![0u8; 256];
+                    for &(x, y) in &pts {
+                        let (cx, cy) = ((x * nx as f32) as usize, (y * ny as f32) as usize);
+                        cells[cy * nx + cx] += 1;
+                    }
+                    assert!(cells.iter().all(|&c| c == 1), "{pair:?} {nx}×{ny}");
+                }
+            }
+            for dim in [Dim::Lobe, Dim::LightPick, Dim::Roulette] {
+                let mut cells = vec![0u8; 256];
+                for k in &keys {
+                    cells[(k.uniform(0, dim) * 256.0) as usize] += 1;
+                }
+                assert!(cells.iter().all(|&c| c == 1), "{dim:?}");
+            }
+            // The first 16 samples alone are a net too (a prefix of 2^m is stratified).
+            let mut cells = [0u8; 16];
+            for k in &keys[..16] {
+                let (x, y) = k.uniform2(0, Pair::Dir);
+                cells[(y * 4.0) as usize * 4 + (x * 4.0) as usize] += 1;
+            }
+            assert!(cells.iter().all(|&c| c == 1));
+        }
+    }
+
+    #[test]
+    fn sobol_pairs_are_scrambled_independently() {
+        // The same sample index in different pixels, pairs or lobes gives unrelated points:
+        // the correlation of x across pixels and between pairs is at the 1/√n level.
+        let n = 20_000;
+        let corr = |f: &dyn Fn(u32) -> (f32, f32)| {
+            let (mut sxy, mut sx, mut sy, mut sxx, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for i in 0..n {
+                let (x, y) = f(i);
+                let (x, y) = (f64::from(x), f64::from(y));
+                sxy += x * y;
+                sx += x;
+                sy += y;
+                sxx += x * x;
+                syy += y * y;
+            }
+            let k = f64::from(n);
+            (sxy / k - sx * sy / k / k)
+                / ((sxx / k - (sx / k).powi(2)) * (syy / k - (sy / k).powi(2))).sqrt()
+        };
+        let e = PathString::EMPTY;
+        let c = corr(&|i| {
+            let k = RayKey::new(3, i, 0, e);
+            (k.uniform(0, Dim::DirU), k.uniform(0, Dim::LightU))
+        });
+        assert!(c.abs() < 0.03, "pairs: {c}");
+        let c = corr(&|i| {
+            (
+                RayKey::new(3, 2 * i, 5, e).uniform(0, Dim::PixelX),
+                RayKey::new(3, 2 * i + 1, 5, e).uniform(0, Dim::PixelX),
+            )
+        });
+        assert!(c.abs() < 0.03, "pixels: {c}");
     }
 }

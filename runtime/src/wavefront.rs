@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use crate::component::{Component, PathString};
 use crate::film::{Film, Splat};
 use crate::geometry::offset_ray_origin;
-use crate::sampling::{Dim, RayKey};
+use crate::sampling::{Dim, Pair, Sampler};
 use crate::scene::Scene;
 use crate::shading::frame::Frame;
 use crate::shading::mis::power_heuristic;
@@ -126,6 +126,7 @@ impl TraceStats {
 pub struct Tracer<'a> {
     scene: &'a Scene,
     seed: u64,
+    sampler: Sampler,
     max_depth: u32,
     rr_depth: u32,
 }
@@ -136,9 +137,16 @@ impl<'a> Tracer<'a> {
         Tracer {
             scene,
             seed,
+            sampler: Sampler::default(),
             max_depth: scene.settings.max_depth,
             rr_depth: scene.settings.rr_depth,
         }
+    }
+
+    /// The same tracer drawing its random numbers with `sampler`.
+    pub fn with_sampler(mut self, sampler: Sampler) -> Tracer<'a> {
+        self.sampler = sampler;
+        self
     }
 
     /// The same tracer with another maximum depth (segments).
@@ -160,9 +168,11 @@ impl<'a> Tracer<'a> {
             for x in x0..x0 + w {
                 let pixel = y * cam.width + x;
                 for sample in samples.clone() {
-                    let key = RayKey::new(self.seed, pixel, sample, PathString::EMPTY);
-                    let px = x as f32 + key.uniform(0, Dim::PixelX);
-                    let py = y as f32 + key.uniform(0, Dim::PixelY);
+                    let key = self
+                        .sampler
+                        .key(self.seed, pixel, sample, PathString::EMPTY);
+                    let (ux, uy) = key.uniform2(0, Pair::Pixel);
+                    let (px, py) = (x as f32 + ux, y as f32 + uy);
                     out.push(PathRay {
                         origin: cam.origin,
                         dir: cam.direction(px, py),
@@ -267,14 +277,14 @@ impl<'a> Tracer<'a> {
         if depth >= self.max_depth {
             return;
         }
-        let key = RayKey::new(self.seed, ray.pixel, ray.sample, ray.path);
+        let key = self.sampler.key(self.seed, ray.pixel, ray.sample, ray.path);
         let bsdf = material.bsdf;
         let frame = Frame::from_normal(si.ns);
         let wi = frame.to_local(wi_world);
 
         // Next-event estimation: one point on the lights, MIS against BSDF sampling.
         if bsdf.has_smooth() {
-            let u = Vec2::new(key.uniform(0, Dim::LightU), key.uniform(0, Dim::LightV));
+            let u = Vec2::from(key.uniform2(0, Pair::Light));
             if let Some(lp) = scene.lights().sample(key.uniform(0, Dim::LightPick), u) {
                 let to_light = lp.p - si.p;
                 let dist2 = to_light.length_squared();
@@ -300,7 +310,7 @@ impl<'a> Tracer<'a> {
         }
 
         // BSDF sampling: the continuation, tagged with its lobe's component.
-        let u = Vec2::new(key.uniform(0, Dim::DirU), key.uniform(0, Dim::DirV));
+        let u = Vec2::from(key.uniform2(0, Pair::Dir));
         let Some(bs) = bsdf.sample(wi, key.uniform(0, Dim::Lobe), u) else {
             return;
         };

@@ -14,7 +14,7 @@ use glam::Vec3;
 use super::Bvh;
 use crate::component::{Component, PathString};
 use crate::film::Film;
-use crate::sampling::{Dim, RayKey};
+use crate::sampling::{Dim, RayKey, Sampler};
 use crate::scene::{Camera, FovAxis, Material, Scene, Settings, TriangleInput};
 use crate::shading::Bsdf;
 use crate::wavefront::{Queues, Tracer};
@@ -147,7 +147,8 @@ pub fn camera_rays(camera: &Camera) -> Vec<BenchRay> {
 
 /// Every continuation ray (depth ≥ 2) of a path-traced frame of `scene` at `spp` samples.
 pub fn bounce_rays(scene: &Scene, spp: u32, seed: u64) -> Vec<BenchRay> {
-    let tracer = Tracer::new(scene, seed);
+    // The independent sampler keeps the benchmark's ray set what it always was.
+    let tracer = Tracer::new(scene, seed).with_sampler(Sampler::Independent);
     let (w, h) = (scene.camera.width, scene.camera.height);
     let mut camera = Vec::new();
     tracer.camera_rays((0, 0, w, h), 0..spp, &mut camera);
@@ -175,7 +176,7 @@ pub fn bounce_rays(scene: &Scene, spp: u32, seed: u64) -> Vec<BenchRay> {
 pub fn random_rays(lo: Vec3, hi: Vec3, count: usize, seed: u64) -> Vec<BenchRay> {
     (0..count)
         .map(|i| {
-            let k = RayKey::new(seed, i as u32, 0, PathString::EMPTY);
+            let k = RayKey::independent(seed, i as u32, 0, PathString::EMPTY);
             let u = |d| k.uniform(0, d);
             let origin = lo + (hi - lo) * Vec3::new(u(Dim::PixelX), u(Dim::PixelY), u(Dim::Lobe));
             let z = 1.0 - 2.0 * u(Dim::DirU);

@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use crex_runtime::sampling::{Dim, RayKey};
-use crex_runtime::{PathString, RenderOptions, Scene, render_samples};
+use crex_runtime::{PathString, RenderOptions, Sampler, Scene, render_samples};
 use glam::Vec2;
 
 /// Deterministic uniform pair number `i` of stream `stream`.
@@ -26,15 +26,32 @@ pub fn chi2_critical(dof: usize, z: f64) -> f64 {
     k * (1.0 - a + z * a.sqrt()).powi(3)
 }
 
-/// Renders `parts` independent sub-renders of `spp / parts` samples each.
+/// Renders `parts` independent sub-renders of `spp / parts` samples each: the same samples
+/// with `parts` different seeds derived from `seed`. (Disjoint sample ranges of one seed would
+/// not be independent: the default sampler stratifies a pixel's samples, so the ranges fill
+/// each other's strata and their spread overstates the noise of their mean.)
 pub fn sub_renders(scene: &Scene, spp: u32, parts: u32, seed: u64) -> Vec<crex_runtime::Image> {
-    let options = RenderOptions {
-        spp,
-        seed,
-        ..RenderOptions::default()
-    };
+    sub_renders_with(scene, spp, parts, seed, Sampler::default())
+}
+
+/// [`sub_renders`] with `sampler`.
+pub fn sub_renders_with(
+    scene: &Scene,
+    spp: u32,
+    parts: u32,
+    seed: u64,
+    sampler: Sampler,
+) -> Vec<crex_runtime::Image> {
     let step = spp / parts;
     (0..parts)
-        .map(|k| render_samples(scene, &options, k * step..(k + 1) * step).image)
+        .map(|k| {
+            let options = RenderOptions {
+                spp: step,
+                seed: (seed << 16) | u64::from(k),
+                sampler,
+                ..RenderOptions::default()
+            };
+            render_samples(scene, &options, 0..step).image
+        })
         .collect()
 }

@@ -1,0 +1,29 @@
+#!/usr/bin/env sh
+# Regenerates the selective speed-up tables of docs/selective.md (the seed paper's Table 4:
+# gold against selective component-based rendering), one `crex bench` per scene and
+# importance source. Gold is the same crex with `{ }` as `( )` (importance 1 everywhere);
+# the reference is the gold crex converged at 1024 spp (cached under target/selective/cache).
+# Takes about 10 minutes on 2 cores. Run from the repository root.
+set -eu
+cargo build --release -p crex-cli
+crex=target/release/crex
+out=target/selective
+mkdir -p "$out"
+run() { # name scene importance gold crex...
+    name=$1 scene=$2 importance=$3 gold=$4
+    shift 4
+    set -- $(for c in "$@"; do printf -- "--crex %s " "$c"; done)
+    "$crex" bench --scene "$scene" --gold "$gold" "$@" --importance "$importance" \
+        --spp-list 4,16,64 --repeat 3 --reference-spp 1024 --cache "$out/cache" \
+        --table "docs/selective-$name.md" --out "$out/$name" --quiet
+}
+[ "${1:-all}" = two-tier ] || {
+run corridor-task corridor task 'TT(TTMRSGD)2' 'TT{TTMRSGD}2' 'T{RSGM}'
+run corridor-saliency corridor saliency 'TT(TTMRSGD)2' 'TT{TTMRSGD}2' 'T{RSGM}'
+run cbox-spheres-saliency cbox-spheres saliency 'TTM(RSGDTTRSG)' 'TTM{RSGDTTRSG}' 'T{RSGM}'
+}
+# Two tiers: `{ X Y }` runs X for importance > 0 and Y for importance > 1/2, so every
+# attended pixel (importance >= 0.5, bar exactly 0.5) gets the gold crex's full work.
+run corridor-task-two-tier corridor task 'TT(M(TTMRSGD)2)' 'TT{M(TTMRSGD)2}'
+run corridor-saliency-two-tier corridor saliency 'TT(M(TTMRSGD)2)' 'TT{M(TTMRSGD)2}'
+run cbox-spheres-saliency-two-tier cbox-spheres saliency 'TTM(RSGDTTRSG)' 'TTM{RS(GDTTRSG)}'

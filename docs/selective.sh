@@ -26,4 +26,4 @@ run cbox-spheres-saliency cbox-spheres saliency 'TTM(RSGDTTRSG)' 'TTM{RSGDTTRSG}
 # attended pixel (importance >= 0.5, bar exactly 0.5) gets the gold crex's full work.
 run corridor-task-two-tier corridor task 'TT(M(TTMRSGD)2)' 'TT{M(TTMRSGD)2}'
 run corridor-saliency-two-tier corridor saliency 'TT(M(TTMRSGD)2)' 'TT{M(TTMRSGD)2}'
-run cbox-spheres-saliency-two-tier cbox-spheres saliency 'TTM(RSGDTTRSG)' 'TTM{RS(GDTTRSG)}'
+run cbox-spheres-saliency-two-tier cbox-spheres saliency 'TTM(RSGDTTRSG)' 'TTM{R(SGDTTRSG)}'

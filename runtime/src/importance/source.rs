@@ -141,51 +141,55 @@ impl Source {
     pub fn evaluate(&self, cx: &mut Context<'_>) -> Result<Evaluated, ImportanceError> {
         let mut cache: Vec<(Source, Vec<f32>)> = Vec::new();
         let mut warnings = Vec::new();
-        let values = match self {
-            Source::Max(parts) => {
-                let maps = parts
-                    .iter()
-                    .map(|p| p.cached(cx, &mut cache, &mut warnings))
-                    .collect::<Result<Vec<_>, _>>()?;
-                (0..maps[0].len())
-                    .map(|i| maps.iter().map(|m| m[i]).fold(0.0, f32::max))
-                    .collect()
-            }
-            Source::Mix(parts) => {
-                let total: f64 = parts.iter().map(|(_, w)| w).sum();
-                let mut acc = vec![0.0f64; pixels(cx.scene)];
-                for (p, w) in parts {
-                    let m = p.cached(cx, &mut cache, &mut warnings)?;
-                    for (a, v) in acc.iter_mut().zip(m) {
-                        *a += w / total * f64::from(v);
-                    }
-                }
-                acc.into_iter()
-                    .map(|v| (v as f32).clamp(0.0, 1.0))
-                    .collect()
-            }
-            plain => plain.cached(cx, &mut cache, &mut warnings)?,
-        };
+        let values = self.compute(cx, &mut cache, &mut warnings)?;
         Ok(Evaluated { values, warnings })
     }
 
-    fn cached(
+    /// The map of this source; plain sources are computed once per evaluation. The parser
+    /// only nests plain sources in `max:`/`mix:`, but any nesting built in code works too
+    /// (an empty `max` is 0 everywhere, an empty or zero-weight `mix` too).
+    fn compute(
         &self,
         cx: &mut Context<'_>,
         cache: &mut Vec<(Source, Vec<f32>)>,
         warnings: &mut Vec<String>,
     ) -> Result<Vec<f32>, ImportanceError> {
-        if let Some((_, m)) = cache.iter().find(|(s, _)| s == self) {
-            return Ok(m.clone());
-        }
+        let n = pixels(cx.scene);
         let (w, h) = (
             cx.scene.camera.width as usize,
             cx.scene.camera.height as usize,
         );
-        let map = match self {
-            Source::Saliency => saliency_importance(cx.scene, cx.checked, cx.seed),
-            Source::File(path) => for_image(&read_map(path)?, w, h),
-            Source::Task(tag) => {
+        match self {
+            Source::Max(parts) => {
+                let mut out = vec![0.0f32; n];
+                for p in parts {
+                    for (o, v) in out.iter_mut().zip(p.compute(cx, cache, warnings)?) {
+                        *o = o.max(v);
+                    }
+                }
+                Ok(out)
+            }
+            Source::Mix(parts) => {
+                let total: f64 = parts.iter().map(|(_, w)| w).sum();
+                let mut acc = vec![0.0f64; n];
+                if total > 0.0 {
+                    for (p, w) in parts {
+                        let m = p.compute(cx, cache, warnings)?;
+                        for (a, v) in acc.iter_mut().zip(m) {
+                            *a += w / total * f64::from(v);
+                        }
+                    }
+                }
+                Ok(acc
+                    .into_iter()
+                    .map(|v| (v as f32).clamp(0.0, 1.0))
+                    .collect())
+            }
+            Source::Saliency => memo(cache, self, || {
+                Ok(saliency_importance(cx.scene, cx.checked, cx.seed))
+            }),
+            Source::File(path) => memo(cache, self, || Ok(for_image(&read_map(path)?, w, h))),
+            Source::Task(tag) => memo(cache, self, || {
                 cx.viewing.validate().map_err(ImportanceError::Invalid)?;
                 let (map, visible): (Map, bool) = task_map(cx.scene, cx.tags, tag, &cx.viewing)
                     .map_err(|e| ImportanceError::Invalid(e.to_string()))?;
@@ -194,13 +198,24 @@ impl Source {
                         "no object tagged `{tag}` is in view: the task map is 0 everywhere"
                     ));
                 }
-                map.data
-            }
-            Source::Max(_) | Source::Mix(_) => unreachable!("max: and mix: hold plain sources"),
-        };
-        cache.push((self.clone(), map.clone()));
-        Ok(map)
+                Ok(map.data)
+            }),
+        }
     }
+}
+
+/// The map of `key` from the cache, or computed and cached.
+fn memo(
+    cache: &mut Vec<(Source, Vec<f32>)>,
+    key: &Source,
+    compute: impl FnOnce() -> Result<Vec<f32>, ImportanceError>,
+) -> Result<Vec<f32>, ImportanceError> {
+    if let Some((_, m)) = cache.iter().find(|(s, _)| s == key) {
+        return Ok(m.clone());
+    }
+    let map = compute()?;
+    cache.push((key.clone(), map.clone()));
+    Ok(map)
 }
 
 fn pixels(scene: &Scene) -> usize {
@@ -248,5 +263,25 @@ mod tests {
             let e = p(bad).expect_err(bad).0;
             assert!(e.contains(says), "{bad}: {e}");
         }
+    }
+
+    #[test]
+    fn combinations_built_in_code_nest_and_empty_ones_are_zero() {
+        let mut scene = crate::scene::builtin::load("cbox").unwrap();
+        scene.camera = scene.camera.with_size(8, 6);
+        let checked = crex::check_str("{D}").unwrap();
+        let tags = ObjectTags::default();
+        let mut cx = Context {
+            scene: &mut scene,
+            tags: &tags,
+            checked: &checked,
+            seed: 0,
+            viewing: Viewing::default(),
+        };
+        let empty = Source::Max(vec![Source::Mix(vec![]), Source::Max(vec![])]);
+        assert_eq!(empty.evaluate(&mut cx).unwrap().values, vec![0.0; 48]);
+        let sal = Source::Saliency.evaluate(&mut cx).unwrap().values;
+        let nested = Source::Mix(vec![(Source::Max(vec![Source::Saliency]), 1.0)]);
+        assert_eq!(nested.evaluate(&mut cx).unwrap().values, sal);
     }
 }

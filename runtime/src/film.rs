@@ -189,15 +189,19 @@ impl Image {
         })
     }
 
-    /// Writes an 8-bit sRGB PNG (values clamped to [0, 1], no tone mapping).
-    pub fn write_png(&self, path: &Path) -> Result<(), FilmError> {
-        let bytes: Vec<u8> = self
-            .pixels
+    /// The image as a screen shows it: 8-bit sRGB of values clamped to [0, 1], 3 bytes a
+    /// pixel, no tone mapping.
+    pub fn to_srgb8(&self) -> Vec<u8> {
+        self.pixels
             .iter()
             .flatten()
             .map(|&v| srgb_encode(v))
-            .collect();
-        write_rgb8_png(path, self.width, self.height, bytes)
+            .collect()
+    }
+
+    /// Writes an 8-bit sRGB PNG (values clamped to [0, 1], no tone mapping).
+    pub fn write_png(&self, path: &Path) -> Result<(), FilmError> {
+        write_rgb8_png(path, self.width, self.height, self.to_srgb8())
     }
 }
 

@@ -15,7 +15,7 @@
 //! Regions come from a per-pixel importance map: attended is importance ≥ [`ATTENDED`],
 //! elsewhere is the rest, as the `{ }` masks of a crex use it.
 
-use crate::film::{Image, srgb_encode};
+use crate::film::Image;
 
 /// The ε of relMSE's denominator r² + ε.
 pub const REL_EPSILON: f64 = 0.01;
@@ -71,15 +71,7 @@ impl std::error::Error for SizeMismatch {}
 pub fn flip_map(image: &Image, reference: &Image, ppd: f32) -> Result<Vec<f32>, SizeMismatch> {
     check_size(image, reference)?;
     let (w, h) = (image.width as u32, image.height as u32);
-    let ldr = |img: &Image| {
-        let bytes: Vec<u8> = img
-            .pixels
-            .iter()
-            .flatten()
-            .map(|&v| srgb_encode(v))
-            .collect();
-        nv_flip::FlipImageRgb8::with_data(w, h, &bytes)
-    };
+    let ldr = |img: &Image| nv_flip::FlipImageRgb8::with_data(w, h, &img.to_srgb8());
     Ok(nv_flip::flip(ldr(reference), ldr(image), ppd).to_vec())
 }
 

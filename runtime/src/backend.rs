@@ -23,12 +23,11 @@ use std::time::Instant;
 use crex::machine::{Budget, Graph, Queues as PlanQueues, RayBackend};
 use crex::plan::{ComponentSet, Plan, Ratio};
 
-use crate::component::Component;
 use crate::film::{Film, Image};
 use crate::render::{RenderOptions, RenderOutput, in_pool, tile_rects};
 use crate::scene::Scene;
 use crate::shading::Bsdf;
-use crate::wavefront::{PathRay, Queues, TraceStats, Tracer};
+use crate::wavefront::{PathRay, TraceStats, Tracer};
 
 /// The components a material's lobes spawn.
 pub fn lobes(bsdf: &Bsdf) -> ComponentSet {
@@ -91,12 +90,6 @@ impl<'a, 'f> TileBackend<'a, 'f> {
             per_component: [0; 6],
         }
     }
-
-    fn hand_over(out: &mut Queues, sink: &mut PlanQueues<PathRay>) {
-        for c in Component::ALL {
-            sink.get_mut(c).append(&mut out.take(c));
-        }
-    }
 }
 
 impl RayBackend for TileBackend<'_, '_> {
@@ -106,23 +99,18 @@ impl RayBackend for TileBackend<'_, '_> {
         let mut camera = Vec::new();
         self.tracer
             .camera_rays(self.rect, self.samples.clone(), &mut camera);
-        let mut out = Queues::default();
-        self.stats
-            .add(self.tracer.trace(&camera, self.film, &mut out));
-        Self::hand_over(&mut out, sink);
+        self.stats.add(self.tracer.trace(&camera, self.film, sink));
         camera.len() as f64
     }
 
     fn trace(&mut self, batch: PlanQueues<PathRay>, children: &mut PlanQueues<PathRay>) {
-        let mut out = Queues::default();
         for c in crex::Component::ALL {
             let rays = batch.get(c);
             if !rays.is_empty() {
                 self.per_component[c.index()] += rays.len() as u64;
-                self.stats.add(self.tracer.trace(rays, self.film, &mut out));
+                self.stats.add(self.tracer.trace(rays, self.film, children));
             }
         }
-        Self::hand_over(&mut out, children);
     }
 
     fn admits(&self, ray: &PathRay, threshold: Ratio) -> bool {

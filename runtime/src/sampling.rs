@@ -33,28 +33,36 @@ fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Nested uniform (Owen) scrambling of a 32-bit fraction, keyed by `seed` (pbrt-v4's
-/// `FastOwenScrambler`, after Burley 2020): each output bit is the input bit flipped by a
-/// hash of the more significant bits. On bit-reversed values, multiplication by an even
-/// constant, addition and multiplication by an odd one all change a bit only as a function of
-/// the bits below it, hence the reversals. Applied to a sample index it is a permutation that
-/// maps every aligned block of 2^m indices onto an aligned block (the shuffle of Burley's
-/// paper): the first 2^m samples then take a whole net of the sequence.
-#[inline]
-fn owen(v: u32, seed: u32) -> u32 {
-    let mut v = v.reverse_bits();
+/// The hash permutation at the heart of nested uniform (Owen) scrambling (pbrt-v4's
+/// `FastOwenScrambler`, after Burley 2020), applied to a *bit-reversed* 32-bit fraction: on
+/// reversed values, multiplication by an even constant, addition and multiplication by an odd
+/// one all change a bit only as a function of the bits below it, i.e. each bit of the fraction
+/// is flipped by a hash of the more significant ones. The Owen scramble of `v` keyed by `seed`
+/// is `lk(v.reverse_bits(), seed).reverse_bits()` ([`owen`]); the sampler works on reversed
+/// values where it can, because a 32-bit reversal costs more than the hash itself on x86-64.
+#[inline(always)]
+fn lk(mut v: u32, seed: u32) -> u32 {
     v ^= v.wrapping_mul(0x3d20_adea);
     v = v.wrapping_add(seed);
     v = v.wrapping_mul((seed >> 16) | 1);
     v ^= v.wrapping_mul(0x0552_6c56);
     v ^= v.wrapping_mul(0x53a2_2864);
-    v.reverse_bits()
+    v
 }
 
-/// The second dimension of the Sobol sequence (primitive polynomial x + 1, direction numbers
-/// vₖ = vₖ₋₁ ⊕ vₖ₋₁/2 from v₀ = 1/2) as a table per index byte: the point of index i is the
-/// XOR of the four bytes' entries.
-const SOBOL1: [[u32; 256]; 4] = {
+/// Nested uniform (Owen) scrambling of a 32-bit fraction, keyed by `seed`. Applied to a sample
+/// index it is a permutation that maps every aligned block of 2^m indices onto an aligned
+/// block (the shuffle of Burley's paper): the first 2^m samples then take a whole net of the
+/// sequence. The sampler computes it on reversed values ([`RayKey::uniform2`]); this direct
+/// form is what the tests compare against.
+#[cfg(test)]
+fn owen(v: u32, seed: u32) -> u32 {
+    lk(v.reverse_bits(), seed).reverse_bits()
+}
+
+/// The direction numbers of the second dimension of the Sobol sequence (primitive polynomial
+/// x + 1): vₖ = vₖ₋₁ ⊕ vₖ₋₁/2 from v₀ = 1/2.
+const SOBOL1_V: [u32; 32] = {
     let mut v = [0u32; 32];
     v[0] = 1 << 31;
     let mut k = 1;
@@ -62,16 +70,23 @@ const SOBOL1: [[u32; 256]; 4] = {
         v[k] = v[k - 1] ^ (v[k - 1] >> 1);
         k += 1;
     }
+    v
+};
+
+/// The second Sobol dimension in the reversed domain, as a table per byte: for r the reversed
+/// index, the XOR of the four bytes' entries is the reversed point of index `r.reverse_bits()`.
+/// Bit j of r is bit 31 − j of the index, whose direction number is v₃₁₋ⱼ.
+const SOBOL1_REV: [[u32; 256]; 4] = {
     let mut table = [[0u32; 256]; 4];
     let mut byte = 0;
     while byte < 4 {
         let mut b = 0;
         while b < 256 {
-            let mut x = 0;
+            let mut x = 0u32;
             let mut bit = 0;
             while bit < 8 {
                 if b & (1 << bit) != 0 {
-                    x ^= v[8 * byte + bit];
+                    x ^= SOBOL1_V[31 - (8 * byte + bit)].reverse_bits();
                 }
                 bit += 1;
             }
@@ -83,13 +98,23 @@ const SOBOL1: [[u32; 256]; 4] = {
     table
 };
 
-#[inline]
+/// `sobol1(r.reverse_bits()).reverse_bits()`, without either reversal.
+#[inline(always)]
+fn sobol1_rev(r: u32) -> u32 {
+    let b = r.to_le_bytes();
+    SOBOL1_REV[0][b[0] as usize]
+        ^ SOBOL1_REV[1][b[1] as usize]
+        ^ SOBOL1_REV[2][b[2] as usize]
+        ^ SOBOL1_REV[3][b[3] as usize]
+}
+
+/// The point of index `i` of the second Sobol dimension, straight from the definition (the
+/// XOR of the direction numbers of i's set bits): the reference for [`sobol1_rev`].
+#[cfg(test)]
 fn sobol1(i: u32) -> u32 {
-    let b = i.to_le_bytes();
-    SOBOL1[0][b[0] as usize]
-        ^ SOBOL1[1][b[1] as usize]
-        ^ SOBOL1[2][b[2] as usize]
-        ^ SOBOL1[3][b[3] as usize]
+    (0..32)
+        .filter(|k| i & (1 << k) != 0)
+        .fold(0, |x, k| x ^ SOBOL1_V[k])
 }
 
 /// A 32-bit fraction as a uniform number in [0, 1) with its 24 leading bits (every value is
@@ -170,23 +195,35 @@ pub enum Sampler {
     Independent,
 }
 
+/// The part of every key that depends on the seed alone: a tracer hashes it once.
+#[inline]
+pub(crate) fn seed_hash(seed: u64) -> u64 {
+    mix64(seed ^ 0x9e37_79b9_7f4a_7c15)
+}
+
 impl Sampler {
     /// Key of the ray (pixel, sample, path) of a render with `seed`.
     #[inline]
     pub fn key(self, seed: u64, pixel: u32, sample: u32, path: PathString) -> RayKey {
-        let h = mix64(seed ^ 0x9e37_79b9_7f4a_7c15);
+        self.key_hashed(seed_hash(seed), pixel, sample, path)
+    }
+
+    /// [`Sampler::key`] from the seed's [`seed_hash`].
+    #[inline(always)]
+    pub(crate) fn key_hashed(self, h: u64, pixel: u32, sample: u32, path: PathString) -> RayKey {
         match self {
-            // The sample is the index into the pixel's sequence, not part of the hash.
+            // The sample is the index into the pixel's sequence, not part of the hash. It is
+            // kept bit-reversed: the index shuffle takes it so (see `lk`).
             Sampler::Sobol => RayKey {
                 hash: mix64(mix64(h ^ (u64::from(pixel) << 32)) ^ mix64(path.code())),
-                sample,
+                sample_rev: sample.reverse_bits(),
                 sobol: true,
             },
             Sampler::Independent => {
                 let h = mix64(h ^ ((u64::from(pixel) << 32) | u64::from(sample)));
                 RayKey {
                     hash: mix64(h ^ mix64(path.code())),
-                    sample,
+                    sample_rev: sample.reverse_bits(),
                     sobol: false,
                 }
             }
@@ -199,7 +236,8 @@ impl Sampler {
 pub struct RayKey {
     /// Hash of (seed, pixel, path), and of the sample too for the independent sampler.
     hash: u64,
-    sample: u32,
+    /// The sample index, bit-reversed.
+    sample_rev: u32,
     sobol: bool,
 }
 
@@ -216,16 +254,25 @@ impl RayKey {
         Sampler::Independent.key(seed, pixel, sample, path)
     }
 
-    /// The hash of this key's (lobe, dimension) stream.
-    #[inline]
+    /// The hash of this key's (lobe, dimension) stream. Inlined so that, for the constant
+    /// lobe and dimension of a call site, the inner mix folds away.
+    #[inline(always)]
     fn stream(self, lobe: u32, dim: Dim) -> u64 {
         mix64(self.hash ^ mix64((u64::from(lobe) << 8) | dim as u64))
+    }
+
+    /// The reversed index of this key's sample in the sequence of stream `s`: the sample
+    /// shuffled by an Owen scramble (`owen(sample, s)`), in the reversed domain. Reversed, the
+    /// index is also the first (van der Corput) dimension's point of the shuffled index.
+    #[inline(always)]
+    fn shuffled_rev(self, s: u64) -> u32 {
+        lk(self.sample_rev, s as u32)
     }
 
     /// A uniform number in [0, 1) with 24 random bits (every value is exactly representable,
     /// and 1.0 is never returned). For a dimension of a [`Pair`] it is that coordinate of
     /// [`RayKey::uniform2`].
-    #[inline]
+    #[inline(always)]
     pub fn uniform(self, lobe: u32, dim: Dim) -> f32 {
         if !self.sobol {
             return unit((self.stream(lobe, dim) >> 32) as u32);
@@ -237,25 +284,28 @@ impl RayKey {
             }
             None => {
                 let s = self.stream(lobe, dim);
-                // Dimension 0 of the sequence (van der Corput), shuffled and scrambled.
-                let index = owen(self.sample, s as u32);
-                unit(owen(index.reverse_bits(), (s >> 32) as u32))
+                // Dimension 0 of the sequence (van der Corput), shuffled and scrambled: the
+                // reversed point is the shuffled index itself.
+                let index = self.shuffled_rev(s).reverse_bits();
+                unit(lk(index, (s >> 32) as u32).reverse_bits())
             }
         }
     }
 
-    /// The two coordinates of `pair`, each as [`RayKey::uniform`].
-    #[inline]
+    /// The two coordinates of `pair`, each as [`RayKey::uniform`]: for the shuffled index i,
+    /// `owen(vdc(i))` and `owen(sobol1(i))` with independent seeds, computed on reversed values
+    /// (reversed, vdc(i) is i and sobol1(i) is a table lookup on the reversed index).
+    #[inline(always)]
     pub fn uniform2(self, lobe: u32, pair: Pair) -> (f32, f32) {
         let (first, second) = pair.dims();
         if !self.sobol {
             return (self.uniform(lobe, first), self.uniform(lobe, second));
         }
         let s = self.stream(lobe, first);
-        let index = owen(self.sample, s as u32);
+        let rev = self.shuffled_rev(s);
         (
-            unit(owen(index.reverse_bits(), (s >> 32) as u32)),
-            unit(owen(sobol1(index), mix64(s) as u32)),
+            unit(lk(rev.reverse_bits(), (s >> 32) as u32).reverse_bits()),
+            unit(lk(sobol1_rev(rev), mix64(s) as u32).reverse_bits()),
         )
     }
 }
@@ -333,6 +383,70 @@ mod tests {
                 cells[(y * 4.0) as usize * 4 + (x * 4.0) as usize] += 1;
             }
             assert!(cells.iter().all(|&c| c == 1));
+        }
+    }
+
+    #[test]
+    fn second_sobol_dimension_is_the_pascal_matrix() {
+        // The generator matrix of the (0, 2)-sequence's second dimension is Pascal's triangle
+        // mod 2: digit j of the point of index i is the parity of the index bits k with
+        // C(k, j) odd, i.e. (by Lucas) with j & k == j. Both the definition from direction
+        // numbers and the reversed-domain table must give exactly that.
+        let pascal = |i: u32| {
+            (0..32u32).fold(0u32, |y, j| {
+                let bit = (0..32u32)
+                    .filter(|&k| j & k == j && i & (1 << k) != 0)
+                    .count()
+                    & 1;
+                y | (bit as u32) << (31 - j)
+            })
+        };
+        let first = [0.0, 0.5, 0.75, 0.25, 0.625, 0.125, 0.375, 0.875];
+        for (i, &x) in first.iter().enumerate() {
+            assert_eq!(f64::from(sobol1(i as u32)) / 2f64.powi(32), x);
+        }
+        let indices = (0..4096).chain((0..4096).map(|k| (mix64(k) >> 32) as u32));
+        for i in indices {
+            assert_eq!(sobol1(i), pascal(i), "index {i}");
+            assert_eq!(
+                sobol1_rev(i.reverse_bits()),
+                sobol1(i).reverse_bits(),
+                "index {i}"
+            );
+        }
+    }
+
+    #[test]
+    fn sobol_numbers_are_shuffled_owen_scrambled_sobol_points() {
+        // The reversed-domain computation is the definition: per stream s, the index is the
+        // sample Owen-scrambled by s₀, and the numbers are owen(vdc(index), s₁) and
+        // owen(sobol1(index), s₂), with s₀, s₁ the halves of s and s₂ a further hash.
+        let path = PathString::parse("DG").unwrap();
+        for (pixel, sample) in [
+            (0, 0),
+            (3, 1),
+            (17, 255),
+            (40_000, 1_000_003),
+            (9, u32::MAX),
+        ] {
+            let k = RayKey::new(9, pixel, sample, path);
+            for lobe in [0, 2] {
+                for pair in [Pair::Pixel, Pair::Dir, Pair::Light] {
+                    let s = k.stream(lobe, pair.dims().0);
+                    let index = owen(sample, s as u32);
+                    let x = unit(owen(index.reverse_bits(), (s >> 32) as u32));
+                    let y = unit(owen(sobol1(index), mix64(s) as u32));
+                    assert_eq!(k.uniform2(lobe, pair), (x, y), "{pair:?}");
+                    assert_eq!(k.uniform(lobe, pair.dims().0), x);
+                    assert_eq!(k.uniform(lobe, pair.dims().1), y);
+                }
+                for dim in [Dim::Lobe, Dim::LightPick, Dim::Roulette] {
+                    let s = k.stream(lobe, dim);
+                    let index = owen(sample, s as u32);
+                    let x = unit(owen(index.reverse_bits(), (s >> 32) as u32));
+                    assert_eq!(k.uniform(lobe, dim), x, "{dim:?}");
+                }
+            }
         }
     }
 

@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use crate::component::{Component, PathString};
 use crate::film::{Film, Splat};
 use crate::geometry::offset_ray_origin;
-use crate::sampling::{Dim, Pair, Sampler};
+use crate::sampling::{Dim, Pair, Sampler, seed_hash};
 use crate::scene::Scene;
 use crate::shading::frame::Frame;
 use crate::shading::mis::power_heuristic;
@@ -59,45 +59,9 @@ impl PathRay {
     }
 }
 
-/// Pending rays, one queue per component.
-#[derive(Clone, Debug, Default)]
-pub struct Queues {
-    queues: [Vec<PathRay>; 6],
-}
-
-impl Queues {
-    /// Appends a ray to its component's queue.
-    pub fn push(&mut self, c: Component, ray: PathRay) {
-        self.queues[c.index()].push(ray);
-    }
-
-    /// Takes every ray of component `c`.
-    pub fn take(&mut self, c: Component) -> Vec<PathRay> {
-        std::mem::take(&mut self.queues[c.index()])
-    }
-
-    /// The rays of component `c`.
-    pub fn get(&self, c: Component) -> &[PathRay] {
-        &self.queues[c.index()]
-    }
-
-    /// Total pending rays.
-    pub fn len(&self) -> usize {
-        self.queues.iter().map(Vec::len).sum()
-    }
-
-    /// True when no ray is pending.
-    pub fn is_empty(&self) -> bool {
-        self.queues.iter().all(Vec::is_empty)
-    }
-
-    /// Moves every ray of `other` into `self`.
-    pub fn append(&mut self, other: &mut Queues) {
-        for (a, b) in self.queues.iter_mut().zip(other.queues.iter_mut()) {
-            a.append(b);
-        }
-    }
-}
+/// Pending rays, one queue per component: the plan interpreter's own queues, so that a batch's
+/// children go straight to the interpreter without being copied.
+pub type Queues = crex::machine::Queues<PathRay>;
 
 /// Ray counts, for throughput figures.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -125,7 +89,8 @@ impl TraceStats {
 #[derive(Clone, Copy)]
 pub struct Tracer<'a> {
     scene: &'a Scene,
-    seed: u64,
+    /// The seed's part of every random-number key, hashed once.
+    seed_hash: u64,
     sampler: Sampler,
     max_depth: u32,
     rr_depth: u32,
@@ -136,7 +101,7 @@ impl<'a> Tracer<'a> {
     pub fn new(scene: &'a Scene, seed: u64) -> Tracer<'a> {
         Tracer {
             scene,
-            seed,
+            seed_hash: seed_hash(seed),
             sampler: Sampler::default(),
             max_depth: scene.settings.max_depth,
             rr_depth: scene.settings.rr_depth,
@@ -168,9 +133,9 @@ impl<'a> Tracer<'a> {
             for x in x0..x0 + w {
                 let pixel = y * cam.width + x;
                 for sample in samples.clone() {
-                    let key = self
-                        .sampler
-                        .key(self.seed, pixel, sample, PathString::EMPTY);
+                    let key =
+                        self.sampler
+                            .key_hashed(self.seed_hash, pixel, sample, PathString::EMPTY);
                     let (ux, uy) = key.uniform2(0, Pair::Pixel);
                     let (px, py) = (x as f32 + ux, y as f32 + uy);
                     out.push(PathRay {
@@ -232,14 +197,17 @@ impl<'a> Tracer<'a> {
     pub fn trace_all(&self, camera: &[PathRay], film: &mut impl Splat) -> TraceStats {
         let mut pending = Queues::default();
         let mut stats = self.trace(camera, film, &mut pending);
+        // One batch buffer for the whole render. Children go straight into `pending`: the
+        // same order as collecting them apart and appending, since a batch's component queue
+        // is empty while it runs and every other queue only grows at its end.
+        let mut batch = Vec::new();
         while !pending.is_empty() {
             for c in Component::ALL {
-                let batch = pending.take(c);
+                std::mem::swap(&mut batch, pending.get_mut(c));
                 if !batch.is_empty() {
-                    let mut next = Queues::default();
-                    stats.add(self.trace(&batch, film, &mut next));
-                    pending.append(&mut next);
+                    stats.add(self.trace(&batch, film, &mut pending));
                 }
+                batch.clear();
             }
         }
         stats
@@ -277,7 +245,9 @@ impl<'a> Tracer<'a> {
         if depth >= self.max_depth {
             return;
         }
-        let key = self.sampler.key(self.seed, ray.pixel, ray.sample, ray.path);
+        let key = self
+            .sampler
+            .key_hashed(self.seed_hash, ray.pixel, ray.sample, ray.path);
         let bsdf = material.bsdf;
         let frame = Frame::from_normal(si.ns);
         let wi = frame.to_local(wi_world);

@@ -1,6 +1,6 @@
 //! The plan interpreter: scopes, masks and loops over any [`RayBackend`].
 
-use super::{Error, ErrorKind, Queues, RayBackend};
+use super::{Error, ErrorKind, Queues, RayBackend, move_all};
 use crate::plan::{ComponentSet, Mask, Op, Plan, Repeat, ScopeKind};
 
 /// How much work one run may do: instructions dispatched plus rays moved
@@ -201,7 +201,7 @@ fn take<B: RayBackend>(
             let queue = scope.queues.get_mut(c);
             scanned += queue.len() as u64;
             match mask {
-                Mask::All => batch.get_mut(c).append(queue),
+                Mask::All => move_all(batch.get_mut(c), queue),
                 Mask::Above(t) => {
                     let (admitted, kept): (Vec<_>, Vec<_>) = std::mem::take(queue)
                         .into_iter()

@@ -56,6 +56,11 @@ impl<R> Queues<R> {
         self.queues[c.index()].push(ray);
     }
 
+    /// Take every ray of component `c`, leaving its queue empty.
+    pub fn take(&mut self, c: Component) -> Vec<R> {
+        std::mem::take(&mut self.queues[c.index()])
+    }
+
     pub fn len(&self) -> usize {
         self.queues.iter().map(Vec::len).sum()
     }
@@ -67,7 +72,7 @@ impl<R> Queues<R> {
     /// Move every ray of `other` into `self`, component by component.
     pub fn append(&mut self, other: &mut Queues<R>) {
         for (a, b) in self.queues.iter_mut().zip(other.queues.iter_mut()) {
-            a.append(b);
+            move_all(a, b);
         }
     }
 
@@ -75,6 +80,16 @@ impl<R> Queues<R> {
         Component::ALL
             .into_iter()
             .flat_map(move |c| self.queues[c.index()].iter().map(move |r| (c, r)))
+    }
+}
+
+/// Moves every element of `from` to the end of `to`. Rays move between queues at every step
+/// and the destination is usually empty: then the buffers are swapped instead of copied.
+pub fn move_all<R>(to: &mut Vec<R>, from: &mut Vec<R>) {
+    if to.is_empty() {
+        std::mem::swap(to, from);
+    } else {
+        to.append(from);
     }
 }
 

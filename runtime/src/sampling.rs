@@ -26,7 +26,7 @@ use crate::component::PathString;
 /// The splitmix64 finaliser: a bijective mix in which every input bit flips every output bit
 /// with probability about 1/2, so structured keys (consecutive pixels, samples) give
 /// independent-looking outputs.
-#[inline]
+#[inline(always)]
 fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
@@ -161,6 +161,7 @@ pub enum Pair {
 }
 
 impl Pair {
+    #[inline(always)]
     fn dims(self) -> (Dim, Dim) {
         match self {
             Pair::Pixel => (Dim::PixelX, Dim::PixelY),
@@ -172,6 +173,7 @@ impl Pair {
 
 impl Dim {
     /// The pair `self` belongs to and whether it is the pair's second coordinate.
+    #[inline(always)]
     fn pair(self) -> Option<(Pair, bool)> {
         match self {
             Dim::PixelX => Some((Pair::Pixel, false)),
@@ -275,11 +277,11 @@ impl RayKey {
     #[inline(always)]
     pub fn uniform(self, lobe: u32, dim: Dim) -> f32 {
         if !self.sobol {
-            return unit((self.stream(lobe, dim) >> 32) as u32);
+            return self.independent_uniform(lobe, dim);
         }
         match dim.pair() {
             Some((pair, second)) => {
-                let (a, b) = self.uniform2(lobe, pair);
+                let (a, b) = self.sobol2(lobe, pair);
                 if second { b } else { a }
             }
             None => {
@@ -292,16 +294,33 @@ impl RayKey {
         }
     }
 
-    /// The two coordinates of `pair`, each as [`RayKey::uniform`]: for the shuffled index i,
-    /// `owen(vdc(i))` and `owen(sobol1(i))` with independent seeds, computed on reversed values
-    /// (reversed, vdc(i) is i and sobol1(i) is a table lookup on the reversed index).
+    /// The two coordinates of `pair`, each as [`RayKey::uniform`].
     #[inline(always)]
     pub fn uniform2(self, lobe: u32, pair: Pair) -> (f32, f32) {
-        let (first, second) = pair.dims();
-        if !self.sobol {
-            return (self.uniform(lobe, first), self.uniform(lobe, second));
+        if self.sobol {
+            self.sobol2(lobe, pair)
+        } else {
+            let (first, second) = pair.dims();
+            (
+                self.independent_uniform(lobe, first),
+                self.independent_uniform(lobe, second),
+            )
         }
-        let s = self.stream(lobe, first);
+    }
+
+    /// [`RayKey::uniform`] of the independent sampler. `uniform` and `uniform2` call this and
+    /// [`RayKey::sobol2`] rather than each other so that neither is recursive and both inline.
+    #[inline(always)]
+    fn independent_uniform(self, lobe: u32, dim: Dim) -> f32 {
+        unit((self.stream(lobe, dim) >> 32) as u32)
+    }
+
+    /// [`RayKey::uniform2`] of the Sobol sampler: for the shuffled index i, `owen(vdc(i))` and
+    /// `owen(sobol1(i))` with independent seeds, computed on reversed values (reversed, vdc(i)
+    /// is i and sobol1(i) is a table lookup on the reversed index).
+    #[inline(always)]
+    fn sobol2(self, lobe: u32, pair: Pair) -> (f32, f32) {
+        let s = self.stream(lobe, pair.dims().0);
         let rev = self.shuffled_rev(s);
         (
             unit(lk(rev.reverse_bits(), (s >> 32) as u32).reverse_bits()),

@@ -322,10 +322,12 @@ impl RayKey {
     fn sobol2(self, lobe: u32, pair: Pair) -> (f32, f32) {
         let s = self.stream(lobe, pair.dims().0);
         let rev = self.shuffled_rev(s);
-        (
-            unit(lk(rev.reverse_bits(), (s >> 32) as u32).reverse_bits()),
-            unit(lk(sobol1_rev(rev), mix64(s) as u32).reverse_bits()),
-        )
+        let x = lk(rev.reverse_bits(), (s >> 32) as u32);
+        let y = lk(sobol1_rev(rev), mix64(s) as u32);
+        // Both final reversals in one: a 64-bit reversal costs what a 32-bit one does and
+        // swaps the halves: reversed x lands in the low half, reversed y in the high one.
+        let both = ((u64::from(x) << 32) | u64::from(y)).reverse_bits();
+        (unit(both as u32), unit((both >> 32) as u32))
     }
 }
 

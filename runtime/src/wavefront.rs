@@ -281,7 +281,14 @@ impl<'a> Tracer<'a> {
 
         // BSDF sampling: the continuation, tagged with its lobe's component.
         let u = Vec2::from(key.uniform2(0, Pair::Dir));
-        let Some(bs) = bsdf.sample(wi, key.uniform(0, Dim::Lobe), u) else {
+        // Drawing a number costs a hash and two scrambles; most lobes have no choice to make.
+        // The number is a pure function of the key, so skipping it changes nothing else.
+        let u_lobe = if bsdf.chooses_lobe() {
+            key.uniform(0, Dim::Lobe)
+        } else {
+            0.0
+        };
+        let Some(bs) = bsdf.sample(wi, u_lobe, u) else {
             return;
         };
         let Some(path) = ray.path.push(bs.component) else {

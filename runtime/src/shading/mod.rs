@@ -75,6 +75,12 @@ impl Bsdf {
         )
     }
 
+    /// Whether [`Bsdf::sample`] reads its `u_lobe` (a choice between lobes); the others
+    /// ignore it, and the tracer then skips drawing it.
+    pub fn chooses_lobe(&self) -> bool {
+        matches!(self, Bsdf::Dielectric { .. } | Bsdf::Coat { .. })
+    }
+
     /// f·cos θo of the non-delta part, local directions.
     pub fn eval(&self, wi: Vec3, wo: Vec3) -> Vec3 {
         match *self {

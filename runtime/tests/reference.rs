@@ -20,18 +20,29 @@
 //! reference-derived variance would misjudge it (measured, block mean z² 1.34 on cbox with
 //! the reference's variance scaled by the global ratio: stratification gains least at edges
 //! and at the lamp). Its expected variance comes instead from a calibration render made the
-//! same way with other seeds: 64 sub-renders of 4 spp give the variance of one sub-render,
-//! divided by 16 for the tested mean of 16. Four times the samples of the tested image catch
-//! the rare caustic paths that its own 16-seed spread misses (with 16 calibration seeds,
-//! block mean z² was 4.25 on cbox-spheres). Then the same checks apply, the noise ratio
-//! included (it checks that the tested render is as noisy as the calibration says).
+//! same way with other seeds: n sub-renders of 4 spp give the variance of one sub-render,
+//! divided by 16 for the tested mean of 16. More samples than the tested image's catch the
+//! rare caustic paths that its own 16-seed spread misses (with 16 calibration seeds, block
+//! mean z² was 4.25 on cbox-spheres). A variance estimated from too few seeds is still too
+//! small where rare bright paths dominate, and the block z² then comes out too large: on
+//! cbox-spheres (seed 1) block mean z² / share beyond 3σ were 1.387 / 1.95 % with 64
+//! calibration seeds, 1.153 / 1.14 % with 128, 1.082 / 0.88 % with 192 and 1.007 / 0.85 % with
+//! 256, for the same tested image (another set of 64 seeds: 1.513 / 1.50 %). In the blocks
+//! beyond 3σ with 64 seeds the 256-seed variance was a median 5× larger, against 1.05× over
+//! all blocks. The sampler is not biased there: a 1024-spp Sobol render (256 seeds) has
+//! 0.62 % of its blocks beyond 3σ of its own noise against the reference, 0.10 % against a
+//! 1024-spp independent render. So cbox-spheres calibrates with 128 seeds, cbox (no caustics)
+//! with 64. Then the same checks apply, the noise ratio included (it checks that the tested
+//! render is as noisy as the calibration says).
 
 mod common;
 
 use crex_runtime::reference::{Reference, compare_with_noise, mean_and_variance};
 use crex_runtime::{Sampler, builtin};
 
-fn check(name: &str, seed: u64, sampler: Sampler) {
+/// `calibration_seeds`: sub-renders of the Sobol sampler's calibration (unused with the
+/// independent sampler).
+fn check(name: &str, seed: u64, sampler: Sampler, calibration_seeds: u32) {
     let spp = 64;
     let scene = builtin::load(name).unwrap();
     let reference = Reference::load_builtin(name).unwrap();
@@ -42,11 +53,12 @@ fn check(name: &str, seed: u64, sampler: Sampler) {
     let expected = match sampler {
         Sampler::Independent => None,
         Sampler::Sobol => {
-            let calibration = common::sub_renders_with(&scene, 4 * 64, 64, seed + 1000, sampler);
+            let n = calibration_seeds;
+            let calibration = common::sub_renders_with(&scene, 4 * n, n, seed + 1000, sampler);
             let (_, mut variance) = mean_and_variance(&calibration);
-            // The variance of a mean of 64 sub-renders, as that of a mean of 16.
+            // The variance of a mean of n sub-renders, as that of a mean of 16.
             for p in variance.pixels.iter_mut().flatten() {
-                *p *= 4.0;
+                *p *= n as f32 / 16.0;
             }
             Some(variance)
         }
@@ -102,27 +114,20 @@ fn check(name: &str, seed: u64, sampler: Sampler) {
 
 #[test]
 fn cbox_matches_mitsuba_reference() {
-    check("cbox", 1, Sampler::Sobol);
+    check("cbox", 1, Sampler::Sobol, 64);
 }
 
-/// Open: with the stratified sampler the block test fails on cbox-spheres (seed 1: block
-/// mean z² 1.387 against 1.3, |z| > 3 in 1.95 % of blocks against 2 %, worst blocks on the
-/// caustic-lit floor) while the mean ratios (within 0.19 %), the MSE excess (z −0.72) and
-/// the noise ratio (0.991) pass, and the independent sampler passes every check. Either the
-/// calibration still under-estimates the heavy-tailed caustic variance, or the stratified
-/// sampler is biased there; not settled yet.
 #[test]
-#[ignore = "stratified sampler: cbox-spheres block test at 1.387 > 1.3, cause not settled"]
 fn cbox_spheres_matches_mitsuba_reference() {
-    check("cbox-spheres", 1, Sampler::Sobol);
+    check("cbox-spheres", 1, Sampler::Sobol, 128);
 }
 
 #[test]
 fn cbox_matches_mitsuba_reference_with_independent_samples() {
-    check("cbox", 1, Sampler::Independent);
+    check("cbox", 1, Sampler::Independent, 0);
 }
 
 #[test]
 fn cbox_spheres_matches_mitsuba_reference_with_independent_samples() {
-    check("cbox-spheres", 1, Sampler::Independent);
+    check("cbox-spheres", 1, Sampler::Independent, 0);
 }

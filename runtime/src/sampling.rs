@@ -38,8 +38,9 @@ fn mix64(mut z: u64) -> u64 {
 /// reversed values, multiplication by an even constant, addition and multiplication by an odd
 /// one all change a bit only as a function of the bits below it, i.e. each bit of the fraction
 /// is flipped by a hash of the more significant ones. The Owen scramble of `v` keyed by `seed`
-/// is `lk(v.reverse_bits(), seed).reverse_bits()` ([`owen`]); the sampler works on reversed
-/// values where it can, because a 32-bit reversal costs more than the hash itself on x86-64.
+/// is `lk(v.reverse_bits(), seed).reverse_bits()` (`owen`, kept for the tests); the sampler
+/// works on reversed values where it can, because a 32-bit reversal costs more than the hash
+/// itself on x86-64.
 #[inline(always)]
 fn lk(mut v: u32, seed: u32) -> u32 {
     v ^= v.wrapping_mul(0x3d20_adea);

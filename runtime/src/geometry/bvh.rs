@@ -236,6 +236,12 @@ struct Stack {
     spill: Vec<u64>,
 }
 
+/// A stack item: `near`'s bits above `reference`.
+#[inline(always)]
+fn pack(reference: u32, near: f32) -> u64 {
+    (u64::from(near.to_bits()) << 32) | u64::from(reference)
+}
+
 impl Stack {
     #[inline(always)]
     fn new() -> Stack {
@@ -248,7 +254,11 @@ impl Stack {
 
     #[inline(always)]
     fn push(&mut self, (reference, near): (u32, f32)) {
-        let item = (u64::from(near.to_bits()) << 32) | u64::from(reference);
+        self.push_packed(pack(reference, near));
+    }
+
+    #[inline(always)]
+    fn push_packed(&mut self, item: u64) {
         if self.len < STACK {
             self.items[self.len] = item;
             self.len += 1;
@@ -307,6 +317,34 @@ impl Bvh {
         collapse(&bvh2, triangles)
     }
 
+    /// Starts loading the node or packet of `reference` into the cache: a child put on the
+    /// stack is visited after the nearest child's subtree, so its memory latency (most of the
+    /// time of a ray on a large mesh, whose lower levels are not in the cache) overlaps with
+    /// that work instead of adding to it.
+    #[inline(always)]
+    fn prefetch(&self, reference: u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let lines: [*const i8; 3] = if reference & LEAF == 0 {
+                let p = self.nodes.as_ptr().wrapping_add(reference as usize) as *const i8;
+                [p, p.wrapping_add(64), p.wrapping_add(64)]
+            } else {
+                let p = self
+                    .packets
+                    .as_ptr()
+                    .wrapping_add((reference & LEAF_PACKET_MASK) as usize)
+                    as *const i8;
+                [p, p.wrapping_add(64), p.wrapping_add(143)]
+            };
+            for p in lines {
+                // SAFETY: a prefetch is only a hint: it never faults and reads nothing, so
+                // any address is sound (these are within the arrays anyway).
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
+            }
+        }
+    }
+
     /// Closest hit of `origin + t·dir` with 0 < t < tmax.
     pub fn intersect(&self, origin: Vec3, dir: Vec3, tmax: f32) -> Option<Hit> {
         if self.nodes.is_empty() {
@@ -332,26 +370,33 @@ impl Bvh {
                     }
                     _ => {
                         // Several: the nearest is next, the others go on the stack farthest
-                        // first, so they come back near to far.
+                        // first, so they come back near to far. Sorted as packed stack items
+                        // (entry distance above the reference) by a network of integer
+                        // min/max, branch-free; missed lanes are u64::MAX and sort last.
                         let near = near.to_array();
-                        let mut hits = [(0u32, 0.0f32); 4];
-                        let mut n = 0;
-                        let mut m = mask;
-                        while m != 0 {
-                            let i = m.trailing_zeros() as usize;
-                            m &= m - 1;
-                            let mut j = n;
-                            while j > 0 && hits[j - 1].1 < near[i] {
-                                hits[j] = hits[j - 1];
-                                j -= 1;
+                        let key = |i: usize| {
+                            if mask & (1 << i) != 0 {
+                                pack(node.child[i], near[i])
+                            } else {
+                                u64::MAX
                             }
-                            hits[j] = (node.child[i], near[i]);
-                            n += 1;
+                        };
+                        let mut k = [key(0), key(1), key(2), key(3)];
+                        let mut cx = |a: usize, b: usize| {
+                            let (lo, hi) = (k[a].min(k[b]), k[a].max(k[b]));
+                            (k[a], k[b]) = (lo, hi);
+                        };
+                        cx(0, 1);
+                        cx(2, 3);
+                        cx(0, 2);
+                        cx(1, 3);
+                        cx(1, 2);
+                        let n = mask.count_ones() as usize;
+                        for &item in k[1..n].iter().rev() {
+                            self.prefetch(item as u32);
+                            stack.push_packed(item);
                         }
-                        for &h in &hits[..n - 1] {
-                            stack.push(h);
-                        }
-                        current = hits[n - 1].0;
+                        current = k[0] as u32;
                         continue;
                     }
                 }

@@ -50,9 +50,14 @@ pub struct Hit {
 const LEAF: u32 = 1 << 31;
 /// A child slot with nothing in it (its box is empty, so it is never entered).
 const EMPTY: u32 = u32::MAX;
-/// Leaf references hold the number of used lanes in bits 28..31 and the packet in 0..28.
+/// Leaf references hold the number of triangles minus one in bits 28..31 and the first packet
+/// in 0..28; a leaf of n triangles is ⌈n/4⌉ consecutive packets, all full but the last.
 const LEAF_COUNT_SHIFT: u32 = 28;
 const LEAF_PACKET_MASK: u32 = (1 << LEAF_COUNT_SHIFT) - 1;
+/// Most triangles in a leaf (two packets). A subtree of five to eight triangles that gets no
+/// lanes of its own in its parent would otherwise be a node of two packets: on a 1M-triangle
+/// mesh that node is one more dependent cache miss per ray, for the cost of a packet test.
+const LEAF_MAX: u32 = 8;
 /// Entries of the traversal stack kept inline; deeper trees spill to the heap.
 const STACK: usize = 16;
 /// 1 + 2γ₃ with γₙ = nu / (1 − nu), u = 2⁻²⁴ (Ize 2013), rounded up.
@@ -70,11 +75,11 @@ const PAD: f32 = 1.0 / 1_048_576.0;
 #[repr(C, align(64))]
 struct Node {
     bounds: [[Vec4; 3]; 2],
-    /// Child reference: a node index, `LEAF | lanes << 28 | packet`, or `EMPTY`.
+    /// Child reference: a node index, `LEAF | (triangles − 1) << 28 | packet`, or `EMPTY`.
     child: [u32; 4],
 }
 
-/// Up to four triangles as lanes (`v[vertex][axis]`), tested together; a leaf is one packet.
+/// Up to four triangles as lanes (`v[vertex][axis]`), tested together; a leaf is one or two.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(16))]
 struct Packet {
@@ -401,26 +406,29 @@ impl Bvh {
                     }
                 }
             } else {
-                let packet = (current & LEAF_PACKET_MASK) as usize;
-                let lanes = (current & !LEAF) >> LEAF_COUNT_SHIFT;
-                let (mask, [t, det, v, w]) = tri.test(&self.packets[packet], lanes, tmax);
-                if mask != 0 {
-                    // The nearest hit lane (the first one on ties), finished as the scalar test.
-                    let (t, det, v, w) = (t.to_array(), det.to_array(), v.to_array(), w.to_array());
-                    let mut m = mask;
-                    let mut pick: Option<(usize, f32, f32)> = None;
-                    while m != 0 {
-                        let l = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let inv = 1.0 / det[l];
-                        let tl = t[l] * inv;
-                        if pick.is_none_or(|p| tl < p.1) {
-                            pick = Some((l, tl, inv));
+                let (first, count) = leaf_range(current);
+                for packet in first..first + count.div_ceil(4) as usize {
+                    let lanes = (count - 4 * (packet - first) as u32).min(4);
+                    let (mask, [t, det, v, w]) = tri.test(&self.packets[packet], lanes, tmax);
+                    if mask != 0 {
+                        // The nearest hit lane (the first one on ties), finished as the scalar test.
+                        let (t, det, v, w) =
+                            (t.to_array(), det.to_array(), v.to_array(), w.to_array());
+                        let mut m = mask;
+                        let mut pick: Option<(usize, f32, f32)> = None;
+                        while m != 0 {
+                            let l = m.trailing_zeros() as usize;
+                            m &= m - 1;
+                            let inv = 1.0 / det[l];
+                            let tl = t[l] * inv;
+                            if pick.is_none_or(|p| tl < p.1) {
+                                pick = Some((l, tl, inv));
+                            }
                         }
-                    }
-                    if let Some((l, tl, inv)) = pick {
-                        tmax = tl;
-                        best = Some(((4 * packet + l) as u32, v[l] * inv, w[l] * inv));
+                        if let Some((l, tl, inv)) = pick {
+                            tmax = tl;
+                            best = Some(((4 * packet + l) as u32, v[l] * inv, w[l] * inv));
+                        }
                     }
                 }
             }
@@ -470,10 +478,12 @@ impl Bvh {
                     continue;
                 }
             } else {
-                let packet = (current & LEAF_PACKET_MASK) as usize;
-                let lanes = (current & !LEAF) >> LEAF_COUNT_SHIFT;
-                if tri.test(&self.packets[packet], lanes, tmax).0 != 0 {
-                    return true;
+                let (first, count) = leaf_range(current);
+                for packet in first..first + count.div_ceil(4) as usize {
+                    let lanes = (count - 4 * (packet - first) as u32).min(4);
+                    if tri.test(&self.packets[packet], lanes, tmax).0 != 0 {
+                        return true;
+                    }
                 }
             }
             match stack.pop() {
@@ -484,10 +494,20 @@ impl Bvh {
     }
 }
 
+/// First packet and triangle count of a leaf reference.
+#[inline(always)]
+fn leaf_range(reference: u32) -> (usize, u32) {
+    (
+        (reference & LEAF_PACKET_MASK) as usize,
+        ((reference & !LEAF) >> LEAF_COUNT_SHIFT) + 1,
+    )
+}
+
 /// Collapses obvhs's binary tree into 4-wide nodes with packet leaves. A subtree of at most
 /// four triangles becomes one leaf (a packet costs about one triangle test); otherwise a node
 /// takes its BVH2 node's two children and keeps opening the child with the largest surface
-/// area (among those with more than four triangles) until it has four.
+/// area (among those with more than four triangles) until it has four. A child left with at
+/// most [`LEAF_MAX`] triangles becomes a leaf of two packets rather than a node.
 fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
     let b2 = &bvh2.nodes;
     // Triangles under each BVH2 node (post-order over an explicit stack).
@@ -544,15 +564,15 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
         for (lane, &k) in kids.iter().enumerate() {
             let bb = b2[k].aabb;
             set_lane(&mut node, lane, bb.min.into(), bb.max.into());
-            if splittable(k) {
+            if splittable(k) && under[k] > LEAF_MAX {
                 let idx = out.nodes.len();
                 out.nodes.push(empty);
                 node.child[lane] = idx as u32;
                 work.push((k, idx));
-            } else if under[k] <= 4 {
-                node.child[lane] = out.leaf(bvh2, k, triangles);
+            } else if under[k] <= LEAF_MAX {
+                node.child[lane] = out.subtree_leaf(bvh2, k, triangles);
             } else {
-                // A BVH2 leaf of more than four triangles (obvhs caps leaves at four, so this
+                // A BVH2 leaf of more than eight triangles (obvhs caps leaves at four, so this
                 // is only a safeguard): a node of packets of four.
                 let idx = out.nodes.len();
                 out.nodes.push(empty);
@@ -569,7 +589,7 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
                             (lo.min(v), hi.max(v))
                         });
                     set_lane(&mut sub, l, lo, hi);
-                    sub.child[l] = out.packet(chunk, triangles);
+                    sub.child[l] = out.leaf(chunk, triangles);
                 }
                 out.nodes[idx] = sub;
             }
@@ -591,9 +611,10 @@ fn set_lane(node: &mut Node, lane: usize, lo: Vec3, hi: Vec3) {
 }
 
 impl Bvh {
-    /// A packet of the triangles under BVH2 node `k` (at most four); returns its reference.
-    fn leaf(&mut self, bvh2: &Bvh2, k: usize, triangles: &[[Vec3; 3]]) -> u32 {
-        let mut prims = Vec::with_capacity(4);
+    /// A leaf of the triangles under BVH2 node `k` (at most [`LEAF_MAX`], in the tree's
+    /// order so that each packet holds neighbours); returns its reference.
+    fn subtree_leaf(&mut self, bvh2: &Bvh2, k: usize, triangles: &[[Vec3; 3]]) -> u32 {
+        let mut prims = Vec::with_capacity(LEAF_MAX as usize);
         let mut todo = vec![k];
         while let Some(i) = todo.pop() {
             let n = &bvh2.nodes[i];
@@ -604,13 +625,22 @@ impl Bvh {
                 todo.extend([f + 1, f]);
             }
         }
-        self.packet(&prims, triangles)
+        self.leaf(&prims, triangles)
     }
 
-    /// A packet of `prims` (triangle indices, at most four); returns its leaf reference.
-    fn packet(&mut self, prims: &[u32], triangles: &[[Vec3; 3]]) -> u32 {
+    /// A leaf of `prims` (triangle indices, one to [`LEAF_MAX`]); returns its reference.
+    fn leaf(&mut self, prims: &[u32], triangles: &[[Vec3; 3]]) -> u32 {
         let index = self.packets.len();
         assert!(index as u32 <= LEAF_PACKET_MASK, "too many BVH leaves");
+        assert!((1..=LEAF_MAX as usize).contains(&prims.len()));
+        for chunk in prims.chunks(4) {
+            self.packet(chunk, triangles);
+        }
+        LEAF | ((prims.len() as u32 - 1) << LEAF_COUNT_SHIFT) | index as u32
+    }
+
+    /// Appends a packet of `prims` (triangle indices, at most four).
+    fn packet(&mut self, prims: &[u32], triangles: &[[Vec3; 3]]) {
         let mut p = Packet {
             v: [[Vec4::ZERO; 3]; 3],
         };
@@ -625,7 +655,6 @@ impl Bvh {
         self.original.extend(prims.iter().copied());
         self.original
             .extend(std::iter::repeat_n(u32::MAX, 4 - prims.len()));
-        LEAF | ((prims.len() as u32) << LEAF_COUNT_SHIFT) | index as u32
     }
 }
 

@@ -17,13 +17,25 @@ run() { # name scene importance gold crex...
         --spp-list 4,16,64 --repeat 3 --reference-spp 1024 --cache "$out/cache" \
         --table "docs/selective-$name.md" --out "$out/$name" --quiet
 }
-[ "${1:-all}" = two-tier ] || {
+# `sh docs/selective.sh [paper|two-tier|deep]` runs one group of tables (default: all).
+group=${1:-all}
+want() { [ "$group" = all ] || [ "$group" = "$1" ]; }
+want paper && {
 run corridor-task corridor task 'TT(TTMRSGD)2' 'TT{TTMRSGD}2' 'T{RSGM}'
 run corridor-saliency corridor saliency 'TT(TTMRSGD)2' 'TT{TTMRSGD}2' 'T{RSGM}'
 run cbox-spheres-saliency cbox-spheres saliency 'TTM(RSGDTTRSG)' 'TTM{RSGDTTRSG}' 'T{RSGM}'
 }
+want two-tier && {
 # Two tiers: `{ X Y }` runs X for importance > 0 and Y for importance > 1/2, so every
 # attended pixel (importance >= 0.5, bar exactly 0.5) gets the gold crex's full work.
 run corridor-task-two-tier corridor task 'TT(M(TTMRSGD)2)' 'TT{M(TTMRSGD)2}'
 run corridor-saliency-two-tier corridor saliency 'TT(M(TTMRSGD)2)' 'TT{M(TTMRSGD)2}'
 run cbox-spheres-saliency-two-tier cbox-spheres saliency 'TTM(RSGDTTRSG)' 'TTM{R(SGDTTRSG)}'
+}
+want deep && {
+# The same with a deeper gold (six passes of the group: close to the scene's full depth), where
+# the pre-selective part is a smaller share of gold's work.
+run corridor-task-two-tier-deep corridor task 'TT(M(TTMRSGD)6)' 'TT{M(TTMRSGD)6}'
+run corridor-saliency-two-tier-deep corridor saliency 'TT(M(TTMRSGD)6)' 'TT{M(TTMRSGD)6}'
+}
+true

@@ -4,23 +4,13 @@
 
 use crex_runtime::aov;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn crex(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crex"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
+mod common;
+
+use common::{crex, stderr};
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("crex-importance-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    common::tmp("importance", name)
 }
 
 /// Renders the corridor small and cheap with `importance` and the

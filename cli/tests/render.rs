@@ -3,23 +3,13 @@
 //! message that names the problem.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
-fn crex(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crex"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
+mod common;
+
+use common::{crex, stderr};
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("crex-render-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    common::tmp("render", name)
 }
 
 #[test]

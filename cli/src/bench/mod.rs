@@ -386,6 +386,22 @@ fn configs(args: &Args, stderr: &mut dyn std::io::Write) -> Result<Vec<Config>, 
     Ok(out)
 }
 
+/// Creates the output folder (once everything else has been checked) and returns the render
+/// options every configuration shares.
+fn create_out(args: &Args) -> Result<RenderOptions, UsageError> {
+    std::fs::create_dir_all(&args.out).map_err(|e| {
+        UsageError(format!(
+            "--out `{}` cannot be created: {e}",
+            args.out.display()
+        ))
+    })?;
+    Ok(RenderOptions {
+        seed: args.seed,
+        threads: args.threads,
+        ..RenderOptions::default()
+    })
+}
+
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     // Everything that can be refused is refused before any ray is traced, and before the
     // output folder is created.
@@ -469,17 +485,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
         None => Vec::new(),
     };
 
-    std::fs::create_dir_all(&args.out).map_err(|e| {
-        UsageError(format!(
-            "--out `{}` cannot be created: {e}",
-            args.out.display()
-        ))
-    })?;
-    let options = RenderOptions {
-        seed: args.seed,
-        threads: args.threads,
-        ..RenderOptions::default()
-    };
+    let options = create_out(&args)?;
     let total = (scenes.len() * configs.len() * levels.len() * args.repeat) as u64;
     let bar = progress(total, args.quiet);
     let mut rows = Vec::new();

@@ -14,13 +14,12 @@
 //!   surfaces beside it at grazing angles. The energy changes by design; the check is for
 //!   NaN, Inf and fireflies.
 
-use super::{Args, Config, prepared_scene, progress};
+use super::{Args, Config, create_out, prepared_scene, progress};
 use crate::{EXIT_OK, Io, UsageError};
 use crex_runtime::backend::{Importance, render_plan_samples, transition_graph};
 use crex_runtime::film::write_atomically;
 use crex_runtime::metrics::non_finite;
 use crex_runtime::reference::fireflies;
-use crex_runtime::render::RenderOptions;
 use crex_runtime::scene::{Scene, TriangleInput};
 use glam::{Quat, Vec3};
 use serde_json::json;
@@ -152,17 +151,7 @@ pub fn run(
             "warning: --stress renders without importance: every pixel has importance 1"
         )?;
     }
-    std::fs::create_dir_all(&args.out).map_err(|e| {
-        UsageError(format!(
-            "--out `{}` cannot be created: {e}",
-            args.out.display()
-        ))
-    })?;
-    let options = RenderOptions {
-        seed: args.seed,
-        threads: args.threads,
-        ..RenderOptions::default()
-    };
+    let options = create_out(args)?;
     let total: usize = all.iter().map(|(_, v)| v.len() * configs.len()).sum();
     let bar = progress(total as u64, args.quiet);
     let mut rows = Vec::new();

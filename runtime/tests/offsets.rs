@@ -8,8 +8,7 @@ use common::u2;
 use crex_runtime::Scene;
 use crex_runtime::geometry::offset_ray_origin;
 use crex_runtime::scene::shapes::icosphere;
-use crex_runtime::scene::{Camera, FovAxis, Material, Settings};
-use crex_runtime::shading::Bsdf;
+use crex_runtime::scene::{Camera, FovAxis, Settings};
 use crex_runtime::shading::diffuse::cosine_hemisphere;
 use crex_runtime::shading::frame::Frame;
 use glam::Vec3;
@@ -27,13 +26,7 @@ fn sphere_at(centre: Vec3, radius: f32) -> Scene {
     Scene::new(
         "sphere",
         icosphere(centre, radius, 3, false, 0),
-        vec![Material {
-            name: "m".into(),
-            bsdf: Bsdf::Diffuse {
-                albedo: Vec3::splat(0.5),
-            },
-            emission: Vec3::ZERO,
-        }],
+        vec![common::grey_diffuse()],
         camera,
         Settings::default(),
     )

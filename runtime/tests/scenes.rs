@@ -1,11 +1,14 @@
 //! Scene loading: the built-in scenes match their authoritative JSON descriptions exactly, and
 //! bad input gives typed errors (file and line) or skipped faces with warnings, never panics.
 
+mod common;
+
+use common::TempDir;
 use crex_runtime::scene::{SceneError, builtin, obj};
 use crex_runtime::shading::Bsdf;
 use glam::Vec3;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 fn rgb(v: &Value) -> Vec3 {
     let a: Vec<f32> = v
@@ -133,27 +136,6 @@ fn builtin_scenes_match_their_json() {
         assert!(right.dot(rgb(&cam["right_image_x"])) > 0.0);
         let top = scene.camera.direction(128.0, 0.0);
         assert!(top.dot(rgb(&cam["up"])) > 0.0, "row 0 must be the top");
-    }
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        let p = std::env::temp_dir().join(format!("crex-runtime-{tag}-{}", std::process::id()));
-        std::fs::create_dir_all(&p).unwrap();
-        TempDir(p)
-    }
-    fn file(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
     }
 }
 

@@ -19,7 +19,7 @@
 
 mod common;
 
-use common::{sub_renders, u1, u2};
+use common::{TempDir, sub_renders, u1, u2};
 use crex_runtime::film::Film;
 use crex_runtime::geometry::{offset_ray_origin, triangle_scale};
 use crex_runtime::reference::{fireflies, mean_and_variance};
@@ -646,27 +646,6 @@ fn cbox_spheres_has_few_fireflies_at_64_spp() {
 // ---------------------------------------------------------------------------------------------
 // Degenerate and extreme OBJ input, end to end
 // ---------------------------------------------------------------------------------------------
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        let p = std::env::temp_dir().join(format!("crex-stress-{tag}-{}", std::process::id()));
-        std::fs::create_dir_all(&p).unwrap();
-        TempDir(p)
-    }
-    fn file(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn load_scene(path: &std::path::Path, size: u32) -> Scene {
     let data = obj::load_obj(path).unwrap();

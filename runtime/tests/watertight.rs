@@ -7,8 +7,7 @@ use common::u2;
 use crex_runtime::Scene;
 use crex_runtime::scene::builtin;
 use crex_runtime::scene::shapes::icosphere;
-use crex_runtime::scene::{Camera, FovAxis, Material, Settings};
-use crex_runtime::shading::Bsdf;
+use crex_runtime::scene::{Camera, FovAxis, Settings};
 use glam::Vec3;
 
 const CENTRE: Vec3 = Vec3::new(0.1, -0.2, 0.3);
@@ -18,13 +17,7 @@ fn sphere_scene(level: u32) -> Scene {
     Scene::new(
         "sphere",
         icosphere(CENTRE, 1.0, level, false, 0),
-        vec![Material {
-            name: "m".into(),
-            bsdf: Bsdf::Diffuse {
-                albedo: Vec3::splat(0.5),
-            },
-            emission: Vec3::ZERO,
-        }],
+        vec![common::grey_diffuse()],
         camera,
         Settings::default(),
     )

@@ -3,8 +3,11 @@
 #![allow(dead_code)]
 
 use crex_runtime::sampling::{Dim, RayKey};
+use crex_runtime::scene::Material;
+use crex_runtime::shading::Bsdf;
 use crex_runtime::{PathString, RenderOptions, Sampler, Scene, render_samples};
-use glam::Vec2;
+use glam::{Vec2, Vec3};
+use std::path::PathBuf;
 
 /// Deterministic uniform pair number `i` of stream `stream`.
 pub fn u2(stream: u32, i: u32) -> Vec2 {
@@ -54,4 +57,39 @@ pub fn sub_renders_with(
             render_samples(scene, &options, 0..step).image
         })
         .collect()
+}
+
+/// A grey (albedo 0.5), non-emitting diffuse material named `m`.
+pub fn grey_diffuse() -> Material {
+    Material {
+        name: "m".into(),
+        bsdf: Bsdf::Diffuse {
+            albedo: Vec3::splat(0.5),
+        },
+        emission: Vec3::ZERO,
+    }
+}
+
+/// A scratch folder for one test, removed when dropped.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> TempDir {
+        let p = std::env::temp_dir().join(format!("crex-runtime-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+
+    /// Writes `text` to `name` in the folder and returns its path.
+    pub fn file(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.0.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }

@@ -7,6 +7,15 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
 /// The repository root.
+/// The crexes of the seed paper, the examples every stage is checked on.
+pub const PAPER: [&str; 5] = [
+    "TTM",
+    "T{RSGM}",
+    "TTM{RSGDTTRSG}",
+    "TT{TTMRSGD}2",
+    "MT{TRSGD}3",
+];
+
 pub fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()

@@ -9,13 +9,7 @@ use proptest::prelude::*;
 #[path = "gen_crex.rs"]
 mod gen_crex;
 
-const PAPER: [&str; 5] = [
-    "TTM",
-    "T{RSGM}",
-    "TTM{RSGDTTRSG}",
-    "TT{TTMRSGD}2",
-    "MT{TRSGD}3",
-];
+use crex_tests::PAPER;
 
 /// What `crex plan` shows: the optimised plan, its bound, each pass.
 fn describe(src: &str, graph: &Graph) -> String {

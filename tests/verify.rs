@@ -10,13 +10,7 @@ use proptest::prelude::*;
 #[path = "gen_crex.rs"]
 mod gen_crex;
 
-const PAPER: [&str; 5] = [
-    "TTM",
-    "T{RSGM}",
-    "TTM{RSGDTTRSG}",
-    "TT{TTMRSGD}2",
-    "MT{TRSGD}3",
-];
+use crex_tests::PAPER;
 
 fn checked(src: &str) -> crex::Checked {
     crex::check_str(src).unwrap_or_else(|e| panic!("`{src}`: {e:?}"))
@@ -247,6 +241,9 @@ fn simplify_finds_shorter_equivalents() {
         ("(D)(D)", "DD"),
         ("T{RSGM}", "T{RSGM}"),
         ("{DD}", "{DD}"),
+        // In `< >` a `( )` keeps its chain: `(D3)` bounces three times, `D3` once.
+        ("<(DDD)D>", "<(D3)D>"),
+        ("G(<(DDD)D>DDD)DD", "G<(D3)D>D5"),
     ] {
         let (code, out, err) = cli(&["fmt", "--simplify", src]);
         assert_eq!((code, out.trim()), (0, want), "{src}: {err}");

@@ -100,8 +100,13 @@ fn rewrites(seq: &Seq, parent: Parent, limits: Limits, out: &mut Vec<Seq>) {
                     unwrapped.atom = inner.atom.clone();
                     out.push(replace(i, 1, vec![unwrapped]));
                 }
-                // `(x k)` is `x k`: the overlay is in the view of every run.
-                if g.kind == GroupKind::Paren && item.mult.is_none() {
+                // `(x k)` is `x k`: the overlay is in the view of every run —
+                // but not directly in `< >`, whose buffer no later run sees, so
+                // there `(D3)` chains three bounces and `D3` only one.
+                if g.kind == GroupKind::Paren
+                    && item.mult.is_none()
+                    && parent != Parent::Group(GroupKind::Angle)
+                {
                     out.push(replace(i, 1, vec![inner.clone()]));
                 }
             }

@@ -1,7 +1,8 @@
-//! Bounding volume hierarchy over the scene's triangles: built by `obvhs` (PLOC, reinsertion
-//! optimisation and SAH leaf collapsing, as its `medium_build`), then collapsed into a 4-wide
-//! BVH with full-precision boxes stored as SIMD lanes and traversed here, with our own
-//! watertight triangle test at the leaves.
+//! Bounding volume hierarchy over the scene's triangles: a binary tree built by `obvhs` (PLOC
+//! and reinsertion optimisation; for small scenes also pre-splitting of large triangles),
+//! then collapsed by the surface-area heuristic into a 4-wide BVH with full-precision boxes
+//! stored as SIMD lanes and traversed here, with our own watertight triangle test at the
+//! leaves.
 //!
 //! Why not obvhs's own CWBVH traversal: its 8-wide nodes store boxes quantised to bytes, and
 //! decoding them costs about 300 instructions per node on SSE2 (measured with callgrind: 3 900
@@ -58,6 +59,8 @@ const LEAF_PACKET_MASK: u32 = (1 << LEAF_COUNT_SHIFT) - 1;
 /// lanes of its own in its parent would otherwise be a node of two packets: on a 1M-triangle
 /// mesh that node is one more dependent cache miss per ray, for the cost of a packet test.
 const LEAF_MAX: u32 = 8;
+/// Scenes of fewer triangles than this are built with obvhs's slow preset (see [`Bvh::build`]).
+const SLOW_BUILD_BELOW: usize = 100_000;
 /// Entries of the traversal stack kept inline; deeper trees spill to the heap.
 const STACK: usize = 16;
 /// 1 + 2γ₃ with γₙ = nu / (1 − nu), u = 2⁻²⁴ (Ize 2013), rounded up.
@@ -314,9 +317,19 @@ impl Bvh {
                 v2: Vec3A::from(t[2]),
             })
             .collect();
+        // Small scenes (rooms, a few objects: large triangles of very different sizes) get
+        // obvhs's slow build, whose pre-splitting of large triangles into several tight boxes
+        // cut the instructions per ray on cbox by 10-15% (callgrind, camera/random/shadow
+        // sets); it costs milliseconds there. On the 1M-triangle mesh it more than doubled
+        // the build time (0.8 s → 1.9 s) and made random rays no faster (4-13% slower).
+        let preset = if triangles.len() < SLOW_BUILD_BELOW {
+            BvhBuildParams::slow_build()
+        } else {
+            BvhBuildParams::medium_build()
+        };
         let params = BvhBuildParams {
             max_prims_per_leaf: 4,
-            ..BvhBuildParams::medium_build()
+            ..preset
         };
         let bvh2 = build_bvh2_from_tris(&prims, params, &mut Duration::default());
         collapse(&bvh2, triangles)
@@ -503,27 +516,106 @@ fn leaf_range(reference: u32) -> (usize, u32) {
     )
 }
 
-/// Collapses obvhs's binary tree into 4-wide nodes with packet leaves. A subtree of at most
-/// four triangles becomes one leaf (a packet costs about one triangle test); otherwise a node
-/// takes its BVH2 node's two children and keeps opening the child with the largest surface
-/// area (among those with more than four triangles) until it has four. A child left with at
-/// most [`LEAF_MAX`] triangles becomes a leaf of two packets rather than a node.
+/// Relative cost of testing a ray against one 4-wide node and against one packet of four
+/// triangles, for the surface-area heuristic of [`collapse`]: a packet's watertight test is
+/// about twice the arithmetic of a node's slab test (measured with callgrind on the ray sets of
+/// `examples/rays.rs`).
+const COST_NODE: f32 = 1.0;
+const COST_PACKET: f32 = 2.0;
+
+/// How a BVH2 subtree is represented when it is given some number of child slots of a 4-wide
+/// node (see [`collapse`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Choice {
+    /// One slot: a leaf of all its triangles.
+    Leaf,
+    /// One slot: a 4-wide node of its own.
+    Node,
+    /// The slots are shared by its two BVH2 children, this many for the first.
+    Split(u8),
+    /// Fewer slots serve it best: use one less.
+    Fewer,
+}
+
+/// Collapses obvhs's binary tree into 4-wide nodes with packet leaves, choosing by the
+/// surface-area heuristic with dynamic programming over the binary tree (after Ylitie, Karras
+/// and Laine, "Efficient Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs", HPG
+/// 2017, for width 4): for every BVH2 node and every number of slots 1..=4 it computes the
+/// cheapest way to cover the subtree, where a leaf of n ≤ [`LEAF_MAX`] triangles costs
+/// ⌈n/4⌉·[`COST_PACKET`] and a node [`COST_NODE`] plus its children, each weighted by the
+/// box's surface area (the chance that a ray through the parent enters it). A greedy collapse
+/// (open the largest child until four) made leaves that mix a light with two walls and so span
+/// the whole Cornell box: every ray then tested them.
 fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
     let b2 = &bvh2.nodes;
-    // Triangles under each BVH2 node (post-order over an explicit stack).
-    let mut under = vec![0u32; b2.len()];
-    let mut order = vec![(0usize, false)];
-    while let Some((i, done)) = order.pop() {
-        if b2[i].is_leaf() {
-            under[i] = b2[i].prim_count;
-        } else if done {
+    let n = b2.len();
+    // Children before parents: obvhs stores a node's children after it, so a reverse sweep
+    // over a pre-order is a post-order; an explicit order keeps this independent of that.
+    let mut order = Vec::with_capacity(n);
+    let mut todo = vec![0usize];
+    while let Some(i) = todo.pop() {
+        order.push(i);
+        if !b2[i].is_leaf() {
             let f = b2[i].first_index as usize;
-            under[i] = under[f] + under[f + 1];
-        } else {
-            let f = b2[i].first_index as usize;
-            order.extend([(i, true), (f, false), (f + 1, false)]);
+            todo.extend([f, f + 1]);
         }
     }
+    let mut under = vec![0u32; n];
+    // cost[i][s − 1], choice[i][s − 1]: the best cover of subtree i with at most s slots.
+    let mut cost = vec![[f32::INFINITY; 4]; n];
+    let mut choice = vec![[Choice::Leaf; 4]; n];
+    for &i in order.iter().rev() {
+        let area = b2[i].aabb.half_area().max(0.0);
+        let node = &b2[i];
+        if node.is_leaf() {
+            under[i] = node.prim_count;
+            // A BVH2 leaf cannot be opened; one too large for a leaf becomes a node of
+            // packets (only a safeguard: obvhs caps leaves at four).
+            let (c, ch) = if node.prim_count <= LEAF_MAX {
+                let packets = node.prim_count.div_ceil(4) as f32;
+                (area * COST_PACKET * packets, Choice::Leaf)
+            } else {
+                let packets = node.prim_count.div_ceil(4) as f32;
+                (area * (COST_NODE + COST_PACKET * packets), Choice::Node)
+            };
+            cost[i] = [c; 4];
+            choice[i] = [ch, Choice::Fewer, Choice::Fewer, Choice::Fewer];
+            continue;
+        }
+        let (l, r) = (node.first_index as usize, node.first_index as usize + 1);
+        under[i] = under[l] + under[r];
+        // With s ≥ 2 slots: share them between the children.
+        let split = |s: usize| -> (f32, u8) {
+            (1..s)
+                .map(|j| (cost[l][j - 1] + cost[r][s - j - 1], j as u8))
+                .fold((f32::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a })
+        };
+        let (open, _) = split(4);
+        let as_node = area * COST_NODE + open;
+        let as_leaf = if under[i] <= LEAF_MAX {
+            area * COST_PACKET * under[i].div_ceil(4) as f32
+        } else {
+            f32::INFINITY
+        };
+        let mut c = [0.0f32; 4];
+        let mut ch = [Choice::Leaf; 4];
+        (c[0], ch[0]) = if as_leaf <= as_node {
+            (as_leaf, Choice::Leaf)
+        } else {
+            (as_node, Choice::Node)
+        };
+        for s in 2..=4 {
+            let (shared, j) = split(s);
+            (c[s - 1], ch[s - 1]) = if shared < c[s - 2] {
+                (shared, Choice::Split(j))
+            } else {
+                (c[s - 2], Choice::Fewer)
+            };
+        }
+        cost[i] = c;
+        choice[i] = ch;
+    }
+
     let empty = Node {
         bounds: [[Vec4::INFINITY; 3], [Vec4::NEG_INFINITY; 3]],
         child: [EMPTY; 4],
@@ -533,65 +625,67 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
         packets: Vec::new(),
         original: Vec::new(),
     };
-    let splittable = |k: usize| under[k] > 4 && !b2[k].is_leaf();
+    // The subtrees that take the slots of the node made from BVH2 node `i`.
+    let slots_of = |i: usize| -> Vec<usize> {
+        let mut slots = Vec::with_capacity(4);
+        let mut todo = vec![(i, 4usize)];
+        while let Some((k, s)) = todo.pop() {
+            match choice[k][s - 1] {
+                _ if s == 1 => slots.push(k),
+                Choice::Fewer => todo.push((k, s - 1)),
+                Choice::Split(j) => {
+                    let f = b2[k].first_index as usize;
+                    todo.push((f + 1, s - j as usize));
+                    todo.push((f, j as usize));
+                }
+                // Leaf or Node only name the one-slot case.
+                Choice::Leaf | Choice::Node => slots.push(k),
+            }
+        }
+        slots
+    };
     // (BVH2 node, index of the 4-wide node to fill)
     let mut work = vec![(0usize, 0usize)];
     while let Some((src, dst)) = work.pop() {
-        let mut kids: Vec<usize> = if splittable(src) {
-            let f = b2[src].first_index as usize;
-            vec![f, f + 1]
-        } else {
+        // A root that is a BVH2 leaf (a scene of a few triangles) gets a node of one lane.
+        let kids = if b2[src].is_leaf() {
             vec![src]
+        } else {
+            slots_of(src)
         };
-        while kids.len() < 4 {
-            let open = kids
-                .iter()
-                .enumerate()
-                .filter(|&(_, &k)| splittable(k))
-                .max_by(|a, b| {
-                    b2[*a.1]
-                        .aabb
-                        .half_area()
-                        .total_cmp(&b2[*b.1].aabb.half_area())
-                })
-                .map(|(i, _)| i);
-            let Some(i) = open else { break };
-            let f = b2[kids[i]].first_index as usize;
-            kids.swap_remove(i);
-            kids.extend([f, f + 1]);
-        }
         let mut node = empty;
         for (lane, &k) in kids.iter().enumerate() {
             let bb = b2[k].aabb;
             set_lane(&mut node, lane, bb.min.into(), bb.max.into());
-            if splittable(k) && under[k] > LEAF_MAX {
-                let idx = out.nodes.len();
-                out.nodes.push(empty);
-                node.child[lane] = idx as u32;
-                work.push((k, idx));
-            } else if under[k] <= LEAF_MAX {
-                node.child[lane] = out.subtree_leaf(bvh2, k, triangles);
-            } else {
-                // A BVH2 leaf of more than eight triangles (obvhs caps leaves at four, so this
-                // is only a safeguard): a node of packets of four.
-                let idx = out.nodes.len();
-                out.nodes.push(empty);
-                node.child[lane] = idx as u32;
-                let first = b2[k].first_index as usize;
-                let prims = &bvh2.primitive_indices[first..first + b2[k].prim_count as usize];
-                assert!(prims.len() <= 16, "BVH leaf of {} triangles", prims.len());
-                let mut sub = empty;
-                for (l, chunk) in prims.chunks(4).enumerate() {
-                    let (lo, hi) = chunk
-                        .iter()
-                        .flat_map(|&p| triangles[p as usize])
-                        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| {
-                            (lo.min(v), hi.max(v))
-                        });
-                    set_lane(&mut sub, l, lo, hi);
-                    sub.child[l] = out.leaf(chunk, triangles);
+            match choice[k][0] {
+                Choice::Leaf => node.child[lane] = out.subtree_leaf(bvh2, k, triangles),
+                _ if !b2[k].is_leaf() => {
+                    let idx = out.nodes.len();
+                    out.nodes.push(empty);
+                    node.child[lane] = idx as u32;
+                    work.push((k, idx));
                 }
-                out.nodes[idx] = sub;
+                _ => {
+                    // A BVH2 leaf of more than eight triangles: a node of packets of four.
+                    let idx = out.nodes.len();
+                    out.nodes.push(empty);
+                    node.child[lane] = idx as u32;
+                    let first = b2[k].first_index as usize;
+                    let prims = &bvh2.primitive_indices[first..first + b2[k].prim_count as usize];
+                    assert!(prims.len() <= 16, "BVH leaf of {} triangles", prims.len());
+                    let mut sub = empty;
+                    for (l, chunk) in prims.chunks(4).enumerate() {
+                        let (lo, hi) = chunk
+                            .iter()
+                            .flat_map(|&p| triangles[p as usize])
+                            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| {
+                                (lo.min(v), hi.max(v))
+                            });
+                        set_lane(&mut sub, l, lo, hi);
+                        sub.child[l] = out.leaf(chunk, triangles);
+                    }
+                    out.nodes[idx] = sub;
+                }
             }
         }
         out.nodes[dst] = node;
@@ -620,7 +714,12 @@ impl Bvh {
             let n = &bvh2.nodes[i];
             let f = n.first_index as usize;
             if n.is_leaf() {
-                prims.extend_from_slice(&bvh2.primitive_indices[f..f + n.prim_count as usize]);
+                // Pre-splitting may put pieces of one triangle under one subtree: once is enough.
+                for &p in &bvh2.primitive_indices[f..f + n.prim_count as usize] {
+                    if !prims.contains(&p) {
+                        prims.push(p);
+                    }
+                }
             } else {
                 todo.extend([f + 1, f]);
             }

@@ -3,11 +3,26 @@
 //! times. The workloads are those of `crex_runtime::geometry::workload` (see there for what
 //! each ray set is); `benches/rays.rs` measures the same with criterion.
 //!
-//! cargo run --release --example rays -- [filter] [reps] [sphere-n]
+//! cargo run --release --example rays -- [--dump DIR] [filter] [reps] [sphere-n]
 //!
 //! `filter` keeps the lines whose name contains it (e.g. `cbox`, `sphere/camera`, `build`);
 //! `reps` repeats each measurement and keeps the fastest (default 5; 1 under callgrind);
 //! `sphere-n` is the grid of the displaced sphere, 20·n² triangles (default 224: 1 003 520).
+//!
+//! `--dump DIR` (anywhere on the line, or `--dump=DIR`) measures nothing: it writes the
+//! triangles and ray sets that the lines selected by `filter` would use, so that another
+//! engine (`bench/embree/`) can trace exactly the same rays. The positional arguments keep
+//! their meaning (`reps` is unused). The files, all little-endian:
+//!
+//! * `DIR/SCENE.tris`: a u64 triangle count, then per triangle 9 f32: v0, v1, v2 (x, y, z
+//!   each), in the order of the scene's triangle list (the order our BVH is built from).
+//! * `DIR/SCENE.SET.rays` (SET one of camera, bounce, random, shadow): a u64 ray count, then
+//!   per ray 7 f32: origin x, y, z, direction x, y, z (unit length), tmax. The rays are traced
+//!   over 0 < t < tmax; tmax is +infinity for the closest-hit sets and the segment's end for
+//!   `shadow`, which is traced for occlusion.
+//!
+//! Raw f32 bits are written, so the other engine reads the very values we trace (a text format
+//! would round them).
 
 use crex_runtime::builtin;
 use crex_runtime::geometry::Bvh;
@@ -17,6 +32,9 @@ use crex_runtime::geometry::workload::{
 };
 use crex_runtime::scene::Scene;
 use glam::Vec3;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 fn best_of<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
@@ -40,8 +58,71 @@ fn triangles(scene: &Scene) -> Vec<[Vec3; 3]> {
         .collect()
 }
 
+/// Writes `DIR/NAME`: a little-endian u64 record count then the records' f32 values (see the
+/// module comment for the layouts).
+fn dump_records<const K: usize>(path: &Path, records: impl ExactSizeIterator<Item = [f32; K]>) {
+    let write = || -> std::io::Result<()> {
+        let mut out = BufWriter::new(File::create(path)?);
+        out.write_all(&(records.len() as u64).to_le_bytes())?;
+        for r in records {
+            for x in r {
+                out.write_all(&x.to_le_bytes())?;
+            }
+        }
+        out.flush()
+    };
+    if let Err(e) = write() {
+        eprintln!("cannot write {}: {e}", path.display());
+        std::process::exit(1);
+    }
+}
+
+fn dump_triangles(path: &Path, tris: &[[Vec3; 3]]) {
+    dump_records(
+        path,
+        tris.iter().map(|t| {
+            let [a, b, c] = t.map(|v| v.to_array());
+            [a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2]]
+        }),
+    );
+}
+
+fn dump_rays(path: &Path, rays: &[BenchRay]) {
+    dump_records(
+        path,
+        rays.iter().map(|r| {
+            let (o, d) = (r.origin, r.dir);
+            [o.x, o.y, o.z, d.x, d.y, d.z, r.tmax]
+        }),
+    );
+}
+
+/// Removes `--dump DIR` / `--dump=DIR` from the arguments, so that the positional ones keep
+/// their places whether or not a dump is asked for.
+fn take_dump_dir(args: &mut Vec<String>) -> Option<PathBuf> {
+    let i = args
+        .iter()
+        .position(|a| a == "--dump" || a.starts_with("--dump="))?;
+    let flag = args.remove(i);
+    if let Some(dir) = flag.strip_prefix("--dump=") {
+        return Some(PathBuf::from(dir));
+    }
+    if i >= args.len() {
+        eprintln!("--dump needs a directory");
+        std::process::exit(2);
+    }
+    Some(PathBuf::from(args.remove(i)))
+}
+
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let dump = take_dump_dir(&mut args);
+    if let Some(dir) = &dump {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            eprintln!("cannot create {}: {e}", dir.display());
+            std::process::exit(1);
+        }
+    }
     let filter = args.first().cloned().unwrap_or_default();
     let reps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5);
     let n: u32 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(224);
@@ -55,10 +136,12 @@ fn main() {
         ),
         ("sphere", Box::new(move || displaced_sphere_scene(n))),
     ];
-    println!(
-        "{:<24} {:>10} {:>10} {:>9} {:>8}",
-        "set", "rays", "seconds", "Mrays/s", "hit %"
-    );
+    if dump.is_none() {
+        println!(
+            "{:<24} {:>10} {:>10} {:>9} {:>8}",
+            "set", "rays", "seconds", "Mrays/s", "hit %"
+        );
+    }
     for (scene_name, make) in &scenes {
         let sets = ["camera", "bounce", "random", "shadow"];
         let any = sets.iter().any(|s| want(&format!("{scene_name}/{s}")))
@@ -70,7 +153,12 @@ fn main() {
         let scene = make();
         let made = t.elapsed().as_secs_f64();
         let tris = triangles(&scene);
-        if want(&format!("{scene_name}/build")) {
+        if let Some(dir) = &dump {
+            let path = dir.join(format!("{scene_name}.tris"));
+            dump_triangles(&path, &tris);
+            println!("{} ({} triangles)", path.display(), tris.len());
+        }
+        if dump.is_none() && want(&format!("{scene_name}/build")) {
             let (s, bvh) = best_of(reps.min(3), || Bvh::build(&tris));
             drop(bvh);
             println!(
@@ -96,6 +184,12 @@ fn main() {
                 "bounce" => bounce_rays(&scene, 1, 1),
                 _ => random_rays(lo, hi, 1 << 18, 1),
             };
+            if let Some(dir) = &dump {
+                let path = dir.join(format!("{scene_name}.{set}.rays"));
+                dump_rays(&path, &rays);
+                println!("{} ({} rays)", path.display(), rays.len());
+                continue;
+            }
             let (s, hits) = if set == "shadow" {
                 best_of(reps, || trace_occluded(scene.bvh(), &rays))
             } else {

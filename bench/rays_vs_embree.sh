@@ -1,0 +1,131 @@
+#!/usr/bin/env bash
+# Ray throughput of our BVH against Embree on the same triangles and rays, one thread each.
+#
+#   bench/rays_vs_embree.sh [ROUNDS] [REPS] [SPHERE_N]     # defaults 5 10 224 (1M triangles)
+#
+# Builds `runtime/examples/rays` and `bench/embree/rays.cpp`, dumps the example's workloads
+# (cbox and the displaced sphere; camera, bounce, random, shadow rays) to a temporary folder,
+# then runs the two engines alternately: each round runs, for every set, our example on that
+# set and Embree on the same set (the one going first alternates between rounds), each keeping
+# the best of REPS repetitions. The machine is shared and noisy, so the ratios come only from
+# these interleaved runs: a slow spell hits both engines of a round alike. Per set it prints
+# the median Mrays/s of each engine over the rounds, the ratio of the medians and the median
+# of the per-round ratios, and both hit percentages (equal hit % shows the engines traced the
+# same rays). Then BVH build times of the sphere, one build per round each: ours against
+# Embree's HIGH and MEDIUM builds. Not part of CI. Needs `apt-get install -y
+# libembree-dev` (see bench/README.md).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$root"
+rounds="${1:-5}"
+reps="${2:-10}"
+sphere_n="${3:-224}"
+# Both engines on one core, the same one: per-core throughput, and no migration between
+# cores (with different loads from other users) in the middle of a measurement.
+cpu="${PIN_CPU:-0}"
+if command -v taskset >/dev/null 2>&1 && taskset -c "$cpu" true 2>/dev/null; then
+    pin=(taskset -c "$cpu")
+else
+    echo "warning: taskset unavailable: the engines are not pinned" >&2
+    pin=()
+fi
+
+cargo build --release -q -p crex-runtime --example rays
+target_dir="$(cargo metadata --no-deps --format-version 1 | sed -n 's/.*"target_directory":"\([^"]*\)".*/\1/p')"
+crex="$target_dir/release/examples/rays"
+embree="$(bench/embree/build.sh "$target_dir/embree/rays_embree")"
+
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+"$crex" --dump "$work/dump" "" 1 "$sphere_n" >/dev/null
+results="$work/results"
+: >"$results"
+
+# Appends "ENGINE NAME MRAYS HIT" for each ray-set line and, when the second argument is
+# `builds`, "ENGINE NAME SECONDS" for each build line of an engine's table (both engines print
+# the same columns).
+collect() {
+    awk -v engine="$1" -v builds="${2:-}" '
+        $1 ~ /\/build/ { if (builds == "builds") print engine, $1, $2; next }
+        NF == 5 && $1 ~ /\// { print engine, $1, $4, $5 }
+    ' >>"$results"
+}
+# Embree prints a build line on every run; only the dedicated build runs' lines are kept, so
+# each engine contributes the same number of build samples per round.
+run_crex() { "${pin[@]}" "$crex" "$1" "${2:-$reps}" "$sphere_n" | collect crex builds; }
+run_embree_set() { "${pin[@]}" "$embree" "$work/dump" "$1" --sets "$2" --reps "$reps" | collect embree; }
+run_embree_builds() { "${pin[@]}" "$embree" "$work/dump" "$1" --sets "" --quality high,medium | collect embree builds; }
+
+sets=(camera bounce random shadow)
+start=$SECONDS
+for ((r = 1; r <= rounds; r++)); do
+    echo "round $r/$rounds ($((SECONDS - start)) s)" >&2
+    for scene in cbox sphere; do
+        for set in "${sets[@]}"; do
+            # The engine that goes first alternates, so neither always runs on a warmer (or
+            # cooler) machine than the other.
+            if ((r % 2)); then
+                run_crex "$scene/$set"
+                run_embree_set "$scene" "$set"
+            else
+                run_embree_set "$scene" "$set"
+                run_crex "$scene/$set"
+            fi
+        done
+    done
+    # Build times of the sphere: one build per engine and quality per round (reps 1: Embree's
+    # HIGH build takes seconds on one thread, so best-of-3 builds would not fit the budget),
+    # the median over rounds as for the rays.
+    run_crex sphere/build 1
+    run_embree_builds sphere
+done
+
+echo
+echo "$rounds interleaved rounds, best of $reps per run, sphere-n $sphere_n, pinned: ${pin[*]:-no}"
+awk -v sets="${sets[*]}" '
+    function median(list,    a, n, i, j, t) {
+        n = split(list, a, " ")
+        for (i = 2; i <= n; i++) {  # insertion sort: at most a few dozen values
+            t = a[i] + 0
+            for (j = i - 1; j >= 1 && a[j] + 0 > t; j--) a[j + 1] = a[j]
+            a[j + 1] = t
+        }
+        return n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+    }
+    {
+        key = $1 SUBSEP $2
+        if (NF == 4) {
+            vals[key] = vals[key] " " $3
+            hit[key] = $4
+            # The i-th crex and i-th embree result of a set come from the same round.
+            cnt[key]++
+            round_val[key, cnt[key]] = $3
+        } else {
+            vals[key] = vals[key] " " $3
+        }
+    }
+    END {
+        printf "%-16s %12s %12s %8s %8s %8s %8s\n", "set", "crex Mray/s", "embree Mray/s", "ratio", "paired", "crex hit", "emb hit"
+        ns = split(sets, s, " ")
+        for (sc = 1; sc <= 2; sc++) {
+            scene = sc == 1 ? "cbox" : "sphere"
+            for (i = 1; i <= ns; i++) {
+                name = scene "/" s[i]
+                c = "crex" SUBSEP name; e = "embree" SUBSEP name
+                if (!(c in vals) || !(e in vals)) continue
+                mc = median(vals[c]); me = median(vals[e])
+                pr = ""
+                n = cnt[c] < cnt[e] ? cnt[c] : cnt[e]
+                for (k = 1; k <= n; k++) pr = pr " " round_val[c, k] / round_val[e, k]
+                printf "%-16s %12.2f %12.2f %7.2fx %7.2fx %8s %8s\n", name, mc, me, mc / me, median(pr), hit[c], hit[e]
+            }
+        }
+        print ""
+        printf "%-16s %12s %12s %12s %10s\n", "build (s)", "crex", "embree high", "embree medium", "crex/high"
+        c = "crex" SUBSEP "sphere/build"; h = "embree" SUBSEP "sphere/build"; m = "embree" SUBSEP "sphere/build@medium"
+        if ((c in vals) && (h in vals))
+            printf "%-16s %12.3f %12.3f %12.3f %9.2fx\n", "sphere", median(vals[c]), median(vals[h]), (m in vals) ? median(vals[m]) : 0, median(vals[c]) / median(vals[h])
+    }
+' "$results"
+echo "ratio = median crex / median embree; paired = median over rounds of that round's crex / embree"
+echo "total $((SECONDS - start)) s"

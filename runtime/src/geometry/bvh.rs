@@ -1,13 +1,18 @@
 //! Bounding volume hierarchy over the scene's triangles: a binary tree built by `obvhs` (PLOC
 //! and reinsertion optimisation; for small scenes also pre-splitting of large triangles),
-//! then collapsed by the surface-area heuristic into a 4-wide BVH with full-precision boxes
+//! then collapsed by the surface-area heuristic into an 8-wide BVH with full-precision boxes
 //! stored as SIMD lanes and traversed here, with our own watertight triangle test at the
-//! leaves.
+//! leaves (packets of four triangles).
+//!
+//! Why 8 wide: on a 1M-triangle mesh most of a ray's time is memory latency, one dependent
+//! cache miss per level, and 8-wide nodes halve the levels of 4-wide ones (a random ray
+//! visited 12.2 4-wide nodes); the box test of eight lanes is one AVX operation per step, or
+//! two SSE ones on a build without AVX.
 //!
 //! Why not obvhs's own CWBVH traversal: its 8-wide nodes store boxes quantised to bytes, and
 //! decoding them costs about 300 instructions per node on SSE2 (measured with callgrind: 3 900
 //! instructions per camera ray on a 1M-triangle mesh, 11 nodes per ray), and each traversal
-//! zeroes a 256-byte stack. A 4-wide node with `f32` boxes is tested with 18 vector operations.
+//! zeroes a 256-byte stack. A node with `f32` boxes is tested with 18 vector operations.
 //!
 //! Robustness: a node is entered when the ray's slab interval [near, far] is non-empty, with
 //! `far` scaled by 1 + 2γ₃ (Ize, "Robust BVH Ray Traversal", JCGT 2013), so rounding of the box
@@ -30,7 +35,9 @@ use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::triangle::Triangle as BvhTriangle;
+use std::cell::RefCell;
 use std::time::Duration;
+use wide::{CmpLe, f32x8};
 
 use super::triangle::RayPrecomp;
 
@@ -61,8 +68,8 @@ const LEAF_PACKET_MASK: u32 = (1 << LEAF_COUNT_SHIFT) - 1;
 const LEAF_MAX: u32 = 8;
 /// Scenes of fewer triangles than this are built with obvhs's slow preset (see [`Bvh::build`]).
 const SLOW_BUILD_BELOW: usize = 100_000;
-/// Entries of the traversal stack kept inline; deeper trees spill to the heap.
-const STACK: usize = 16;
+/// Children per node.
+const WIDTH: usize = 8;
 /// 1 + 2γ₃ with γₙ = nu / (1 − nu), u = 2⁻²⁴ (Ize 2013), rounded up.
 const FAR_SCALE: f32 = 1.000_000_4;
 /// Enlargement of the boxes for the triangle test's rounding, relative to the magnitude of
@@ -72,14 +79,20 @@ const FAR_SCALE: f32 = 1.000_000_4;
 /// of its magnitude, which culls no measurably fewer nodes.
 const PAD: f32 = 1.0 / 1_048_576.0;
 
-/// A 4-wide node: the children's boxes as lanes (`bounds[0]` minima, `bounds[1]` maxima, each
-/// x, y, z), two cache lines per node.
+/// A node of up to eight children: their boxes as lanes (`bounds[0]` minima, `bounds[1]`
+/// maxima, each x, y, z), four cache lines per node.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node {
-    bounds: [[Vec4; 3]; 2],
+    bounds: [[[f32; WIDTH]; 3]; 2],
     /// Child reference: a node index, `LEAF | (triangles − 1) << 28 | packet`, or `EMPTY`.
-    child: [u32; 4],
+    child: [u32; WIDTH],
+}
+
+/// Lanes of a node's bounds as a vector.
+#[inline(always)]
+fn lanes(a: &[f32; WIDTH]) -> f32x8 {
+    f32x8::new(*a)
 }
 
 /// Up to four triangles as lanes (`v[vertex][axis]`), tested together; a leaf is one or two.
@@ -93,9 +106,9 @@ struct Packet {
 struct BoxRay {
     /// The origin for the near planes and for the far planes, moved by [`PAD`]·max|origin| so
     /// that the interval is that much wider on both ends.
-    near_origin: [Vec4; 3],
-    far_origin: [Vec4; 3],
-    inv: [Vec4; 3],
+    near_origin: [f32x8; 3],
+    far_origin: [f32x8; 3],
+    inv: [f32x8; 3],
     /// Per axis: 1 when the direction is negative (the near plane is then the maximum).
     neg: [usize; 3],
 }
@@ -110,12 +123,20 @@ impl BoxRay {
         let (near, far) = (origin + pad, origin - pad);
         BoxRay {
             near_origin: [
-                Vec4::splat(near.x),
-                Vec4::splat(near.y),
-                Vec4::splat(near.z),
+                f32x8::splat(near.x),
+                f32x8::splat(near.y),
+                f32x8::splat(near.z),
             ],
-            far_origin: [Vec4::splat(far.x), Vec4::splat(far.y), Vec4::splat(far.z)],
-            inv: [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)],
+            far_origin: [
+                f32x8::splat(far.x),
+                f32x8::splat(far.y),
+                f32x8::splat(far.z),
+            ],
+            inv: [
+                f32x8::splat(inv.x),
+                f32x8::splat(inv.y),
+                f32x8::splat(inv.z),
+            ],
             neg: [
                 usize::from(dir.x.is_sign_negative()),
                 usize::from(dir.y.is_sign_negative()),
@@ -124,25 +145,26 @@ impl BoxRay {
         }
     }
 
-    /// Entry distances of the four children and the mask of those the ray enters within
+    /// Entry distances of the children and the mask of those the ray enters within
     /// (0, tmax).
     #[inline(always)]
-    fn test(&self, node: &Node, tmax: f32) -> (Vec4, u32) {
+    fn test(&self, node: &Node, tmax: f32) -> (f32x8, u32) {
         let b = &node.bounds;
         let (nx, ny, nz) = (self.neg[0] & 1, self.neg[1] & 1, self.neg[2] & 1);
         let (o, f) = (&self.near_origin, &self.far_origin);
-        let near_x = (b[nx][0] - o[0]) * self.inv[0];
-        let near_y = (b[ny][1] - o[1]) * self.inv[1];
-        let near_z = (b[nz][2] - o[2]) * self.inv[2];
-        let far_x = (b[1 - nx][0] - f[0]) * self.inv[0];
-        let far_y = (b[1 - ny][1] - f[1]) * self.inv[1];
-        let far_z = (b[1 - nz][2] - f[2]) * self.inv[2];
-        // `a.max(acc)` yields `acc` when `a` is NaN (SSE `maxps` and `f32::max` alike), so NaN
-        // lanes fall out while `acc` never becomes NaN.
-        let near = near_z.max(near_y.max(near_x.max(Vec4::ZERO)));
-        let far = far_z.min(far_y.min(far_x.min(Vec4::INFINITY))) * FAR_SCALE;
-        let far = far.min(Vec4::splat(tmax));
-        (near, near.cmple(far).bitmask())
+        let near_x = (lanes(&b[nx][0]) - o[0]) * self.inv[0];
+        let near_y = (lanes(&b[ny][1]) - o[1]) * self.inv[1];
+        let near_z = (lanes(&b[nz][2]) - o[2]) * self.inv[2];
+        let far_x = (lanes(&b[1 - nx][0]) - f[0]) * self.inv[0];
+        let far_y = (lanes(&b[1 - ny][1]) - f[1]) * self.inv[1];
+        let far_z = (lanes(&b[1 - nz][2]) - f[2]) * self.inv[2];
+        // `a.fast_max(acc)` is the `maxps` instruction (AVX or SSE), which yields its second
+        // operand `acc` when `a` is NaN, so NaN lanes fall out while `acc` never becomes NaN.
+        let near = near_z.fast_max(near_y.fast_max(near_x.fast_max(f32x8::ZERO)));
+        let far = far_z.fast_min(far_y.fast_min(far_x.fast_min(f32x8::splat(f32::INFINITY))))
+            * f32x8::splat(FAR_SCALE);
+        let far = far.fast_min(f32x8::splat(tmax));
+        (near, near.cmp_le(far).move_mask() as u32)
     }
 }
 
@@ -235,58 +257,19 @@ impl PacketRay {
     }
 }
 
-/// A traversal stack of child references and their entry distances, packed as
-/// `near.to_bits() << 32 | reference` (entry distances are never negative or NaN, so their bits
-/// order like the values; one u64 per entry keeps the inline array cheap to initialise).
-struct Stack {
-    items: [u64; STACK],
-    len: usize,
-    spill: Vec<u64>,
-}
-
-/// A stack item: `near`'s bits above `reference`.
+/// A stack item: a child reference with its entry distance, as
+/// `near.to_bits() << 32 | reference` (entry distances are never negative or NaN, so the
+/// items order like the distances).
 #[inline(always)]
 fn pack(reference: u32, near: f32) -> u64 {
     (u64::from(near.to_bits()) << 32) | u64::from(reference)
 }
 
-impl Stack {
-    #[inline(always)]
-    fn new() -> Stack {
-        Stack {
-            items: [0; STACK],
-            len: 0,
-            spill: Vec::new(),
-        }
-    }
-
-    #[inline(always)]
-    fn push(&mut self, (reference, near): (u32, f32)) {
-        self.push_packed(pack(reference, near));
-    }
-
-    #[inline(always)]
-    fn push_packed(&mut self, item: u64) {
-        if self.len < STACK {
-            self.items[self.len] = item;
-            self.len += 1;
-        } else {
-            self.spill.push(item);
-        }
-    }
-
-    #[inline(always)]
-    fn pop(&mut self) -> Option<(u32, f32)> {
-        let item = if let Some(item) = self.spill.pop() {
-            item
-        } else if self.len == 0 {
-            return None;
-        } else {
-            self.len -= 1;
-            self.items[self.len]
-        };
-        Some((item as u32, f32::from_bits((item >> 32) as u32)))
-    }
+thread_local! {
+    /// The traversal stack of the thread's rays: kept between rays, so that a ray neither
+    /// initialises an array nor allocates (an inline array zeroed per ray cost 2% of a
+    /// render's instructions), and deep trees need no spill logic.
+    static STACK: RefCell<Vec<u64>> = const { RefCell::new(Vec::new()) };
 }
 
 /// An acceleration structure over a fixed triangle list.
@@ -302,6 +285,21 @@ pub struct Bvh {
 impl Bvh {
     /// Builds the hierarchy. Triangles must have finite coordinates.
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
+        // Small scenes (rooms, a few objects: large triangles of very different sizes) get
+        // obvhs's slow build, whose pre-splitting of large triangles into several tight boxes
+        // cut the instructions per ray on cbox by 10-15% (callgrind, camera/random/shadow
+        // sets); it costs milliseconds there. On the 1M-triangle mesh it more than doubled
+        // the build time (0.8 s → 1.9 s) and made random rays no faster (4-13% slower).
+        let preset = if triangles.len() < SLOW_BUILD_BELOW {
+            BvhBuildParams::slow_build()
+        } else {
+            BvhBuildParams::medium_build()
+        };
+        Bvh::build_with(triangles, preset)
+    }
+
+    /// [`Bvh::build`] with the binary tree built by obvhs's `preset`.
+    fn build_with(triangles: &[[Vec3; 3]], preset: BvhBuildParams) -> Bvh {
         if triangles.is_empty() {
             return Bvh {
                 nodes: Vec::new(),
@@ -317,16 +315,6 @@ impl Bvh {
                 v2: Vec3A::from(t[2]),
             })
             .collect();
-        // Small scenes (rooms, a few objects: large triangles of very different sizes) get
-        // obvhs's slow build, whose pre-splitting of large triangles into several tight boxes
-        // cut the instructions per ray on cbox by 10-15% (callgrind, camera/random/shadow
-        // sets); it costs milliseconds there. On the 1M-triangle mesh it more than doubled
-        // the build time (0.8 s → 1.9 s) and made random rays no faster (4-13% slower).
-        let preset = if triangles.len() < SLOW_BUILD_BELOW {
-            BvhBuildParams::slow_build()
-        } else {
-            BvhBuildParams::medium_build()
-        };
         let params = BvhBuildParams {
             max_prims_per_leaf: 4,
             ..preset
@@ -344,21 +332,25 @@ impl Bvh {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            let lines: [*const i8; 3] = if reference & LEAF == 0 {
+            // A node is four cache lines; a packet (144 bytes) starts at a multiple of 16
+            // and so touches three.
+            let (p, ends) = if reference & LEAF == 0 {
                 let p = self.nodes.as_ptr().wrapping_add(reference as usize) as *const i8;
-                [p, p.wrapping_add(64), p.wrapping_add(64)]
+                (p, [64, 128, 192])
             } else {
                 let p = self
                     .packets
                     .as_ptr()
                     .wrapping_add((reference & LEAF_PACKET_MASK) as usize)
                     as *const i8;
-                [p, p.wrapping_add(64), p.wrapping_add(143)]
+                (p, [64, 143, 143])
             };
-            for p in lines {
-                // SAFETY: a prefetch is only a hint: it never faults and reads nothing, so
-                // any address is sound (these are within the arrays anyway).
-                unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
+            // SAFETY: a prefetch is only a hint: it never faults and reads nothing, so any
+            // address is sound (these are within the arrays anyway).
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
+            for e in ends {
+                // SAFETY: as above.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(e)) };
             }
         }
     }
@@ -368,55 +360,59 @@ impl Bvh {
         if self.nodes.is_empty() {
             return None;
         }
+        STACK.with(|stack| self.intersect_with(&mut stack.borrow_mut(), origin, dir, tmax))
+    }
+
+    #[inline(always)]
+    fn intersect_with(
+        &self,
+        stack: &mut Vec<u64>,
+        origin: Vec3,
+        dir: Vec3,
+        tmax: f32,
+    ) -> Option<Hit> {
         let pre = RayPrecomp::new(origin, dir);
         let tri = PacketRay::new(&pre);
         let ray = BoxRay::new(origin, dir);
         let mut tmax = tmax;
         let mut best: Option<(u32, f32, f32)> = None;
-        let mut stack = Stack::new();
+        stack.clear();
         let mut current = 0u32;
         loop {
             if current & LEAF == 0 {
                 let node = &self.nodes[current as usize];
                 let (near, mask) = ray.test(node, tmax);
-                match mask {
-                    0 => {}
-                    // One child: descend without touching the stack.
-                    1 | 2 | 4 | 8 => {
+                if mask != 0 {
+                    if mask & (mask - 1) == 0 {
+                        // One child: descend without touching the stack.
                         current = node.child[mask.trailing_zeros() as usize];
                         continue;
                     }
-                    _ => {
-                        // Several: the nearest is next, the others go on the stack farthest
-                        // first, so they come back near to far. Sorted as packed stack items
-                        // (entry distance above the reference) by a network of integer
-                        // min/max, branch-free; missed lanes are u64::MAX and sort last.
-                        let near = near.to_array();
-                        let key = |i: usize| {
-                            if mask & (1 << i) != 0 {
-                                pack(node.child[i], near[i])
-                            } else {
-                                u64::MAX
-                            }
-                        };
-                        let mut k = [key(0), key(1), key(2), key(3)];
-                        let mut cx = |a: usize, b: usize| {
-                            let (lo, hi) = (k[a].min(k[b]), k[a].max(k[b]));
-                            (k[a], k[b]) = (lo, hi);
-                        };
-                        cx(0, 1);
-                        cx(2, 3);
-                        cx(0, 2);
-                        cx(1, 3);
-                        cx(1, 2);
-                        let n = mask.count_ones() as usize;
-                        for &item in k[1..n].iter().rev() {
-                            self.prefetch(item as u32);
-                            stack.push_packed(item);
+                    // Several: the nearest is next, the others go on the stack farthest
+                    // first, so they come back near to far. Sorted as packed items (entry
+                    // distance above the reference) by insertion: usually two or three.
+                    let near = near.to_array();
+                    let mut k = [0u64; WIDTH];
+                    let mut n = 0;
+                    let mut m = mask;
+                    while m != 0 {
+                        let i = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let item = pack(node.child[i], near[i]);
+                        let mut j = n;
+                        while j > 0 && k[j - 1] > item {
+                            k[j] = k[j - 1];
+                            j -= 1;
                         }
-                        current = k[0] as u32;
-                        continue;
+                        k[j] = item;
+                        n += 1;
                     }
+                    for &item in k[1..n].iter().rev() {
+                        self.prefetch(item as u32);
+                        stack.push(item);
+                    }
+                    current = k[0] as u32;
+                    continue;
                 }
             } else {
                 let (first, count) = leaf_range(current);
@@ -448,8 +444,8 @@ impl Bvh {
             // Next: the nearest pending child still in front of the closest hit.
             loop {
                 match stack.pop() {
-                    Some((c, near)) if near <= tmax => {
-                        current = c;
+                    Some(item) if f32::from_bits((item >> 32) as u32) <= tmax => {
+                        current = item as u32;
                         break;
                     }
                     Some(_) => {}
@@ -472,10 +468,15 @@ impl Bvh {
         if self.nodes.is_empty() {
             return false;
         }
+        STACK.with(|stack| self.occluded_with(&mut stack.borrow_mut(), origin, dir, tmax))
+    }
+
+    #[inline(always)]
+    fn occluded_with(&self, stack: &mut Vec<u64>, origin: Vec3, dir: Vec3, tmax: f32) -> bool {
         let pre = RayPrecomp::new(origin, dir);
         let tri = PacketRay::new(&pre);
         let ray = BoxRay::new(origin, dir);
-        let mut stack = Stack::new();
+        stack.clear();
         let mut current = 0u32;
         loop {
             if current & LEAF == 0 {
@@ -485,7 +486,7 @@ impl Bvh {
                     current = node.child[mask.trailing_zeros() as usize];
                     mask &= mask - 1;
                     while mask != 0 {
-                        stack.push((node.child[mask.trailing_zeros() as usize], 0.0));
+                        stack.push(u64::from(node.child[mask.trailing_zeros() as usize]));
                         mask &= mask - 1;
                     }
                     continue;
@@ -500,7 +501,7 @@ impl Bvh {
                 }
             }
             match stack.pop() {
-                Some((c, _)) => current = c,
+                Some(item) => current = item as u32,
                 None => return false,
             }
         }
@@ -516,20 +517,19 @@ fn leaf_range(reference: u32) -> (usize, u32) {
     )
 }
 
-/// Relative cost of testing a ray against one 4-wide node and against one packet of four
-/// triangles, for the surface-area heuristic of [`collapse`]: a packet's watertight test is
-/// about twice the arithmetic of a node's slab test (measured with callgrind on the ray sets of
-/// `examples/rays.rs`).
+/// Relative cost of testing a ray against one node and against one packet of four triangles,
+/// for the surface-area heuristic of [`collapse`]: a packet's watertight test is about twice
+/// the arithmetic of a node's slab test.
 const COST_NODE: f32 = 1.0;
 const COST_PACKET: f32 = 2.0;
 
-/// How a BVH2 subtree is represented when it is given some number of child slots of a 4-wide
-/// node (see [`collapse`]).
+/// How a BVH2 subtree is represented when it is given some number of child slots of a node
+/// (see [`collapse`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Choice {
     /// One slot: a leaf of all its triangles.
     Leaf,
-    /// One slot: a 4-wide node of its own.
+    /// One slot: a node of its own.
     Node,
     /// The slots are shared by its two BVH2 children, this many for the first.
     Split(u8),
@@ -537,14 +537,14 @@ enum Choice {
     Fewer,
 }
 
-/// Collapses obvhs's binary tree into 4-wide nodes with packet leaves, choosing by the
-/// surface-area heuristic with dynamic programming over the binary tree (after Ylitie, Karras
-/// and Laine, "Efficient Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs", HPG
-/// 2017, for width 4): for every BVH2 node and every number of slots 1..=4 it computes the
+/// Collapses obvhs's binary tree into nodes of [`WIDTH`] children with packet leaves,
+/// choosing by the surface-area heuristic with dynamic programming over the binary tree (after
+/// Ylitie, Karras and Laine, "Efficient Incoherent Ray Traversal on GPUs Through Compressed
+/// Wide BVHs", HPG 2017): for every BVH2 node and every number of slots 1..=WIDTH it computes the
 /// cheapest way to cover the subtree, where a leaf of n ≤ [`LEAF_MAX`] triangles costs
 /// ⌈n/4⌉·[`COST_PACKET`] and a node [`COST_NODE`] plus its children, each weighted by the
 /// box's surface area (the chance that a ray through the parent enters it). A greedy collapse
-/// (open the largest child until four) made leaves that mix a light with two walls and so span
+/// (open the largest child until the node is full) made leaves that mix a light with two walls and so span
 /// the whole Cornell box: every ray then tested them.
 fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
     let b2 = &bvh2.nodes;
@@ -562,8 +562,8 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
     }
     let mut under = vec![0u32; n];
     // cost[i][s − 1], choice[i][s − 1]: the best cover of subtree i with at most s slots.
-    let mut cost = vec![[f32::INFINITY; 4]; n];
-    let mut choice = vec![[Choice::Leaf; 4]; n];
+    let mut cost = vec![[f32::INFINITY; WIDTH]; n];
+    let mut choice = vec![[Choice::Fewer; WIDTH]; n];
     for &i in order.iter().rev() {
         let area = b2[i].aabb.half_area().max(0.0);
         let node = &b2[i];
@@ -578,8 +578,8 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
                 let packets = node.prim_count.div_ceil(4) as f32;
                 (area * (COST_NODE + COST_PACKET * packets), Choice::Node)
             };
-            cost[i] = [c; 4];
-            choice[i] = [ch, Choice::Fewer, Choice::Fewer, Choice::Fewer];
+            cost[i] = [c; WIDTH];
+            choice[i][0] = ch;
             continue;
         }
         let (l, r) = (node.first_index as usize, node.first_index as usize + 1);
@@ -590,21 +590,21 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
                 .map(|j| (cost[l][j - 1] + cost[r][s - j - 1], j as u8))
                 .fold((f32::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a })
         };
-        let (open, _) = split(4);
+        let (open, _) = split(WIDTH);
         let as_node = area * COST_NODE + open;
         let as_leaf = if under[i] <= LEAF_MAX {
             area * COST_PACKET * under[i].div_ceil(4) as f32
         } else {
             f32::INFINITY
         };
-        let mut c = [0.0f32; 4];
-        let mut ch = [Choice::Leaf; 4];
+        let mut c = [0.0f32; WIDTH];
+        let mut ch = [Choice::Leaf; WIDTH];
         (c[0], ch[0]) = if as_leaf <= as_node {
             (as_leaf, Choice::Leaf)
         } else {
             (as_node, Choice::Node)
         };
-        for s in 2..=4 {
+        for s in 2..=WIDTH {
             let (shared, j) = split(s);
             (c[s - 1], ch[s - 1]) = if shared < c[s - 2] {
                 (shared, Choice::Split(j))
@@ -617,8 +617,8 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
     }
 
     let empty = Node {
-        bounds: [[Vec4::INFINITY; 3], [Vec4::NEG_INFINITY; 3]],
-        child: [EMPTY; 4],
+        bounds: [[[f32::INFINITY; WIDTH]; 3], [[f32::NEG_INFINITY; WIDTH]; 3]],
+        child: [EMPTY; WIDTH],
     };
     let mut out = Bvh {
         nodes: vec![empty],
@@ -627,8 +627,8 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
     };
     // The subtrees that take the slots of the node made from BVH2 node `i`.
     let slots_of = |i: usize| -> Vec<usize> {
-        let mut slots = Vec::with_capacity(4);
-        let mut todo = vec![(i, 4usize)];
+        let mut slots = Vec::with_capacity(WIDTH);
+        let mut todo = vec![(i, WIDTH)];
         while let Some((k, s)) = todo.pop() {
             match choice[k][s - 1] {
                 _ if s == 1 => slots.push(k),
@@ -672,7 +672,11 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
                     node.child[lane] = idx as u32;
                     let first = b2[k].first_index as usize;
                     let prims = &bvh2.primitive_indices[first..first + b2[k].prim_count as usize];
-                    assert!(prims.len() <= 16, "BVH leaf of {} triangles", prims.len());
+                    assert!(
+                        prims.len() <= 4 * WIDTH,
+                        "BVH leaf of {} triangles",
+                        prims.len()
+                    );
                     let mut sub = empty;
                     for (l, chunk) in prims.chunks(4).enumerate() {
                         let (lo, hi) = chunk
@@ -780,7 +784,26 @@ mod tests {
     #[test]
     fn closest_and_any_hit_match_brute_force() {
         let tris = displaced_sphere(5);
-        let bvh = Bvh::build(&tris);
+        // Both presets: small scenes get pre-split triangles (one triangle in several
+        // leaves), large ones not.
+        for preset in [BvhBuildParams::slow_build(), BvhBuildParams::medium_build()] {
+            check_against_brute_force(&tris, &Bvh::build_with(&tris, preset));
+        }
+        // A room of large and small triangles, where pre-splitting does split.
+        let room: Vec<[Vec3; 3]> = cuboid(Vec3::splat(-4.0), Vec3::splat(4.0), true, 0)
+            .into_iter()
+            .chain(cuboid(Vec3::splat(-0.5), Vec3::splat(0.1), false, 1))
+            .map(|t| t.v)
+            .chain(
+                displaced_sphere(2)
+                    .into_iter()
+                    .map(|t| t.map(|v| v * 0.3 + 1.5)),
+            )
+            .collect();
+        check_against_brute_force(&room, &Bvh::build(&room));
+    }
+
+    fn check_against_brute_force(tris: &[[Vec3; 3]], bvh: &Bvh) {
         let mut rays = random_rays(Vec3::splat(-1.3), Vec3::splat(1.3), 3000, 5);
         // Axis-parallel rays from points on box planes (0·∞ in the slab test).
         for &(o, d) in &[
@@ -797,7 +820,7 @@ mod tests {
             });
         }
         for r in &rays {
-            let want = brute(&tris, r);
+            let want = brute(tris, r);
             let got = bvh.intersect(r.origin, r.dir, r.tmax);
             // The same distance; the triangle may differ only on ties (rays through a vertex
             // hit every triangle around it at the same t).
@@ -814,6 +837,34 @@ mod tests {
                 assert!(!bvh.occluded(r.origin, r.dir, t * 0.999_99));
             }
         }
+    }
+
+    #[test]
+    fn box_test_keeps_a_box_whose_plane_holds_an_axis_parallel_ray() {
+        // From the world origin (no padding of the origin) along +z, the ray lies in the
+        // planes x = 0 and y = 0 of the boxes below: 0·∞ gives NaN on those axes, which must
+        // not cull (the ray touches every box).
+        let mut node = Node {
+            bounds: [[[f32::INFINITY; WIDTH]; 3], [[f32::NEG_INFINITY; WIDTH]; 3]],
+            child: [EMPTY; WIDTH],
+        };
+        let boxes = [
+            (Vec3::new(0.0, -1.0, 1.0), Vec3::new(1.0, 1.0, 2.0)),
+            (Vec3::new(-1.0, 0.0, 3.0), Vec3::new(0.0, 1.0, 4.0)),
+            (Vec3::new(0.0, 0.0, 5.0), Vec3::new(1.0, 1.0, 6.0)),
+            // Missed: beside the ray.
+            (Vec3::new(0.5, 0.0, 1.0), Vec3::new(1.0, 1.0, 2.0)),
+        ];
+        for (lane, (lo, hi)) in boxes.iter().enumerate() {
+            for axis in 0..3 {
+                node.bounds[0][axis][lane] = lo[axis];
+                node.bounds[1][axis][lane] = hi[axis];
+            }
+        }
+        let ray = BoxRay::new(Vec3::ZERO, Vec3::Z);
+        let (near, mask) = ray.test(&node, f32::INFINITY);
+        assert_eq!(mask, 0b0111);
+        assert_eq!(&near.to_array()[..3], &[1.0, 3.0, 5.0]);
     }
 
     #[test]

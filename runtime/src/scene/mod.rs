@@ -144,8 +144,8 @@ fn unit(n: Vec3) -> Option<Vec3> {
 /// Ulps (of the triangle's largest coordinate) by which [`into_triangle`] moves a point.
 const INTO_TRIANGLE_ULPS: f32 = 8.0;
 
-/// `p`, a hit point interpolated from barycentrics, moved a few ulps toward the centroid of
-/// its triangle `v`, never more than halfway.
+/// `p`, a hit point interpolated from barycentrics, moved `step` (a few ulps of the triangle's
+/// scale, see [`TriangleData`]) toward the `centroid` of its triangle, never more than halfway.
 ///
 /// Why: rounding leaves the interpolated point up to a few ulps off the triangle, also
 /// sideways, beyond an edge. Where another face meets the triangle at a concave edge (a
@@ -156,18 +156,46 @@ const INTO_TRIANGLE_ULPS: f32 = 8.0;
 /// the box). Moving toward the centroid by more than that rounding puts the point strictly
 /// inside the triangle; 8 ulps is a relative shift of 1e-6, far below anything visible and
 /// well below the normal offset.
-fn into_triangle(p: Vec3, v: [Vec3; 3]) -> Vec3 {
-    let c = (v[0] + v[1] + v[2]) / 3.0;
-    let d = c - p;
+fn into_triangle(p: Vec3, centroid: Vec3, step: f32) -> Vec3 {
+    let d = centroid - p;
     let dist = d.abs().max_element();
     if dist == 0.0 {
         return p;
     }
-    let scale = triangle_scale(v);
-    // The ulp of `scale` (positive and finite for any triangle the scene keeps).
-    let ulp = f32::from_bits(scale.to_bits() + 1) - scale;
-    let s = (INTO_TRIANGLE_ULPS * ulp / dist).min(0.5);
+    let s = (step / dist).min(0.5);
     p + s * d
+}
+
+/// What [`Scene::surface`] needs of a triangle besides its vertices, derived from them once at
+/// build time: per hit, recomputing the centroid, the scale and its ulp cost three divisions
+/// and a dozen comparisons, and these values depend on the triangle alone.
+#[derive(Clone, Copy, Debug)]
+struct TriangleData {
+    /// Unit geometric (front) normal.
+    ng: Vec3,
+    /// Material index.
+    material: u32,
+    /// Centroid, the point [`into_triangle`] moves toward.
+    centroid: Vec3,
+    /// [`triangle_scale`] of the vertices.
+    scale: f32,
+    /// [`into_triangle`]'s step: [`INTO_TRIANGLE_ULPS`] ulps of `scale`.
+    into_step: f32,
+}
+
+impl TriangleData {
+    fn new(v: [Vec3; 3], ng: Vec3, material: u32) -> TriangleData {
+        let scale = triangle_scale(v);
+        // The ulp of `scale` (positive and finite for any triangle the scene keeps).
+        let ulp = f32::from_bits(scale.to_bits() + 1) - scale;
+        TriangleData {
+            ng,
+            material,
+            centroid: (v[0] + v[1] + v[2]) / 3.0,
+            scale,
+            into_step: INTO_TRIANGLE_ULPS * ulp,
+        }
+    }
 }
 
 /// A scene ready to render.
@@ -175,9 +203,9 @@ pub struct Scene {
     /// Name, for reports.
     pub name: String,
     triangles: Vec<[Vec3; 3]>,
-    geometric_normals: Vec<Vec3>,
+    /// Per triangle, parallel to `triangles`.
+    data: Vec<TriangleData>,
     vertex_normals: Vec<Option<[Vec3; 3]>>,
-    triangle_material: Vec<u32>,
     /// Materials, indexed by [`TriangleInput::material`].
     pub materials: Vec<Material>,
     /// Named triangle groups (from the OBJ), in triangle order.
@@ -260,12 +288,17 @@ impl Scene {
                 .max_element()
                 > 0.0
         });
+        let data = triangles
+            .iter()
+            .zip(geometric_normals)
+            .zip(triangle_material)
+            .map(|((v, ng), m)| TriangleData::new(*v, ng, m))
+            .collect();
         Ok(Scene {
             name: name.to_string(),
             triangles,
-            geometric_normals,
+            data,
             vertex_normals,
-            triangle_material,
             materials,
             groups: Vec::new(),
             camera,
@@ -293,7 +326,7 @@ impl Scene {
 
     /// Material of triangle `i`.
     pub fn material_of(&self, i: usize) -> &Material {
-        &self.materials[self.triangle_material[i] as usize]
+        &self.materials[self.data[i].material as usize]
     }
 
     /// The scene's triangles as [`Scene::new`] takes them, to build a variant of the scene
@@ -303,7 +336,7 @@ impl Scene {
             .map(|i| TriangleInput {
                 v: self.triangles[i],
                 n: self.vertex_normals[i],
-                material: self.triangle_material[i],
+                material: self.data[i].material,
             })
             .collect()
     }
@@ -327,9 +360,14 @@ impl Scene {
     pub fn surface(&self, hit: &Hit) -> Surface {
         let i = hit.triangle as usize;
         let [v0, v1, v2] = self.triangles[i];
+        let data = &self.data[i];
         let b0 = 1.0 - hit.b1 - hit.b2;
-        let p = into_triangle(b0 * v0 + hit.b1 * v1 + hit.b2 * v2, [v0, v1, v2]);
-        let ng = self.geometric_normals[i];
+        let p = into_triangle(
+            b0 * v0 + hit.b1 * v1 + hit.b2 * v2,
+            data.centroid,
+            data.into_step,
+        );
+        let ng = data.ng;
         let ns = match self.vertex_normals[i] {
             Some([n0, n1, n2]) => {
                 let n = b0 * n0 + hit.b1 * n1 + hit.b2 * n2;
@@ -342,8 +380,8 @@ impl Scene {
             p,
             ng,
             ns,
-            material: self.triangle_material[i],
-            scale: triangle_scale([v0, v1, v2]),
+            material: data.material,
+            scale: data.scale,
         }
     }
 }

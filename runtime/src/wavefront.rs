@@ -272,8 +272,10 @@ impl<'a> Tracer<'a> {
                     if len > 0.0 && !scene.bvh().occluded(from, seg / len, len) {
                         let pdf_light = lp.pdf_area * dist2 / cos_light;
                         let w = power_heuristic(pdf_light, bsdf.pdf(wi, wo));
-                        let le = scene.material_of(lp.triangle as usize).emission;
-                        film.splat(ray.pixel, ray.throughput * f * le * (w / pdf_light));
+                        film.splat(
+                            ray.pixel,
+                            ray.throughput * f * lp.emission * (w / pdf_light),
+                        );
                     }
                 }
             }

@@ -283,10 +283,7 @@ impl Scene {
         }
         let bvh = Bvh::build(&triangles);
         let lights = LightSet::new(&triangles, &geometric_normals, &vertex_normals, |i| {
-            materials[triangle_material[i] as usize]
-                .emission
-                .max_element()
-                > 0.0
+            materials[triangle_material[i] as usize].emission
         });
         let data = triangles
             .iter()

@@ -25,33 +25,49 @@ pub struct LightPoint {
     pub pdf_area: f32,
     /// Largest vertex coordinate magnitude of the triangle (to offset the shadow ray's end).
     pub scale: f32,
+    /// Emitted radiance of the triangle's material.
+    pub emission: Vec3,
+}
+
+/// One emitting triangle, with what a sample on it reports that does not depend on the point:
+/// kept together so that a sample reads one record, and derived once rather than per sample.
+#[derive(Clone, Copy, Debug)]
+struct Emitter {
+    vertices: [Vec3; 3],
+    normal: Vec3,
+    vertex_normals: Option<[Vec3; 3]>,
+    triangle: u32,
+    /// [`triangle_scale`] of `vertices`.
+    scale: f32,
+    emission: Vec3,
 }
 
 /// The emitting triangles and the distribution NEE samples them from.
 #[derive(Clone, Debug, Default)]
 pub struct LightSet {
-    triangles: Vec<u32>,
-    vertices: Vec<[Vec3; 3]>,
-    normals: Vec<Vec3>,
-    vertex_normals: Vec<Option<[Vec3; 3]>>,
+    emitters: Vec<Emitter>,
     /// Inclusive prefix sums of the areas (the last entry is the total).
     cdf: Vec<f64>,
     total_area: f32,
+    /// `1 / total_area`, the density of every sample.
+    pdf_area: f32,
 }
 
 impl LightSet {
-    /// Collects the triangles for which `emissive(i)` holds; `normals` are the geometric
-    /// normals, `vertex_normals` the optional unit shading normals per vertex.
+    /// Collects the triangles whose `emission(i)` has a positive channel; `normals` are the
+    /// geometric normals, `vertex_normals` the optional unit shading normals per vertex.
     pub fn new(
         triangles: &[[Vec3; 3]],
         normals: &[Vec3],
         vertex_normals: &[Option<[Vec3; 3]>],
-        emissive: impl Fn(usize) -> bool,
+        emission: impl Fn(usize) -> Vec3,
     ) -> LightSet {
         let mut set = LightSet::default();
         let mut acc = 0.0f64;
         for (i, t) in triangles.iter().enumerate() {
-            if !emissive(i) {
+            let le = emission(i);
+            let emits = le.max_element() > 0.0;
+            if !emits {
                 continue;
             }
             // In f64: the squared length of an f32 cross product overflows for edges beyond
@@ -62,19 +78,24 @@ impl LightSet {
                 continue;
             }
             acc += area;
-            set.triangles.push(i as u32);
-            set.vertices.push(*t);
-            set.normals.push(normals[i]);
-            set.vertex_normals.push(vertex_normals[i]);
+            set.emitters.push(Emitter {
+                vertices: *t,
+                normal: normals[i],
+                vertex_normals: vertex_normals[i],
+                triangle: i as u32,
+                scale: triangle_scale(*t),
+                emission: le,
+            });
             set.cdf.push(acc);
         }
         set.total_area = acc as f32;
+        set.pdf_area = 1.0 / set.total_area;
         set
     }
 
     /// True when the scene has no emitter (NEE is skipped).
     pub fn is_empty(&self) -> bool {
-        self.triangles.is_empty()
+        self.emitters.is_empty()
     }
 
     /// Total emitting area.
@@ -84,7 +105,7 @@ impl LightSet {
 
     /// Area density of NEE at any point of an emitting triangle.
     pub fn pdf_area(&self) -> f32 {
-        1.0 / self.total_area
+        self.pdf_area
     }
 
     /// A point with density 1/area: `pick` chooses the triangle, `u` the point on it.
@@ -95,22 +116,25 @@ impl LightSet {
             .cdf
             .partition_point(|&c| c <= target)
             .min(self.cdf.len() - 1);
-        let [a, b, c] = self.vertices[k];
+        let e = &self.emitters[k];
+        let [a, b, c] = e.vertices;
         // Uniform barycentrics by the square-root parametrisation.
         let su = u.x.sqrt();
         let (b1, b2) = (su * (1.0 - u.y), su * u.y);
         let b0 = 1.0 - b1 - b2;
-        let n = self.vertex_normals[k]
+        let n = e
+            .vertex_normals
             .map(|[n0, n1, n2]| (b0 * n0 + b1 * n1 + b2 * n2).normalize_or_zero())
             .filter(|n| *n != Vec3::ZERO)
-            .unwrap_or(self.normals[k]);
+            .unwrap_or(e.normal);
         Some(LightPoint {
-            triangle: self.triangles[k],
+            triangle: e.triangle,
             p: b0 * a + b1 * b + b2 * c,
             n,
-            ng: self.normals[k],
-            pdf_area: 1.0 / self.total_area,
-            scale: triangle_scale([a, b, c]),
+            ng: e.normal,
+            pdf_area: self.pdf_area,
+            scale: e.scale,
+            emission: e.emission,
         })
     }
 }

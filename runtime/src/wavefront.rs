@@ -18,7 +18,6 @@ use rayon::prelude::*;
 
 use crate::component::{Component, PathString};
 use crate::film::{Film, Splat};
-use crate::geometry::offset_ray_origin;
 use crate::sampling::{Dim, Pair, Sampler, seed_hash};
 use crate::scene::Scene;
 use crate::shading::frame::Frame;
@@ -264,8 +263,9 @@ impl<'a> Tracer<'a> {
                 let wo = frame.to_local(dir);
                 let f = bsdf.eval(wi, wo);
                 if cos_light > 0.0 && dist > 0.0 && f.max_element() > 0.0 {
-                    let from = offset_ray_origin(si.p, side(si.ng, dir), si.scale);
-                    let to = offset_ray_origin(lp.p, side(lp.ng, -dir), lp.scale);
+                    // Each end moves to the side of its surface the segment leaves into.
+                    let from = si.offset.apply(si.p, si.ng.dot(dir) >= 0.0);
+                    let to = lp.offset.apply(lp.p, lp.ng.dot(-dir) >= 0.0);
                     let seg = to - from;
                     let len = seg.length();
                     stats.shadow_rays += 1;
@@ -313,7 +313,7 @@ impl<'a> Tracer<'a> {
         out.push(
             bs.component,
             PathRay {
-                origin: offset_ray_origin(si.p, side(si.ng, dir), si.scale),
+                origin: si.offset.apply(si.p, si.ng.dot(dir) >= 0.0),
                 dir,
                 throughput,
                 pixel: ray.pixel,
@@ -325,10 +325,4 @@ impl<'a> Tracer<'a> {
             },
         );
     }
-}
-
-/// The normal `n` flipped to the side of `dir`: the side a ray leaving along `dir` starts on.
-#[inline]
-fn side(n: Vec3, dir: Vec3) -> Vec3 {
-    if n.dot(dir) >= 0.0 { n } else { -n }
 }

@@ -8,5 +8,5 @@ pub mod triangle;
 pub mod workload;
 
 pub use bvh::{Bvh, Hit};
-pub use offset::{offset_ray_origin, triangle_scale};
+pub use offset::{SurfaceOffset, offset_ray_origin, triangle_scale};
 pub use triangle::{RayPrecomp, intersect_triangle};

@@ -30,19 +30,65 @@ const INT_SCALE: f32 = 256.0;
 /// largest coordinate magnitude of the triangle's vertices ([`triangle_scale`]).
 #[inline]
 pub fn offset_ray_origin(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
-    let origin = ORIGIN * scale;
-    let float = FLOAT_SCALE * scale;
-    let axis = |p: f32, n: f32| -> f32 {
-        if p.abs() < origin {
-            return p + float * n;
+    SurfaceOffset::new(n, scale).apply(p, true)
+}
+
+/// [`offset_ray_origin`] for one triangle, with what depends on its normal and scale alone
+/// computed once (the scene keeps one per triangle): every hit spawns one or two rays from its
+/// triangle, each of which would otherwise redo six multiplications and three saturating
+/// float-to-int conversions. Only the side is left per ray, and flipping the normal negates
+/// both precomputed steps exactly (a product and a truncation toward zero are odd in `n`), so
+/// `apply` is [`offset_ray_origin`] with `n` or `−n` bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceOffset {
+    /// Coordinates below this magnitude move by `float`.
+    origin: f32,
+    /// The absolute step along `n` near the origin.
+    float: Vec3,
+    /// The step along `n` in ulps, per coordinate.
+    ulps: [i32; 3],
+}
+
+impl SurfaceOffset {
+    /// The offset of a surface with unit geometric normal `n` and scale `scale`.
+    #[inline]
+    pub fn new(n: Vec3, scale: f32) -> SurfaceOffset {
+        let float = FLOAT_SCALE * scale;
+        SurfaceOffset {
+            origin: ORIGIN * scale,
+            float: Vec3::new(float * n.x, float * n.y, float * n.z),
+            ulps: [
+                (INT_SCALE * n.x) as i32,
+                (INT_SCALE * n.y) as i32,
+                (INT_SCALE * n.z) as i32,
+            ],
         }
-        let ulps = (INT_SCALE * n) as i32;
-        // The bits of an IEEE float are sign–magnitude: adding to the magnitude of a negative
-        // number moves it toward −∞, so the step's sign follows p's to move along n.
-        let step = if p < 0.0 { -ulps } else { ulps };
-        f32::from_bits((p.to_bits() as i32).wrapping_add(step) as u32)
-    };
-    Vec3::new(axis(p.x, n.x), axis(p.y, n.y), axis(p.z, n.z))
+    }
+
+    /// Moves `p` off the surface to the side of `n` when `front`, of `−n` otherwise.
+    #[inline]
+    pub fn apply(&self, p: Vec3, front: bool) -> Vec3 {
+        let (float, ulps) = if front {
+            (self.float, self.ulps)
+        } else {
+            (-self.float, self.ulps.map(i32::wrapping_neg))
+        };
+        let axis = |p: f32, float: f32, ulps: i32| -> f32 {
+            if p.abs() < self.origin {
+                return p + float;
+            }
+            // The bits of an IEEE float are sign–magnitude: adding to the magnitude of a
+            // negative number moves it toward −∞, so the step's sign follows p's to move along
+            // n.
+            let step = if p < 0.0 { ulps.wrapping_neg() } else { ulps };
+            f32::from_bits((p.to_bits() as i32).wrapping_add(step) as u32)
+        };
+        Vec3::new(
+            axis(p.x, float.x, ulps[0]),
+            axis(p.y, float.y, ulps[1]),
+            axis(p.z, float.z, ulps[2]),
+        )
+    }
 }
 
 /// The `scale` of [`offset_ray_origin`] for a triangle: its largest vertex coordinate
@@ -67,6 +113,53 @@ mod tests {
             // Scaled to the point's magnitude: a few hundred ulps at most.
             let bound = 1e-4 * (1.0 + p.abs().max_element());
             assert!((q - p).length() < bound, "offset too large at scale {s}");
+        }
+    }
+
+    /// The method as the chapter states it, per call: the reference for [`SurfaceOffset`].
+    fn direct(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
+        let (origin, float) = (ORIGIN * scale, FLOAT_SCALE * scale);
+        let axis = |p: f32, n: f32| -> f32 {
+            if p.abs() < origin {
+                return p + float * n;
+            }
+            let ulps = (INT_SCALE * n) as i32;
+            let step = if p < 0.0 { -ulps } else { ulps };
+            f32::from_bits((p.to_bits() as i32).wrapping_add(step) as u32)
+        };
+        Vec3::new(axis(p.x, n.x), axis(p.y, n.y), axis(p.z, n.z))
+    }
+
+    #[test]
+    fn precomputed_offset_is_the_direct_one_on_both_sides() {
+        let normals = [
+            Vec3::new(0.3, -0.5, 0.8).normalize(),
+            Vec3::new(-0.0, 0.0, 1.0),
+            Vec3::new(0.0, -1.0, 0.0),
+            Vec3::new(1e-3, 0.6, -0.8).normalize(),
+        ];
+        let points = [
+            Vec3::ZERO,
+            Vec3::new(-0.0, 0.0, -0.0),
+            Vec3::new(1e-3, -0.02, 0.9),
+            Vec3::new(-3.0, 7.5, -1e-5),
+            Vec3::new(1e4, -2e5, 3.0),
+        ];
+        for n in normals {
+            for scale in [1e-3f32, 1.0, 3.7, 1e5] {
+                let offset = SurfaceOffset::new(n, scale);
+                for p in points {
+                    for (front, side) in [(true, n), (false, -n)] {
+                        let (a, b) = (offset.apply(p, front), direct(p, side, scale));
+                        // Bit for bit, signed zeros included.
+                        assert_eq!(
+                            a.to_array().map(f32::to_bits),
+                            b.to_array().map(f32::to_bits),
+                            "p {p}, n {side}, scale {scale}"
+                        );
+                    }
+                }
+            }
         }
     }
 

@@ -15,7 +15,7 @@ pub use error::SceneError;
 
 use glam::Vec3;
 
-use crate::geometry::{Bvh, Hit, triangle_scale};
+use crate::geometry::{Bvh, Hit, SurfaceOffset, triangle_scale};
 use crate::shading::Bsdf;
 use crate::shading::light::LightSet;
 
@@ -84,6 +84,8 @@ pub struct Surface {
     /// Largest vertex coordinate magnitude of the triangle: the `scale` of
     /// [`offset_ray_origin`](crate::geometry::offset_ray_origin).
     pub scale: f32,
+    /// The offset of rays leaving the triangle: `offset_ray_origin` with `ng` and `scale`.
+    pub offset: SurfaceOffset,
 }
 
 /// The largest coordinate magnitude a triangle may have. The watertight ray–triangle test
@@ -181,6 +183,8 @@ struct TriangleData {
     scale: f32,
     /// [`into_triangle`]'s step: [`INTO_TRIANGLE_ULPS`] ulps of `scale`.
     into_step: f32,
+    /// Offset of spawned rays, from `ng` and `scale`.
+    offset: SurfaceOffset,
 }
 
 impl TriangleData {
@@ -194,6 +198,7 @@ impl TriangleData {
             centroid: (v[0] + v[1] + v[2]) / 3.0,
             scale,
             into_step: INTO_TRIANGLE_ULPS * ulp,
+            offset: SurfaceOffset::new(ng, scale),
         }
     }
 }
@@ -379,6 +384,7 @@ impl Scene {
             ns,
             material: data.material,
             scale: data.scale,
+            offset: data.offset,
         }
     }
 }

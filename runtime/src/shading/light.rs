@@ -7,7 +7,7 @@
 
 use glam::{Vec2, Vec3};
 
-use crate::geometry::triangle_scale;
+use crate::geometry::{SurfaceOffset, triangle_scale};
 
 /// A sampled point on a light.
 #[derive(Clone, Copy, Debug)]
@@ -27,6 +27,8 @@ pub struct LightPoint {
     pub scale: f32,
     /// Emitted radiance of the triangle's material.
     pub emission: Vec3,
+    /// The offset of the shadow ray's end: `offset_ray_origin` with `ng` and `scale`.
+    pub offset: SurfaceOffset,
 }
 
 /// One emitting triangle, with what a sample on it reports that does not depend on the point:
@@ -40,6 +42,8 @@ struct Emitter {
     /// [`triangle_scale`] of `vertices`.
     scale: f32,
     emission: Vec3,
+    /// Offset from `normal` and `scale`.
+    offset: SurfaceOffset,
 }
 
 /// The emitting triangles and the distribution NEE samples them from.
@@ -85,6 +89,7 @@ impl LightSet {
                 triangle: i as u32,
                 scale: triangle_scale(*t),
                 emission: le,
+                offset: SurfaceOffset::new(normals[i], triangle_scale(*t)),
             });
             set.cdf.push(acc);
         }
@@ -135,6 +140,7 @@ impl LightSet {
             pdf_area: self.pdf_area,
             scale: e.scale,
             emission: e.emission,
+            offset: e.offset,
         })
     }
 }

@@ -248,7 +248,7 @@ impl<'a> Tracer<'a> {
             .sampler
             .key_hashed(self.seed_hash, ray.pixel, ray.sample, ray.path);
         let bsdf = material.bsdf;
-        let frame = Frame::from_normal(si.ns);
+        let frame = si.frame.unwrap_or_else(|| Frame::from_normal(si.ns));
         let wi = frame.to_local(wi_world);
 
         // Next-event estimation: one point on the lights, MIS against BSDF sampling.

@@ -17,7 +17,8 @@ use glam::Vec3;
 
 use crate::geometry::{Bvh, Hit, SurfaceOffset, triangle_scale};
 use crate::shading::Bsdf;
-use crate::shading::light::LightSet;
+use crate::shading::frame::Frame;
+use crate::shading::light::{LightSet, flat_normal};
 
 /// A named material: how it scatters and what it emits.
 #[derive(Clone, Debug, PartialEq)]
@@ -86,6 +87,9 @@ pub struct Surface {
     pub scale: f32,
     /// The offset of rays leaving the triangle: `offset_ray_origin` with `ng` and `scale`.
     pub offset: SurfaceOffset,
+    /// `Frame::from_normal(ns)` where the shading normal is the same over the whole triangle
+    /// (precomputed once); `None` where it varies.
+    pub frame: Option<Frame>,
 }
 
 /// The largest coordinate magnitude a triangle may have. The watertight ray–triangle test
@@ -185,10 +189,16 @@ struct TriangleData {
     into_step: f32,
     /// Offset of spawned rays, from `ng` and `scale`.
     offset: SurfaceOffset,
+    /// The shading frame where the shading normal is constant: no vertex normals (it is
+    /// `ng`) or three equal ones (flat shading written with normals, as the Cornell box's
+    /// OBJ does). Interpolating equal normals and normalising gives that normal back up to
+    /// rounding; taking it as it is saves the interpolation, a square root, three divisions
+    /// and the frame's construction per hit.
+    flat: Option<Frame>,
 }
 
 impl TriangleData {
-    fn new(v: [Vec3; 3], ng: Vec3, material: u32) -> TriangleData {
+    fn new(v: [Vec3; 3], ng: Vec3, normals: Option<[Vec3; 3]>, material: u32) -> TriangleData {
         let scale = triangle_scale(v);
         // The ulp of `scale` (positive and finite for any triangle the scene keeps).
         let ulp = f32::from_bits(scale.to_bits() + 1) - scale;
@@ -199,6 +209,11 @@ impl TriangleData {
             scale,
             into_step: INTO_TRIANGLE_ULPS * ulp,
             offset: SurfaceOffset::new(ng, scale),
+            flat: match normals {
+                None => Some(ng),
+                Some(n) => flat_normal(&n),
+            }
+            .map(Frame::from_normal),
         }
     }
 }
@@ -290,11 +305,15 @@ impl Scene {
         let lights = LightSet::new(&triangles, &geometric_normals, &vertex_normals, |i| {
             materials[triangle_material[i] as usize].emission
         });
-        let data = triangles
-            .iter()
-            .zip(geometric_normals)
-            .zip(triangle_material)
-            .map(|((v, ng), m)| TriangleData::new(*v, ng, m))
+        let data = (0..triangles.len())
+            .map(|i| {
+                TriangleData::new(
+                    triangles[i],
+                    geometric_normals[i],
+                    vertex_normals[i],
+                    triangle_material[i],
+                )
+            })
             .collect();
         Ok(Scene {
             name: name.to_string(),
@@ -370,13 +389,14 @@ impl Scene {
             data.into_step,
         );
         let ng = data.ng;
-        let ns = match self.vertex_normals[i] {
-            Some([n0, n1, n2]) => {
+        let ns = match (data.flat, self.vertex_normals[i]) {
+            (Some(frame), _) => frame.n,
+            (None, Some([n0, n1, n2])) => {
                 let n = b0 * n0 + hit.b1 * n1 + hit.b2 * n2;
                 let len = n.length();
                 if len > 0.0 { n / len } else { ng }
             }
-            None => ng,
+            (None, None) => ng,
         };
         Surface {
             p,
@@ -385,6 +405,59 @@ impl Scene {
             material: data.material,
             scale: data.scale,
             offset: data.offset,
+            frame: data.flat,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_triangle(n: Option<[Vec3; 3]>) -> Scene {
+        let camera = Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, 40.0, FovAxis::X, 4, 4);
+        let material = Material {
+            name: "grey".to_string(),
+            bsdf: Bsdf::Diffuse {
+                albedo: Vec3::splat(0.5),
+            },
+            emission: Vec3::ZERO,
+        };
+        let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let input = vec![TriangleInput { v, n, material: 0 }];
+        Scene::new("t", input, vec![material], camera, Settings::default()).unwrap()
+    }
+
+    #[test]
+    fn constant_shading_normals_come_with_a_precomputed_frame() {
+        let hit = Hit {
+            t: 1.0,
+            triangle: 0,
+            b1: 0.3,
+            b2: 0.2,
+        };
+        let tilted = Vec3::new(-0.0, 0.6, 0.8);
+        for (normals, ns) in [(None, Vec3::Z), (Some([tilted; 3]), tilted)] {
+            let si = one_triangle(normals).surface(&hit);
+            // Bit for bit, the sign of the zero included.
+            assert_eq!(
+                si.ns.to_array().map(f32::to_bits),
+                ns.to_array().map(f32::to_bits)
+            );
+            let frame = si.frame.expect("a constant normal has a precomputed frame");
+            let direct = Frame::from_normal(ns);
+            assert_eq!((frame.s, frame.t, frame.n), (direct.s, direct.t, direct.n));
+        }
+        // Normals that differ, if only in the sign of a zero, are interpolated per hit.
+        for normals in [
+            [Vec3::Z, Vec3::Z, tilted],
+            [tilted, tilted, Vec3::new(0.0, 0.6, 0.8)],
+        ] {
+            let si = one_triangle(Some(normals)).surface(&hit);
+            assert!(si.frame.is_none());
+            let [n0, n1, n2] = normals;
+            let n = 0.5 * n0 + 0.3 * n1 + 0.2 * n2;
+            assert!((si.ns - n / n.length()).length() < 1e-6);
         }
     }
 }

@@ -31,13 +31,24 @@ pub struct LightPoint {
     pub offset: SurfaceOffset,
 }
 
+/// The common normal of three vertex normals that are equal bit for bit (signed zeros
+/// included: the sign of a zero z picks the orientation of a shading frame).
+pub fn flat_normal([n0, n1, n2]: &[Vec3; 3]) -> Option<Vec3> {
+    let bits = |n: &Vec3| n.to_array().map(f32::to_bits);
+    (bits(n0) == bits(n1) && bits(n1) == bits(n2)).then_some(*n0)
+}
+
 /// One emitting triangle, with what a sample on it reports that does not depend on the point:
 /// kept together so that a sample reads one record, and derived once rather than per sample.
 #[derive(Clone, Copy, Debug)]
 struct Emitter {
     vertices: [Vec3; 3],
     normal: Vec3,
+    /// The vertex normals where they differ; `None` where the front normal is constant.
     vertex_normals: Option<[Vec3; 3]>,
+    /// The constant front normal: the vertex normal where all three are equal (interpolating
+    /// and normalising would give it back up to rounding), else the geometric normal.
+    flat_normal: Vec3,
     triangle: u32,
     /// [`triangle_scale`] of `vertices`.
     scale: f32,
@@ -85,7 +96,10 @@ impl LightSet {
             set.emitters.push(Emitter {
                 vertices: *t,
                 normal: normals[i],
-                vertex_normals: vertex_normals[i],
+                vertex_normals: vertex_normals[i].filter(|n| flat_normal(n).is_none()),
+                flat_normal: vertex_normals[i]
+                    .and_then(|n| flat_normal(&n))
+                    .unwrap_or(normals[i]),
                 triangle: i as u32,
                 scale: triangle_scale(*t),
                 emission: le,
@@ -127,11 +141,13 @@ impl LightSet {
         let su = u.x.sqrt();
         let (b1, b2) = (su * (1.0 - u.y), su * u.y);
         let b0 = 1.0 - b1 - b2;
-        let n = e
-            .vertex_normals
-            .map(|[n0, n1, n2]| (b0 * n0 + b1 * n1 + b2 * n2).normalize_or_zero())
-            .filter(|n| *n != Vec3::ZERO)
-            .unwrap_or(e.normal);
+        let n = match e.vertex_normals {
+            Some([n0, n1, n2]) => {
+                let n = (b0 * n0 + b1 * n1 + b2 * n2).normalize_or_zero();
+                if n != Vec3::ZERO { n } else { e.normal }
+            }
+            None => e.flat_normal,
+        };
         Some(LightPoint {
             triangle: e.triangle,
             p: b0 * a + b1 * b + b2 * c,

@@ -96,7 +96,9 @@ impl RayBackend for TileBackend<'_, '_> {
     type Ray = PathRay;
 
     fn base(&mut self, sink: &mut PlanQueues<PathRay>) -> f64 {
-        let mut camera = Vec::new();
+        // Sized up front: growing it by doubling copies every ray about twice.
+        let (_, _, w, h) = self.rect;
+        let mut camera = Vec::with_capacity((w * h) as usize * self.samples.len());
         self.tracer
             .camera_rays(self.rect, self.samples.clone(), &mut camera);
         self.stats.add(self.tracer.trace(&camera, self.film, sink));

@@ -260,9 +260,15 @@ impl<'a> Tracer<'a> {
                 let dist = dist2.sqrt();
                 let dir = to_light / dist;
                 let cos_light = -lp.n.dot(dir);
-                let wo = frame.to_local(dir);
-                let f = bsdf.eval(wi, wo);
-                if cos_light > 0.0 && dist > 0.0 && f.max_element() > 0.0 {
+                // The BSDF only where the light faces the point: it is pure, so evaluating it
+                // after the test rather than before changes nothing but the work.
+                let (wo, f) = if cos_light > 0.0 && dist > 0.0 {
+                    let wo = frame.to_local(dir);
+                    (wo, bsdf.eval(wi, wo))
+                } else {
+                    (Vec3::ZERO, Vec3::ZERO)
+                };
+                if f.max_element() > 0.0 {
                     // Each end moves to the side of its surface the segment leaves into.
                     let from = si.offset.apply(si.p, si.ng.dot(dir) >= 0.0);
                     let to = lp.offset.apply(lp.p, lp.ng.dot(-dir) >= 0.0);
@@ -296,7 +302,6 @@ impl<'a> Tracer<'a> {
         let Some(path) = ray.path.push(bs.component) else {
             return;
         };
-        let dir = frame.to_world(bs.wo).normalize();
         let mut throughput = ray.throughput * bs.weight;
         let eta = ray.eta * bs.eta;
         if depth >= self.rr_depth {
@@ -310,6 +315,8 @@ impl<'a> Tracer<'a> {
         if !throughput.is_finite() || throughput.max_element() <= 0.0 {
             return;
         }
+        // Only for a ray that survives: roulette and the checks above do not depend on it.
+        let dir = frame.to_world(bs.wo).normalize();
         out.push(
             bs.component,
             PathRay {

@@ -18,7 +18,6 @@ use rayon::prelude::*;
 
 use crate::component::{Component, PathString};
 use crate::film::{Film, Splat};
-use crate::geometry::offset_ray_origin;
 use crate::sampling::{Dim, Pair, Sampler, seed_hash};
 use crate::scene::Scene;
 use crate::shading::frame::Frame;
@@ -249,7 +248,7 @@ impl<'a> Tracer<'a> {
             .sampler
             .key_hashed(self.seed_hash, ray.pixel, ray.sample, ray.path);
         let bsdf = material.bsdf;
-        let frame = Frame::from_normal(si.ns);
+        let frame = si.frame.unwrap_or_else(|| Frame::from_normal(si.ns));
         let wi = frame.to_local(wi_world);
 
         // Next-event estimation: one point on the lights, MIS against BSDF sampling.
@@ -261,19 +260,28 @@ impl<'a> Tracer<'a> {
                 let dist = dist2.sqrt();
                 let dir = to_light / dist;
                 let cos_light = -lp.n.dot(dir);
-                let wo = frame.to_local(dir);
-                let f = bsdf.eval(wi, wo);
-                if cos_light > 0.0 && dist > 0.0 && f.max_element() > 0.0 {
-                    let from = offset_ray_origin(si.p, side(si.ng, dir), si.scale);
-                    let to = offset_ray_origin(lp.p, side(lp.ng, -dir), lp.scale);
+                // The BSDF only where the light faces the point: it is pure, so evaluating it
+                // after the test rather than before changes nothing but the work.
+                let (wo, f) = if cos_light > 0.0 && dist > 0.0 {
+                    let wo = frame.to_local(dir);
+                    (wo, bsdf.eval(wi, wo))
+                } else {
+                    (Vec3::ZERO, Vec3::ZERO)
+                };
+                if f.max_element() > 0.0 {
+                    // Each end moves to the side of its surface the segment leaves into.
+                    let from = si.offset.apply(si.p, si.ng.dot(dir) >= 0.0);
+                    let to = lp.offset.apply(lp.p, lp.ng.dot(-dir) >= 0.0);
                     let seg = to - from;
                     let len = seg.length();
                     stats.shadow_rays += 1;
                     if len > 0.0 && !scene.bvh().occluded(from, seg / len, len) {
                         let pdf_light = lp.pdf_area * dist2 / cos_light;
                         let w = power_heuristic(pdf_light, bsdf.pdf(wi, wo));
-                        let le = scene.material_of(lp.triangle as usize).emission;
-                        film.splat(ray.pixel, ray.throughput * f * le * (w / pdf_light));
+                        film.splat(
+                            ray.pixel,
+                            ray.throughput * f * lp.emission * (w / pdf_light),
+                        );
                     }
                 }
             }
@@ -294,7 +302,6 @@ impl<'a> Tracer<'a> {
         let Some(path) = ray.path.push(bs.component) else {
             return;
         };
-        let dir = frame.to_world(bs.wo).normalize();
         let mut throughput = ray.throughput * bs.weight;
         let eta = ray.eta * bs.eta;
         if depth >= self.rr_depth {
@@ -308,10 +315,12 @@ impl<'a> Tracer<'a> {
         if !throughput.is_finite() || throughput.max_element() <= 0.0 {
             return;
         }
+        // Only for a ray that survives: roulette and the checks above do not depend on it.
+        let dir = frame.to_world(bs.wo).normalize();
         out.push(
             bs.component,
             PathRay {
-                origin: offset_ray_origin(si.p, side(si.ng, dir), si.scale),
+                origin: si.offset.apply(si.p, si.ng.dot(dir) >= 0.0),
                 dir,
                 throughput,
                 pixel: ray.pixel,
@@ -323,10 +332,4 @@ impl<'a> Tracer<'a> {
             },
         );
     }
-}
-
-/// The normal `n` flipped to the side of `dir`: the side a ray leaving along `dir` starts on.
-#[inline]
-fn side(n: Vec3, dir: Vec3) -> Vec3 {
-    if n.dot(dir) >= 0.0 { n } else { -n }
 }

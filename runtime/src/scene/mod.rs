@@ -15,9 +15,10 @@ pub use error::SceneError;
 
 use glam::Vec3;
 
-use crate::geometry::{Bvh, Hit, triangle_scale};
+use crate::geometry::{Bvh, Hit, SurfaceOffset, triangle_scale};
 use crate::shading::Bsdf;
-use crate::shading::light::LightSet;
+use crate::shading::frame::Frame;
+use crate::shading::light::{LightSet, flat_normal};
 
 /// A named material: how it scatters and what it emits.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,6 +85,11 @@ pub struct Surface {
     /// Largest vertex coordinate magnitude of the triangle: the `scale` of
     /// [`offset_ray_origin`](crate::geometry::offset_ray_origin).
     pub scale: f32,
+    /// The offset of rays leaving the triangle: `offset_ray_origin` with `ng` and `scale`.
+    pub offset: SurfaceOffset,
+    /// `Frame::from_normal(ns)` where the shading normal is the same over the whole triangle
+    /// (precomputed once); `None` where it varies.
+    pub frame: Option<Frame>,
 }
 
 /// The largest coordinate magnitude a triangle may have. The watertight ray–triangle test
@@ -144,8 +150,8 @@ fn unit(n: Vec3) -> Option<Vec3> {
 /// Ulps (of the triangle's largest coordinate) by which [`into_triangle`] moves a point.
 const INTO_TRIANGLE_ULPS: f32 = 8.0;
 
-/// `p`, a hit point interpolated from barycentrics, moved a few ulps toward the centroid of
-/// its triangle `v`, never more than halfway.
+/// `p`, a hit point interpolated from barycentrics, moved `step` (a few ulps of the triangle's
+/// scale, see [`TriangleData`]) toward the `centroid` of its triangle, never more than halfway.
 ///
 /// Why: rounding leaves the interpolated point up to a few ulps off the triangle, also
 /// sideways, beyond an edge. Where another face meets the triangle at a concave edge (a
@@ -156,18 +162,60 @@ const INTO_TRIANGLE_ULPS: f32 = 8.0;
 /// the box). Moving toward the centroid by more than that rounding puts the point strictly
 /// inside the triangle; 8 ulps is a relative shift of 1e-6, far below anything visible and
 /// well below the normal offset.
-fn into_triangle(p: Vec3, v: [Vec3; 3]) -> Vec3 {
-    let c = (v[0] + v[1] + v[2]) / 3.0;
-    let d = c - p;
+fn into_triangle(p: Vec3, centroid: Vec3, step: f32) -> Vec3 {
+    let d = centroid - p;
     let dist = d.abs().max_element();
     if dist == 0.0 {
         return p;
     }
-    let scale = triangle_scale(v);
-    // The ulp of `scale` (positive and finite for any triangle the scene keeps).
-    let ulp = f32::from_bits(scale.to_bits() + 1) - scale;
-    let s = (INTO_TRIANGLE_ULPS * ulp / dist).min(0.5);
+    let s = (step / dist).min(0.5);
     p + s * d
+}
+
+/// What [`Scene::surface`] needs of a triangle besides its vertices, derived from them once at
+/// build time: per hit, recomputing the centroid, the scale and its ulp cost three divisions
+/// and a dozen comparisons, and these values depend on the triangle alone.
+#[derive(Clone, Copy, Debug)]
+struct TriangleData {
+    /// Unit geometric (front) normal.
+    ng: Vec3,
+    /// Material index.
+    material: u32,
+    /// Centroid, the point [`into_triangle`] moves toward.
+    centroid: Vec3,
+    /// [`triangle_scale`] of the vertices.
+    scale: f32,
+    /// [`into_triangle`]'s step: [`INTO_TRIANGLE_ULPS`] ulps of `scale`.
+    into_step: f32,
+    /// Offset of spawned rays, from `ng` and `scale`.
+    offset: SurfaceOffset,
+    /// The shading frame where the shading normal is constant: no vertex normals (it is
+    /// `ng`) or three equal ones (flat shading written with normals, as the Cornell box's
+    /// OBJ does). Interpolating equal normals and normalising gives that normal back up to
+    /// rounding; taking it as it is saves the interpolation, a square root, three divisions
+    /// and the frame's construction per hit.
+    flat: Option<Frame>,
+}
+
+impl TriangleData {
+    fn new(v: [Vec3; 3], ng: Vec3, normals: Option<[Vec3; 3]>, material: u32) -> TriangleData {
+        let scale = triangle_scale(v);
+        // The ulp of `scale` (positive and finite for any triangle the scene keeps).
+        let ulp = f32::from_bits(scale.to_bits() + 1) - scale;
+        TriangleData {
+            ng,
+            material,
+            centroid: (v[0] + v[1] + v[2]) / 3.0,
+            scale,
+            into_step: INTO_TRIANGLE_ULPS * ulp,
+            offset: SurfaceOffset::new(ng, scale),
+            flat: match normals {
+                None => Some(ng),
+                Some(n) => flat_normal(&n),
+            }
+            .map(Frame::from_normal),
+        }
+    }
 }
 
 /// A scene ready to render.
@@ -175,9 +223,9 @@ pub struct Scene {
     /// Name, for reports.
     pub name: String,
     triangles: Vec<[Vec3; 3]>,
-    geometric_normals: Vec<Vec3>,
+    /// Per triangle, parallel to `triangles`.
+    data: Vec<TriangleData>,
     vertex_normals: Vec<Option<[Vec3; 3]>>,
-    triangle_material: Vec<u32>,
     /// Materials, indexed by [`TriangleInput::material`].
     pub materials: Vec<Material>,
     /// Named triangle groups (from the OBJ), in triangle order.
@@ -255,17 +303,23 @@ impl Scene {
         }
         let bvh = Bvh::build(&triangles);
         let lights = LightSet::new(&triangles, &geometric_normals, &vertex_normals, |i| {
-            materials[triangle_material[i] as usize]
-                .emission
-                .max_element()
-                > 0.0
+            materials[triangle_material[i] as usize].emission
         });
+        let data = (0..triangles.len())
+            .map(|i| {
+                TriangleData::new(
+                    triangles[i],
+                    geometric_normals[i],
+                    vertex_normals[i],
+                    triangle_material[i],
+                )
+            })
+            .collect();
         Ok(Scene {
             name: name.to_string(),
             triangles,
-            geometric_normals,
+            data,
             vertex_normals,
-            triangle_material,
             materials,
             groups: Vec::new(),
             camera,
@@ -293,7 +347,7 @@ impl Scene {
 
     /// Material of triangle `i`.
     pub fn material_of(&self, i: usize) -> &Material {
-        &self.materials[self.triangle_material[i] as usize]
+        &self.materials[self.data[i].material as usize]
     }
 
     /// The scene's triangles as [`Scene::new`] takes them, to build a variant of the scene
@@ -303,7 +357,7 @@ impl Scene {
             .map(|i| TriangleInput {
                 v: self.triangles[i],
                 n: self.vertex_normals[i],
-                material: self.triangle_material[i],
+                material: self.data[i].material,
             })
             .collect()
     }
@@ -327,23 +381,83 @@ impl Scene {
     pub fn surface(&self, hit: &Hit) -> Surface {
         let i = hit.triangle as usize;
         let [v0, v1, v2] = self.triangles[i];
+        let data = &self.data[i];
         let b0 = 1.0 - hit.b1 - hit.b2;
-        let p = into_triangle(b0 * v0 + hit.b1 * v1 + hit.b2 * v2, [v0, v1, v2]);
-        let ng = self.geometric_normals[i];
-        let ns = match self.vertex_normals[i] {
-            Some([n0, n1, n2]) => {
+        let p = into_triangle(
+            b0 * v0 + hit.b1 * v1 + hit.b2 * v2,
+            data.centroid,
+            data.into_step,
+        );
+        let ng = data.ng;
+        let ns = match (data.flat, self.vertex_normals[i]) {
+            (Some(frame), _) => frame.n,
+            (None, Some([n0, n1, n2])) => {
                 let n = b0 * n0 + hit.b1 * n1 + hit.b2 * n2;
                 let len = n.length();
                 if len > 0.0 { n / len } else { ng }
             }
-            None => ng,
+            (None, None) => ng,
         };
         Surface {
             p,
             ng,
             ns,
-            material: self.triangle_material[i],
-            scale: triangle_scale([v0, v1, v2]),
+            material: data.material,
+            scale: data.scale,
+            offset: data.offset,
+            frame: data.flat,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_triangle(n: Option<[Vec3; 3]>) -> Scene {
+        let camera = Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, 40.0, FovAxis::X, 4, 4);
+        let material = Material {
+            name: "grey".to_string(),
+            bsdf: Bsdf::Diffuse {
+                albedo: Vec3::splat(0.5),
+            },
+            emission: Vec3::ZERO,
+        };
+        let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let input = vec![TriangleInput { v, n, material: 0 }];
+        Scene::new("t", input, vec![material], camera, Settings::default()).unwrap()
+    }
+
+    #[test]
+    fn constant_shading_normals_come_with_a_precomputed_frame() {
+        let hit = Hit {
+            t: 1.0,
+            triangle: 0,
+            b1: 0.3,
+            b2: 0.2,
+        };
+        let tilted = Vec3::new(-0.0, 0.6, 0.8);
+        for (normals, ns) in [(None, Vec3::Z), (Some([tilted; 3]), tilted)] {
+            let si = one_triangle(normals).surface(&hit);
+            // Bit for bit, the sign of the zero included.
+            assert_eq!(
+                si.ns.to_array().map(f32::to_bits),
+                ns.to_array().map(f32::to_bits)
+            );
+            let frame = si.frame.expect("a constant normal has a precomputed frame");
+            let direct = Frame::from_normal(ns);
+            assert_eq!((frame.s, frame.t, frame.n), (direct.s, direct.t, direct.n));
+        }
+        // Normals that differ, if only in the sign of a zero, are interpolated per hit.
+        for normals in [
+            [Vec3::Z, Vec3::Z, tilted],
+            [tilted, tilted, Vec3::new(0.0, 0.6, 0.8)],
+        ] {
+            let si = one_triangle(Some(normals)).surface(&hit);
+            assert!(si.frame.is_none());
+            let [n0, n1, n2] = normals;
+            let n = 0.5 * n0 + 0.3 * n1 + 0.2 * n2;
+            assert!((si.ns - n / n.length()).length() < 1e-6);
         }
     }
 }

@@ -7,7 +7,7 @@
 
 use glam::{Vec2, Vec3};
 
-use crate::geometry::triangle_scale;
+use crate::geometry::{SurfaceOffset, triangle_scale};
 
 /// A sampled point on a light.
 #[derive(Clone, Copy, Debug)]
@@ -25,33 +25,64 @@ pub struct LightPoint {
     pub pdf_area: f32,
     /// Largest vertex coordinate magnitude of the triangle (to offset the shadow ray's end).
     pub scale: f32,
+    /// Emitted radiance of the triangle's material.
+    pub emission: Vec3,
+    /// The offset of the shadow ray's end: `offset_ray_origin` with `ng` and `scale`.
+    pub offset: SurfaceOffset,
+}
+
+/// The common normal of three vertex normals that are equal bit for bit (signed zeros
+/// included: the sign of a zero z picks the orientation of a shading frame).
+pub fn flat_normal([n0, n1, n2]: &[Vec3; 3]) -> Option<Vec3> {
+    let bits = |n: &Vec3| n.to_array().map(f32::to_bits);
+    (bits(n0) == bits(n1) && bits(n1) == bits(n2)).then_some(*n0)
+}
+
+/// One emitting triangle, with what a sample on it reports that does not depend on the point:
+/// kept together so that a sample reads one record, and derived once rather than per sample.
+#[derive(Clone, Copy, Debug)]
+struct Emitter {
+    vertices: [Vec3; 3],
+    normal: Vec3,
+    /// The vertex normals where they differ; `None` where the front normal is constant.
+    vertex_normals: Option<[Vec3; 3]>,
+    /// The constant front normal: the vertex normal where all three are equal (interpolating
+    /// and normalising would give it back up to rounding), else the geometric normal.
+    flat_normal: Vec3,
+    triangle: u32,
+    /// [`triangle_scale`] of `vertices`.
+    scale: f32,
+    emission: Vec3,
+    /// Offset from `normal` and `scale`.
+    offset: SurfaceOffset,
 }
 
 /// The emitting triangles and the distribution NEE samples them from.
 #[derive(Clone, Debug, Default)]
 pub struct LightSet {
-    triangles: Vec<u32>,
-    vertices: Vec<[Vec3; 3]>,
-    normals: Vec<Vec3>,
-    vertex_normals: Vec<Option<[Vec3; 3]>>,
+    emitters: Vec<Emitter>,
     /// Inclusive prefix sums of the areas (the last entry is the total).
     cdf: Vec<f64>,
     total_area: f32,
+    /// `1 / total_area`, the density of every sample.
+    pdf_area: f32,
 }
 
 impl LightSet {
-    /// Collects the triangles for which `emissive(i)` holds; `normals` are the geometric
-    /// normals, `vertex_normals` the optional unit shading normals per vertex.
+    /// Collects the triangles whose `emission(i)` has a positive channel; `normals` are the
+    /// geometric normals, `vertex_normals` the optional unit shading normals per vertex.
     pub fn new(
         triangles: &[[Vec3; 3]],
         normals: &[Vec3],
         vertex_normals: &[Option<[Vec3; 3]>],
-        emissive: impl Fn(usize) -> bool,
+        emission: impl Fn(usize) -> Vec3,
     ) -> LightSet {
         let mut set = LightSet::default();
         let mut acc = 0.0f64;
         for (i, t) in triangles.iter().enumerate() {
-            if !emissive(i) {
+            let le = emission(i);
+            let emits = le.max_element() > 0.0;
+            if !emits {
                 continue;
             }
             // In f64: the squared length of an f32 cross product overflows for edges beyond
@@ -62,19 +93,28 @@ impl LightSet {
                 continue;
             }
             acc += area;
-            set.triangles.push(i as u32);
-            set.vertices.push(*t);
-            set.normals.push(normals[i]);
-            set.vertex_normals.push(vertex_normals[i]);
+            set.emitters.push(Emitter {
+                vertices: *t,
+                normal: normals[i],
+                vertex_normals: vertex_normals[i].filter(|n| flat_normal(n).is_none()),
+                flat_normal: vertex_normals[i]
+                    .and_then(|n| flat_normal(&n))
+                    .unwrap_or(normals[i]),
+                triangle: i as u32,
+                scale: triangle_scale(*t),
+                emission: le,
+                offset: SurfaceOffset::new(normals[i], triangle_scale(*t)),
+            });
             set.cdf.push(acc);
         }
         set.total_area = acc as f32;
+        set.pdf_area = 1.0 / set.total_area;
         set
     }
 
     /// True when the scene has no emitter (NEE is skipped).
     pub fn is_empty(&self) -> bool {
-        self.triangles.is_empty()
+        self.emitters.is_empty()
     }
 
     /// Total emitting area.
@@ -84,7 +124,7 @@ impl LightSet {
 
     /// Area density of NEE at any point of an emitting triangle.
     pub fn pdf_area(&self) -> f32 {
-        1.0 / self.total_area
+        self.pdf_area
     }
 
     /// A point with density 1/area: `pick` chooses the triangle, `u` the point on it.
@@ -95,22 +135,28 @@ impl LightSet {
             .cdf
             .partition_point(|&c| c <= target)
             .min(self.cdf.len() - 1);
-        let [a, b, c] = self.vertices[k];
+        let e = &self.emitters[k];
+        let [a, b, c] = e.vertices;
         // Uniform barycentrics by the square-root parametrisation.
         let su = u.x.sqrt();
         let (b1, b2) = (su * (1.0 - u.y), su * u.y);
         let b0 = 1.0 - b1 - b2;
-        let n = self.vertex_normals[k]
-            .map(|[n0, n1, n2]| (b0 * n0 + b1 * n1 + b2 * n2).normalize_or_zero())
-            .filter(|n| *n != Vec3::ZERO)
-            .unwrap_or(self.normals[k]);
+        let n = match e.vertex_normals {
+            Some([n0, n1, n2]) => {
+                let n = (b0 * n0 + b1 * n1 + b2 * n2).normalize_or_zero();
+                if n != Vec3::ZERO { n } else { e.normal }
+            }
+            None => e.flat_normal,
+        };
         Some(LightPoint {
-            triangle: self.triangles[k],
+            triangle: e.triangle,
             p: b0 * a + b1 * b + b2 * c,
             n,
-            ng: self.normals[k],
-            pdf_area: 1.0 / self.total_area,
-            scale: triangle_scale([a, b, c]),
+            ng: e.normal,
+            pdf_area: self.pdf_area,
+            scale: e.scale,
+            emission: e.emission,
+            offset: e.offset,
         })
     }
 }

@@ -39,6 +39,7 @@ use std::cell::RefCell;
 use std::time::Duration;
 use wide::{CmpLe, f32x8};
 
+use super::pages::on_huge_pages;
 use super::triangle::RayPrecomp;
 
 /// The closest hit of a ray.
@@ -694,7 +695,11 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
         }
         out.nodes[dst] = node;
     }
-    out
+    Bvh {
+        nodes: on_huge_pages(&out.nodes),
+        packets: on_huge_pages(&out.packets),
+        original: on_huge_pages(&out.original),
+    }
 }
 
 /// Stores the box [lo, hi] in lane `lane` of `node`, enlarged by [`PAD`] times its largest

@@ -15,7 +15,7 @@ pub use error::SceneError;
 
 use glam::Vec3;
 
-use crate::geometry::{Bvh, Hit, SurfaceOffset, triangle_scale};
+use crate::geometry::{Bvh, Hit, SurfaceOffset, on_huge_pages, triangle_scale};
 use crate::shading::Bsdf;
 use crate::shading::frame::Frame;
 use crate::shading::light::{LightSet, flat_normal};
@@ -305,7 +305,7 @@ impl Scene {
         let lights = LightSet::new(&triangles, &geometric_normals, &vertex_normals, |i| {
             materials[triangle_material[i] as usize].emission
         });
-        let data = (0..triangles.len())
+        let data: Vec<TriangleData> = (0..triangles.len())
             .map(|i| {
                 TriangleData::new(
                     triangles[i],
@@ -317,8 +317,9 @@ impl Scene {
             .collect();
         Ok(Scene {
             name: name.to_string(),
-            triangles,
-            data,
+            // Read at every hit, scattered like the BVH's own arrays (see geometry::pages).
+            triangles: on_huge_pages(&triangles),
+            data: on_huge_pages(&data),
             vertex_normals,
             materials,
             groups: Vec::new(),

@@ -106,28 +106,33 @@ struct Result {
     double sum;  // distances of the hits, printed nowhere: keeps the work observable
 };
 
-// Closest hit of every ray, as the example's `trace_closest`: the ray is set up from the
-// compact record inside the loop, as ours prepares its per-ray constants.
+// An Embree ray from a compact record, done inside the timed loops as ours prepares its
+// per-ray constants there.
+inline void set_ray(RTCRay& ray, const Ray& s) {
+    ray.org_x = s.o[0];
+    ray.org_y = s.o[1];
+    ray.org_z = s.o[2];
+    // tnear 0 as our 0 < t (whether a bound is inclusive matters only for hits exactly at
+    // t = 0 or t = tmax, which these sets do not have: origins are offset off surfaces).
+    ray.tnear = 0.0f;
+    ray.dir_x = s.d[0];
+    ray.dir_y = s.d[1];
+    ray.dir_z = s.d[2];
+    ray.time = 0.0f;
+    ray.tfar = s.tmax;
+    ray.mask = ~0u;
+    ray.id = 0;
+    ray.flags = 0;
+}
+
+// Closest hit of every ray, as the example's `trace_closest`.
 Result trace_closest(RTCScene scene, const std::vector<Ray>& rays) {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     Result r{0, 0.0};
     for (const Ray& s : rays) {
         RTCRayHit rh;
-        rh.ray.org_x = s.o[0];
-        rh.ray.org_y = s.o[1];
-        rh.ray.org_z = s.o[2];
-        // tnear 0 as our 0 < t (whether a bound is inclusive matters only for hits exactly at
-        // t = 0 or t = tmax, which these sets do not have: origins are offset off surfaces).
-        rh.ray.tnear = 0.0f;
-        rh.ray.dir_x = s.d[0];
-        rh.ray.dir_y = s.d[1];
-        rh.ray.dir_z = s.d[2];
-        rh.ray.time = 0.0f;
-        rh.ray.tfar = s.tmax;
-        rh.ray.mask = ~0u;
-        rh.ray.id = 0;
-        rh.ray.flags = 0;
+        set_ray(rh.ray, s);
         rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
         rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
         rtcIntersect1(scene, &ctx, &rh);
@@ -147,18 +152,7 @@ Result trace_occluded(RTCScene scene, const std::vector<Ray>& rays) {
     Result r{0, 0.0};
     for (const Ray& s : rays) {
         RTCRay ray;
-        ray.org_x = s.o[0];
-        ray.org_y = s.o[1];
-        ray.org_z = s.o[2];
-        ray.tnear = 0.0f;
-        ray.dir_x = s.d[0];
-        ray.dir_y = s.d[1];
-        ray.dir_z = s.d[2];
-        ray.time = 0.0f;
-        ray.tfar = s.tmax;
-        ray.mask = ~0u;
-        ray.id = 0;
-        ray.flags = 0;
+        set_ray(ray, s);
         rtcOccluded1(scene, &ctx, &ray);
         if (ray.tfar < 0.0f) ++r.hits;
     }

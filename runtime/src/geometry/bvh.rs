@@ -23,8 +23,8 @@
 //! carries an absolute error of that size: a ray through the edge where a floor meets a wall,
 //! 1e-6 from both, hit the wall at t = 2.7387e-6 while the wall's flat box spans
 //! [2.73988e-6, 2.73976e-6] (empty: exactly, the ray crosses the floor first), and the hit
-//! was lost. So every box is enlarged by [`PAD`] times its largest coordinate magnitude when
-//! it is built, and per ray the origin is moved by [`PAD`]·max|origin| away from the near
+//! was lost. So every box is enlarged by `PAD` (2⁻²⁰) times its largest coordinate magnitude when
+//! it is built, and per ray the origin is moved by `PAD`·max|origin| away from the near
 //! planes and toward the far ones (equivalent to enlarging every box by that much, at no cost
 //! per node). Where a direction component is zero and the origin lies on a slab plane, 0·∞
 //! gives NaN; the min/max chains are ordered so a NaN lane drops out of them (that axis then

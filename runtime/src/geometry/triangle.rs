@@ -13,8 +13,8 @@ use glam::{Vec3, Vec3A};
 ///
 /// With kz the dominant axis of the direction and (kx, ky) the other two (swapped when the
 /// direction along kz is negative, to keep the winding), the test needs, for each vertex
-/// relative to the origin `a`, the sheared coordinates (a[kx] − sx·a[kz], a[ky] − sy·a[kz],
-/// sz·a[kz]). Watertightness only needs those to be a function of the vertex alone (so a
+/// relative to the origin `a`, the sheared coordinates (a\[kx\] − sx·a\[kz\], a\[ky\] − sy·a\[kz\],
+/// sz·a\[kz\]). Watertightness only needs those to be a function of the vertex alone (so a
 /// shared edge gets the same edge function in both triangles), which they are.
 #[derive(Clone, Copy, Debug)]
 pub struct RayPrecomp {

@@ -55,7 +55,7 @@ pub fn sample(albedo: Vec3, wi: Vec3, u: Vec2) -> Option<LobeSample> {
 ///
 /// The disk angle is φ = π/4·(y/x) in one pair of octants and φ = π/2 − π/4·(x/y) in the
 /// other; both are a quarter-turn angle θ ∈ [−π/4, π/4] (in the second case cos φ = sin θ and
-/// sin φ = cos θ), so [`sin_cos_octant`]'s polynomials replace libm's `sinf`/`cosf`, whose
+/// sin φ = cos θ), so `sin_cos_octant`'s polynomials replace libm's `sinf`/`cosf`, whose
 /// range reduction and call were a tenth of this function's callers' time.
 pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
     let (x, y) = (2.0 * u.x - 1.0, 2.0 * u.y - 1.0);

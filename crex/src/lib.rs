@@ -14,10 +14,10 @@
 //!                  └── syntax::Error    └── Vec<Diagnostic> (E… errors, W… lints)
 //! ```
 //!
-//! * [`syntax`]: the [`Ast`](syntax::Ast) with a byte span on every node, a
+//! * [`syntax`]: the [`Ast`] with a byte span on every node, a
 //!   nom parser that bounds multipliers and nesting, and the canonical printer.
-//! * [`check`]: the static rules and lints, with stable codes; its output,
-//!   [`Checked`](check::Checked), is the only input later stages accept.
+//! * [`check`](mod@check): the static rules and lints, with stable codes; its output,
+//!   [`Checked`], is the only input later stages accept.
 //! * [`plan`]: `&Checked` → [`Plan`](plan::Plan), the ray-queue instruction
 //!   list, and the optimisation passes.
 //! * [`machine`]: the plan interpreter, generic over a

@@ -1,4 +1,4 @@
-//! Syntax: the [`Ast`](ast::Ast), its parser and its canonical printer.
+//! Syntax: the [`Ast`], its parser and its canonical printer.
 
 pub mod ast;
 pub mod error;

@@ -390,9 +390,25 @@ impl Bvh {
                         continue;
                     }
                     // Several: the nearest is next, the others go on the stack farthest
-                    // first, so they come back near to far. Sorted as packed items (entry
-                    // distance above the reference) by insertion: usually two or three.
+                    // first, so they come back near to far, compared as packed items (entry
+                    // distance above the reference).
                     let near = near.to_array();
+                    let rest = mask & (mask - 1);
+                    if rest & (rest - 1) == 0 {
+                        // Two, the commonest case: one comparison, no sort.
+                        let (i, j) = (
+                            mask.trailing_zeros() as usize,
+                            rest.trailing_zeros() as usize,
+                        );
+                        let a = pack(node.child[i], near[i]);
+                        let b = pack(node.child[j], near[j]);
+                        let (first, second) = (a.min(b), a.max(b));
+                        self.prefetch(second as u32);
+                        stack.push(second);
+                        current = first as u32;
+                        continue;
+                    }
+                    // More: sorted by insertion.
                     let mut k = [0u64; WIDTH];
                     let mut n = 0;
                     let mut m = mask;

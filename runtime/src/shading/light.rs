@@ -23,11 +23,10 @@ pub struct LightPoint {
     pub ng: Vec3,
     /// Area density (1 / total emitting area).
     pub pdf_area: f32,
-    /// Largest vertex coordinate magnitude of the triangle (to offset the shadow ray's end).
-    pub scale: f32,
     /// Emitted radiance of the triangle's material.
     pub emission: Vec3,
-    /// The offset of the shadow ray's end: `offset_ray_origin` with `ng` and `scale`.
+    /// The offset of the shadow ray's end: `offset_ray_origin` with `ng` and the triangle's
+    /// `triangle_scale`.
     pub offset: SurfaceOffset,
 }
 
@@ -50,10 +49,8 @@ struct Emitter {
     /// and normalising would give it back up to rounding), else the geometric normal.
     flat_normal: Vec3,
     triangle: u32,
-    /// [`triangle_scale`] of `vertices`.
-    scale: f32,
     emission: Vec3,
-    /// Offset from `normal` and `scale`.
+    /// Offset from `normal` and the [`triangle_scale`] of `vertices`.
     offset: SurfaceOffset,
 }
 
@@ -101,7 +98,6 @@ impl LightSet {
                     .and_then(|n| flat_normal(&n))
                     .unwrap_or(normals[i]),
                 triangle: i as u32,
-                scale: triangle_scale(*t),
                 emission: le,
                 offset: SurfaceOffset::new(normals[i], triangle_scale(*t)),
             });
@@ -154,7 +150,6 @@ impl LightSet {
             n,
             ng: e.normal,
             pdf_area: self.pdf_area,
-            scale: e.scale,
             emission: e.emission,
             offset: e.offset,
         })

@@ -9,6 +9,10 @@
 //! visited 12.2 4-wide nodes); the box test of eight lanes is one AVX operation per step, or
 //! two SSE ones on a build without AVX.
 //!
+//! Rays are traced one at a time ([`Bvh::intersect`], [`Bvh::occluded`]) or as streams
+//! ([`Bvh::intersect_stream`], [`Bvh::occluded_stream`]) that, on a hierarchy too large for the
+//! caches, interleave the traversals of several rays so that their cache misses overlap.
+//!
 //! Why not obvhs's own CWBVH traversal: its 8-wide nodes store boxes quantised to bytes, and
 //! decoding them costs about 300 instructions per node on SSE2 (measured with callgrind: 3 900
 //! instructions per camera ray on a 1M-triangle mesh, 11 nodes per ray), and each traversal
@@ -59,14 +63,16 @@ pub struct Hit {
 const LEAF: u32 = 1 << 31;
 /// A child slot with nothing in it (its box is empty, so it is never entered).
 const EMPTY: u32 = u32::MAX;
-/// Leaf references hold the number of triangles minus one in bits 28..31 and the first packet
-/// in 0..28; a leaf of n triangles is ⌈n/4⌉ consecutive packets, all full but the last.
-const LEAF_COUNT_SHIFT: u32 = 28;
+/// Leaf references hold the number of triangles minus one in bits 27..31 and the first packet
+/// in 0..27; a leaf of n triangles is ⌈n/4⌉ consecutive packets, all full but the last.
+const LEAF_COUNT_SHIFT: u32 = 27;
 const LEAF_PACKET_MASK: u32 = (1 << LEAF_COUNT_SHIFT) - 1;
-/// Most triangles in a leaf (two packets). A subtree of five to eight triangles that gets no
-/// lanes of its own in its parent would otherwise be a node of two packets: on a 1M-triangle
-/// mesh that node is one more dependent cache miss per ray, for the cost of a packet test.
-const LEAF_MAX: u32 = 8;
+/// Most triangles in a leaf (four packets). A leaf's packets are consecutive and prefetched
+/// together, so a larger leaf costs arithmetic but no further dependent cache miss, while one
+/// more node level costs a miss per ray on a mesh larger than the caches. Against a limit of
+/// eight (and the cost model of [`COST_LEAF`]), this was 5-10% faster on the 1M-triangle mesh
+/// and on cbox (interleaved runs of `examples/rays`).
+const LEAF_MAX: u32 = 16;
 /// Scenes of fewer triangles than this are built with obvhs's slow preset (see [`Bvh::build`]).
 const SLOW_BUILD_BELOW: usize = 100_000;
 /// Children per node.
@@ -97,10 +103,16 @@ fn lanes(a: &[f32; WIDTH]) -> f32x8 {
 }
 
 /// Up to four triangles as lanes (`v[vertex][axis]`), tested together; a leaf is one or two.
+/// 160 bytes aligned to 32, so a packet spans at most three cache lines.
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(16))]
+#[repr(C, align(32))]
 struct Packet {
     v: [[Vec4; 3]; 3],
+    /// Index of each lane's triangle in the caller's list (`u32::MAX` for an unused lane).
+    /// Kept with the vertices rather than in an array of its own: reading a hit's index from
+    /// a separate 4 MB array was a cache miss of its own for most rays on the 1M-triangle
+    /// mesh, 15% of a random ray's time (perf).
+    id: [u32; 4],
 }
 
 /// Per-ray constants of the box test.
@@ -266,21 +278,14 @@ fn pack(reference: u32, near: f32) -> u64 {
     (u64::from(near.to_bits()) << 32) | u64::from(reference)
 }
 
-thread_local! {
-    /// The traversal stack of the thread's rays: kept between rays, so that a ray neither
-    /// initialises an array nor allocates (an inline array zeroed per ray cost 2% of a
-    /// render's instructions), and deep trees need no spill logic.
-    static STACK: RefCell<Vec<u64>> = const { RefCell::new(Vec::new()) };
-}
-
 /// An acceleration structure over a fixed triangle list.
 pub struct Bvh {
     /// Node 0 is the root; empty for an empty scene.
     nodes: Vec<Node>,
     /// The leaves' triangles, four lanes per packet.
     packets: Vec<Packet>,
-    /// Packet lane (4·packet + lane) → index in the caller's triangle list.
-    original: Vec<u32>,
+    /// Whether the stream traversals interleave rays (see [`Bvh::intersect_stream`]).
+    interleave: bool,
 }
 
 impl Bvh {
@@ -305,7 +310,7 @@ impl Bvh {
             return Bvh {
                 nodes: Vec::new(),
                 packets: Vec::new(),
-                original: Vec::new(),
+                interleave: false,
             };
         }
         let prims: Vec<BvhTriangle> = triangles
@@ -333,26 +338,26 @@ impl Bvh {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            // A node is four cache lines; a packet (144 bytes) starts at a multiple of 16
-            // and so touches three.
-            let (p, ends) = if reference & LEAF == 0 {
+            // A node is four cache lines; a leaf is its packets (160 bytes each, from a
+            // multiple of 32), all of them: they are tested one after the other.
+            let (p, bytes) = if reference & LEAF == 0 {
                 let p = self.nodes.as_ptr().wrapping_add(reference as usize) as *const i8;
-                (p, [64, 128, 192])
+                (p, size_of::<Node>())
             } else {
-                let p = self
-                    .packets
-                    .as_ptr()
-                    .wrapping_add((reference & LEAF_PACKET_MASK) as usize)
-                    as *const i8;
-                (p, [64, 143, 143])
+                let (first, count) = leaf_range(reference);
+                let p = self.packets.as_ptr().wrapping_add(first) as *const i8;
+                (p, size_of::<Packet>() * count.div_ceil(4) as usize)
             };
-            // SAFETY: a prefetch is only a hint: it never faults and reads nothing, so any
-            // address is sound (these are within the arrays anyway).
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
-            for e in ends {
-                // SAFETY: as above.
-                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(e)) };
+            // Every line from the first byte's to the last byte's.
+            let mut offset = 0;
+            while offset < bytes {
+                // SAFETY: a prefetch is only a hint: it never faults and reads nothing, so any
+                // address is sound (these are within the arrays anyway).
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(offset)) };
+                offset += 64;
             }
+            // SAFETY: as above.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(bytes - 1)) };
         }
     }
 
@@ -361,122 +366,72 @@ impl Bvh {
         if self.nodes.is_empty() {
             return None;
         }
-        STACK.with(|stack| self.intersect_with(&mut stack.borrow_mut(), origin, dir, tmax))
+        STACKS.with(|stacks| {
+            let stack = &mut stacks.borrow_mut()[0];
+            stack.clear();
+            let mut walk = Walk::new(origin, dir, tmax);
+            while walk.closest_step(self, stack) {}
+            walk.hit()
+        })
     }
 
-    #[inline(always)]
-    fn intersect_with(
+    /// The closest hits of many rays: `ray(i)` gives ray `i` of `0..count` as (origin,
+    /// direction, tmax), and `hit(i, h)` receives its closest hit, as [`Bvh::intersect`]
+    /// would return it, in no particular order of `i`.
+    ///
+    /// Why: on a mesh much larger than the caches most of a ray's time is spent waiting for
+    /// the next node, one dependent miss per level, and a single ray has nothing else to do
+    /// meanwhile. Here [`STREAM`] rays are traced in turn, one node or leaf each, and the node
+    /// a ray will visit next is prefetched before the others take their steps, so the misses
+    /// of several rays overlap. Scenes whose hierarchy fits in the cache are traced one ray
+    /// at a time, which costs less bookkeeping. Each ray's result is what it would be alone.
+    pub fn intersect_stream(
         &self,
-        stack: &mut Vec<u64>,
-        origin: Vec3,
-        dir: Vec3,
-        tmax: f32,
-    ) -> Option<Hit> {
-        let pre = RayPrecomp::new(origin, dir);
-        let tri = PacketRay::new(&pre);
-        let ray = BoxRay::new(origin, dir);
-        let mut tmax = tmax;
-        let mut best: Option<(u32, f32, f32)> = None;
-        stack.clear();
-        let mut current = 0u32;
-        loop {
-            if current & LEAF == 0 {
-                let node = &self.nodes[current as usize];
-                let (near, mask) = ray.test(node, tmax);
-                if mask != 0 {
-                    if mask & (mask - 1) == 0 {
-                        // One child: descend without touching the stack.
-                        current = node.child[mask.trailing_zeros() as usize];
-                        continue;
-                    }
-                    // Several: the nearest is next, the others go on the stack farthest
-                    // first, so they come back near to far, compared as packed items (entry
-                    // distance above the reference).
-                    let near = near.to_array();
-                    let rest = mask & (mask - 1);
-                    if rest & (rest - 1) == 0 {
-                        // Two, the commonest case: one comparison, no sort.
-                        let (i, j) = (
-                            mask.trailing_zeros() as usize,
-                            rest.trailing_zeros() as usize,
-                        );
-                        let a = pack(node.child[i], near[i]);
-                        let b = pack(node.child[j], near[j]);
-                        let (first, second) = (a.min(b), a.max(b));
-                        self.prefetch(second as u32);
-                        stack.push(second);
-                        current = first as u32;
-                        continue;
-                    }
-                    // More: sorted by insertion.
-                    let mut k = [0u64; WIDTH];
-                    let mut n = 0;
-                    let mut m = mask;
-                    while m != 0 {
-                        let i = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let item = pack(node.child[i], near[i]);
-                        let mut j = n;
-                        while j > 0 && k[j - 1] > item {
-                            k[j] = k[j - 1];
-                            j -= 1;
-                        }
-                        k[j] = item;
-                        n += 1;
-                    }
-                    for &item in k[1..n].iter().rev() {
-                        self.prefetch(item as u32);
-                        stack.push(item);
-                    }
-                    current = k[0] as u32;
-                    continue;
-                }
-            } else {
-                let (first, count) = leaf_range(current);
-                for packet in first..first + count.div_ceil(4) as usize {
-                    let lanes = (count - 4 * (packet - first) as u32).min(4);
-                    let (mask, [t, det, v, w]) = tri.test(&self.packets[packet], lanes, tmax);
-                    if mask != 0 {
-                        // The nearest hit lane (the first one on ties), finished as the scalar test.
-                        let (t, det, v, w) =
-                            (t.to_array(), det.to_array(), v.to_array(), w.to_array());
-                        let mut m = mask;
-                        let mut pick: Option<(usize, f32, f32)> = None;
-                        while m != 0 {
-                            let l = m.trailing_zeros() as usize;
-                            m &= m - 1;
-                            let inv = 1.0 / det[l];
-                            let tl = t[l] * inv;
-                            if pick.is_none_or(|p| tl < p.1) {
-                                pick = Some((l, tl, inv));
-                            }
-                        }
-                        if let Some((l, tl, inv)) = pick {
-                            tmax = tl;
-                            best = Some(((4 * packet + l) as u32, v[l] * inv, w[l] * inv));
-                        }
-                    }
-                }
+        count: usize,
+        ray: impl Fn(usize) -> (Vec3, Vec3, f32),
+        mut hit: impl FnMut(usize, Option<Hit>),
+    ) {
+        if self.nodes.is_empty() || !self.interleave {
+            for i in 0..count {
+                let (o, d, t) = ray(i);
+                hit(i, self.intersect(o, d, t));
             }
-            // Next: the nearest pending child still in front of the closest hit.
-            loop {
-                match stack.pop() {
-                    Some(item) if f32::from_bits((item >> 32) as u32) <= tmax => {
-                        current = item as u32;
-                        break;
-                    }
-                    Some(_) => {}
-                    None => {
-                        return best.map(|(slot, b1, b2)| Hit {
-                            t: tmax,
-                            triangle: self.original[slot as usize],
-                            b1,
-                            b2,
-                        });
-                    }
-                }
-            }
+            return;
         }
+        STACKS.with(|stacks| {
+            let stacks = &mut *stacks.borrow_mut();
+            let mut lanes: [Option<(usize, Walk)>; STREAM] = [const { None }; STREAM];
+            let mut next = 0;
+            let mut active = 0;
+            for (lane, stack) in lanes.iter_mut().zip(stacks.iter_mut()) {
+                if next < count {
+                    let (o, d, t) = ray(next);
+                    stack.clear();
+                    *lane = Some((next, Walk::new(o, d, t)));
+                    next += 1;
+                    active += 1;
+                }
+            }
+            while active > 0 {
+                for (lane, stack) in lanes.iter_mut().zip(stacks.iter_mut()) {
+                    let Some((i, walk)) = lane else { continue };
+                    if walk.closest_step(self, stack) {
+                        self.prefetch(walk.current);
+                        continue;
+                    }
+                    hit(*i, walk.hit());
+                    if next < count {
+                        let (o, d, t) = ray(next);
+                        stack.clear();
+                        *lane = Some((next, Walk::new(o, d, t)));
+                        next += 1;
+                    } else {
+                        *lane = None;
+                        active -= 1;
+                    }
+                }
+            }
+        });
     }
 
     /// True when something lies on `origin + t·dir` for 0 < t < tmax (shadow rays): stops at
@@ -485,42 +440,259 @@ impl Bvh {
         if self.nodes.is_empty() {
             return false;
         }
-        STACK.with(|stack| self.occluded_with(&mut stack.borrow_mut(), origin, dir, tmax))
+        STACKS.with(|stacks| {
+            let stack = &mut stacks.borrow_mut()[0];
+            stack.clear();
+            let mut walk = Walk::new(origin, dir, tmax);
+            loop {
+                match walk.any_step(self, stack) {
+                    Step::More => {}
+                    Step::Hit => return true,
+                    Step::Done => return false,
+                }
+            }
+        })
+    }
+
+    /// [`Bvh::occluded`] for many rays, interleaved as in [`Bvh::intersect_stream`]:
+    /// `blocked(i, b)` receives whether ray `i` is blocked, in no particular order of `i`.
+    pub fn occluded_stream(
+        &self,
+        count: usize,
+        ray: impl Fn(usize) -> (Vec3, Vec3, f32),
+        mut blocked: impl FnMut(usize, bool),
+    ) {
+        if self.nodes.is_empty() || !self.interleave {
+            for i in 0..count {
+                let (o, d, t) = ray(i);
+                blocked(i, self.occluded(o, d, t));
+            }
+            return;
+        }
+        STACKS.with(|stacks| {
+            let stacks = &mut *stacks.borrow_mut();
+            let mut lanes: [Option<(usize, Walk)>; STREAM] = [const { None }; STREAM];
+            let mut next = 0;
+            let mut active = 0;
+            for (lane, stack) in lanes.iter_mut().zip(stacks.iter_mut()) {
+                if next < count {
+                    let (o, d, t) = ray(next);
+                    stack.clear();
+                    *lane = Some((next, Walk::new(o, d, t)));
+                    next += 1;
+                    active += 1;
+                }
+            }
+            while active > 0 {
+                for (lane, stack) in lanes.iter_mut().zip(stacks.iter_mut()) {
+                    let Some((i, walk)) = lane else { continue };
+                    let result = match walk.any_step(self, stack) {
+                        Step::More => {
+                            self.prefetch(walk.current);
+                            continue;
+                        }
+                        Step::Hit => true,
+                        Step::Done => false,
+                    };
+                    blocked(*i, result);
+                    if next < count {
+                        let (o, d, t) = ray(next);
+                        stack.clear();
+                        *lane = Some((next, Walk::new(o, d, t)));
+                        next += 1;
+                    } else {
+                        *lane = None;
+                        active -= 1;
+                    }
+                }
+            }
+        });
+    }
+}
+
+/// Hierarchies larger than this many bytes are traced by interleaving rays (see
+/// [`Bvh::intersect_stream`]). Interleaving costs coherent rays their branch prediction: on a
+/// 50k-triangle mesh (3.5 MB) camera rays were 30% slower interleaved and random rays 3%
+/// faster; on a 200k one (14 MB) camera rays lost 15% and random rays gained 50%; on 1M
+/// triangles (70 MB) both gained (20%, 140%).
+const INTERLEAVE_ABOVE: usize = 8 << 20;
+
+/// Rays in flight at once in [`Bvh::intersect_stream`] and [`Bvh::occluded_stream`].
+const STREAM: usize = 16;
+
+thread_local! {
+    /// The traversal stacks of the thread's rays, one per stream lane: kept between rays, so
+    /// that a ray neither initialises an array nor allocates (an inline array zeroed per ray
+    /// cost 2% of a render's instructions), and deep trees need no spill logic.
+    static STACKS: RefCell<[Vec<u64>; STREAM]> = const { RefCell::new([const { Vec::new() }; STREAM]) };
+}
+
+/// What a step of an any-hit walk found.
+enum Step {
+    More,
+    Hit,
+    Done,
+}
+
+/// One ray's traversal in progress: its per-ray constants, the closest hit so far and the
+/// node or leaf to visit next (its pending children are on its stack).
+struct Walk {
+    ray: BoxRay,
+    tri: PacketRay,
+    tmax: f32,
+    /// Triangle, b1, b2 of the closest hit so far.
+    best: Option<(u32, f32, f32)>,
+    current: u32,
+}
+
+impl Walk {
+    #[inline(always)]
+    fn new(origin: Vec3, dir: Vec3, tmax: f32) -> Walk {
+        let pre = RayPrecomp::new(origin, dir);
+        Walk {
+            ray: BoxRay::new(origin, dir),
+            tri: PacketRay::new(&pre),
+            tmax,
+            best: None,
+            current: 0,
+        }
     }
 
     #[inline(always)]
-    fn occluded_with(&self, stack: &mut Vec<u64>, origin: Vec3, dir: Vec3, tmax: f32) -> bool {
-        let pre = RayPrecomp::new(origin, dir);
-        let tri = PacketRay::new(&pre);
-        let ray = BoxRay::new(origin, dir);
-        stack.clear();
-        let mut current = 0u32;
-        loop {
-            if current & LEAF == 0 {
-                let node = &self.nodes[current as usize];
-                let (_, mut mask) = ray.test(node, tmax);
+    fn hit(&self) -> Option<Hit> {
+        self.best.map(|(triangle, b1, b2)| Hit {
+            t: self.tmax,
+            triangle,
+            b1,
+            b2,
+        })
+    }
+
+    /// Visits `current` for the closest hit and moves to the next node or leaf to visit;
+    /// false when there is none (the walk is over).
+    #[inline(always)]
+    fn closest_step(&mut self, bvh: &Bvh, stack: &mut Vec<u64>) -> bool {
+        let current = self.current;
+        if current & LEAF == 0 {
+            let node = &bvh.nodes[current as usize];
+            let (near, mask) = self.ray.test(node, self.tmax);
+            if mask != 0 {
+                if mask & (mask - 1) == 0 {
+                    // One child: descend without touching the stack.
+                    self.current = node.child[mask.trailing_zeros() as usize];
+                    return true;
+                }
+                // Several: the nearest is next, the others go on the stack farthest first, so
+                // they come back near to far, compared as packed items (entry distance above
+                // the reference).
+                let near = near.to_array();
+                let rest = mask & (mask - 1);
+                if rest & (rest - 1) == 0 {
+                    // Two, the commonest case: one comparison, no sort.
+                    let (i, j) = (
+                        mask.trailing_zeros() as usize,
+                        rest.trailing_zeros() as usize,
+                    );
+                    let a = pack(node.child[i], near[i]);
+                    let b = pack(node.child[j], near[j]);
+                    let (first, second) = (a.min(b), a.max(b));
+                    bvh.prefetch(second as u32);
+                    stack.push(second);
+                    self.current = first as u32;
+                    return true;
+                }
+                // More: sorted by insertion.
+                let mut k = [0u64; WIDTH];
+                let mut n = 0;
+                let mut m = mask;
+                while m != 0 {
+                    let i = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let item = pack(node.child[i], near[i]);
+                    let mut j = n;
+                    while j > 0 && k[j - 1] > item {
+                        k[j] = k[j - 1];
+                        j -= 1;
+                    }
+                    k[j] = item;
+                    n += 1;
+                }
+                for &item in k[1..n].iter().rev() {
+                    bvh.prefetch(item as u32);
+                    stack.push(item);
+                }
+                self.current = k[0] as u32;
+                return true;
+            }
+        } else {
+            let (first, count) = leaf_range(current);
+            for packet in first..first + count.div_ceil(4) as usize {
+                let lanes = (count - 4 * (packet - first) as u32).min(4);
+                let p = &bvh.packets[packet];
+                let (mask, [t, det, v, w]) = self.tri.test(p, lanes, self.tmax);
                 if mask != 0 {
-                    current = node.child[mask.trailing_zeros() as usize];
+                    // The nearest hit lane (the first one on ties), finished as the scalar test.
+                    let (t, det, v, w) = (t.to_array(), det.to_array(), v.to_array(), w.to_array());
+                    let mut m = mask;
+                    let mut pick: Option<(usize, f32, f32)> = None;
+                    while m != 0 {
+                        let l = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let inv = 1.0 / det[l];
+                        let tl = t[l] * inv;
+                        if pick.is_none_or(|p| tl < p.1) {
+                            pick = Some((l, tl, inv));
+                        }
+                    }
+                    if let Some((l, tl, inv)) = pick {
+                        self.tmax = tl;
+                        self.best = Some((p.id[l], v[l] * inv, w[l] * inv));
+                    }
+                }
+            }
+        }
+        // Next: the nearest pending child still in front of the closest hit.
+        while let Some(item) = stack.pop() {
+            if f32::from_bits((item >> 32) as u32) <= self.tmax {
+                self.current = item as u32;
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Visits `current` for any hit (children in node order, no distances kept) and moves to
+    /// the next node or leaf to visit.
+    #[inline(always)]
+    fn any_step(&mut self, bvh: &Bvh, stack: &mut Vec<u64>) -> Step {
+        let current = self.current;
+        if current & LEAF == 0 {
+            let node = &bvh.nodes[current as usize];
+            let (_, mut mask) = self.ray.test(node, self.tmax);
+            if mask != 0 {
+                self.current = node.child[mask.trailing_zeros() as usize];
+                mask &= mask - 1;
+                while mask != 0 {
+                    stack.push(u64::from(node.child[mask.trailing_zeros() as usize]));
                     mask &= mask - 1;
-                    while mask != 0 {
-                        stack.push(u64::from(node.child[mask.trailing_zeros() as usize]));
-                        mask &= mask - 1;
-                    }
-                    continue;
                 }
-            } else {
-                let (first, count) = leaf_range(current);
-                for packet in first..first + count.div_ceil(4) as usize {
-                    let lanes = (count - 4 * (packet - first) as u32).min(4);
-                    if tri.test(&self.packets[packet], lanes, tmax).0 != 0 {
-                        return true;
-                    }
+                return Step::More;
+            }
+        } else {
+            let (first, count) = leaf_range(current);
+            for packet in first..first + count.div_ceil(4) as usize {
+                let lanes = (count - 4 * (packet - first) as u32).min(4);
+                if self.tri.test(&bvh.packets[packet], lanes, self.tmax).0 != 0 {
+                    return Step::Hit;
                 }
             }
-            match stack.pop() {
-                Some(item) => current = item as u32,
-                None => return false,
+        }
+        match stack.pop() {
+            Some(item) => {
+                self.current = item as u32;
+                Step::More
             }
+            None => Step::Done,
         }
     }
 }
@@ -534,11 +706,14 @@ fn leaf_range(reference: u32) -> (usize, u32) {
     )
 }
 
-/// Relative cost of testing a ray against one node and against one packet of four triangles,
-/// for the surface-area heuristic of [`collapse`]: a packet's watertight test is about twice
-/// the arithmetic of a node's slab test.
+/// Relative costs for the surface-area heuristic of [`collapse`]: visiting a node, visiting a
+/// leaf, and testing each of a leaf's packets. A visit of either kind is one dependent memory
+/// access, which on a large mesh is most of the cost; a packet's watertight test is about the
+/// arithmetic of a node's slab test. (Leaves costed at two per packet and nothing per visit
+/// made trees with more levels, 5-10% slower on the 1M-triangle mesh and on cbox.)
 const COST_NODE: f32 = 1.0;
-const COST_PACKET: f32 = 2.0;
+const COST_LEAF: f32 = 1.0;
+const COST_PACKET: f32 = 1.0;
 
 /// How a BVH2 subtree is represented when it is given some number of child slots of a node
 /// (see [`collapse`]).
@@ -559,7 +734,7 @@ enum Choice {
 /// Ylitie, Karras and Laine, "Efficient Incoherent Ray Traversal on GPUs Through Compressed
 /// Wide BVHs", HPG 2017): for every BVH2 node and every number of slots 1..=WIDTH it computes the
 /// cheapest way to cover the subtree, where a leaf of n ≤ [`LEAF_MAX`] triangles costs
-/// ⌈n/4⌉·[`COST_PACKET`] and a node [`COST_NODE`] plus its children, each weighted by the
+/// [`COST_LEAF`] + ⌈n/4⌉·[`COST_PACKET`] and a node [`COST_NODE`] plus its children, each weighted by the
 /// box's surface area (the chance that a ray through the parent enters it). A greedy collapse
 /// (open the largest child until the node is full) made leaves that mix a light with two walls and so span
 /// the whole Cornell box: every ray then tested them.
@@ -590,10 +765,13 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
             // packets (only a safeguard: obvhs caps leaves at four).
             let (c, ch) = if node.prim_count <= LEAF_MAX {
                 let packets = node.prim_count.div_ceil(4) as f32;
-                (area * COST_PACKET * packets, Choice::Leaf)
+                (area * (COST_LEAF + COST_PACKET * packets), Choice::Leaf)
             } else {
                 let packets = node.prim_count.div_ceil(4) as f32;
-                (area * (COST_NODE + COST_PACKET * packets), Choice::Node)
+                (
+                    area * (COST_NODE + (COST_LEAF + COST_PACKET) * packets),
+                    Choice::Node,
+                )
             };
             cost[i] = [c; WIDTH];
             choice[i][0] = ch;
@@ -610,7 +788,7 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
         let (open, _) = split(WIDTH);
         let as_node = area * COST_NODE + open;
         let as_leaf = if under[i] <= LEAF_MAX {
-            area * COST_PACKET * under[i].div_ceil(4) as f32
+            area * (COST_LEAF + COST_PACKET * under[i].div_ceil(4) as f32)
         } else {
             f32::INFINITY
         };
@@ -640,7 +818,7 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
     let mut out = Bvh {
         nodes: vec![empty],
         packets: Vec::new(),
-        original: Vec::new(),
+        interleave: false,
     };
     // The subtrees that take the slots of the node made from BVH2 node `i`.
     let slots_of = |i: usize| -> Vec<usize> {
@@ -714,7 +892,8 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
     Bvh {
         nodes: on_huge_pages(&out.nodes),
         packets: on_huge_pages(&out.packets),
-        original: on_huge_pages(&out.original),
+        interleave: out.nodes.len() * size_of::<Node>() + out.packets.len() * size_of::<Packet>()
+            > INTERLEAVE_ABOVE,
     }
 }
 
@@ -767,8 +946,10 @@ impl Bvh {
     fn packet(&mut self, prims: &[u32], triangles: &[[Vec3; 3]]) {
         let mut p = Packet {
             v: [[Vec4::ZERO; 3]; 3],
+            id: [u32::MAX; 4],
         };
         for (lane, &t) in prims.iter().enumerate() {
+            p.id[lane] = t;
             for (vertex, v) in triangles[t as usize].iter().enumerate() {
                 for axis in 0..3 {
                     p.v[vertex][axis][lane] = v[axis];
@@ -776,9 +957,6 @@ impl Bvh {
             }
         }
         self.packets.push(p);
-        self.original.extend(prims.iter().copied());
-        self.original
-            .extend(std::iter::repeat_n(u32::MAX, 4 - prims.len()));
     }
 }
 
@@ -856,6 +1034,48 @@ mod tests {
             if let Some((t, _)) = want {
                 // Just short of the hit: nothing in the way (the hit is the closest).
                 assert!(!bvh.occluded(r.origin, r.dir, t * 0.999_99));
+            }
+        }
+        check_streams(bvh, &rays);
+    }
+
+    /// The stream traversals, interleaved or not, give every ray exactly its single-ray
+    /// result, once.
+    fn check_streams(bvh: &Bvh, rays: &[BenchRay]) {
+        let want: Vec<Option<Hit>> = rays
+            .iter()
+            .map(|r| bvh.intersect(r.origin, r.dir, r.tmax))
+            .collect();
+        let blocked: Vec<bool> = rays
+            .iter()
+            .map(|r| bvh.occluded(r.origin, r.dir, r.tmax))
+            .collect();
+        let ray = |i: usize| (rays[i].origin, rays[i].dir, rays[i].tmax);
+        // Counts below, at and above the number of rays in flight, so that lanes start empty,
+        // fill exactly and refill.
+        for count in [0, 1, STREAM - 1, STREAM, STREAM + 1, rays.len()] {
+            for interleave in [false, true] {
+                let bvh = Bvh {
+                    nodes: bvh.nodes.clone(),
+                    packets: bvh.packets.clone(),
+                    interleave,
+                };
+                let mut got = vec![None; count];
+                let mut seen = vec![0u32; count];
+                bvh.intersect_stream(count, ray, |i, h| {
+                    got[i] = h;
+                    seen[i] += 1;
+                });
+                assert!(seen.iter().all(|&n| n == 1), "interleave {interleave}");
+                assert_eq!(got, want[..count], "interleave {interleave}, {count} rays");
+                let mut got = vec![None; count];
+                bvh.occluded_stream(count, ray, |i, b| got[i] = Some(b));
+                let got: Vec<bool> = got.into_iter().map(|b| b.expect("every ray")).collect();
+                assert_eq!(
+                    got,
+                    blocked[..count],
+                    "interleave {interleave}, {count} rays"
+                );
             }
         }
     }

@@ -218,21 +218,29 @@ pub fn shadow_segments(bvh: &Bvh, rays: &[BenchRay]) -> Vec<BenchRay> {
 #[inline(never)]
 pub fn trace_closest(bvh: &Bvh, rays: &[BenchRay]) -> (u64, f64) {
     let (mut hits, mut sum) = (0u64, 0.0f64);
-    for r in rays {
-        if let Some(h) = bvh.intersect(r.origin, r.dir, r.tmax) {
-            hits += 1;
-            sum += f64::from(h.t);
-        }
-    }
+    bvh.intersect_stream(
+        rays.len(),
+        |i| (rays[i].origin, rays[i].dir, rays[i].tmax),
+        |_, h| {
+            if let Some(h) = h {
+                hits += 1;
+                sum += f64::from(h.t);
+            }
+        },
+    );
     (hits, sum)
 }
 
 /// Occlusion of every ray's segment; returns how many are occluded.
 #[inline(never)]
 pub fn trace_occluded(bvh: &Bvh, rays: &[BenchRay]) -> u64 {
-    rays.iter()
-        .filter(|r| bvh.occluded(r.origin, r.dir, r.tmax))
-        .count() as u64
+    let mut blocked = 0;
+    bvh.occluded_stream(
+        rays.len(),
+        |i| (rays[i].origin, rays[i].dir, rays[i].tmax),
+        |_, b| blocked += u64::from(b),
+    );
+    blocked
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@
 // default test is not watertight, ours is).
 //
 //   rays_embree DIR SCENE [--sets camera,bounce,random,shadow] [--reps N] [--build-reps N]
-//               [--quality high|medium|high,medium] [--robust] [--verbose]
+//               [--quality high|medium|high,medium] [--robust] [--stream] [--verbose]
 //
 // Prints the example's columns (set, rays, seconds, Mrays/s, hit %) for each set, and one
 // `SCENE/build` line per build quality. Lines traced on a MEDIUM build are suffixed
@@ -159,6 +159,48 @@ Result trace_occluded(RTCScene scene, const std::vector<Ray>& rays) {
     return r;
 }
 
+// The same through Embree's stream API (rtcIntersect1M / rtcOccluded1M), which lets Embree
+// schedule many rays at once, as our stream traversal does: the records are converted
+// inside the timed loop, into an array allocated outside it. `coherent` sets the context's
+// coherence hint (camera rays).
+Result trace_closest_stream(RTCScene scene, const std::vector<Ray>& rays,
+                            std::vector<RTCRayHit>& buf, bool coherent) {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
+                         : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    for (size_t i = 0; i < rays.size(); ++i) {
+        set_ray(buf[i].ray, rays[i]);
+        buf[i].hit.geomID = RTC_INVALID_GEOMETRY_ID;
+        buf[i].hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect1M(scene, &ctx, buf.data(), static_cast<unsigned>(rays.size()),
+                   sizeof(RTCRayHit));
+    Result r{0, 0.0};
+    for (size_t i = 0; i < rays.size(); ++i) {
+        if (buf[i].hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+            ++r.hits;
+            r.sum += buf[i].ray.tfar;
+        }
+    }
+    return r;
+}
+
+Result trace_occluded_stream(RTCScene scene, const std::vector<Ray>& rays,
+                             std::vector<RTCRayHit>& buf) {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    for (size_t i = 0; i < rays.size(); ++i) set_ray(buf[i].ray, rays[i]);
+    // The rays are the first member of each RTCRayHit, so the stride walks them.
+    rtcOccluded1M(scene, &ctx, &buf[0].ray, static_cast<unsigned>(rays.size()),
+                  sizeof(RTCRayHit));
+    Result r{0, 0.0};
+    for (size_t i = 0; i < rays.size(); ++i)
+        if (buf[i].ray.tfar < 0.0f) ++r.hits;
+    return r;
+}
+
 std::vector<std::string> split(const std::string& s) {
     std::vector<std::string> out;
     size_t start = 0;
@@ -178,7 +220,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr,
                      "usage: %s DIR SCENE [--sets camera,bounce,random,shadow] [--reps N] "
                      "[--build-reps N] [--quality high|medium|high,medium] [--robust] "
-                     "[--verbose]\n",
+                     "[--stream] [--verbose]\n",
                      argv[0]);
         return 2;
     }
@@ -186,7 +228,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> sets{"camera", "bounce", "random", "shadow"};
     std::vector<std::string> qualities{"high"};
     int reps = 5, build_reps = 1;
-    bool robust = false, verbose = false;
+    bool robust = false, verbose = false, stream = false;
     for (int i = 3; i < argc; ++i) {
         const std::string a = argv[i];
         auto value = [&]() -> std::string {
@@ -198,6 +240,7 @@ int main(int argc, char** argv) {
         else if (a == "--build-reps") build_reps = std::max(1, std::atoi(value().c_str()));
         else if (a == "--quality") qualities = split(value());
         else if (a == "--robust") robust = true;
+        else if (a == "--stream") stream = true;
         else if (a == "--verbose") verbose = true;
         else die("unknown argument " + a);
     }
@@ -258,9 +301,14 @@ int main(int argc, char** argv) {
             const bool shadow = sets[s] == "shadow";
             double best = std::numeric_limits<double>::infinity();
             Result res{0, 0.0};
+            std::vector<RTCRayHit> buf(stream ? rays[s].size() : 0);
             for (int r = 0; r < reps; ++r) {
                 const double t = now();
-                res = shadow ? trace_occluded(scene, rays[s]) : trace_closest(scene, rays[s]);
+                if (stream)
+                    res = shadow ? trace_occluded_stream(scene, rays[s], buf)
+                                 : trace_closest_stream(scene, rays[s], buf, sets[s] == "camera");
+                else
+                    res = shadow ? trace_occluded(scene, rays[s]) : trace_closest(scene, rays[s]);
                 best = std::min(best, now() - t);
             }
             const double count = static_cast<double>(rays[s].size());

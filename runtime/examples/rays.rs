@@ -1,6 +1,6 @@
 //! Ray throughput on one thread: closest-hit Mrays/s for camera, bounce and random rays on
-//! `cbox` and on a generated 1M-triangle displaced sphere, occlusion rays, and BVH build
-//! times. The workloads are those of `crex_runtime::geometry::workload` (see there for what
+//! `cbox` and on a generated 1M-triangle displaced sphere, occlusion rays, whole path-traced
+//! frames (`render`: rays of every kind per second, shading included), and BVH build times. The workloads are those of `crex_runtime::geometry::workload` (see there for what
 //! each ray set is); `benches/rays.rs` measures the same with criterion.
 //!
 //! cargo run --release --example rays -- [--dump DIR] [filter] [reps] [sphere-n]
@@ -24,13 +24,14 @@
 //! Raw f32 bits are written, so the other engine reads the very values we trace (a text format
 //! would round them).
 
-use crex_runtime::builtin;
+use crex_runtime::film::Film;
 use crex_runtime::geometry::Bvh;
 use crex_runtime::geometry::workload::{
     BenchRay, bounce_rays, bounds, camera_rays, displaced_sphere_scene, random_rays,
     shadow_segments, trace_closest, trace_occluded,
 };
 use crex_runtime::scene::Scene;
+use crex_runtime::{Sampler, Tracer, builtin};
 use glam::Vec3;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -145,7 +146,8 @@ fn main() {
     for (scene_name, make) in &scenes {
         let sets = ["camera", "bounce", "random", "shadow"];
         let any = sets.iter().any(|s| want(&format!("{scene_name}/{s}")))
-            || want(&format!("{scene_name}/build"));
+            || want(&format!("{scene_name}/build"))
+            || (dump.is_none() && want(&format!("{scene_name}/render")));
         if !any {
             continue;
         }
@@ -169,6 +171,26 @@ fn main() {
                 "",
                 "",
                 tris.len()
+            );
+        }
+        if dump.is_none() && want(&format!("{scene_name}/render")) {
+            // A whole path-traced frame, one sample per pixel, on this thread: every ray the
+            // renderer traces (camera, continuation and shadow rays) with its shading.
+            let tracer = Tracer::new(&scene, 1).with_sampler(Sampler::Independent);
+            let (w, h) = (scene.camera.width, scene.camera.height);
+            let mut camera = Vec::new();
+            tracer.camera_rays((0, 0, w, h), 0..1, &mut camera);
+            let (s, stats) = best_of(reps, || {
+                let mut film = Film::new(w, 0, 0, w, h);
+                tracer.trace_all(&camera, &mut film)
+            });
+            println!(
+                "{:<24} {:>10} {:>10.4} {:>9.2} {:>8}   (all rays: camera, continuation, shadow)",
+                format!("{scene_name}/render"),
+                stats.total(),
+                s,
+                stats.total() as f64 / s / 1e6,
+                "",
             );
         }
         let (lo, hi) = bounds(&tris);

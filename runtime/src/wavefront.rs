@@ -18,6 +18,7 @@ use rayon::prelude::*;
 
 use crate::component::{Component, PathString};
 use crate::film::{Film, Splat};
+use crate::geometry::Hit;
 use crate::sampling::{Dim, Pair, Sampler, seed_hash};
 use crate::scene::Scene;
 use crate::shading::frame::Frame;
@@ -82,6 +83,16 @@ impl TraceStats {
     pub fn total(&self) -> u64 {
         self.rays + self.shadow_rays
     }
+}
+
+/// A light sample waiting for its shadow ray: the segment from the shaded point to the light
+/// (`from + t·dir`, 0 < t < `len`) and what it adds to `pixel` when nothing blocks it.
+struct Shadow {
+    from: Vec3,
+    dir: Vec3,
+    len: f32,
+    pixel: u32,
+    light: Vec3,
 }
 
 /// Traces batches of rays through one scene with one seed.
@@ -154,10 +165,43 @@ impl<'a> Tracer<'a> {
     }
 
     /// Traces a batch: contributions go to `film`, continuations to `out`.
+    ///
+    /// In three passes: the closest hits of the whole batch, then shading (emission,
+    /// continuations, and light samples whose shadow rays are kept for later), then the
+    /// shadow rays of the whole batch. Tracing rays together lets the BVH overlap the cache
+    /// misses of several rays on a large scene ([`crate::geometry::Bvh::intersect_stream`]).
+    /// Light samples reach the film in batch order, so the image does not depend on how the
+    /// hierarchy schedules its rays.
     pub fn trace(&self, rays: &[PathRay], film: &mut impl Splat, out: &mut Queues) -> TraceStats {
-        let mut stats = TraceStats::default();
-        for ray in rays {
-            self.trace_one(ray, film, out, &mut stats);
+        let mut stats = TraceStats {
+            rays: rays.len() as u64,
+            shadow_rays: 0,
+        };
+        let bvh = self.scene.bvh();
+        let mut hits = vec![None; rays.len()];
+        bvh.intersect_stream(
+            rays.len(),
+            |i| (rays[i].origin, rays[i].dir, f32::INFINITY),
+            |i, h| hits[i] = h,
+        );
+        // At most one light sample per ray; sized up front, as growing it copies it.
+        let mut shadows = Vec::with_capacity(rays.len());
+        for (ray, hit) in rays.iter().zip(&hits) {
+            if let Some(hit) = hit {
+                self.shade(ray, hit, film, out, &mut shadows);
+            }
+        }
+        stats.shadow_rays = shadows.len() as u64;
+        let mut blocked = vec![false; shadows.len()];
+        bvh.occluded_stream(
+            shadows.len(),
+            |i| (shadows[i].from, shadows[i].dir, shadows[i].len),
+            |i, b| blocked[i] = b,
+        );
+        for (shadow, blocked) in shadows.iter().zip(&blocked) {
+            if !blocked {
+                film.splat(shadow.pixel, shadow.light);
+            }
         }
         stats
     }
@@ -212,19 +256,18 @@ impl<'a> Tracer<'a> {
         stats
     }
 
-    fn trace_one(
+    /// Shades the hit of `ray`: emission to `film`, the light sample to `shadows` (added to
+    /// the film if its shadow ray is not blocked), the continuation to `out`.
+    fn shade(
         &self,
         ray: &PathRay,
+        hit: &Hit,
         film: &mut impl Splat,
         out: &mut Queues,
-        stats: &mut TraceStats,
+        shadows: &mut Vec<Shadow>,
     ) {
         let scene = self.scene;
-        stats.rays += 1;
-        let Some(hit) = scene.intersect(ray.origin, ray.dir, f32::INFINITY) else {
-            return;
-        };
-        let si = scene.surface(&hit);
+        let si = scene.surface(hit);
         let material = &scene.materials[si.material as usize];
         let wi_world = -ray.dir;
         let cos_wi = si.ns.dot(wi_world);
@@ -274,14 +317,16 @@ impl<'a> Tracer<'a> {
                     let to = lp.offset.apply(lp.p, lp.ng.dot(-dir) >= 0.0);
                     let seg = to - from;
                     let len = seg.length();
-                    stats.shadow_rays += 1;
-                    if len > 0.0 && !scene.bvh().occluded(from, seg / len, len) {
+                    if len > 0.0 {
                         let pdf_light = lp.pdf_area * dist2 / cos_light;
                         let w = power_heuristic(pdf_light, bsdf.pdf(wi, wo));
-                        film.splat(
-                            ray.pixel,
-                            ray.throughput * f * lp.emission * (w / pdf_light),
-                        );
+                        shadows.push(Shadow {
+                            from,
+                            dir: seg / len,
+                            len,
+                            pixel: ray.pixel,
+                            light: ray.throughput * f * lp.emission * (w / pdf_light),
+                        });
                     }
                 }
             }

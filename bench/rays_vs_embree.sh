@@ -6,7 +6,8 @@
 # Builds `runtime/examples/rays` and `bench/embree/rays.cpp`, dumps the example's workloads
 # (cbox and the displaced sphere; camera, bounce, random, shadow rays) to a temporary folder,
 # then runs the two engines alternately: each round runs, for every set, our example on that
-# set and Embree on the same set (the one going first alternates between rounds), each keeping
+# set and Embree on the same set, per ray and through its stream API (the engine going first
+# alternates between rounds), each keeping
 # the best of REPS repetitions. The machine is shared and noisy, so the ratios come only from
 # these interleaved runs: a slow spell hits both engines of a round alike. Per set it prints
 # the median Mrays/s of each engine over the rounds, the ratio of the medians and the median
@@ -53,7 +54,10 @@ collect() {
 # Embree prints a build line on every run; only the dedicated build runs' lines are kept, so
 # each engine contributes the same number of build samples per round.
 run_crex() { "${pin[@]}" "$crex" "$1" "${2:-$reps}" "$sphere_n" | collect crex builds; }
-run_embree_set() { "${pin[@]}" "$embree" "$work/dump" "$1" --sets "$2" --reps "$reps" | collect embree; }
+run_embree_set() {
+    "${pin[@]}" "$embree" "$work/dump" "$1" --sets "$2" --reps "$reps" | collect embree
+    "${pin[@]}" "$embree" "$work/dump" "$1" --sets "$2" --reps "$reps" --stream | collect embree-stream
+}
 run_embree_builds() { "${pin[@]}" "$embree" "$work/dump" "$1" --sets "" --quality high,medium | collect embree builds; }
 
 sets=(camera bounce random shadow)
@@ -105,19 +109,21 @@ awk -v sets="${sets[*]}" '
         }
     }
     END {
-        printf "%-16s %12s %12s %8s %8s %8s %8s\n", "set", "crex Mray/s", "embree Mray/s", "ratio", "paired", "crex hit", "emb hit"
+        printf "%-16s %12s %12s %8s %8s %12s %8s %8s %8s %8s\n", "set", "crex Mray/s", "embree 1", "ratio", "paired", "embree 1M", "ratio", "paired", "crex hit", "emb hit"
         ns = split(sets, s, " ")
         for (sc = 1; sc <= 2; sc++) {
             scene = sc == 1 ? "cbox" : "sphere"
             for (i = 1; i <= ns; i++) {
                 name = scene "/" s[i]
-                c = "crex" SUBSEP name; e = "embree" SUBSEP name
-                if (!(c in vals) || !(e in vals)) continue
-                mc = median(vals[c]); me = median(vals[e])
-                pr = ""
+                c = "crex" SUBSEP name; e = "embree" SUBSEP name; m = "embree-stream" SUBSEP name
+                if (!(c in vals) || !(e in vals) || !(m in vals)) continue
+                mc = median(vals[c]); me = median(vals[e]); mm = median(vals[m])
+                pr = ""; pm = ""
                 n = cnt[c] < cnt[e] ? cnt[c] : cnt[e]
                 for (k = 1; k <= n; k++) pr = pr " " round_val[c, k] / round_val[e, k]
-                printf "%-16s %12.2f %12.2f %7.2fx %7.2fx %8s %8s\n", name, mc, me, mc / me, median(pr), hit[c], hit[e]
+                n = cnt[c] < cnt[m] ? cnt[c] : cnt[m]
+                for (k = 1; k <= n; k++) pm = pm " " round_val[c, k] / round_val[m, k]
+                printf "%-16s %12.2f %12.2f %7.2fx %7.2fx %12.2f %7.2fx %7.2fx %8s %8s\n", name, mc, me, mc / me, median(pr), mm, mc / mm, median(pm), hit[c], hit[e]
             }
         }
         print ""
@@ -128,4 +134,5 @@ awk -v sets="${sets[*]}" '
     }
 ' "$results"
 echo "ratio = median crex / median embree; paired = median over rounds of that round's crex / embree"
+echo "embree 1 = rtcIntersect1/rtcOccluded1 per ray; embree 1M = the stream API rtcIntersect1M/rtcOccluded1M"
 echo "total $((SECONDS - start)) s"

@@ -329,10 +329,11 @@ impl Bvh {
         collapse(&bvh2, triangles)
     }
 
-    /// Starts loading the node or packet of `reference` into the cache: a child put on the
-    /// stack is visited after the nearest child's subtree, so its memory latency (most of the
-    /// time of a ray on a large mesh, whose lower levels are not in the cache) overlaps with
-    /// that work instead of adding to it.
+    /// Starts loading the node or leaf of `reference` into the cache, for a stream ray that
+    /// visits it after the other rays in flight have taken a step (see
+    /// [`Bvh::intersect_stream`]). Children pushed on the stack are not prefetched: that was
+    /// measured 3-5% slower on meshes in the cache and no faster on the 1M-triangle mesh,
+    /// where a ray's pending children are mostly never visited or visited long after.
     #[inline(always)]
     fn prefetch(&self, reference: u32) {
         #[cfg(target_arch = "x86_64")]
@@ -596,7 +597,6 @@ impl Walk {
                     let a = pack(node.child[i], near[i]);
                     let b = pack(node.child[j], near[j]);
                     let (first, second) = (a.min(b), a.max(b));
-                    bvh.prefetch(second as u32);
                     stack.push(second);
                     self.current = first as u32;
                     return true;
@@ -617,10 +617,7 @@ impl Walk {
                     k[j] = item;
                     n += 1;
                 }
-                for &item in k[1..n].iter().rev() {
-                    bvh.prefetch(item as u32);
-                    stack.push(item);
-                }
+                stack.extend(k[1..n].iter().rev());
                 self.current = k[0] as u32;
                 return true;
             }

@@ -35,6 +35,38 @@ fn one_thread_equals_two_threads_bit_for_bit() {
 }
 
 #[test]
+fn interleaved_traversal_gives_the_same_image_bit_for_bit() {
+    // The built-in scenes are small, so their BVH traces rays one at a time; forced to
+    // interleave (as on a large mesh) every ray must find the same hit and every shadow ray
+    // the same answer, and the film must receive the same values in the same order.
+    for name in builtin::NAMES {
+        let mut scene = builtin::load(name).unwrap();
+        assert!(
+            !scene.bvh().interleaves(),
+            "{name}: small scenes trace one ray at a time"
+        );
+        let options = RenderOptions {
+            spp: 2,
+            seed: 9,
+            threads: Some(2),
+            ..RenderOptions::default()
+        };
+        let single = render(&scene, &options);
+        scene.set_interleave(true);
+        assert!(scene.bvh().interleaves());
+        let interleaved = render(&scene, &options);
+        assert_eq!(
+            single.stats, interleaved.stats,
+            "{name}: different ray counts"
+        );
+        assert!(
+            single.image == interleaved.image,
+            "{name}: interleaving changed the image"
+        );
+    }
+}
+
+#[test]
 fn queue_order_does_not_change_the_image() {
     // The same rays traced component by component in two different orders (and a different
     // batching) contribute the same values: random numbers are keyed by ray identity.

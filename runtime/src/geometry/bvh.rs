@@ -362,6 +362,18 @@ impl Bvh {
         }
     }
 
+    /// Whether [`Bvh::intersect_stream`] and [`Bvh::occluded_stream`] interleave rays: chosen
+    /// by [`Bvh::build`] from the hierarchy's size.
+    pub fn interleaves(&self) -> bool {
+        self.interleave
+    }
+
+    /// Overrides the choice of [`Bvh::interleaves`] (for tests and measurements: results are
+    /// the same either way, only the speed differs).
+    pub fn set_interleave(&mut self, on: bool) {
+        self.interleave = on && !self.nodes.is_empty();
+    }
+
     /// Closest hit of `origin + t·dir` with 0 < t < tmax.
     pub fn intersect(&self, origin: Vec3, dir: Vec3, tmax: f32) -> Option<Hit> {
         if self.nodes.is_empty() {

@@ -368,6 +368,12 @@ impl Scene {
         &self.bvh
     }
 
+    /// Overrides whether the scene's BVH interleaves the rays of a batch (see
+    /// [`Bvh::set_interleave`]); images are identical either way.
+    pub fn set_interleave(&mut self, on: bool) {
+        self.bvh.set_interleave(on);
+    }
+
     /// The emitting triangles.
     pub fn lights(&self) -> &LightSet {
         &self.lights

@@ -5,16 +5,17 @@
 #
 # Builds `runtime/examples/rays` and `bench/embree/rays.cpp`, dumps the example's workloads
 # (cbox and the displaced sphere; camera, bounce, random, shadow rays) to a temporary folder,
-# then runs the two engines alternately: each round runs, for every set, our example on that
-# set and Embree on the same set, per ray and through its stream API (the engine going first
-# alternates between rounds), each keeping
-# the best of REPS repetitions. The machine is shared and noisy, so the ratios come only from
-# these interleaved runs: a slow spell hits both engines of a round alike. Per set it prints
+# then runs the engines alternately: each round runs, for every set, our example on that set
+# and Embree on the same set: Embree 3 per ray and through its stream API, and Embree 4.4 per
+# ray when `bench/embree/build4.sh` can fetch it (the engine going first alternates between
+# rounds), each keeping the best of REPS repetitions. The machine is shared and noisy, so the
+# ratios come only from these interleaved runs: a slow spell hits both engines of a round
+# alike. Per set it prints
 # the median Mrays/s of each engine over the rounds, the ratio of the medians and the median
 # of the per-round ratios, and both hit percentages (equal hit % shows the engines traced the
-# same rays). Then BVH build times of the sphere, one build per round each: ours against
-# Embree's HIGH and MEDIUM builds. Not part of CI. Needs `apt-get install -y
-# libembree-dev` (see bench/README.md).
+# same rays), one table per Embree variant. Then BVH build times of the sphere, one build per
+# round each: ours against Embree 3's HIGH and MEDIUM builds. Not part of CI. Needs `apt-get
+# install -y libembree-dev` (see bench/README.md); Embree 4 needs pip and cargo.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -35,6 +36,14 @@ cargo build --release -q -p crex-runtime --example rays
 target_dir="$(cargo metadata --no-deps --format-version 1 | sed -n 's/.*"target_directory":"\([^"]*\)".*/\1/p')"
 crex="$target_dir/release/examples/rays"
 embree="$(bench/embree/build.sh "$target_dir/embree/rays_embree")"
+# Embree 4.4 (the anchors' version) from package registries, when it can be had (see
+# bench/embree/build4.sh); without it the Embree 3 columns alone are printed.
+if embree4="$(bench/embree/build4.sh "$target_dir/embree4/rays_embree4")"; then
+    :
+else
+    echo "warning: Embree 4 unavailable, comparing with Embree 3 only" >&2
+    embree4=""
+fi
 
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
@@ -57,6 +66,9 @@ run_crex() { "${pin[@]}" "$crex" "$1" "${2:-$reps}" "$sphere_n" | collect crex b
 run_embree_set() {
     "${pin[@]}" "$embree" "$work/dump" "$1" --sets "$2" --reps "$reps" | collect embree
     "${pin[@]}" "$embree" "$work/dump" "$1" --sets "$2" --reps "$reps" --stream | collect embree-stream
+    if [ -n "$embree4" ]; then
+        "${pin[@]}" "$embree4" "$work/dump" "$1" --sets "$2" --reps "$reps" | collect embree4
+    fi
 }
 run_embree_builds() { "${pin[@]}" "$embree" "$work/dump" "$1" --sets "" --quality high,medium | collect embree builds; }
 
@@ -109,21 +121,30 @@ awk -v sets="${sets[*]}" '
         }
     }
     END {
-        printf "%-16s %12s %12s %8s %8s %12s %8s %8s %8s %8s\n", "set", "crex Mray/s", "embree 1", "ratio", "paired", "embree 1M", "ratio", "paired", "crex hit", "emb hit"
         ns = split(sets, s, " ")
-        for (sc = 1; sc <= 2; sc++) {
-            scene = sc == 1 ? "cbox" : "sphere"
-            for (i = 1; i <= ns; i++) {
-                name = scene "/" s[i]
-                c = "crex" SUBSEP name; e = "embree" SUBSEP name; m = "embree-stream" SUBSEP name
-                if (!(c in vals) || !(e in vals) || !(m in vals)) continue
-                mc = median(vals[c]); me = median(vals[e]); mm = median(vals[m])
-                pr = ""; pm = ""
-                n = cnt[c] < cnt[e] ? cnt[c] : cnt[e]
-                for (k = 1; k <= n; k++) pr = pr " " round_val[c, k] / round_val[e, k]
-                n = cnt[c] < cnt[m] ? cnt[c] : cnt[m]
-                for (k = 1; k <= n; k++) pm = pm " " round_val[c, k] / round_val[m, k]
-                printf "%-16s %12.2f %12.2f %7.2fx %7.2fx %12.2f %7.2fx %7.2fx %8s %8s\n", name, mc, me, mc / me, median(pr), mm, mc / mm, median(pm), hit[c], hit[e]
+        np = split("embree embree-stream embree4", peers, " ")
+        split("Embree 3 per ray (rtcIntersect1/rtcOccluded1)|Embree 3 stream API (rtcIntersect1M/rtcOccluded1M)|Embree 4.4 per ray", titles, "|")
+        for (p = 1; p <= np; p++) {
+            peer = peers[p]
+            printed = 0
+            for (sc = 1; sc <= 2; sc++) {
+                scene = sc == 1 ? "cbox" : "sphere"
+                for (i = 1; i <= ns; i++) {
+                    name = scene "/" s[i]
+                    c = "crex" SUBSEP name; e = peer SUBSEP name
+                    if (!(c in vals) || !(e in vals)) continue
+                    if (!printed) {
+                        print ""
+                        print "against " titles[p] ":"
+                        printf "%-16s %12s %12s %8s %8s %8s %8s\n", "set", "crex Mray/s", "peer Mray/s", "ratio", "paired", "crex hit", "peer hit"
+                        printed = 1
+                    }
+                    mc = median(vals[c]); me = median(vals[e])
+                    pr = ""
+                    n = cnt[c] < cnt[e] ? cnt[c] : cnt[e]
+                    for (k = 1; k <= n; k++) pr = pr " " round_val[c, k] / round_val[e, k]
+                    printf "%-16s %12.2f %12.2f %7.2fx %7.2fx %8s %8s\n", name, mc, me, mc / me, median(pr), hit[c], hit[e]
+                }
             }
         }
         print ""
@@ -134,5 +155,4 @@ awk -v sets="${sets[*]}" '
     }
 ' "$results"
 echo "ratio = median crex / median embree; paired = median over rounds of that round's crex / embree"
-echo "embree 1 = rtcIntersect1/rtcOccluded1 per ray; embree 1M = the stream API rtcIntersect1M/rtcOccluded1M"
 echo "total $((SECONDS - start)) s"

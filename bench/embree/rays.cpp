@@ -6,6 +6,9 @@
 // other (they differ only where the engines' triangle tests round differently: Embree's
 // default test is not watertight, ours is).
 //
+// Compiles against Embree 3 (`build.sh`) or, with -DCREX_EMBREE4, Embree 4 (`build4.sh`: no
+// stream API there).
+//
 //   rays_embree DIR SCENE [--sets camera,bounce,random,shadow] [--reps N] [--build-reps N]
 //               [--quality high|medium|high,medium] [--robust] [--stream] [--verbose]
 //
@@ -13,7 +16,11 @@
 // `SCENE/build` line per build quality. Lines traced on a MEDIUM build are suffixed
 // `@medium`; HIGH keeps the example's plain names, as it is the quality compared.
 
+#if defined(CREX_EMBREE4)
+#include <embree4/rtcore.h>
+#else
 #include <embree3/rtcore.h>
+#endif
 
 #include <xmmintrin.h>
 #include <pmmintrin.h>
@@ -126,16 +133,37 @@ inline void set_ray(RTCRay& ray, const Ray& s) {
 }
 
 // Closest hit of every ray, as the example's `trace_closest`.
+#if defined(CREX_EMBREE4)
+// Embree 4 takes no context and has no stream API. The headers may be older than the library
+// (see build.sh), whose RTCHit can end in fields the headers lack (instance-array ids): the
+// record is padded so that the library never writes past it.
+struct alignas(16) PaddedRayHit {
+    RTCRayHit rh;
+    unsigned int spare[8];
+};
+#endif
+
 Result trace_closest(RTCScene scene, const std::vector<Ray>& rays) {
+#if !defined(CREX_EMBREE4)
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
+#endif
     Result r{0, 0.0};
     for (const Ray& s : rays) {
+#if defined(CREX_EMBREE4)
+        PaddedRayHit padded;
+        RTCRayHit& rh = padded.rh;
+#else
         RTCRayHit rh;
+#endif
         set_ray(rh.ray, s);
         rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
         rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+#if defined(CREX_EMBREE4)
+        rtcIntersect1(scene, &rh, nullptr);
+#else
         rtcIntersect1(scene, &ctx, &rh);
+#endif
         if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
             ++r.hits;
             r.sum += rh.ray.tfar;
@@ -147,18 +175,25 @@ Result trace_closest(RTCScene scene, const std::vector<Ray>& rays) {
 // Occlusion of every segment, as the example's `trace_occluded`: Embree marks an occluded
 // ray by setting tfar to -inf.
 Result trace_occluded(RTCScene scene, const std::vector<Ray>& rays) {
+#if !defined(CREX_EMBREE4)
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
+#endif
     Result r{0, 0.0};
     for (const Ray& s : rays) {
         RTCRay ray;
         set_ray(ray, s);
+#if defined(CREX_EMBREE4)
+        rtcOccluded1(scene, &ray, nullptr);
+#else
         rtcOccluded1(scene, &ctx, &ray);
+#endif
         if (ray.tfar < 0.0f) ++r.hits;
     }
     return r;
 }
 
+#if !defined(CREX_EMBREE4)
 // The same through Embree's stream API (rtcIntersect1M / rtcOccluded1M), which lets Embree
 // schedule many rays at once, as our stream traversal does: the records are converted
 // inside the timed loop, into an array allocated outside it. `coherent` sets the context's
@@ -200,6 +235,7 @@ Result trace_occluded_stream(RTCScene scene, const std::vector<Ray>& rays,
         if (buf[i].ray.tfar < 0.0f) ++r.hits;
     return r;
 }
+#endif
 
 std::vector<std::string> split(const std::string& s) {
     std::vector<std::string> out;
@@ -292,10 +328,13 @@ int main(int argc, char** argv) {
             scene = build(dev, tris, ntri, q, robust);
             best_build = std::min(best_build, now() - t);
         }
-        std::printf("%-24s %10s %10.4f %9s %8s   (%zu triangles; embree %s, quality %s%s; "
+        // The library's own version: the headers it was compiled against may be older.
+        const long version = static_cast<long>(rtcGetDeviceProperty(dev, RTC_DEVICE_PROPERTY_VERSION));
+        std::printf("%-24s %10s %10.4f %9s %8s   (%zu triangles; embree %ld.%ld.%ld, quality %s%s; "
                     "loaded in %.2f s)\n",
                     (scene_name + "/build" + suffix).c_str(), "", best_build, "", "", ntri,
-                    RTC_VERSION_STRING, quality.c_str(), robust ? ", robust" : "", loaded);
+                    version / 10000, version / 100 % 100, version % 100, quality.c_str(),
+                    robust ? ", robust" : "", loaded);
 
         for (size_t s = 0; s < sets.size(); ++s) {
             const bool shadow = sets[s] == "shadow";
@@ -304,10 +343,14 @@ int main(int argc, char** argv) {
             std::vector<RTCRayHit> buf(stream ? rays[s].size() : 0);
             for (int r = 0; r < reps; ++r) {
                 const double t = now();
+#if defined(CREX_EMBREE4)
+                if (stream) die("--stream: Embree 4 has no stream API");
+#else
                 if (stream)
                     res = shadow ? trace_occluded_stream(scene, rays[s], buf)
                                  : trace_closest_stream(scene, rays[s], buf, sets[s] == "camera");
                 else
+#endif
                     res = shadow ? trace_occluded(scene, rays[s]) : trace_closest(scene, rays[s]);
                 best = std::min(best, now() - t);
             }

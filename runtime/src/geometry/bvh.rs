@@ -379,8 +379,8 @@ impl Bvh {
         if self.nodes.is_empty() {
             return None;
         }
-        STACKS.with(|stacks| {
-            let stack = &mut stacks.borrow_mut()[0];
+        with_stacks(|stacks| {
+            let stack = &mut stacks[0];
             stack.clear();
             let mut walk = Walk::new(origin, dir, tmax);
             while walk.closest_step(self, stack) {}
@@ -411,8 +411,7 @@ impl Bvh {
             }
             return;
         }
-        STACKS.with(|stacks| {
-            let stacks = &mut *stacks.borrow_mut();
+        with_stacks(|stacks| {
             let mut lanes: [Option<(usize, Walk)>; STREAM] = [const { None }; STREAM];
             let mut next = 0;
             let mut active = 0;
@@ -453,8 +452,8 @@ impl Bvh {
         if self.nodes.is_empty() {
             return false;
         }
-        STACKS.with(|stacks| {
-            let stack = &mut stacks.borrow_mut()[0];
+        with_stacks(|stacks| {
+            let stack = &mut stacks[0];
             stack.clear();
             let mut walk = Walk::new(origin, dir, tmax);
             loop {
@@ -482,8 +481,7 @@ impl Bvh {
             }
             return;
         }
-        STACKS.with(|stacks| {
-            let stacks = &mut *stacks.borrow_mut();
+        with_stacks(|stacks| {
             let mut lanes: [Option<(usize, Walk)>; STREAM] = [const { None }; STREAM];
             let mut next = 0;
             let mut active = 0;
@@ -538,6 +536,15 @@ thread_local! {
     /// that a ray neither initialises an array nor allocates (an inline array zeroed per ray
     /// cost 2% of a render's instructions), and deep trees need no spill logic.
     static STACKS: RefCell<[Vec<u64>; STREAM]> = const { RefCell::new([const { Vec::new() }; STREAM]) };
+}
+
+/// Runs `f` with the thread's traversal stacks, or with new ones when they are in use: a
+/// stream's callback may itself trace rays.
+fn with_stacks<R>(f: impl FnOnce(&mut [Vec<u64>; STREAM]) -> R) -> R {
+    STACKS.with(|stacks| match stacks.try_borrow_mut() {
+        Ok(mut stacks) => f(&mut stacks),
+        Err(_) => f(&mut [const { Vec::new() }; STREAM]),
+    })
 }
 
 /// What a step of an any-hit walk found.
@@ -1046,6 +1053,30 @@ mod tests {
             }
         }
         check_streams(bvh, &rays);
+    }
+
+    #[test]
+    fn a_stream_callback_may_trace_rays() {
+        // The callback runs while the stream holds the thread's stacks: tracing from it (one
+        // ray, or a nested stream) must work and give the same answers.
+        let tris = displaced_sphere(8);
+        let mut bvh = Bvh::build(&tris);
+        let rays = random_rays(Vec3::splat(-1.3), Vec3::splat(1.3), 200, 3);
+        let ray = |i: usize| (rays[i].origin, rays[i].dir, rays[i].tmax);
+        for interleave in [false, true] {
+            bvh.set_interleave(interleave);
+            let mut same = 0;
+            bvh.intersect_stream(rays.len(), ray, |i, h| {
+                let (o, d, t) = ray(i);
+                let mut nested = None;
+                bvh.intersect_stream(1, |_| (o, d, t), |_, n| nested = Some(n));
+                assert_eq!(nested, Some(h));
+                assert_eq!(bvh.intersect(o, d, t), h);
+                assert_eq!(bvh.occluded(o, d, t), h.is_some());
+                same += 1;
+            });
+            assert_eq!(same, rays.len());
+        }
     }
 
     /// The stream traversals, interleaved or not, give every ray exactly its single-ray

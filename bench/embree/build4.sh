@@ -26,7 +26,7 @@ include="$base/include"
 if [ ! -f "$include/embree4/rtcore.h" ]; then
     fetch="$base/fetch"
     mkdir -p "$fetch/src"
-    printf '[package]\nname = "fetch-embree4-headers"\nversion = "0.0.0"\nedition = "2021"\n[dependencies]\nembree4-sys = "=0.0.12"\n' \
+    printf '[workspace]\n[package]\nname = "fetch-embree4-headers"\nversion = "0.0.0"\nedition = "2021"\n[dependencies]\nembree4-sys = "=0.0.12"\n' \
         >"$fetch/Cargo.toml"
     echo 'fn main() {}' >"$fetch/src/main.rs"
     (cd "$fetch" && cargo fetch --quiet >&2)

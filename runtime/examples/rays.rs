@@ -3,7 +3,7 @@
 //! frames (`render`: rays of every kind per second, shading included), and BVH build times. The workloads are those of `crex_runtime::geometry::workload` (see there for what
 //! each ray set is); `benches/rays.rs` measures the same with criterion.
 //!
-//! cargo run --release --example rays -- [--dump DIR] [--single] [filter] [reps] [sphere-n]
+//! cargo run --release --example rays -- [--dump DIR] [--single | --interleave] [filter] [reps] [sphere-n]
 //!
 //! `filter` keeps the lines whose name contains it (e.g. `cbox`, `sphere/camera`, `build`);
 //! `reps` repeats each measurement and keeps the fastest (default 5; 1 under callgrind);
@@ -11,7 +11,8 @@
 //!
 //! `--single` (anywhere on the line) traces the ray sets one ray at a time, as
 //! [`Bvh::intersect`] does, instead of as streams that interleave rays on a large mesh (see
-//! [`Bvh::intersect_stream`]); both find the same hits.
+//! [`Bvh::intersect_stream`]); both find the same hits. `--interleave` makes the streams
+//! interleave rays whatever the mesh's size.
 //!
 //! `--dump DIR` (anywhere on the line, or `--dump=DIR`) measures nothing: it writes the
 //! triangles and ray sets that the lines selected by `filter` would use, so that another
@@ -122,13 +123,15 @@ fn take_dump_dir(args: &mut Vec<String>) -> Option<PathBuf> {
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let dump = take_dump_dir(&mut args);
-    let single = match args.iter().position(|a| a == "--single") {
+    let mut flag = |name: &str| match args.iter().position(|a| a == name) {
         Some(i) => {
             args.remove(i);
             true
         }
         None => false,
     };
+    let single = flag("--single");
+    let interleave = flag("--interleave");
     if let Some(dir) = &dump {
         if let Err(e) = std::fs::create_dir_all(dir) {
             eprintln!("cannot create {}: {e}", dir.display());
@@ -164,8 +167,8 @@ fn main() {
         }
         let t = Instant::now();
         let mut scene = make();
-        if single {
-            scene.set_interleave(false);
+        if single || interleave {
+            scene.set_interleave(interleave);
         }
         let made = t.elapsed().as_secs_f64();
         let tris = triangles(&scene);

@@ -340,25 +340,27 @@ impl Bvh {
         {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
             // A node is four cache lines; a leaf is its packets (160 bytes each, from a
-            // multiple of 32), all of them: they are tested one after the other.
-            let (p, bytes) = if reference & LEAF == 0 {
+            // multiple of 32, so three lines for the first), all of them: they are tested one
+            // after the other. Unrolled: this runs once per step of every stream ray.
+            let (p, last, more) = if reference & LEAF == 0 {
                 let p = self.nodes.as_ptr().wrapping_add(reference as usize) as *const i8;
-                (p, size_of::<Node>())
+                (p, 192, 0)
             } else {
                 let (first, count) = leaf_range(reference);
                 let p = self.packets.as_ptr().wrapping_add(first) as *const i8;
-                (p, size_of::<Packet>() * count.div_ceil(4) as usize)
+                (p, 159, count.div_ceil(4) as usize - 1)
             };
-            // Every line from the first byte's to the last byte's.
-            let mut offset = 0;
-            while offset < bytes {
+            for offset in [0, 64, 128, last] {
                 // SAFETY: a prefetch is only a hint: it never faults and reads nothing, so any
                 // address is sound (these are within the arrays anyway).
                 unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(offset)) };
-                offset += 64;
             }
-            // SAFETY: as above.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(bytes - 1)) };
+            for k in 1..=more {
+                for offset in [0, 64, 128, 159] {
+                    // SAFETY: as above.
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(160 * k + offset)) };
+                }
+            }
         }
     }
 
@@ -412,37 +414,19 @@ impl Bvh {
             return;
         }
         with_stacks(|stacks| {
-            let mut lanes: [Option<(usize, Walk)>; STREAM] = [const { None }; STREAM];
-            let mut next = 0;
-            let mut active = 0;
-            for (lane, stack) in lanes.iter_mut().zip(stacks.iter_mut()) {
-                if next < count {
-                    let (o, d, t) = ray(next);
-                    stack.clear();
-                    *lane = Some((next, Walk::new(o, d, t)));
-                    next += 1;
-                    active += 1;
-                }
-            }
-            while active > 0 {
-                for (lane, stack) in lanes.iter_mut().zip(stacks.iter_mut()) {
-                    let Some((i, walk)) = lane else { continue };
+            self.interleaved(
+                stacks,
+                count,
+                &ray,
+                |walk, stack| {
                     if walk.closest_step(self, stack) {
-                        self.prefetch(walk.current);
-                        continue;
-                    }
-                    hit(*i, walk.hit());
-                    if next < count {
-                        let (o, d, t) = ray(next);
-                        stack.clear();
-                        *lane = Some((next, Walk::new(o, d, t)));
-                        next += 1;
+                        None
                     } else {
-                        *lane = None;
-                        active -= 1;
+                        Some(walk.hit())
                     }
-                }
-            }
+                },
+                &mut hit,
+            );
         });
     }
 
@@ -482,42 +466,69 @@ impl Bvh {
             return;
         }
         with_stacks(|stacks| {
-            let mut lanes: [Option<(usize, Walk)>; STREAM] = [const { None }; STREAM];
-            let mut next = 0;
-            let mut active = 0;
-            for (lane, stack) in lanes.iter_mut().zip(stacks.iter_mut()) {
+            self.interleaved(
+                stacks,
+                count,
+                &ray,
+                |walk, stack| match walk.any_step(self, stack) {
+                    Step::More => None,
+                    Step::Hit => Some(true),
+                    Step::Done => Some(false),
+                },
+                &mut blocked,
+            );
+        });
+    }
+
+    /// Traces rays `0..count` with [`STREAM`] of them in flight: `step` advances a walk by
+    /// one node or leaf and returns its result when it is over; `done` receives it. Each walk
+    /// that goes on has its next node prefetched before the other walks take their steps.
+    #[inline(always)]
+    fn interleaved<R>(
+        &self,
+        stacks: &mut [Vec<u64>; STREAM],
+        count: usize,
+        ray: &impl Fn(usize) -> (Vec3, Vec3, f32),
+        mut step: impl FnMut(&mut Walk, &mut Vec<u64>) -> Option<R>,
+        done: &mut impl FnMut(usize, R),
+    ) {
+        // Lanes beyond `count` stay idle (`usize::MAX`); a lane whose ray ends takes the next.
+        let mut walks: [Walk; STREAM] =
+            std::array::from_fn(|_| Walk::new(Vec3::ZERO, Vec3::Z, 0.0));
+        let mut index = [usize::MAX; STREAM];
+        let mut next = 0;
+        for (k, walk) in walks.iter_mut().enumerate().take(count) {
+            let (o, d, t) = ray(k);
+            *walk = Walk::new(o, d, t);
+            stacks[k].clear();
+            index[k] = k;
+            next += 1;
+        }
+        let mut active = next;
+        while active > 0 {
+            for k in 0..STREAM {
+                if index[k] == usize::MAX {
+                    continue;
+                }
+                let walk = &mut walks[k];
+                let stack = &mut stacks[k];
+                let Some(result) = step(walk, stack) else {
+                    self.prefetch(walk.current);
+                    continue;
+                };
+                done(index[k], result);
                 if next < count {
                     let (o, d, t) = ray(next);
+                    *walk = Walk::new(o, d, t);
                     stack.clear();
-                    *lane = Some((next, Walk::new(o, d, t)));
+                    index[k] = next;
                     next += 1;
-                    active += 1;
+                } else {
+                    index[k] = usize::MAX;
+                    active -= 1;
                 }
             }
-            while active > 0 {
-                for (lane, stack) in lanes.iter_mut().zip(stacks.iter_mut()) {
-                    let Some((i, walk)) = lane else { continue };
-                    let result = match walk.any_step(self, stack) {
-                        Step::More => {
-                            self.prefetch(walk.current);
-                            continue;
-                        }
-                        Step::Hit => true,
-                        Step::Done => false,
-                    };
-                    blocked(*i, result);
-                    if next < count {
-                        let (o, d, t) = ray(next);
-                        stack.clear();
-                        *lane = Some((next, Walk::new(o, d, t)));
-                        next += 1;
-                    } else {
-                        *lane = None;
-                        active -= 1;
-                    }
-                }
-            }
-        });
+        }
     }
 }
 

@@ -406,28 +406,19 @@ impl Bvh {
         ray: impl Fn(usize) -> (Vec3, Vec3, f32),
         mut hit: impl FnMut(usize, Option<Hit>),
     ) {
-        if self.nodes.is_empty() || !self.interleave {
-            for i in 0..count {
-                let (o, d, t) = ray(i);
-                hit(i, self.intersect(o, d, t));
-            }
-            return;
-        }
-        with_stacks(|stacks| {
-            self.interleaved(
-                stacks,
-                count,
-                &ray,
-                |walk, stack| {
-                    if walk.closest_step(self, stack) {
-                        None
-                    } else {
-                        Some(walk.hit())
-                    }
-                },
-                &mut hit,
-            );
-        });
+        self.stream(
+            count,
+            ray,
+            |o, d, t| self.intersect(o, d, t),
+            |walk, stack| {
+                if walk.closest_step(self, stack) {
+                    None
+                } else {
+                    Some(walk.hit())
+                }
+            },
+            &mut hit,
+        );
     }
 
     /// True when something lies on `origin + t·dir` for 0 < t < tmax (shadow rays): stops at
@@ -458,26 +449,38 @@ impl Bvh {
         ray: impl Fn(usize) -> (Vec3, Vec3, f32),
         mut blocked: impl FnMut(usize, bool),
     ) {
+        self.stream(
+            count,
+            ray,
+            |o, d, t| self.occluded(o, d, t),
+            |walk, stack| match walk.any_step(self, stack) {
+                Step::More => None,
+                Step::Hit => Some(true),
+                Step::Done => Some(false),
+            },
+            &mut blocked,
+        );
+    }
+
+    /// A stream of rays `0..count`: one at a time with `single` when the hierarchy is not
+    /// interleaved, else through [`Bvh::interleaved`] with `step`; `done` receives each result.
+    #[inline(always)]
+    fn stream<R>(
+        &self,
+        count: usize,
+        ray: impl Fn(usize) -> (Vec3, Vec3, f32),
+        single: impl Fn(Vec3, Vec3, f32) -> R,
+        step: impl FnMut(&mut Walk, &mut Vec<u64>) -> Option<R>,
+        done: &mut impl FnMut(usize, R),
+    ) {
         if self.nodes.is_empty() || !self.interleave {
             for i in 0..count {
                 let (o, d, t) = ray(i);
-                blocked(i, self.occluded(o, d, t));
+                done(i, single(o, d, t));
             }
             return;
         }
-        with_stacks(|stacks| {
-            self.interleaved(
-                stacks,
-                count,
-                &ray,
-                |walk, stack| match walk.any_step(self, stack) {
-                    Step::More => None,
-                    Step::Hit => Some(true),
-                    Step::Done => Some(false),
-                },
-                &mut blocked,
-            );
-        });
+        with_stacks(|stacks| self.interleaved(stacks, count, &ray, step, done));
     }
 
     /// Traces rays `0..count` with [`STREAM`] of them in flight: `step` advances a walk by

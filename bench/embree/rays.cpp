@@ -132,10 +132,9 @@ inline void set_ray(RTCRay& ray, const Ray& s) {
     ray.flags = 0;
 }
 
-// Closest hit of every ray, as the example's `trace_closest`.
 #if defined(CREX_EMBREE4)
 // Embree 4 takes no context and has no stream API. The headers may be older than the library
-// (see build.sh), whose RTCHit can end in fields the headers lack (instance-array ids): the
+// (see build4.sh), whose RTCHit can end in fields the headers lack (instance-array ids): the
 // record is padded so that the library never writes past it.
 struct alignas(16) PaddedRayHit {
     RTCRayHit rh;
@@ -143,6 +142,7 @@ struct alignas(16) PaddedRayHit {
 };
 #endif
 
+// Closest hit of every ray, as the example's `trace_closest`.
 Result trace_closest(RTCScene scene, const std::vector<Ray>& rays) {
 #if !defined(CREX_EMBREE4)
     RTCIntersectContext ctx;

@@ -67,6 +67,16 @@ const EMPTY: u32 = u32::MAX;
 /// in 0..27; a leaf of n triangles is ⌈n/4⌉ consecutive packets, all full but the last.
 const LEAF_COUNT_SHIFT: u32 = 27;
 const LEAF_PACKET_MASK: u32 = (1 << LEAF_COUNT_SHIFT) - 1;
+/// Most triangles a [`Bvh`] can hold: leaf references address 2²⁷ packets, and a scene this
+/// large is built without pre-splitting, so it has at most one packet per triangle. (At about
+/// 300 bytes per triangle for the hierarchy and the scene's tables, it is also about 40 GB.)
+pub const MAX_TRIANGLES: usize = 1 << LEAF_COUNT_SHIFT;
+// Checked when compiling: a scene of MAX_TRIANGLES is built without pre-splitting (so it has
+// at most one packet per triangle), every packet index fits the reference's packet bits, and
+// the count field below the leaf bit holds LEAF_MAX − 1.
+const _: () = assert!(MAX_TRIANGLES >= SLOW_BUILD_BELOW);
+const _: () = assert!(MAX_TRIANGLES - 1 <= LEAF_PACKET_MASK as usize);
+const _: () = assert!(LEAF_MAX - 1 < 1 << (31 - LEAF_COUNT_SHIFT));
 /// Most triangles in a leaf (four packets). A leaf's packets are consecutive and prefetched
 /// together, so a larger leaf costs arithmetic but no further dependent cache miss, while one
 /// more node level costs a miss per ray on a mesh larger than the caches. Against a limit of
@@ -289,7 +299,8 @@ pub struct Bvh {
 }
 
 impl Bvh {
-    /// Builds the hierarchy. Triangles must have finite coordinates.
+    /// Builds the hierarchy. Triangles must have finite coordinates, and there may be at most
+    /// [`MAX_TRIANGLES`] of them ([`crate::scene::Scene::new`] checks both).
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         // Small scenes (rooms, a few objects: large triangles of very different sizes) get
         // obvhs's slow build, whose pre-splitting of large triangles into several tight boxes

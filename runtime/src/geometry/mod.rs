@@ -8,7 +8,7 @@ mod pages;
 pub mod triangle;
 pub mod workload;
 
-pub use bvh::{Bvh, Hit};
+pub use bvh::{Bvh, Hit, MAX_TRIANGLES};
 pub use offset::{SurfaceOffset, offset_ray_origin, triangle_scale};
 pub(crate) use pages::on_huge_pages;
 pub use triangle::{RayPrecomp, intersect_triangle};

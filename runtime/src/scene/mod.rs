@@ -99,6 +99,18 @@ pub struct Surface {
 /// for the sum of three products.
 pub const MAX_COORDINATE: f32 = 1e12;
 
+/// A scene of `count` triangles is refused when it exceeds what the BVH can address
+/// ([`crate::geometry::MAX_TRIANGLES`]), before anything is allocated for it.
+fn check_triangle_count(count: usize) -> Result<(), SceneError> {
+    let max = crate::geometry::MAX_TRIANGLES;
+    if count > max {
+        return Err(SceneError::Invalid(format!(
+            "{count} triangles: a scene may have at most {max}"
+        )));
+    }
+    Ok(())
+}
+
 /// Why a triangle cannot be rendered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Defect {
@@ -252,6 +264,7 @@ impl Scene {
         camera: Camera,
         settings: Settings,
     ) -> Result<Scene, SceneError> {
+        check_triangle_count(input.len())?;
         let mut warnings = Vec::new();
         let mut triangles = Vec::with_capacity(input.len());
         let mut geometric_normals = Vec::with_capacity(input.len());
@@ -420,6 +433,15 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn triangle_count_beyond_the_bvh_limit_is_a_clear_error() {
+        let max = crate::geometry::MAX_TRIANGLES;
+        assert!(check_triangle_count(max).is_ok());
+        let err = check_triangle_count(max + 1).unwrap_err().to_string();
+        assert!(err.contains(&format!("{} triangles", max + 1)), "{err}");
+        assert!(err.contains(&format!("at most {max}")), "{err}");
+    }
 
     fn one_triangle(n: Option<[Vec3; 3]>) -> Scene {
         let camera = Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, 40.0, FovAxis::X, 4, 4);

@@ -484,7 +484,8 @@ impl Bvh {
         step: impl FnMut(&mut Walk, &mut Vec<u64>) -> Option<R>,
         done: &mut impl FnMut(usize, R),
     ) {
-        if self.nodes.is_empty() || !self.interleave {
+        // An empty hierarchy never interleaves (see `set_interleave`).
+        if !self.interleave {
             for i in 0..count {
                 let (o, d, t) = ray(i);
                 done(i, single(o, d, t));
@@ -507,14 +508,22 @@ impl Bvh {
         done: &mut impl FnMut(usize, R),
     ) {
         // Lanes beyond `count` stay idle (`usize::MAX`); a lane whose ray ends takes the next.
+        let launch = |walk: &mut Walk, stack: &mut Vec<u64>, i: usize| {
+            let (o, d, t) = ray(i);
+            *walk = Walk::new(o, d, t);
+            stack.clear();
+        };
         let mut walks: [Walk; STREAM] =
             std::array::from_fn(|_| Walk::new(Vec3::ZERO, Vec3::Z, 0.0));
         let mut index = [usize::MAX; STREAM];
         let mut next = 0;
-        for (k, walk) in walks.iter_mut().enumerate().take(count) {
-            let (o, d, t) = ray(k);
-            *walk = Walk::new(o, d, t);
-            stacks[k].clear();
+        for (k, (walk, stack)) in walks
+            .iter_mut()
+            .zip(stacks.iter_mut())
+            .enumerate()
+            .take(count)
+        {
+            launch(walk, stack, k);
             index[k] = k;
             next += 1;
         }
@@ -532,9 +541,7 @@ impl Bvh {
                 };
                 done(index[k], result);
                 if next < count {
-                    let (o, d, t) = ray(next);
-                    *walk = Walk::new(o, d, t);
-                    stack.clear();
+                    launch(walk, stack, next);
                     index[k] = next;
                     next += 1;
                 } else {

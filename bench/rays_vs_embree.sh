@@ -8,7 +8,8 @@
 # then runs the engines alternately: each round runs, for every set, our example on that set
 # and Embree on the same set: Embree 3 per ray and through its stream API, and Embree 4.4 per
 # ray when `bench/embree/build4.sh` can fetch it (the engine going first alternates between
-# rounds), each keeping the best of REPS repetitions. The machine is shared and noisy, so the
+# rounds), each keeping the best of REPS repetitions; camera rays also as our beams
+# (`camera-beam`) against Embree's packets of eight. The machine is shared and noisy, so the
 # ratios come only from these interleaved runs: a slow spell hits both engines of a round
 # alike. Per set it prints
 # the median Mrays/s of each engine over the rounds, the ratio of the medians and the median
@@ -69,6 +70,16 @@ run_embree_set() {
     if [ -n "$embree4" ]; then
         "${pin[@]}" "$embree4" "$work/dump" "$1" --sets "$2" --reps "$reps" | collect embree4
     fi
+    # Camera rays also through Embree's packet API (rtcIntersect8), the counterpart of our
+    # beams: its lines are named like our example's `camera-beam` line.
+    if [ "$2" = camera ]; then
+        "${pin[@]}" "$embree" "$work/dump" "$1" --sets camera --reps "$reps" --packets |
+            sed 's#/camera #/camera-beam #' | collect embree-packets
+        if [ -n "$embree4" ]; then
+            "${pin[@]}" "$embree4" "$work/dump" "$1" --sets camera --reps "$reps" --packets |
+                sed 's#/camera #/camera-beam #' | collect embree4-packets
+        fi
+    fi
 }
 run_embree_builds() { "${pin[@]}" "$embree" "$work/dump" "$1" --sets "" --quality high,medium | collect embree builds; }
 
@@ -98,7 +109,7 @@ done
 
 echo
 echo "$rounds interleaved rounds, best of $reps per run, sphere-n $sphere_n, pinned: ${pin[*]:-no}"
-awk -v sets="${sets[*]}" '
+awk -v sets="camera camera-beam bounce random shadow" '
     function median(list,    a, n, i, j, t) {
         n = split(list, a, " ")
         for (i = 2; i <= n; i++) {  # insertion sort: at most a few dozen values
@@ -122,8 +133,8 @@ awk -v sets="${sets[*]}" '
     }
     END {
         ns = split(sets, s, " ")
-        np = split("embree embree-stream embree4", peers, " ")
-        split("Embree 3 per ray (rtcIntersect1/rtcOccluded1)|Embree 3 stream API (rtcIntersect1M/rtcOccluded1M)|Embree 4.4 per ray", titles, "|")
+        np = split("embree embree-stream embree-packets embree4 embree4-packets", peers, " ")
+        split("Embree 3 per ray (rtcIntersect1/rtcOccluded1)|Embree 3 stream API (rtcIntersect1M/rtcOccluded1M)|Embree 3 packets of 8 (rtcIntersect8) against our beams|Embree 4.4 per ray|Embree 4.4 packets of 8 (rtcIntersect8) against our beams", titles, "|")
         for (p = 1; p <= np; p++) {
             peer = peers[p]
             printed = 0

@@ -10,7 +10,8 @@
 // stream API there).
 //
 //   rays_embree DIR SCENE [--sets camera,bounce,random,shadow] [--reps N] [--build-reps N]
-//               [--quality high|medium|high,medium] [--robust] [--stream] [--verbose]
+//               [--quality high|medium|high,medium] [--robust] [--stream | --packets]
+//               [--verbose]
 //
 // Prints the example's columns (set, rays, seconds, Mrays/s, hit %) for each set, and one
 // `SCENE/build` line per build quality. Lines traced on a MEDIUM build are suffixed
@@ -237,6 +238,66 @@ Result trace_occluded_stream(RTCScene scene, const std::vector<Ray>& rays,
 }
 #endif
 
+// Closest hits through Embree's packet API, rtcIntersect8, on runs of eight consecutive rays
+// (the last run masked to its length), as our `Bvh::intersect_coherent` takes them: its beams
+// are the counterpart of Embree's packets. `coherent` sets the coherence hint (camera rays).
+// Only closest-hit sets are traced this way.
+struct alignas(32) PaddedRayHit8 {
+    RTCRayHit8 rh;
+    // As PaddedRayHit: room for hit fields a newer library may have.
+    unsigned int spare[64];
+};
+
+Result trace_closest_packets(RTCScene scene, const std::vector<Ray>& rays, bool coherent) {
+#if defined(CREX_EMBREE4)
+    RTCIntersectArguments args;
+    rtcInitIntersectArguments(&args);
+    args.flags = coherent ? RTC_RAY_QUERY_FLAG_COHERENT : RTC_RAY_QUERY_FLAG_INCOHERENT;
+#else
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
+                         : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+#endif
+    Result r{0, 0.0};
+    PaddedRayHit8 padded;
+    RTCRayHit8& rh = padded.rh;
+    alignas(32) int valid[8];
+    for (size_t start = 0; start < rays.size(); start += 8) {
+        const size_t n = std::min<size_t>(8, rays.size() - start);
+        for (size_t k = 0; k < 8; ++k) {
+            const Ray& s = rays[start + std::min(k, n - 1)];
+            valid[k] = k < n ? -1 : 0;
+            rh.ray.org_x[k] = s.o[0];
+            rh.ray.org_y[k] = s.o[1];
+            rh.ray.org_z[k] = s.o[2];
+            rh.ray.tnear[k] = 0.0f;
+            rh.ray.dir_x[k] = s.d[0];
+            rh.ray.dir_y[k] = s.d[1];
+            rh.ray.dir_z[k] = s.d[2];
+            rh.ray.time[k] = 0.0f;
+            rh.ray.tfar[k] = s.tmax;
+            rh.ray.mask[k] = ~0u;
+            rh.ray.id[k] = 0;
+            rh.ray.flags[k] = 0;
+            rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+            rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+        }
+#if defined(CREX_EMBREE4)
+        rtcIntersect8(valid, scene, &rh, &args);
+#else
+        rtcIntersect8(valid, scene, &ctx, &rh);
+#endif
+        for (size_t k = 0; k < n; ++k) {
+            if (rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID) {
+                ++r.hits;
+                r.sum += rh.ray.tfar[k];
+            }
+        }
+    }
+    return r;
+}
+
 std::vector<std::string> split(const std::string& s) {
     std::vector<std::string> out;
     size_t start = 0;
@@ -256,7 +317,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr,
                      "usage: %s DIR SCENE [--sets camera,bounce,random,shadow] [--reps N] "
                      "[--build-reps N] [--quality high|medium|high,medium] [--robust] "
-                     "[--stream] [--verbose]\n",
+                     "[--stream | --packets] [--verbose]\n",
                      argv[0]);
         return 2;
     }
@@ -264,7 +325,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> sets{"camera", "bounce", "random", "shadow"};
     std::vector<std::string> qualities{"high"};
     int reps = 5, build_reps = 1;
-    bool robust = false, verbose = false, stream = false;
+    bool robust = false, verbose = false, stream = false, packets = false;
     for (int i = 3; i < argc; ++i) {
         const std::string a = argv[i];
         auto value = [&]() -> std::string {
@@ -277,6 +338,7 @@ int main(int argc, char** argv) {
         else if (a == "--quality") qualities = split(value());
         else if (a == "--robust") robust = true;
         else if (a == "--stream") stream = true;
+        else if (a == "--packets") packets = true;
         else if (a == "--verbose") verbose = true;
         else die("unknown argument " + a);
     }
@@ -343,6 +405,11 @@ int main(int argc, char** argv) {
             std::vector<RTCRayHit> buf(stream ? rays[s].size() : 0);
             for (int r = 0; r < reps; ++r) {
                 const double t = now();
+                if (packets && !shadow) {
+                    res = trace_closest_packets(scene, rays[s], sets[s] == "camera");
+                    best = std::min(best, now() - t);
+                    continue;
+                }
 #if defined(CREX_EMBREE4)
                 if (stream) die("--stream: Embree 4 has no stream API");
 #else

@@ -9,6 +9,10 @@
 //! `reps` repeats each measurement and keeps the fastest (default 5; 1 under callgrind);
 //! `sphere-n` is the grid of the displaced sphere, 20·n² triangles (default 224: 1 003 520).
 //!
+//! `camera-beam` is the camera set traced as the renderer traces camera rays, in beams of
+//! eight consecutive rays ([`Bvh::intersect_coherent`]); the other sets go through
+//! [`Bvh::intersect_stream`] / [`Bvh::occluded_stream`].
+//!
 //! `--single` (anywhere on the line) traces the ray sets one ray at a time, as
 //! [`Bvh::intersect`] does, instead of as streams that interleave rays on a large mesh (see
 //! [`Bvh::intersect_stream`]); both find the same hits. `--interleave` makes the streams
@@ -33,7 +37,7 @@ use crex_runtime::film::Film;
 use crex_runtime::geometry::Bvh;
 use crex_runtime::geometry::workload::{
     BenchRay, bounce_rays, bounds, camera_rays, displaced_sphere_scene, random_rays,
-    shadow_segments, trace_closest, trace_occluded,
+    shadow_segments, trace_closest, trace_coherent, trace_occluded,
 };
 use crex_runtime::scene::Scene;
 use crex_runtime::{Sampler, Tracer, builtin};
@@ -158,7 +162,7 @@ fn main() {
         );
     }
     for (scene_name, make) in &scenes {
-        let sets = ["camera", "bounce", "random", "shadow"];
+        let sets = ["camera", "camera-beam", "bounce", "random", "shadow"];
         let any = sets.iter().any(|s| want(&format!("{scene_name}/{s}")))
             || want(&format!("{scene_name}/build"))
             || (dump.is_none() && want(&format!("{scene_name}/render")));
@@ -213,11 +217,12 @@ fn main() {
         let (lo, hi) = bounds(&tris);
         for set in sets {
             let name = format!("{scene_name}/{set}");
-            if !want(&name) {
+            // The beam line traces the camera set again: nothing more to dump.
+            if !want(&name) || (dump.is_some() && set == "camera-beam") {
                 continue;
             }
             let rays: Vec<BenchRay> = match set {
-                "camera" => camera_rays(&scene.camera),
+                "camera" | "camera-beam" => camera_rays(&scene.camera),
                 // Occlusion up to 0.9 of the camera rays' hit distance: never occluded.
                 "shadow" => shadow_segments(scene.bvh(), &camera_rays(&scene.camera)),
                 "bounce" => bounce_rays(&scene, 1, 1),
@@ -231,6 +236,9 @@ fn main() {
             }
             let (s, hits) = if set == "shadow" {
                 best_of(reps, || trace_occluded(scene.bvh(), &rays))
+            } else if set == "camera-beam" {
+                let (s, (h, _)) = best_of(reps, || trace_coherent(scene.bvh(), &rays));
+                (s, h)
             } else {
                 let (s, (h, _)) = best_of(reps, || trace_closest(scene.bvh(), &rays));
                 (s, h)

@@ -179,11 +179,14 @@ impl<'a> Tracer<'a> {
         };
         let bvh = self.scene.bvh();
         let mut hits = vec![None; rays.len()];
-        bvh.intersect_stream(
-            rays.len(),
-            |i| (rays[i].origin, rays[i].dir, f32::INFINITY),
-            |i, h| hits[i] = h,
-        );
+        let ray = |i: usize| (rays[i].origin, rays[i].dir, f32::INFINITY);
+        // Camera rays (no component taken yet) come pixel by pixel, a pixel's samples
+        // together: coherent runs, traced as beams. Later generations are not.
+        if rays.first().is_some_and(|r| r.path == PathString::EMPTY) {
+            bvh.intersect_coherent(rays.len(), ray, |i, h| hits[i] = h);
+        } else {
+            bvh.intersect_stream(rays.len(), ray, |i, h| hits[i] = h);
+        }
         // At most one light sample per ray; sized up front, as growing it copies it.
         let mut shadows = Vec::with_capacity(rays.len());
         for (ray, hit) in rays.iter().zip(&hits) {

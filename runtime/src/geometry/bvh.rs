@@ -9,9 +9,12 @@
 //! visited 12.2 4-wide nodes); the box test of eight lanes is one AVX operation per step, or
 //! two SSE ones on a build without AVX.
 //!
-//! Rays are traced one at a time ([`Bvh::intersect`], [`Bvh::occluded`]) or as streams
+//! Rays are traced one at a time ([`Bvh::intersect`], [`Bvh::occluded`]), as streams
 //! ([`Bvh::intersect_stream`], [`Bvh::occluded_stream`]) that, on a hierarchy too large for the
-//! caches, interleave the traversals of several rays so that their cache misses overlap.
+//! caches, interleave the traversals of several rays so that their cache misses overlap, or,
+//! when they come in coherent runs like camera rays, as beams of eight that share one
+//! traversal ([`Bvh::intersect_coherent`]). All three give every ray the same closest hit:
+//! the least in (distance, triangle index) order, whatever order the leaves are visited in.
 //!
 //! Why not obvhs's own CWBVH traversal: its 8-wide nodes store boxes quantised to bytes, and
 //! decoding them costs about 300 instructions per node on SSE2 (measured with callgrind: 3 900
@@ -89,6 +92,12 @@ const SLOW_BUILD_BELOW: usize = 100_000;
 const WIDTH: usize = 8;
 /// 1 + 2γ₃ with γₙ = nu / (1 − nu), u = 2⁻²⁴ (Ize 2013), rounded up.
 const FAR_SCALE: f32 = 1.000_000_4;
+
+/// Factor on the closest hit's distance that bounds the tests for closer hits: 2⁻¹⁸ above it
+/// lets through any triangle whose finished distance equals it, however the packet test's
+/// scaled comparison rounds (a few ulps), so that ties can be decided by triangle index (see
+/// `Walk::closest_in_leaf`).
+const TIE_SLACK: f32 = 1.0 + 1.0 / 262_144.0;
 /// Enlargement of the boxes for the triangle test's rounding, relative to the magnitude of
 /// the coordinates: 16 u with u = 2⁻²⁴. The test's error is a few u of the vertex–origin
 /// differences (one rounding in the difference, two in the shear, about four in the distance,
@@ -137,13 +146,24 @@ struct BoxRay {
 }
 
 impl BoxRay {
+    /// The scalar constants: origins for the near and far planes, inverse direction, and
+    /// per axis whether the direction is negative.
     #[inline(always)]
-    fn new(origin: Vec3, dir: Vec3) -> BoxRay {
-        let inv = dir.recip();
+    fn planes(origin: Vec3, dir: Vec3) -> (Vec3, Vec3, Vec3, [usize; 3]) {
         // Along each axis the near plane's distance falls when the origin moves forward
         // (along the direction's sign) and the far plane's grows when it moves back.
         let pad = Vec3::splat(PAD * origin.abs().max_element()).copysign(dir);
-        let (near, far) = (origin + pad, origin - pad);
+        let neg = [
+            usize::from(dir.x.is_sign_negative()),
+            usize::from(dir.y.is_sign_negative()),
+            usize::from(dir.z.is_sign_negative()),
+        ];
+        (origin + pad, origin - pad, dir.recip(), neg)
+    }
+
+    #[inline(always)]
+    fn new(origin: Vec3, dir: Vec3) -> BoxRay {
+        let (near, far, inv, neg) = BoxRay::planes(origin, dir);
         BoxRay {
             near_origin: [
                 f32x8::splat(near.x),
@@ -160,11 +180,7 @@ impl BoxRay {
                 f32x8::splat(inv.y),
                 f32x8::splat(inv.z),
             ],
-            neg: [
-                usize::from(dir.x.is_sign_negative()),
-                usize::from(dir.y.is_sign_negative()),
-                usize::from(dir.z.is_sign_negative()),
-            ],
+            neg,
         }
     }
 
@@ -432,6 +448,99 @@ impl Bvh {
         );
     }
 
+    /// The closest hits of rays that come in coherent runs, like camera rays through
+    /// adjacent pixels or the samples of one pixel: `ray(i)` gives ray `i` of `0..count` and
+    /// `hit(i, h)` receives its closest hit, exactly as [`Bvh::intersect`] would return it,
+    /// in order of `i`.
+    ///
+    /// Each run of [`BEAM`] consecutive rays whose directions have the same signs is traced
+    /// as one beam: the rays share one traversal, whose nodes are visited once for all of
+    /// them and whose boxes are tested against all of them at once (one vector operation per
+    /// child and slab plane instead of one per ray and plane). Each ray tests the triangles
+    /// of the leaves it enters itself, and once a single ray is left in a subtree it goes on
+    /// alone. A run of mixed signs is traced one ray at a time. Incoherent rays should use
+    /// [`Bvh::intersect_stream`]: a beam of rays that part ways early pays for all of them
+    /// at every node.
+    pub fn intersect_coherent(
+        &self,
+        count: usize,
+        ray: impl Fn(usize) -> (Vec3, Vec3, f32),
+        mut hit: impl FnMut(usize, Option<Hit>),
+    ) {
+        if self.nodes.is_empty() {
+            (0..count).for_each(|i| hit(i, None));
+            return;
+        }
+        with_stacks(|stacks| {
+            let beams = if self.interleave { BEAMS } else { 1 };
+            // Reloaded in place for each run: a beam is a few kilobytes.
+            let mut beams: Vec<Beam> = (0..beams).map(|_| Beam::new()).collect();
+            // Start of each beam's run of rays, and its length (0: idle).
+            let mut runs = vec![(0, 0); beams.len()];
+            let mut next = 0;
+            let stack = &mut stacks[0];
+            let mut active = 0;
+            for (beam, run) in beams.iter_mut().zip(&mut runs) {
+                if self.load_beam(beam, run, &mut next, count, &ray, stack, &mut hit) {
+                    active += 1;
+                }
+            }
+            // The beams take one step each in turn, the next node of each prefetched
+            // meanwhile, as the rays of `intersect_stream` do.
+            while active > 0 {
+                for (beam, run) in beams.iter_mut().zip(&mut runs) {
+                    if run.1 == 0 {
+                        continue;
+                    }
+                    if beam.step(self, stack) {
+                        self.prefetch(beam.current);
+                        continue;
+                    }
+                    for (k, walk) in beam.walks[..run.1].iter().enumerate() {
+                        hit(run.0 + k, walk.hit());
+                    }
+                    if !self.load_beam(beam, run, &mut next, count, &ray, stack, &mut hit) {
+                        active -= 1;
+                    }
+                }
+            }
+        });
+    }
+
+    /// Loads the next run of rays `next..` (of `0..count`) into `beam` and starts it, with
+    /// `run` set to the run's start and length; false when no rays are left (`run` is then
+    /// empty). A run of mixed signs is traced right away, one ray at a time, and the next one
+    /// loaded.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn load_beam(
+        &self,
+        beam: &mut Beam,
+        run: &mut (usize, usize),
+        next: &mut usize,
+        count: usize,
+        ray: &impl Fn(usize) -> (Vec3, Vec3, f32),
+        stack: &mut Vec<u64>,
+        hit: &mut impl FnMut(usize, Option<Hit>),
+    ) -> bool {
+        while *next < count {
+            let n = (count - *next).min(BEAM);
+            *run = (*next, n);
+            *next += n;
+            if beam.load(|k| ray(run.0 + k), n) {
+                beam.start();
+                return true;
+            }
+            for (k, walk) in beam.walks[..n].iter_mut().enumerate() {
+                stack.clear();
+                while walk.closest_step(self, stack) {}
+                hit(run.0 + k, walk.hit());
+            }
+        }
+        *run = (0, 0);
+        false
+    }
+
     /// True when something lies on `origin + t·dir` for 0 < t < tmax (shadow rays): stops at
     /// the first hit found, children in node order.
     pub fn occluded(&self, origin: Vec3, dir: Vec3, tmax: f32) -> bool {
@@ -591,7 +700,11 @@ enum Step {
 struct Walk {
     ray: BoxRay,
     tri: PacketRay,
+    /// Bound of the box and packet tests: the segment's end until a hit is found, then the
+    /// hit's distance times [`TIE_SLACK`].
     tmax: f32,
+    /// Distance of the closest hit so far (the segment's end before any).
+    best_t: f32,
     /// Triangle, b1, b2 of the closest hit so far.
     best: Option<(u32, f32, f32)>,
     current: u32,
@@ -605,15 +718,22 @@ impl Walk {
             ray: BoxRay::new(origin, dir),
             tri: PacketRay::new(&pre),
             tmax,
+            best_t: tmax,
             best: None,
             current: 0,
         }
     }
 
+    /// Starts the walk over for another ray, in place.
+    #[inline(always)]
+    fn reset(&mut self, origin: Vec3, dir: Vec3, tmax: f32) {
+        *self = Walk::new(origin, dir, tmax);
+    }
+
     #[inline(always)]
     fn hit(&self) -> Option<Hit> {
         self.best.map(|(triangle, b1, b2)| Hit {
-            t: self.tmax,
+            t: self.best_t,
             triangle,
             b1,
             b2,
@@ -673,31 +793,7 @@ impl Walk {
                 return true;
             }
         } else {
-            let (first, count) = leaf_range(current);
-            for packet in first..first + count.div_ceil(4) as usize {
-                let lanes = (count - 4 * (packet - first) as u32).min(4);
-                let p = &bvh.packets[packet];
-                let (mask, [t, det, v, w]) = self.tri.test(p, lanes, self.tmax);
-                if mask != 0 {
-                    // The nearest hit lane (the first one on ties), finished as the scalar test.
-                    let (t, det, v, w) = (t.to_array(), det.to_array(), v.to_array(), w.to_array());
-                    let mut m = mask;
-                    let mut pick: Option<(usize, f32, f32)> = None;
-                    while m != 0 {
-                        let l = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let inv = 1.0 / det[l];
-                        let tl = t[l] * inv;
-                        if pick.is_none_or(|p| tl < p.1) {
-                            pick = Some((l, tl, inv));
-                        }
-                    }
-                    if let Some((l, tl, inv)) = pick {
-                        self.tmax = tl;
-                        self.best = Some((p.id[l], v[l] * inv, w[l] * inv));
-                    }
-                }
-            }
+            self.closest_in_leaf(bvh, current);
         }
         // Next: the nearest pending child still in front of the closest hit.
         while let Some(item) = stack.pop() {
@@ -707,6 +803,48 @@ impl Walk {
             }
         }
         false
+    }
+
+    /// Tests the triangles of leaf `reference` for a closer hit.
+    ///
+    /// The closest hit is the least in (distance, triangle index) order, so that it does not
+    /// depend on the order in which leaves are visited: [`Bvh::intersect_coherent`] visits them
+    /// in another order than a ray alone. Hence the packet test is bounded by the closest
+    /// distance times [`TIE_SLACK`], which lets through every triangle at that distance
+    /// whatever the rounding of the test's scaled comparison, and the exact choice is made
+    /// here on the finished distances.
+    #[inline(always)]
+    fn closest_in_leaf(&mut self, bvh: &Bvh, reference: u32) {
+        let (first, count) = leaf_range(reference);
+        for packet in first..first + count.div_ceil(4) as usize {
+            let lanes = (count - 4 * (packet - first) as u32).min(4);
+            let p = &bvh.packets[packet];
+            let (mask, [t, det, v, w]) = self.tri.test(p, lanes, self.tmax);
+            if mask == 0 {
+                continue;
+            }
+            // Finished as the scalar test finishes them.
+            let (t, det, v, w) = (t.to_array(), det.to_array(), v.to_array(), w.to_array());
+            let mut m = mask;
+            let mut found = false;
+            while m != 0 {
+                let l = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let inv = 1.0 / det[l];
+                let tl = t[l] * inv;
+                let id = p.id[l];
+                let closer =
+                    tl < self.best_t || (tl == self.best_t && self.best.is_some_and(|b| id < b.0));
+                if closer {
+                    self.best_t = tl;
+                    self.best = Some((id, v[l] * inv, w[l] * inv));
+                    found = true;
+                }
+            }
+            if found {
+                self.tmax = self.best_t * TIE_SLACK;
+            }
+        }
     }
 
     /// Visits `current` for any hit (children in node order, no distances kept) and moves to
@@ -742,6 +880,205 @@ impl Walk {
             }
             None => Step::Done,
         }
+    }
+}
+
+/// Rays traced together by [`Bvh::intersect_coherent`]: the lanes of one box-test vector.
+const BEAM: usize = 8;
+
+const ALONE: u32 = 1;
+
+/// Beams in flight at once in [`Bvh::intersect_coherent`] on a hierarchy that interleaves.
+const BEAMS: usize = 4;
+
+/// Up to [`BEAM`] rays of the same direction signs sharing one traversal: their box-test
+/// constants as lanes (ray k in lane k), and each ray's own walk for its triangle tests, its
+/// closest hit and, once it is alone in a subtree, its own traversal.
+struct Beam {
+    near_origin: [f32x8; 3],
+    far_origin: [f32x8; 3],
+    inv: [f32x8; 3],
+    /// Per axis: 1 when the rays' directions are negative.
+    neg: [usize; 3],
+    /// Each ray's test bound (its walk's `tmax`), as lanes.
+    bound: [f32; BEAM],
+    walks: [Walk; BEAM],
+    /// Mask of the lanes that hold rays.
+    live: u32,
+    /// The node or leaf to visit next, and the rays that enter it.
+    current: u32,
+    rays: u32,
+    /// Pending children, nearest last.
+    items: Vec<BeamItem>,
+}
+
+/// A pending child of a beam's traversal: its reference, the rays that enter it and their
+/// entry distances.
+struct BeamItem {
+    near: f32x8,
+    reference: u32,
+    rays: u32,
+}
+
+impl Beam {
+    /// A beam of no rays, to be loaded.
+    fn new() -> Beam {
+        Beam {
+            near_origin: [f32x8::ZERO; 3],
+            far_origin: [f32x8::ZERO; 3],
+            inv: [f32x8::ZERO; 3],
+            neg: [0; 3],
+            bound: [0.0; BEAM],
+            walks: std::array::from_fn(|_| Walk::new(Vec3::ZERO, Vec3::Z, 0.0)),
+            live: 0,
+            current: 0,
+            rays: 0,
+            items: Vec::new(),
+        }
+    }
+
+    /// Loads rays `ray(0..n)`, `n` ≤ [`BEAM`], each with a new walk; false when their
+    /// directions' signs differ (the walks are then to be traced one by one).
+    #[inline(always)]
+    fn load(&mut self, ray: impl Fn(usize) -> (Vec3, Vec3, f32), n: usize) -> bool {
+        let mut lanes = [[[0.0f32; BEAM]; 3]; 3];
+        let mut uniform = true;
+        for (k, bound) in self.bound.iter_mut().enumerate() {
+            // Lanes beyond the run repeat its last ray; they are never live.
+            let (o, d, t) = ray(k.min(n - 1));
+            let (near, far, inv, neg) = BoxRay::planes(o, d);
+            if k == 0 {
+                self.neg = neg;
+            }
+            uniform &= neg == self.neg;
+            for a in 0..3 {
+                lanes[0][a][k] = near[a];
+                lanes[1][a][k] = far[a];
+                lanes[2][a][k] = inv[a];
+            }
+            *bound = t;
+            if k < n {
+                self.walks[k].reset(o, d, t);
+            }
+        }
+        self.near_origin = lanes[0].map(f32x8::new);
+        self.far_origin = lanes[1].map(f32x8::new);
+        self.inv = lanes[2].map(f32x8::new);
+        self.live = (1 << n) - 1;
+        uniform
+    }
+
+    /// Entry distances of child `c` of `node` for every lane, and the mask of the lanes that
+    /// enter it within their bounds: per lane the arithmetic of [`BoxRay::test`].
+    #[inline(always)]
+    fn test(&self, node: &Node, c: usize, bound: f32x8) -> (f32x8, u32) {
+        let b = &node.bounds;
+        let [nx, ny, nz] = self.neg;
+        let plane = |side: usize, axis: usize| f32x8::splat(b[side][axis][c]);
+        let (o, f) = (&self.near_origin, &self.far_origin);
+        let near_x = (plane(nx, 0) - o[0]) * self.inv[0];
+        let near_y = (plane(ny, 1) - o[1]) * self.inv[1];
+        let near_z = (plane(nz, 2) - o[2]) * self.inv[2];
+        let far_x = (plane(1 - nx, 0) - f[0]) * self.inv[0];
+        let far_y = (plane(1 - ny, 1) - f[1]) * self.inv[1];
+        let far_z = (plane(1 - nz, 2) - f[2]) * self.inv[2];
+        let near = near_z.fast_max(near_y.fast_max(near_x.fast_max(f32x8::ZERO)));
+        let far = far_z.fast_min(far_y.fast_min(far_x.fast_min(f32x8::splat(f32::INFINITY))))
+            * f32x8::splat(FAR_SCALE);
+        let far = far.fast_min(bound);
+        (near, near.cmp_le(far).move_mask() as u32)
+    }
+
+    /// Starts the traversal of the loaded rays at the root.
+    #[inline(always)]
+    fn start(&mut self) {
+        self.items.clear();
+        (self.current, self.rays) = (0, self.live);
+    }
+
+    /// Visits `current` with the rays `rays` that enter it and moves to the next node or leaf
+    /// to visit; false when there is none (every live ray's walk then holds its closest hit).
+    #[inline(always)]
+    fn step(&mut self, bvh: &Bvh, stack: &mut Vec<u64>) -> bool {
+        let (current, rays) = (self.current, self.rays);
+        if rays.count_ones() <= ALONE {
+            // Few rays left here: each finishes the subtree alone, with its own stack.
+            let mut m = rays;
+            while m != 0 {
+                let r = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let walk = &mut self.walks[r];
+                walk.current = current;
+                stack.clear();
+                while walk.closest_step(bvh, stack) {}
+                self.bound[r] = walk.tmax;
+            }
+        } else if current & LEAF == 0 {
+            let node = &bvh.nodes[current as usize];
+            let bound = f32x8::new(self.bound);
+            // The children some ray enters, as (key, slot) sorted near to far by the entry
+            // distance of their first ray, with their distances and rays. Each is prefetched:
+            // the rays of a beam mostly visit the children they enter, unlike a lone ray,
+            // which culls most of the ones it pushes.
+            let mut order = [0u64; WIDTH];
+            let mut nears = [f32x8::ZERO; WIDTH];
+            let mut masks = [0u32; WIDTH];
+            let mut n = 0;
+            for c in 0..WIDTH {
+                if node.child[c] == EMPTY {
+                    break;
+                }
+                let (near, mask) = self.test(node, c, bound);
+                let mask = mask & rays;
+                if mask == 0 {
+                    continue;
+                }
+                bvh.prefetch(node.child[c]);
+                nears[c] = near;
+                masks[c] = mask;
+                let key = pack(
+                    c as u32,
+                    near.as_array_ref()[mask.trailing_zeros() as usize],
+                );
+                let mut j = n;
+                while j > 0 && order[j - 1] > key {
+                    order[j] = order[j - 1];
+                    j -= 1;
+                }
+                order[j] = key;
+                n += 1;
+            }
+            if n > 0 {
+                for &key in order[1..n].iter().rev() {
+                    let c = key as u32 as usize;
+                    self.items.push(BeamItem {
+                        near: nears[c],
+                        reference: node.child[c],
+                        rays: masks[c],
+                    });
+                }
+                let c = order[0] as u32 as usize;
+                (self.current, self.rays) = (node.child[c], masks[c]);
+                return true;
+            }
+        } else {
+            let mut m = rays;
+            while m != 0 {
+                let r = m.trailing_zeros() as usize;
+                m &= m - 1;
+                self.walks[r].closest_in_leaf(bvh, current);
+                self.bound[r] = self.walks[r].tmax;
+            }
+        }
+        // Next: the nearest pending child that some ray still enters before its closest hit.
+        while let Some(item) = self.items.pop() {
+            let still = item.near.cmp_le(f32x8::new(self.bound)).move_mask() as u32;
+            if item.rays & still != 0 {
+                (self.current, self.rays) = (item.reference, item.rays & still);
+                return true;
+            }
+        }
+        false
     }
 }
 
@@ -1015,17 +1352,17 @@ mod tests {
     use super::*;
     use crate::scene::shapes::cuboid;
 
-    /// Closest hit by testing every triangle with the scalar watertight test.
+    /// Closest hit by testing every triangle with the scalar watertight test: the least
+    /// (distance, triangle index) of the hits before the segment's end.
     fn brute(tris: &[[Vec3; 3]], r: &BenchRay) -> Option<(f32, u32)> {
         let pre = RayPrecomp::new(r.origin, r.dir);
-        let mut best: Option<(f32, u32)> = None;
-        for (i, t) in tris.iter().enumerate() {
-            let tmax = best.map_or(r.tmax, |b| b.0);
-            if let Some((t, _, _)) = intersect_triangle(&pre, t[0], t[1], t[2], tmax) {
-                best = Some((t, i as u32));
-            }
-        }
-        best
+        tris.iter()
+            .enumerate()
+            .filter_map(|(i, t)| {
+                let (t, _, _) = intersect_triangle(&pre, t[0], t[1], t[2], r.tmax)?;
+                (t < r.tmax).then_some((t, i as u32))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
     }
 
     #[test]
@@ -1069,9 +1406,9 @@ mod tests {
         for r in &rays {
             let want = brute(tris, r);
             let got = bvh.intersect(r.origin, r.dir, r.tmax);
-            // The same distance; the triangle may differ only on ties (rays through a vertex
-            // hit every triangle around it at the same t).
-            assert_eq!(got.map(|h| h.t), want.map(|w| w.0), "ray {r:?}");
+            // The same distance and triangle: ties (rays through a vertex hit every triangle
+            // around it at the same t) go to the least index whatever the traversal order.
+            assert_eq!(got.map(|h| (h.t, h.triangle)), want, "ray {r:?}");
             if let Some(h) = got {
                 let t = tris[h.triangle as usize];
                 let pre = RayPrecomp::new(r.origin, r.dir);
@@ -1085,6 +1422,7 @@ mod tests {
             }
         }
         check_streams(bvh, &rays);
+        check_coherent(bvh, &rays);
     }
 
     #[test]
@@ -1150,6 +1488,146 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `intersect_coherent`, with beams interleaved or not, gives every ray exactly its
+    /// single-ray result, once.
+    fn check_coherent(bvh: &Bvh, rays: &[BenchRay]) {
+        let want: Vec<Option<Hit>> = rays
+            .iter()
+            .map(|r| bvh.intersect(r.origin, r.dir, r.tmax))
+            .collect();
+        let ray = |i: usize| (rays[i].origin, rays[i].dir, rays[i].tmax);
+        // Counts around one beam and around the beams in flight: runs start short, fill
+        // exactly and refill.
+        let counts = [0, 1, BEAM - 1, BEAM, BEAM + 1, BEAM * BEAMS + 3, rays.len()];
+        for count in counts.map(|c| c.min(rays.len())) {
+            for interleave in [false, true] {
+                let bvh = Bvh {
+                    nodes: bvh.nodes.clone(),
+                    packets: bvh.packets.clone(),
+                    interleave,
+                };
+                let mut got = vec![None; count];
+                let mut seen = vec![0u32; count];
+                bvh.intersect_coherent(count, ray, |i, h| {
+                    got[i] = h;
+                    seen[i] += 1;
+                });
+                assert!(seen.iter().all(|&n| n == 1), "interleave {interleave}");
+                for (i, g) in got.iter().enumerate() {
+                    assert_eq!(
+                        *g, want[i],
+                        "interleave {interleave}, ray {i}: {:?}",
+                        rays[i]
+                    );
+                }
+            }
+        }
+    }
+
+    /// Rays of a pinhole camera at `eye` looking at `at`: a `side`² grid of pixel centres
+    /// row by row, or `side`² jittered samples per pixel of a coarser grid.
+    fn camera(eye: Vec3, at: Vec3, side: u32, samples: u32) -> Vec<BenchRay> {
+        let forward = (at - eye).normalize();
+        let right = forward.cross(Vec3::Y).normalize();
+        let up = right.cross(forward);
+        let mut rays = Vec::new();
+        let mut k = 0u32;
+        for y in 0..side {
+            for x in 0..side {
+                for s in 0..samples {
+                    k = k.wrapping_mul(747_796_405).wrapping_add(2_891_336_453 + s);
+                    let jitter = (k >> 8) as f32 / 16_777_216.0 - 0.5;
+                    let px = (x as f32 + 0.5 + jitter * 0.9) / side as f32 * 2.0 - 1.0;
+                    let py = (y as f32 + 0.5 - jitter * 0.7) / side as f32 * 2.0 - 1.0;
+                    rays.push(BenchRay {
+                        origin: eye,
+                        dir: (forward + 0.6 * (px * right + py * up)).normalize(),
+                        tmax: f32::INFINITY,
+                    });
+                }
+            }
+        }
+        rays
+    }
+
+    #[test]
+    fn coherent_beams_give_the_single_ray_results() {
+        let sphere = displaced_sphere(8);
+        let room: Vec<[Vec3; 3]> = cuboid(Vec3::splat(-4.0), Vec3::splat(4.0), true, 0)
+            .into_iter()
+            .chain(cuboid(Vec3::splat(-0.5), Vec3::splat(0.1), false, 1))
+            .map(|t| t.v)
+            .chain(sphere.iter().map(|t| t.map(|v| v * 0.3 + 1.5)))
+            .collect();
+        for tris in [&sphere, &room] {
+            let bvh = Bvh::build(tris);
+            // Views whose image centre is on an axis (direction signs change inside beams),
+            // off every axis, from inside the room and from outside the sphere; pixel
+            // centres, and several jittered samples per pixel.
+            for (eye, at) in [
+                (Vec3::new(0.0, 0.0, 3.5), Vec3::ZERO),
+                (Vec3::new(2.1, 1.3, 2.9), Vec3::new(0.1, -0.2, 0.0)),
+                (Vec3::new(-3.0, 2.5, -3.5), Vec3::new(1.0, -1.0, 1.0)),
+            ] {
+                check_coherent(&bvh, &camera(eye, at, 24, 1));
+                check_coherent(&bvh, &camera(eye, at, 6, 9));
+            }
+            // Finite segments, some ending before the hit.
+            let mut rays = camera(Vec3::new(2.1, 1.3, 2.9), Vec3::ZERO, 16, 1);
+            for (i, r) in rays.iter_mut().enumerate() {
+                r.tmax = 2.0 + (i % 7) as f32 * 0.5;
+            }
+            check_coherent(&bvh, &rays);
+        }
+    }
+
+    #[test]
+    fn ties_go_to_the_least_triangle_index_in_every_traversal() {
+        // A flat grid of unit squares, two triangles each, listed in a shuffled order; rays
+        // straight down through its vertices and edge midpoints hit two to six triangles at
+        // exactly the same distance.
+        let n = 12;
+        let mut tris = Vec::new();
+        for y in 0..n {
+            for x in 0..n {
+                let p = |dx: i32, dy: i32| Vec3::new((x + dx) as f32, (y + dy) as f32, 0.0);
+                tris.push([p(0, 0), p(1, 0), p(1, 1)]);
+                tris.push([p(0, 0), p(1, 1), p(0, 1)]);
+            }
+        }
+        let len = tris.len();
+        for i in 0..len {
+            tris.swap(i, (i * 7919 + 13) % len);
+        }
+        let bvh = Bvh::build(&tris);
+        let mut rays = Vec::new();
+        for y in 1..2 * n {
+            for x in 1..2 * n {
+                rays.push(BenchRay {
+                    origin: Vec3::new(x as f32 * 0.5, y as f32 * 0.5, 3.0),
+                    dir: Vec3::NEG_Z,
+                    tmax: f32::INFINITY,
+                });
+            }
+        }
+        let mut ties = 0;
+        for r in &rays {
+            let want = brute(&tris, r).expect("the grid is hit");
+            let pre = RayPrecomp::new(r.origin, r.dir);
+            ties += usize::from(
+                tris.iter()
+                    .filter(|t| intersect_triangle(&pre, t[0], t[1], t[2], r.tmax).is_some())
+                    .count()
+                    > 1,
+            );
+            let got = bvh.intersect(r.origin, r.dir, r.tmax).expect("hit");
+            assert_eq!((got.t, got.triangle), want, "ray {r:?}");
+        }
+        assert!(ties > rays.len() / 2, "only {ties} ties");
+        check_coherent(&bvh, &rays);
+        check_streams(&bvh, &rays);
     }
 
     #[test]

@@ -231,6 +231,24 @@ pub fn trace_closest(bvh: &Bvh, rays: &[BenchRay]) -> (u64, f64) {
     (hits, sum)
 }
 
+/// [`trace_closest`] for coherent sets (camera rays), traced as beams
+/// ([`Bvh::intersect_coherent`]).
+#[inline(never)]
+pub fn trace_coherent(bvh: &Bvh, rays: &[BenchRay]) -> (u64, f64) {
+    let (mut hits, mut sum) = (0u64, 0.0f64);
+    bvh.intersect_coherent(
+        rays.len(),
+        |i| (rays[i].origin, rays[i].dir, rays[i].tmax),
+        |_, h| {
+            if let Some(h) = h {
+                hits += 1;
+                sum += f64::from(h.t);
+            }
+        },
+    );
+    (hits, sum)
+}
+
 /// Occlusion of every ray's segment; returns how many are occluded.
 #[inline(never)]
 pub fn trace_occluded(bvh: &Bvh, rays: &[BenchRay]) -> u64 {

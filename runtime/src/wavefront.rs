@@ -181,8 +181,13 @@ impl<'a> Tracer<'a> {
         let mut hits = vec![None; rays.len()];
         let ray = |i: usize| (rays[i].origin, rays[i].dir, f32::INFINITY);
         // Camera rays (no component taken yet) come pixel by pixel, a pixel's samples
-        // together: coherent runs, traced as beams. Later generations are not.
-        if rays.first().is_some_and(|r| r.path == PathString::EMPTY) {
+        // together: with two or more samples per pixel, runs of eight are nearly parallel
+        // rays and are traced as beams. Measured on whole frames of the 1M-triangle sphere
+        // (examples/rays, one thread): 10-15% faster at 2, 4 and 8 samples per pixel, but 5%
+        // slower at one, where a beam is eight pixels of a row and splits up near the
+        // leaves (cbox: -1..+3%). Later generations are not coherent.
+        let camera = rays.first().is_some_and(|r| r.path == PathString::EMPTY);
+        if camera && rays.len() > 1 && rays[0].pixel == rays[1].pixel {
             bvh.intersect_coherent(rays.len(), ray, |i, h| hits[i] = h);
         } else {
             bvh.intersect_stream(rays.len(), ray, |i, h| hits[i] = h);

@@ -16,13 +16,16 @@
 # of the per-round ratios, and both hit percentages (equal hit % shows the engines traced the
 # same rays), one table per Embree variant. Then BVH build times of the sphere, one build per
 # round each: ours against Embree 3's HIGH and MEDIUM builds. Not part of CI. Needs `apt-get
-# install -y libembree-dev` (see bench/README.md); Embree 4 needs pip and cargo.
+# install -y libembree-dev` (see bench/README.md); Embree 4 needs pip and cargo. With CAMERA=N
+# in the environment the camera sets are N×N rays instead of 256×256 (the example's --camera).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
 rounds="${1:-5}"
 reps="${2:-10}"
 sphere_n="${3:-224}"
+camera=()
+if [ -n "${CAMERA:-}" ]; then camera=(--camera "$CAMERA"); fi
 # Both engines on one core, the same one: per-core throughput, and no migration between
 # cores (with different loads from other users) in the middle of a measurement.
 cpu="${PIN_CPU:-0}"
@@ -48,7 +51,7 @@ fi
 
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-"$crex" --dump "$work/dump" "" 1 "$sphere_n" >/dev/null
+"$crex" --dump "$work/dump" "${camera[@]}" "" 1 "$sphere_n" >/dev/null
 results="$work/results"
 : >"$results"
 
@@ -63,7 +66,7 @@ collect() {
 }
 # Embree prints a build line on every run; only the dedicated build runs' lines are kept, so
 # each engine contributes the same number of build samples per round.
-run_crex() { "${pin[@]}" "$crex" "$1" "${2:-$reps}" "$sphere_n" | collect crex builds; }
+run_crex() { "${pin[@]}" "$crex" "${camera[@]}" "$1" "${2:-$reps}" "$sphere_n" | collect crex builds; }
 run_embree_set() {
     "${pin[@]}" "$embree" "$work/dump" "$1" --sets "$2" --reps "$reps" | collect embree
     "${pin[@]}" "$embree" "$work/dump" "$1" --sets "$2" --reps "$reps" --stream | collect embree-stream
@@ -108,7 +111,7 @@ for ((r = 1; r <= rounds; r++)); do
 done
 
 echo
-echo "$rounds interleaved rounds, best of $reps per run, sphere-n $sphere_n, pinned: ${pin[*]:-no}"
+echo "$rounds interleaved rounds, best of $reps per run, sphere-n $sphere_n, camera ${CAMERA:-256}², pinned: ${pin[*]:-no}"
 awk -v sets="camera camera-beam bounce random shadow" '
     function median(list,    a, n, i, j, t) {
         n = split(list, a, " ")

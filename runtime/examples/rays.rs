@@ -3,7 +3,8 @@
 //! frames (`render`: rays of every kind per second, shading included), and BVH build times. The workloads are those of `crex_runtime::geometry::workload` (see there for what
 //! each ray set is); `benches/rays.rs` measures the same with criterion.
 //!
-//! cargo run --release --example rays -- [--dump DIR] [--single | --interleave] [filter] [reps] [sphere-n]
+//! cargo run --release --example rays -- [--dump DIR] [--single | --interleave] [--camera N]
+//!     [filter] [reps] [sphere-n]
 //!
 //! `filter` keeps the lines whose name contains it (e.g. `cbox`, `sphere/camera`, `build`);
 //! `reps` repeats each measurement and keeps the fastest (default 5; 1 under callgrind);
@@ -17,6 +18,10 @@
 //! [`Bvh::intersect`] does, instead of as streams that interleave rays on a large mesh (see
 //! [`Bvh::intersect_stream`]); both find the same hits. `--interleave` makes the streams
 //! interleave rays whatever the mesh's size.
+//!
+//! `--camera N` (anywhere on the line) makes the camera sets N×N rays of the scene's
+//! camera instead of its own resolution (256×256 for both scenes): at a higher resolution
+//! neighbouring rays are more alike, which packets and beams exploit.
 //!
 //! `--dump DIR` (anywhere on the line, or `--dump=DIR`) measures nothing: it writes the
 //! triangles and ray sets that the lines selected by `filter` would use, so that another
@@ -107,26 +112,34 @@ fn dump_rays(path: &Path, rays: &[BenchRay]) {
     );
 }
 
-/// Removes `--dump DIR` / `--dump=DIR` from the arguments, so that the positional ones keep
-/// their places whether or not a dump is asked for.
-fn take_dump_dir(args: &mut Vec<String>) -> Option<PathBuf> {
+/// Removes `--NAME VALUE` / `--NAME=VALUE` from the arguments and returns the value, so that
+/// the positional ones keep their places whether or not the flag is given.
+fn take_value(args: &mut Vec<String>, name: &str) -> Option<String> {
+    let (flag, prefix) = (format!("--{name}"), format!("--{name}="));
     let i = args
         .iter()
-        .position(|a| a == "--dump" || a.starts_with("--dump="))?;
-    let flag = args.remove(i);
-    if let Some(dir) = flag.strip_prefix("--dump=") {
-        return Some(PathBuf::from(dir));
+        .position(|a| *a == flag || a.starts_with(&prefix))?;
+    let arg = args.remove(i);
+    if let Some(value) = arg.strip_prefix(&prefix) {
+        return Some(value.to_string());
     }
     if i >= args.len() {
-        eprintln!("--dump needs a directory");
+        eprintln!("{flag} needs a value");
         std::process::exit(2);
     }
-    Some(PathBuf::from(args.remove(i)))
+    Some(args.remove(i))
 }
 
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
-    let dump = take_dump_dir(&mut args);
+    let dump = take_value(&mut args, "dump").map(PathBuf::from);
+    let camera_side: Option<u32> = take_value(&mut args, "camera").map(|n| match n.parse() {
+        Ok(n) if (1..=8192).contains(&n) => n,
+        _ => {
+            eprintln!("--camera {n}: expected a side of 1 to 8192 rays");
+            std::process::exit(2);
+        }
+    });
     let mut flag = |name: &str| match args.iter().position(|a| a == name) {
         Some(i) => {
             args.remove(i);
@@ -222,7 +235,10 @@ fn main() {
                 continue;
             }
             let rays: Vec<BenchRay> = match set {
-                "camera" | "camera-beam" => camera_rays(&scene.camera),
+                "camera" | "camera-beam" => match camera_side {
+                    Some(n) => camera_rays(&scene.camera.with_size(n, n)),
+                    None => camera_rays(&scene.camera),
+                },
                 // Occlusion up to 0.9 of the camera rays' hit distance: never occluded.
                 "shadow" => shadow_segments(scene.bvh(), &camera_rays(&scene.camera)),
                 "bounce" => bounce_rays(&scene, 1, 1),

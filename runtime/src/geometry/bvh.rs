@@ -44,7 +44,7 @@ use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::triangle::Triangle as BvhTriangle;
 use std::cell::RefCell;
 use std::time::Duration;
-use wide::{CmpLe, f32x8};
+use wide::{CmpEq, CmpGt, CmpLe, CmpLt, f32x8};
 
 use super::pages::on_huge_pages;
 use super::triangle::RayPrecomp;
@@ -826,25 +826,27 @@ impl Walk {
             // Finished as the scalar test finishes them.
             let (t, det, v, w) = (t.to_array(), det.to_array(), v.to_array(), w.to_array());
             let mut m = mask;
-            let mut found = false;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
                 let inv = 1.0 / det[l];
-                let tl = t[l] * inv;
-                let id = p.id[l];
-                let closer =
-                    tl < self.best_t || (tl == self.best_t && self.best.is_some_and(|b| id < b.0));
-                if closer {
-                    self.best_t = tl;
-                    self.best = Some((id, v[l] * inv, w[l] * inv));
-                    found = true;
-                }
-            }
-            if found {
-                self.tmax = self.best_t * TIE_SLACK;
+                self.offer(p.id[l], t[l] * inv, v[l] * inv, w[l] * inv);
             }
         }
+    }
+
+    /// Keeps the hit of `triangle` at distance `t` with barycentrics (b1, b2) when it comes
+    /// before the closest hit so far in (distance, triangle index) order; true if it does.
+    #[inline(always)]
+    fn offer(&mut self, triangle: u32, t: f32, b1: f32, b2: f32) -> bool {
+        let closer =
+            t < self.best_t || (t == self.best_t && self.best.is_some_and(|b| triangle < b.0));
+        if closer {
+            self.best_t = t;
+            self.best = Some((triangle, b1, b2));
+            self.tmax = t * TIE_SLACK;
+        }
+        closer
     }
 
     /// Visits `current` for any hit (children in node order, no distances kept) and moves to
@@ -888,6 +890,9 @@ const BEAM: usize = 8;
 
 const ALONE: u32 = 1;
 
+/// Rays of a beam that must enter a leaf for it to be tested across rays.
+const ACROSS_RAYS: u32 = 3;
+
 /// Beams in flight at once in [`Bvh::intersect_coherent`] on a hierarchy that interleaves.
 const BEAMS: usize = 4;
 
@@ -905,6 +910,13 @@ struct Beam {
     walks: [Walk; BEAM],
     /// Mask of the lanes that hold rays.
     live: u32,
+    /// Whether the rays share the triangle test's axis permutation `k`; if so, `tri_o` and
+    /// `tri_s` hold each ray's origin along kx, ky, kz and its shear, as lanes, and a leaf
+    /// entered by several rays is tested one triangle against all of them at a time.
+    shared: bool,
+    k: [usize; 3],
+    tri_o: [f32x8; 3],
+    tri_s: [f32x8; 3],
     /// The node or leaf to visit next, and the rays that enter it.
     current: u32,
     rays: u32,
@@ -931,6 +943,10 @@ impl Beam {
             bound: [0.0; BEAM],
             walks: std::array::from_fn(|_| Walk::new(Vec3::ZERO, Vec3::Z, 0.0)),
             live: 0,
+            shared: false,
+            k: [0; 3],
+            tri_o: [f32x8::ZERO; 3],
+            tri_s: [f32x8::ZERO; 3],
             current: 0,
             rays: 0,
             items: Vec::new(),
@@ -943,14 +959,19 @@ impl Beam {
     fn load(&mut self, ray: impl Fn(usize) -> (Vec3, Vec3, f32), n: usize) -> bool {
         let mut lanes = [[[0.0f32; BEAM]; 3]; 3];
         let mut uniform = true;
+        let mut signs = 0;
         for (k, bound) in self.bound.iter_mut().enumerate() {
             // Lanes beyond the run repeat its last ray; they are never live.
             let (o, d, t) = ray(k.min(n - 1));
             let (near, far, inv, neg) = BoxRay::planes(o, d);
+            // Compared as bits: comparing the arrays just stored stalled on store forwarding
+            // (5% of a beam's time, perf).
+            let bits = neg[0] | neg[1] << 1 | neg[2] << 2;
             if k == 0 {
                 self.neg = neg;
+                signs = bits;
             }
-            uniform &= neg == self.neg;
+            uniform &= bits == signs;
             for a in 0..3 {
                 lanes[0][a][k] = near[a];
                 lanes[1][a][k] = far[a];
@@ -965,7 +986,101 @@ impl Beam {
         self.far_origin = lanes[1].map(f32x8::new);
         self.inv = lanes[2].map(f32x8::new);
         self.live = (1 << n) - 1;
+        self.k = self.walks[0].tri.k;
+        self.shared = self.walks[..n].iter().all(|w| w.tri.k == self.k);
+        if self.shared {
+            let tri = |k: usize| &self.walks[k.min(n - 1)].tri;
+            let lane =
+                |f: &dyn Fn(&PacketRay) -> f32| f32x8::new(std::array::from_fn(|k| f(tri(k))));
+            self.tri_o = [
+                lane(&|t| t.o[0].x),
+                lane(&|t| t.o[1].x),
+                lane(&|t| t.o[2].x),
+            ];
+            self.tri_s = [lane(&|t| t.sx.x), lane(&|t| t.sy.x), lane(&|t| t.sz.x)];
+        }
         uniform
+    }
+
+    /// Tests the triangles of leaf `reference` against the rays `rays` (at least two), one
+    /// triangle against all of them at a time: per lane the arithmetic of
+    /// [`PacketRay::test`], so each ray finds what its own test would.
+    #[inline(always)]
+    fn leaf_across_rays(&mut self, bvh: &Bvh, reference: u32, rays: u32) {
+        let (first, count) = leaf_range(reference);
+        let [kx, ky, kz] = self.k;
+        let (o, s) = (&self.tri_o, &self.tri_s);
+        let zero = f32x8::ZERO;
+        for i in 0..count as usize {
+            let p = &bvh.packets[first + i / 4];
+            let l = i % 4;
+            let shear = |v: &[Vec4; 3]| {
+                let az = f32x8::splat(v[kz][l]) - o[2];
+                (
+                    (f32x8::splat(v[kx][l]) - o[0]) - s[0] * az,
+                    (f32x8::splat(v[ky][l]) - o[1]) - s[1] * az,
+                    s[2] * az,
+                )
+            };
+            let (ax, ay, az) = shear(&p.v[0]);
+            let (bx, by, bz) = shear(&p.v[1]);
+            let (cx, cy, cz) = shear(&p.v[2]);
+            let mut u = cx * by - cy * bx;
+            let mut v = ax * cy - ay * cx;
+            let mut w = bx * ay - by * ax;
+            let zeros =
+                (u.cmp_eq(zero) | v.cmp_eq(zero) | w.cmp_eq(zero)).move_mask() as u32 & rays;
+            if zeros != 0 {
+                // Rare: exact zeros decided in double precision, lane by lane, as there.
+                let (axa, aya, bxa, bya, cxa, cya) = (
+                    ax.to_array(),
+                    ay.to_array(),
+                    bx.to_array(),
+                    by.to_array(),
+                    cx.to_array(),
+                    cy.to_array(),
+                );
+                let (mut ua, mut va, mut wa) = (u.to_array(), v.to_array(), w.to_array());
+                let mut m = zeros;
+                while m != 0 {
+                    let r = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let (ax, ay, bx, by, cx, cy) = (
+                        f64::from(axa[r]),
+                        f64::from(aya[r]),
+                        f64::from(bxa[r]),
+                        f64::from(bya[r]),
+                        f64::from(cxa[r]),
+                        f64::from(cya[r]),
+                    );
+                    ua[r] = (cx * by - cy * bx) as f32;
+                    va[r] = (ax * cy - ay * cx) as f32;
+                    wa[r] = (bx * ay - by * ax) as f32;
+                }
+                (u, v, w) = (f32x8::new(ua), f32x8::new(va), f32x8::new(wa));
+            }
+            let any_neg = u.cmp_lt(zero) | v.cmp_lt(zero) | w.cmp_lt(zero);
+            let any_pos = u.cmp_gt(zero) | v.cmp_gt(zero) | w.cmp_gt(zero);
+            let det = u + v + w;
+            let t = u * az + v * bz + w * cz;
+            let limit = f32x8::new(self.bound) * det;
+            let front = det.cmp_gt(zero) & t.cmp_gt(zero) & t.cmp_lt(limit);
+            let back = det.cmp_lt(zero) & t.cmp_lt(zero) & t.cmp_gt(limit);
+            let mask = (front | back).move_mask() as u32 & !(any_neg & any_pos).move_mask() as u32;
+            let mut m = mask & rays;
+            if m == 0 {
+                continue;
+            }
+            let (t, det, v, w) = (t.to_array(), det.to_array(), v.to_array(), w.to_array());
+            while m != 0 {
+                let r = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let inv = 1.0 / det[r];
+                if self.walks[r].offer(p.id[l], t[r] * inv, v[r] * inv, w[r] * inv) {
+                    self.bound[r] = self.walks[r].tmax;
+                }
+            }
+        }
     }
 
     /// Entry distances of child `c` of `node` for every lane, and the mask of the lanes that
@@ -1061,6 +1176,8 @@ impl Beam {
                 (self.current, self.rays) = (node.child[c], masks[c]);
                 return true;
             }
+        } else if self.shared && rays.count_ones() >= ACROSS_RAYS {
+            self.leaf_across_rays(bvh, current, rays);
         } else {
             let mut m = rays;
             while m != 0 {

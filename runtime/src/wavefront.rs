@@ -183,9 +183,9 @@ impl<'a> Tracer<'a> {
         // Camera rays (no component taken yet) come pixel by pixel, a pixel's samples
         // together: with two or more samples per pixel, runs of eight are nearly parallel
         // rays and are traced as beams. Measured on whole frames of the 1M-triangle sphere
-        // (examples/rays, one thread): 10-15% faster at 2, 4 and 8 samples per pixel, but 5%
-        // slower at one, where a beam is eight pixels of a row and splits up near the
-        // leaves (cbox: -1..+3%). Later generations are not coherent.
+        // (examples/rays, one thread): 10% faster at 2 samples per pixel and 20% at 8, but
+        // 2-5% slower at one, where a beam is eight pixels of a row and splits up near the
+        // leaves (cbox: within the noise, ±3%). Later generations are not coherent.
         let camera = rays.first().is_some_and(|r| r.path == PathString::EMPTY);
         if camera && rays.len() > 1 && rays[0].pixel == rays[1].pixel {
             bvh.intersect_coherent(rays.len(), ray, |i, h| hits[i] = h);

@@ -472,73 +472,30 @@ impl Bvh {
             return;
         }
         with_stacks(|stacks| {
-            let beams = if self.interleave { BEAMS } else { 1 };
-            // Reloaded in place for each run: a beam is a few kilobytes.
-            let mut beams: Vec<Beam> = (0..beams).map(|_| Beam::new()).collect();
-            // Start of each beam's run of rays, and its length (0: idle).
-            let mut runs = vec![(0, 0); beams.len()];
-            let mut next = 0;
+            // Reloaded in place for each run: a beam is a few kilobytes. One beam at a time:
+            // the rays' cache misses are shared already, and interleaving four beams as the
+            // stream interleaves rays was measured slower (1M-triangle sphere, camera rays at
+            // 1024²: 7.0-7.2 against 9.0 Mrays/s; at 256² 4.0-4.1 against 4.1-4.3).
+            let mut beam = Beam::new();
             let stack = &mut stacks[0];
-            let mut active = 0;
-            for (beam, run) in beams.iter_mut().zip(&mut runs) {
-                if self.load_beam(beam, run, &mut next, count, &ray, stack, &mut hit) {
-                    active += 1;
-                }
-            }
-            // The beams take one step each in turn, the next node of each prefetched
-            // meanwhile, as the rays of `intersect_stream` do.
-            while active > 0 {
-                for (beam, run) in beams.iter_mut().zip(&mut runs) {
-                    if run.1 == 0 {
-                        continue;
-                    }
-                    if beam.step(self, stack) {
-                        self.prefetch(beam.current);
-                        continue;
-                    }
-                    for (k, walk) in beam.walks[..run.1].iter().enumerate() {
-                        hit(run.0 + k, walk.hit());
-                    }
-                    if !self.load_beam(beam, run, &mut next, count, &ray, stack, &mut hit) {
-                        active -= 1;
+            let mut start = 0;
+            while start < count {
+                let n = (count - start).min(BEAM);
+                if beam.load(|k| ray(start + k), n) {
+                    beam.start();
+                    while beam.step(self, stack) {}
+                } else {
+                    for walk in &mut beam.walks[..n] {
+                        stack.clear();
+                        while walk.closest_step(self, stack) {}
                     }
                 }
+                for (k, walk) in beam.walks[..n].iter().enumerate() {
+                    hit(start + k, walk.hit());
+                }
+                start += n;
             }
         });
-    }
-
-    /// Loads the next run of rays `next..` (of `0..count`) into `beam` and starts it, with
-    /// `run` set to the run's start and length; false when no rays are left (`run` is then
-    /// empty). A run of mixed signs is traced right away, one ray at a time, and the next one
-    /// loaded.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn load_beam(
-        &self,
-        beam: &mut Beam,
-        run: &mut (usize, usize),
-        next: &mut usize,
-        count: usize,
-        ray: &impl Fn(usize) -> (Vec3, Vec3, f32),
-        stack: &mut Vec<u64>,
-        hit: &mut impl FnMut(usize, Option<Hit>),
-    ) -> bool {
-        while *next < count {
-            let n = (count - *next).min(BEAM);
-            *run = (*next, n);
-            *next += n;
-            if beam.load(|k| ray(run.0 + k), n) {
-                beam.start();
-                return true;
-            }
-            for (k, walk) in beam.walks[..n].iter_mut().enumerate() {
-                stack.clear();
-                while walk.closest_step(self, stack) {}
-                hit(run.0 + k, walk.hit());
-            }
-        }
-        *run = (0, 0);
-        false
     }
 
     /// True when something lies on `origin + t·dir` for 0 < t < tmax (shadow rays): stops at
@@ -892,9 +849,6 @@ const ALONE: u32 = 1;
 
 /// Rays of a beam that must enter a leaf for it to be tested across rays.
 const ACROSS_RAYS: u32 = 3;
-
-/// Beams in flight at once in [`Bvh::intersect_coherent`] on a hierarchy that interleaves.
-const BEAMS: usize = 4;
 
 /// Up to [`BEAM`] rays of the same direction signs sharing one traversal: their box-test
 /// constants as lanes (ray k in lane k), and each ray's own walk for its triangle tests, its
@@ -1607,38 +1561,20 @@ mod tests {
         }
     }
 
-    /// `intersect_coherent`, with beams interleaved or not, gives every ray exactly its
-    /// single-ray result, once.
+    /// `intersect_coherent` gives every ray exactly its single-ray result, once, in order.
     fn check_coherent(bvh: &Bvh, rays: &[BenchRay]) {
-        let want: Vec<Option<Hit>> = rays
-            .iter()
-            .map(|r| bvh.intersect(r.origin, r.dir, r.tmax))
-            .collect();
         let ray = |i: usize| (rays[i].origin, rays[i].dir, rays[i].tmax);
-        // Counts around one beam and around the beams in flight: runs start short, fill
-        // exactly and refill.
-        let counts = [0, 1, BEAM - 1, BEAM, BEAM + 1, BEAM * BEAMS + 3, rays.len()];
+        // Counts around one beam and several: the last run is short, full or one ray.
+        let counts = [0, 1, BEAM - 1, BEAM, BEAM + 1, 3 * BEAM + 3, rays.len()];
         for count in counts.map(|c| c.min(rays.len())) {
-            for interleave in [false, true] {
-                let bvh = Bvh {
-                    nodes: bvh.nodes.clone(),
-                    packets: bvh.packets.clone(),
-                    interleave,
-                };
-                let mut got = vec![None; count];
-                let mut seen = vec![0u32; count];
-                bvh.intersect_coherent(count, ray, |i, h| {
-                    got[i] = h;
-                    seen[i] += 1;
-                });
-                assert!(seen.iter().all(|&n| n == 1), "interleave {interleave}");
-                for (i, g) in got.iter().enumerate() {
-                    assert_eq!(
-                        *g, want[i],
-                        "interleave {interleave}, ray {i}: {:?}",
-                        rays[i]
-                    );
-                }
+            let mut got = Vec::with_capacity(count);
+            bvh.intersect_coherent(count, ray, |i, h| {
+                assert_eq!(i, got.len(), "out of order");
+                got.push(h);
+            });
+            assert_eq!(got.len(), count);
+            for (i, (g, r)) in got.iter().zip(rays).enumerate() {
+                assert_eq!(*g, bvh.intersect(r.origin, r.dir, r.tmax), "ray {i}: {r:?}");
             }
         }
     }

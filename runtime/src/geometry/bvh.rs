@@ -44,7 +44,7 @@ use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::triangle::Triangle as BvhTriangle;
 use std::cell::RefCell;
 use std::time::Duration;
-use wide::{CmpEq, CmpGt, CmpLe, CmpLt, f32x8};
+use wide::{CmpEq, CmpGt, CmpLe, CmpLt, f32x8, i32x8};
 
 use super::pages::on_huge_pages;
 use super::triangle::RayPrecomp;
@@ -485,7 +485,8 @@ impl Bvh {
                     beam.start();
                     while beam.step(self, stack) {}
                 } else {
-                    for walk in &mut beam.walks[..n] {
+                    for r in 0..n {
+                        let walk = beam.ready(r);
                         stack.clear();
                         while walk.closest_step(self, stack) {}
                     }
@@ -681,10 +682,18 @@ impl Walk {
         }
     }
 
-    /// Starts the walk over for another ray, in place.
+    /// Starts the walk over at the root with no hit, for a ray whose constants are to be set
+    /// by [`Walk::prepare`].
     #[inline(always)]
-    fn reset(&mut self, origin: Vec3, dir: Vec3, tmax: f32) {
-        *self = Walk::new(origin, dir, tmax);
+    fn restart(&mut self, tmax: f32) {
+        (self.tmax, self.best_t, self.best, self.current) = (tmax, tmax, None, 0);
+    }
+
+    /// Sets the ray constants for `origin + t·dir`, keeping the walk's progress.
+    #[inline(always)]
+    fn prepare(&mut self, origin: Vec3, dir: Vec3) {
+        self.ray = BoxRay::new(origin, dir);
+        self.tri = PacketRay::new(&RayPrecomp::new(origin, dir));
     }
 
     #[inline(always)]
@@ -780,14 +789,20 @@ impl Walk {
             if mask == 0 {
                 continue;
             }
-            // Finished as the scalar test finishes them.
-            let (t, det, v, w) = (t.to_array(), det.to_array(), v.to_array(), w.to_array());
+            // Finished as the scalar test finishes them, lane by lane the same operations.
+            // In vectors, before any lane is read: the division read its operand from the
+            // stack where the vector had just been stored, and waited on it (perf, cbox).
+            let inv = Vec4::ONE / det;
+            let (t, v, w) = (
+                (t * inv).to_array(),
+                (v * inv).to_array(),
+                (w * inv).to_array(),
+            );
             let mut m = mask;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
-                let inv = 1.0 / det[l];
-                self.offer(p.id[l], t[l] * inv, v[l] * inv, w[l] * inv);
+                self.offer(p.id[l], t[l], v[l], w[l]);
             }
         }
     }
@@ -859,8 +874,11 @@ struct Beam {
     inv: [f32x8; 3],
     /// Per axis: 1 when the rays' directions are negative.
     neg: [usize; 3],
-    /// Each ray's test bound (its walk's `tmax`), as lanes.
-    bound: [f32; BEAM],
+    /// Each ray's test bound (its walk's `tmax`, or less where that exceeds the segment's
+    /// end: see [`Beam::leaf_across_rays`]), as lanes. Kept as a vector and updated as one:
+    /// assembled from lanes written one at a time, its load waited for those stores to
+    /// complete (store forwarding cannot join them), on every node a beam visited.
+    bound: f32x8,
     walks: [Walk; BEAM],
     /// Mask of the lanes that hold rays.
     live: u32,
@@ -871,6 +889,10 @@ struct Beam {
     k: [usize; 3],
     tri_o: [f32x8; 3],
     tri_s: [f32x8; 3],
+    /// Each lane's ray (origin, direction), for its walk's constants.
+    rays_in: [(Vec3, Vec3); BEAM],
+    /// Mask of the walks whose ray constants are set (see [`Beam::ready`]).
+    ready: u32,
     /// The node or leaf to visit next, and the rays that enter it.
     current: u32,
     rays: u32,
@@ -894,13 +916,15 @@ impl Beam {
             far_origin: [f32x8::ZERO; 3],
             inv: [f32x8::ZERO; 3],
             neg: [0; 3],
-            bound: [0.0; BEAM],
+            bound: f32x8::ZERO,
             walks: std::array::from_fn(|_| Walk::new(Vec3::ZERO, Vec3::Z, 0.0)),
             live: 0,
             shared: false,
             k: [0; 3],
             tri_o: [f32x8::ZERO; 3],
             tri_s: [f32x8::ZERO; 3],
+            rays_in: [(Vec3::ZERO, Vec3::Z); BEAM],
+            ready: 0,
             current: 0,
             rays: 0,
             items: Vec::new(),
@@ -909,51 +933,68 @@ impl Beam {
 
     /// Loads rays `ray(0..n)`, `n` ≤ [`BEAM`], each with a new walk; false when their
     /// directions' signs differ (the walks are then to be traced one by one).
+    ///
+    /// The beam's constants are computed in vectors, lane for lane the operations of
+    /// [`BoxRay::planes`] and [`RayPrecomp::new`], so the same values. A walk's own ray
+    /// constants are made only when it goes on alone ([`Beam::ready`]): making all eight for
+    /// every beam was a fifth of a beam's time on cbox (perf), and most beams never split.
     #[inline(always)]
     fn load(&mut self, ray: impl Fn(usize) -> (Vec3, Vec3, f32), n: usize) -> bool {
-        let mut lanes = [[[0.0f32; BEAM]; 3]; 3];
-        let mut uniform = true;
-        let mut signs = 0;
-        for (k, bound) in self.bound.iter_mut().enumerate() {
+        let mut o = [[0.0f32; BEAM]; 3];
+        let mut d = [[0.0f32; BEAM]; 3];
+        let mut bound = [0.0f32; BEAM];
+        for k in 0..BEAM {
             // Lanes beyond the run repeat its last ray; they are never live.
-            let (o, d, t) = ray(k.min(n - 1));
-            let (near, far, inv, neg) = BoxRay::planes(o, d);
-            // Compared as bits: comparing the arrays just stored stalled on store forwarding
-            // (5% of a beam's time, perf).
-            let bits = neg[0] | neg[1] << 1 | neg[2] << 2;
-            if k == 0 {
-                self.neg = neg;
-                signs = bits;
-            }
-            uniform &= bits == signs;
+            let (ok, dk, t) = ray(k.min(n - 1));
             for a in 0..3 {
-                lanes[0][a][k] = near[a];
-                lanes[1][a][k] = far[a];
-                lanes[2][a][k] = inv[a];
+                o[a][k] = ok[a];
+                d[a][k] = dk[a];
             }
-            *bound = t;
+            bound[k] = t;
+            self.rays_in[k] = (ok, dk);
             if k < n {
-                self.walks[k].reset(o, d, t);
+                self.walks[k].restart(t);
             }
         }
-        self.near_origin = lanes[0].map(f32x8::new);
-        self.far_origin = lanes[1].map(f32x8::new);
-        self.inv = lanes[2].map(f32x8::new);
+        self.ready = 0;
+        let (o, d) = (o.map(f32x8::new), d.map(f32x8::new));
+        let signs = d.map(|d| d.move_mask() as u32);
+        let uniform = signs.iter().all(|&s| s == 0 || s == 0xff);
+        self.neg = signs.map(|s| (s & 1) as usize);
+        let sign = f32x8::splat(-0.0);
+        let magnitude = o[0].abs().fast_max(o[1].abs().fast_max(o[2].abs()));
+        let pad = f32x8::splat(PAD) * magnitude;
+        let pad = d.map(|d| pad | (d & sign));
+        self.near_origin = std::array::from_fn(|a| o[a] + pad[a]);
+        self.far_origin = std::array::from_fn(|a| o[a] - pad[a]);
+        self.inv = d.map(|d| f32x8::ONE / d);
+        self.bound = f32x8::new(bound);
         self.live = (1 << n) - 1;
-        self.k = self.walks[0].tri.k;
-        self.shared = self.walks[..n].iter().all(|w| w.tri.k == self.k);
+        self.k = RayPrecomp::axes(self.rays_in[0].1);
+        // Compared as small integers: comparing the arrays went through memory and stalled
+        // on store forwarding (14% of a beam's time on cbox, perf).
+        let code = |k: [usize; 3]| k[0] | k[1] << 2 | k[2] << 4;
+        let first = code(self.k);
+        self.shared = self.rays_in[1..n]
+            .iter()
+            .all(|&(_, d)| code(RayPrecomp::axes(d)) == first);
         if self.shared {
-            let tri = |k: usize| &self.walks[k.min(n - 1)].tri;
-            let lane =
-                |f: &dyn Fn(&PacketRay) -> f32| f32x8::new(std::array::from_fn(|k| f(tri(k))));
-            self.tri_o = [
-                lane(&|t| t.o[0].x),
-                lane(&|t| t.o[1].x),
-                lane(&|t| t.o[2].x),
-            ];
-            self.tri_s = [lane(&|t| t.sx.x), lane(&|t| t.sy.x), lane(&|t| t.sz.x)];
+            let [kx, ky, kz] = self.k;
+            self.tri_o = [o[kx], o[ky], o[kz]];
+            self.tri_s = [d[kx] / d[kz], d[ky] / d[kz], f32x8::ONE / d[kz]];
         }
         uniform
+    }
+
+    /// Ray `r`'s walk, with its ray constants made if they are not yet.
+    #[inline(always)]
+    fn ready(&mut self, r: usize) -> &mut Walk {
+        if self.ready & (1 << r) == 0 {
+            self.ready |= 1 << r;
+            let (o, d) = self.rays_in[r];
+            self.walks[r].prepare(o, d);
+        }
+        &mut self.walks[r]
     }
 
     /// Tests the triangles of leaf `reference` against the rays `rays` (at least two), one
@@ -1017,7 +1058,7 @@ impl Beam {
             let any_pos = u.cmp_gt(zero) | v.cmp_gt(zero) | w.cmp_gt(zero);
             let det = u + v + w;
             let t = u * az + v * bz + w * cz;
-            let limit = f32x8::new(self.bound) * det;
+            let limit = self.bound * det;
             let front = det.cmp_gt(zero) & t.cmp_gt(zero) & t.cmp_lt(limit);
             let back = det.cmp_lt(zero) & t.cmp_lt(zero) & t.cmp_gt(limit);
             let mask = (front | back).move_mask() as u32 & !(any_neg & any_pos).move_mask() as u32;
@@ -1025,14 +1066,22 @@ impl Beam {
             if m == 0 {
                 continue;
             }
-            let (t, det, v, w) = (t.to_array(), det.to_array(), v.to_array(), w.to_array());
+            // Finished as there, in vectors (see [`Walk::closest_in_leaf`]).
+            let inv = f32x8::ONE / det;
+            let (t, v, w) = (t * inv, v * inv, w * inv);
+            // A hit the ray's walk takes sets its bound to t·TIE_SLACK; one it refuses is
+            // farther than the walk's closest, so t·TIE_SLACK is no less than the bound. The
+            // least of the two is then the new bound (below the walk's `tmax` only where a
+            // first hit lies within TIE_SLACK of the segment's end, and then still beyond
+            // every hit the segment can have).
+            let hit = lane_mask(m);
+            let slack = t * f32x8::splat(TIE_SLACK);
+            self.bound = self.bound.fast_min(hit.blend(slack, self.bound));
+            let (t, v, w) = (t.to_array(), v.to_array(), w.to_array());
             while m != 0 {
                 let r = m.trailing_zeros() as usize;
                 m &= m - 1;
-                let inv = 1.0 / det[r];
-                if self.walks[r].offer(p.id[l], t[r] * inv, v[r] * inv, w[r] * inv) {
-                    self.bound[r] = self.walks[r].tmax;
-                }
+                self.walks[r].offer(p.id[l], t[r], v[r], w[r]);
             }
         }
     }
@@ -1076,15 +1125,15 @@ impl Beam {
             while m != 0 {
                 let r = m.trailing_zeros() as usize;
                 m &= m - 1;
-                let walk = &mut self.walks[r];
+                let walk = self.ready(r);
                 walk.current = current;
                 stack.clear();
                 while walk.closest_step(bvh, stack) {}
-                self.bound[r] = walk.tmax;
+                self.bound = lane_mask(1 << r).blend(f32x8::splat(walk.tmax), self.bound);
             }
         } else if current & LEAF == 0 {
             let node = &bvh.nodes[current as usize];
-            let bound = f32x8::new(self.bound);
+            let bound = self.bound;
             // The children some ray enters, as (key, slot) sorted near to far by the entry
             // distance of their first ray, with their distances and rays. Each is prefetched:
             // the rays of a beam mostly visit the children they enter, unlike a lone ray,
@@ -1137,13 +1186,15 @@ impl Beam {
             while m != 0 {
                 let r = m.trailing_zeros() as usize;
                 m &= m - 1;
-                self.walks[r].closest_in_leaf(bvh, current);
-                self.bound[r] = self.walks[r].tmax;
+                let walk = self.ready(r);
+                walk.closest_in_leaf(bvh, current);
+                let tmax = f32x8::splat(walk.tmax);
+                self.bound = lane_mask(1 << r).blend(tmax, self.bound);
             }
         }
         // Next: the nearest pending child that some ray still enters before its closest hit.
         while let Some(item) = self.items.pop() {
-            let still = item.near.cmp_le(f32x8::new(self.bound)).move_mask() as u32;
+            let still = item.near.cmp_le(self.bound).move_mask() as u32;
             if item.rays & still != 0 {
                 (self.current, self.rays) = (item.reference, item.rays & still);
                 return true;
@@ -1151,6 +1202,14 @@ impl Beam {
         }
         false
     }
+}
+
+/// The lanes of the bits of `bits` as a vector mask (all ones in lane k when bit k is set).
+#[inline(always)]
+fn lane_mask(bits: u32) -> f32x8 {
+    // Bit k to the sign, then the sign to every bit.
+    let shift = i32x8::new([31, 30, 29, 28, 27, 26, 25, 24]);
+    bytemuck::cast((i32x8::splat(bits as i32) << shift) >> 31)
 }
 
 /// First packet and triangle count of a leaf reference.

@@ -30,26 +30,32 @@ impl RayPrecomp {
     /// Prepares the ray `origin + t * dir` (dir need not be normalised; t is in its units).
     #[inline(always)]
     pub fn new(origin: Vec3, dir: Vec3) -> RayPrecomp {
-        let a = dir.abs();
-        // The dominant axis becomes z, which keeps the shear bounded (|sx|, |sy| <= 1).
-        // (kx, ky) follow cyclically, swapped when the view flips to keep the winding (and so
-        // the edge functions' signs).
+        let k = RayPrecomp::axes(dir);
         let d = dir.to_array();
-        let k = if a.x >= a.y && a.x >= a.z {
-            if d[0] < 0.0 { [2, 1, 0] } else { [1, 2, 0] }
-        } else if a.y >= a.z {
-            if d[1] < 0.0 { [0, 2, 1] } else { [2, 0, 1] }
-        } else if d[2] < 0.0 {
-            [1, 0, 2]
-        } else {
-            [0, 1, 2]
-        };
         let o = origin.to_array();
         let dz = d[k[2]];
         RayPrecomp {
             k,
             o: [o[k[0]], o[k[1]], o[k[2]]],
             s: [d[k[0]] / dz, d[k[1]] / dz, 1.0 / dz],
+        }
+    }
+
+    /// The permutation (kx, ky, kz) of the axes for direction `dir`.
+    #[inline(always)]
+    pub(crate) fn axes(dir: Vec3) -> [usize; 3] {
+        let a = dir.abs();
+        // The dominant axis becomes z, which keeps the shear bounded (|sx|, |sy| <= 1).
+        // (kx, ky) follow cyclically, swapped when the view flips to keep the winding (and so
+        // the edge functions' signs).
+        if a.x >= a.y && a.x >= a.z {
+            if dir.x < 0.0 { [2, 1, 0] } else { [1, 2, 0] }
+        } else if a.y >= a.z {
+            if dir.y < 0.0 { [0, 2, 1] } else { [2, 0, 1] }
+        } else if dir.z < 0.0 {
+            [1, 0, 2]
+        } else {
+            [0, 1, 2]
         }
     }
 

@@ -4,7 +4,7 @@
 //! each ray set is); `benches/rays.rs` measures the same with criterion.
 //!
 //! cargo run --release --example rays -- [--dump DIR] [--single | --interleave] [--camera N]
-//!     [filter] [reps] [sphere-n]
+//!     [--spp N] [filter] [reps] [sphere-n]
 //!
 //! `filter` keeps the lines whose name contains it (e.g. `cbox`, `sphere/camera`, `build`);
 //! `reps` repeats each measurement and keeps the fastest (default 5; 1 under callgrind);
@@ -18,6 +18,9 @@
 //! [`Bvh::intersect`] does, instead of as streams that interleave rays on a large mesh (see
 //! [`Bvh::intersect_stream`]); both find the same hits. `--interleave` makes the streams
 //! interleave rays whatever the mesh's size.
+//!
+//! `--spp N` (anywhere on the line) makes the `render` frames N samples per pixel (default
+//! 1): the renderer traces camera rays of two or more samples per pixel as beams.
 //!
 //! `--camera N` (anywhere on the line) makes the camera sets N×N rays of the scene's
 //! camera instead of its own resolution (256×256 for both scenes): at a higher resolution
@@ -140,6 +143,13 @@ fn main() {
             std::process::exit(2);
         }
     });
+    let spp: u32 = take_value(&mut args, "spp").map_or(1, |n| match n.parse() {
+        Ok(n) if (1..=1024).contains(&n) => n,
+        _ => {
+            eprintln!("--spp {n}: expected 1 to 1024 samples per pixel");
+            std::process::exit(2);
+        }
+    });
     let mut flag = |name: &str| match args.iter().position(|a| a == name) {
         Some(i) => {
             args.remove(i);
@@ -208,12 +218,12 @@ fn main() {
             );
         }
         if dump.is_none() && want(&format!("{scene_name}/render")) {
-            // A whole path-traced frame, one sample per pixel, on this thread: every ray the
-            // renderer traces (camera, continuation and shadow rays) with its shading.
+            // A whole path-traced frame, `--spp` samples per pixel, on this thread: every ray
+            // the renderer traces (camera, continuation and shadow rays) with its shading.
             let tracer = Tracer::new(&scene, 1).with_sampler(Sampler::Independent);
             let (w, h) = (scene.camera.width, scene.camera.height);
             let mut camera = Vec::new();
-            tracer.camera_rays((0, 0, w, h), 0..1, &mut camera);
+            tracer.camera_rays((0, 0, w, h), 0..spp, &mut camera);
             let (s, stats) = best_of(reps, || {
                 let mut film = Film::new(w, 0, 0, w, h);
                 tracer.trace_all(&camera, &mut film)

@@ -20,7 +20,8 @@
 //! interleave rays whatever the mesh's size.
 //!
 //! `--spp N` (anywhere on the line) makes the `render` frames N samples per pixel (default
-//! 1): the renderer traces camera rays of two or more samples per pixel as beams.
+//! 1): a pixel's samples are traced together, so with more of them a beam's rays are more
+//! alike.
 //!
 //! `--camera N` (anywhere on the line) makes the camera sets N×N rays of the scene's
 //! camera instead of its own resolution (256×256 for both scenes): at a higher resolution

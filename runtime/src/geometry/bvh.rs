@@ -258,31 +258,10 @@ impl PacketRay {
         let zeros = (u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero)).bitmask() & used;
         if zeros != 0 {
             // Rare: decide exact zeros in double precision, lane by lane, as the scalar test.
-            let (axa, aya, bxa, bya, cxa, cya) = (
-                ax.to_array(),
-                ay.to_array(),
-                bx.to_array(),
-                by.to_array(),
-                cx.to_array(),
-                cy.to_array(),
-            );
-            let (mut ua, mut va, mut wa) = (u.to_array(), v.to_array(), w.to_array());
-            for l in 0..4 {
-                if zeros & (1 << l) != 0 {
-                    let (ax, ay, bx, by, cx, cy) = (
-                        f64::from(axa[l]),
-                        f64::from(aya[l]),
-                        f64::from(bxa[l]),
-                        f64::from(bya[l]),
-                        f64::from(cxa[l]),
-                        f64::from(cya[l]),
-                    );
-                    ua[l] = (cx * by - cy * bx) as f32;
-                    va[l] = (ax * cy - ay * cx) as f32;
-                    wa[l] = (bx * ay - by * ax) as f32;
-                }
-            }
-            (u, v, w) = (Vec4::from(ua), Vec4::from(va), Vec4::from(wa));
+            let sheared = [ax, ay, bx, by, cx, cy].map(|a| a.to_array());
+            let mut edges = [u, v, w].map(|a| a.to_array());
+            exact_edges(zeros, &sheared, &mut edges);
+            [u, v, w] = edges.map(Vec4::from);
         }
         let any_neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
         let any_pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
@@ -293,6 +272,24 @@ impl PacketRay {
         let back = det.cmplt(zero) & t.cmplt(zero) & t.cmpgt(limit);
         let mask = ((front | back).bitmask() & !(any_neg & any_pos).bitmask()) & used;
         (mask, [t, det, v, w])
+    }
+}
+
+/// The edge functions U, V, W of the lanes in `zeros` recomputed in double precision from the
+/// sheared vertices `[ax, ay, bx, by, cx, cy]`, as [`super::intersect_triangle`] does when one
+/// is exactly zero in single precision (an edge through the ray, where the sign decides
+/// watertightness).
+#[cold]
+#[inline(never)]
+fn exact_edges<const N: usize>(zeros: u32, sheared: &[[f32; N]; 6], edges: &mut [[f32; N]; 3]) {
+    let mut m = zeros;
+    while m != 0 {
+        let l = m.trailing_zeros() as usize;
+        m &= m - 1;
+        let [ax, ay, bx, by, cx, cy] = sheared.map(|a| f64::from(a[l]));
+        edges[0][l] = (cx * by - cy * bx) as f32;
+        edges[1][l] = (ax * cy - ay * cx) as f32;
+        edges[2][l] = (bx * ay - by * ax) as f32;
     }
 }
 
@@ -1027,32 +1024,10 @@ impl Beam {
                 (u.cmp_eq(zero) | v.cmp_eq(zero) | w.cmp_eq(zero)).move_mask() as u32 & rays;
             if zeros != 0 {
                 // Rare: exact zeros decided in double precision, lane by lane, as there.
-                let (axa, aya, bxa, bya, cxa, cya) = (
-                    ax.to_array(),
-                    ay.to_array(),
-                    bx.to_array(),
-                    by.to_array(),
-                    cx.to_array(),
-                    cy.to_array(),
-                );
-                let (mut ua, mut va, mut wa) = (u.to_array(), v.to_array(), w.to_array());
-                let mut m = zeros;
-                while m != 0 {
-                    let r = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    let (ax, ay, bx, by, cx, cy) = (
-                        f64::from(axa[r]),
-                        f64::from(aya[r]),
-                        f64::from(bxa[r]),
-                        f64::from(bya[r]),
-                        f64::from(cxa[r]),
-                        f64::from(cya[r]),
-                    );
-                    ua[r] = (cx * by - cy * bx) as f32;
-                    va[r] = (ax * cy - ay * cx) as f32;
-                    wa[r] = (bx * ay - by * ax) as f32;
-                }
-                (u, v, w) = (f32x8::new(ua), f32x8::new(va), f32x8::new(wa));
+                let sheared = [ax, ay, bx, by, cx, cy].map(f32x8::to_array);
+                let mut edges = [u, v, w].map(f32x8::to_array);
+                exact_edges(zeros, &sheared, &mut edges);
+                [u, v, w] = edges.map(f32x8::new);
             }
             let any_neg = u.cmp_lt(zero) | v.cmp_lt(zero) | w.cmp_lt(zero);
             let any_pos = u.cmp_gt(zero) | v.cmp_gt(zero) | w.cmp_gt(zero);

@@ -11,7 +11,7 @@
 
 use glam::Vec3;
 
-use super::Bvh;
+use super::{Bvh, Hit};
 use crate::component::{Component, PathString};
 use crate::film::Film;
 use crate::sampling::{Dim, RayKey, Sampler};
@@ -213,40 +213,41 @@ pub fn shadow_segments(bvh: &Bvh, rays: &[BenchRay]) -> Vec<BenchRay> {
         .collect()
 }
 
-/// Closest hits of every ray; returns how many hit (and a checksum of their distances, so the
-/// work cannot be optimised away).
+/// How many rays hit, and a checksum of their distances, so that the work cannot be optimised
+/// away.
+#[derive(Default)]
+struct Tally {
+    hits: u64,
+    sum: f64,
+}
+
+impl Tally {
+    #[inline(always)]
+    fn add(&mut self, hit: Option<Hit>) {
+        if let Some(h) = hit {
+            self.hits += 1;
+            self.sum += f64::from(h.t);
+        }
+    }
+}
+
+/// Closest hits of every ray; returns how many hit (and a checksum of their distances).
 #[inline(never)]
 pub fn trace_closest(bvh: &Bvh, rays: &[BenchRay]) -> (u64, f64) {
-    let (mut hits, mut sum) = (0u64, 0.0f64);
-    bvh.intersect_stream(
-        rays.len(),
-        |i| (rays[i].origin, rays[i].dir, rays[i].tmax),
-        |_, h| {
-            if let Some(h) = h {
-                hits += 1;
-                sum += f64::from(h.t);
-            }
-        },
-    );
-    (hits, sum)
+    let mut tally = Tally::default();
+    let ray = |i: usize| (rays[i].origin, rays[i].dir, rays[i].tmax);
+    bvh.intersect_stream(rays.len(), ray, |_, h| tally.add(h));
+    (tally.hits, tally.sum)
 }
 
 /// [`trace_closest`] for coherent sets (camera rays), traced as beams
 /// ([`Bvh::intersect_coherent`]).
 #[inline(never)]
 pub fn trace_coherent(bvh: &Bvh, rays: &[BenchRay]) -> (u64, f64) {
-    let (mut hits, mut sum) = (0u64, 0.0f64);
-    bvh.intersect_coherent(
-        rays.len(),
-        |i| (rays[i].origin, rays[i].dir, rays[i].tmax),
-        |_, h| {
-            if let Some(h) = h {
-                hits += 1;
-                sum += f64::from(h.t);
-            }
-        },
-    );
-    (hits, sum)
+    let mut tally = Tally::default();
+    let ray = |i: usize| (rays[i].origin, rays[i].dir, rays[i].tmax);
+    bvh.intersect_coherent(rays.len(), ray, |_, h| tally.add(h));
+    (tally.hits, tally.sum)
 }
 
 /// Occlusion of every ray's segment; returns how many are occluded.

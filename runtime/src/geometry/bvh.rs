@@ -453,9 +453,11 @@ impl Bvh {
     /// Each run of [`BEAM`] consecutive rays whose directions have the same signs is traced
     /// as one beam: the rays share one traversal, whose nodes are visited once for all of
     /// them and whose boxes are tested against all of them at once (one vector operation per
-    /// child and slab plane instead of one per ray and plane). Each ray tests the triangles
-    /// of the leaves it enters itself, and once a single ray is left in a subtree it goes on
-    /// alone. A run of mixed signs is traced one ray at a time. Incoherent rays should use
+    /// child and slab plane instead of one per ray and plane). A leaf that [`ACROSS_RAYS`]
+    /// or more of them enter is tested one triangle at a time against all of them, when they
+    /// share the triangle test's axis permutation (each ray's own test otherwise), and once a
+    /// single ray is left in a subtree it goes on alone. A run of mixed signs is traced one
+    /// ray at a time. Incoherent rays should use
     /// [`Bvh::intersect_stream`]: a beam of rays that part ways early pays for all of them
     /// at every node.
     pub fn intersect_coherent(

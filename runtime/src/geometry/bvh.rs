@@ -420,7 +420,7 @@ impl Bvh {
     ///
     /// Why: on a mesh much larger than the caches most of a ray's time is spent waiting for
     /// the next node, one dependent miss per level, and a single ray has nothing else to do
-    /// meanwhile. Here [`STREAM`] rays are traced in turn, one node or leaf each, and the node
+    /// meanwhile. Here `STREAM` (16) rays are traced in turn, one node or leaf each, and the node
     /// a ray will visit next is prefetched before the others take their steps, so the misses
     /// of several rays overlap. Scenes whose hierarchy fits in the cache are traced one ray
     /// at a time, which costs less bookkeeping. Each ray's result is what it would be alone.
@@ -450,10 +450,10 @@ impl Bvh {
     /// `hit(i, h)` receives its closest hit, exactly as [`Bvh::intersect`] would return it,
     /// in order of `i`.
     ///
-    /// Each run of [`BEAM`] consecutive rays whose directions have the same signs is traced
+    /// Each run of `BEAM` (8) consecutive rays whose directions have the same signs is traced
     /// as one beam: the rays share one traversal, whose nodes are visited once for all of
     /// them and whose boxes are tested against all of them at once (one vector operation per
-    /// child and slab plane instead of one per ray and plane). A leaf that [`ACROSS_RAYS`]
+    /// child and slab plane instead of one per ray and plane). A leaf that `ACROSS_RAYS` (3)
     /// or more of them enter is tested one triangle at a time against all of them, when they
     /// share the triangle test's axis permutation (each ray's own test otherwise), and once a
     /// single ray is left in a subtree it goes on alone. A run of mixed signs is traced one

@@ -868,6 +868,7 @@ const ACROSS_RAYS: u32 = 3;
 /// constants as lanes (ray k in lane k), and each ray's own walk for its triangle tests, its
 /// closest hit and, once it is alone in a subtree, its own traversal.
 struct Beam {
+    /// The padded origins for the near and far planes (see [`BoxRay`]) times `inv`.
     near_origin: [f32x8; 3],
     far_origin: [f32x8; 3],
     inv: [f32x8; 3],
@@ -964,9 +965,9 @@ impl Beam {
         let magnitude = o[0].abs().fast_max(o[1].abs().fast_max(o[2].abs()));
         let pad = f32x8::splat(PAD) * magnitude;
         let pad = d.map(|d| pad | (d & sign));
-        self.near_origin = std::array::from_fn(|a| o[a] + pad[a]);
-        self.far_origin = std::array::from_fn(|a| o[a] - pad[a]);
         self.inv = d.map(|d| f32x8::ONE / d);
+        self.near_origin = std::array::from_fn(|a| (o[a] + pad[a]) * self.inv[a]);
+        self.far_origin = std::array::from_fn(|a| (o[a] - pad[a]) * self.inv[a]);
         self.bound = f32x8::new(bound);
         self.live = (1 << n) - 1;
         self.k = RayPrecomp::axes(self.rays_in[0].1);
@@ -1064,19 +1065,30 @@ impl Beam {
     }
 
     /// Entry distances of child `c` of `node` for every lane, and the mask of the lanes that
-    /// enter it within their bounds: per lane the arithmetic of [`BoxRay::test`].
+    /// enter it within their bounds.
+    ///
+    /// [`BoxRay::test`]'s slabs as one fused multiply-add per plane, `plane·inv − origin·inv`
+    /// with the product of the padded origin precomputed (4.5% fewer instructions per beam
+    /// ray, callgrind, 1M-triangle sphere at 1024²). The box test need not match a lone ray's
+    /// bit for bit, only never cull a box a ray's hit is in (the hits come from the triangle
+    /// tests, and the closest is the same in any order of visits). The precomputed product's
+    /// rounding is within the origin's padding ([`PAD`] is 16 u of the origin's magnitude);
+    /// the rest rounds relative to the distance no more often than the unfused test, which
+    /// [`FAR_SCALE`] covers: once fused, or, without FMA hardware, in the product (its part
+    /// beyond the distance again within the padding) and the subtraction. Where a direction component is zero and the origin's too, 0·∞ makes
+    /// that slab NaN, and NaN slabs fall out of the min/max: that axis culls nothing.
     #[inline(always)]
     fn test(&self, node: &Node, c: usize, bound: f32x8) -> (f32x8, u32) {
         let b = &node.bounds;
         let [nx, ny, nz] = self.neg;
         let plane = |side: usize, axis: usize| f32x8::splat(b[side][axis][c]);
         let (o, f) = (&self.near_origin, &self.far_origin);
-        let near_x = (plane(nx, 0) - o[0]) * self.inv[0];
-        let near_y = (plane(ny, 1) - o[1]) * self.inv[1];
-        let near_z = (plane(nz, 2) - o[2]) * self.inv[2];
-        let far_x = (plane(1 - nx, 0) - f[0]) * self.inv[0];
-        let far_y = (plane(1 - ny, 1) - f[1]) * self.inv[1];
-        let far_z = (plane(1 - nz, 2) - f[2]) * self.inv[2];
+        let near_x = plane(nx, 0).mul_sub(self.inv[0], o[0]);
+        let near_y = plane(ny, 1).mul_sub(self.inv[1], o[1]);
+        let near_z = plane(nz, 2).mul_sub(self.inv[2], o[2]);
+        let far_x = plane(1 - nx, 0).mul_sub(self.inv[0], f[0]);
+        let far_y = plane(1 - ny, 1).mul_sub(self.inv[1], f[1]);
+        let far_z = plane(1 - nz, 2).mul_sub(self.inv[2], f[2]);
         let near = near_z.fast_max(near_y.fast_max(near_x.fast_max(f32x8::ZERO)));
         let far = far_z.fast_min(far_y.fast_min(far_x.fast_min(f32x8::splat(f32::INFINITY))))
             * f32x8::splat(FAR_SCALE);

@@ -934,8 +934,9 @@ impl Beam {
     /// Loads rays `ray(0..n)`, `n` ≤ [`BEAM`], each with a new walk; false when their
     /// directions' signs differ (the walks are then to be traced one by one).
     ///
-    /// The beam's constants are computed in vectors, lane for lane the operations of
-    /// [`BoxRay::planes`] and [`RayPrecomp::new`], so the same values. A walk's own ray
+    /// The beam's constants are computed in vectors: the padded origins as [`BoxRay::planes`]
+    /// makes them (then times `inv`, for [`Beam::test`]) and the shear as [`RayPrecomp::new`]
+    /// makes it, lane for lane the same operations, so the same values. A walk's own ray
     /// constants are made only when it goes on alone ([`Beam::ready`]): making all eight for
     /// every beam was a fifth of a beam's time on cbox (perf), and most beams never split.
     #[inline(always)]

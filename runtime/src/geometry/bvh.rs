@@ -420,9 +420,9 @@ impl Bvh {
     ///
     /// Why: on a mesh much larger than the caches most of a ray's time is spent waiting for
     /// the next node, one dependent miss per level, and a single ray has nothing else to do
-    /// meanwhile. Here `STREAM` (16) rays are traced in turn, one node or leaf each, and the node
-    /// a ray will visit next is prefetched before the others take their steps, so the misses
-    /// of several rays overlap. Scenes whose hierarchy fits in the cache are traced one ray
+    /// meanwhile. Here `STREAM` (16) rays are traced in turn, one node or leaf each, and the
+    /// node a ray will visit next is prefetched before the others take their steps, so the
+    /// misses of several rays overlap. Scenes whose hierarchy fits in the cache are traced one ray
     /// at a time, which costs less bookkeeping. Each ray's result is what it would be alone.
     pub fn intersect_stream(
         &self,
@@ -457,9 +457,8 @@ impl Bvh {
     /// or more of them enter is tested one triangle at a time against all of them, when they
     /// share the triangle test's axis permutation (each ray's own test otherwise), and once a
     /// single ray is left in a subtree it goes on alone. A run of mixed signs is traced one
-    /// ray at a time. Incoherent rays should use
-    /// [`Bvh::intersect_stream`]: a beam of rays that part ways early pays for all of them
-    /// at every node.
+    /// ray at a time. Incoherent rays should use [`Bvh::intersect_stream`]: a beam of rays
+    /// that part ways early pays for all of them at every node.
     pub fn intersect_coherent(
         &self,
         count: usize,

@@ -1075,8 +1075,9 @@ impl Beam {
     /// rounding is within the origin's padding ([`PAD`] is 16 u of the origin's magnitude);
     /// the rest rounds relative to the distance no more often than the unfused test, which
     /// [`FAR_SCALE`] covers: once fused, or, without FMA hardware, in the product (its part
-    /// beyond the distance again within the padding) and the subtraction. Where a direction component is zero and the origin's too, 0·∞ makes
-    /// that slab NaN, and NaN slabs fall out of the min/max: that axis culls nothing.
+    /// beyond the distance again within the padding) and the subtraction. Where a direction
+    /// component is zero and the origin's too, 0·∞ makes that slab NaN, and NaN slabs fall
+    /// out of the min/max: that axis culls nothing.
     #[inline(always)]
     fn test(&self, node: &Node, c: usize, bound: f32x8) -> (f32x8, u32) {
         let b = &node.bounds;

@@ -1076,8 +1076,9 @@ impl Beam {
     /// the rest rounds relative to the distance no more often than the unfused test, which
     /// [`FAR_SCALE`] covers: once fused, or, without FMA hardware, in the product (its part
     /// beyond the distance again within the padding) and the subtraction. Where a direction
-    /// component is zero and the origin's too, 0·∞ makes that slab NaN, and NaN slabs fall
-    /// out of the min/max: that axis culls nothing.
+    /// component is zero, that slab's distances are infinite or, where 0·∞ or ∞ − ∞ arises,
+    /// NaN; NaN slabs fall out of the min/max, so that axis then culls nothing (conservative,
+    /// where the unfused test culls exactly).
     #[inline(always)]
     fn test(&self, node: &Node, c: usize, bound: f32x8) -> (f32x8, u32) {
         let b = &node.bounds;

@@ -931,7 +931,8 @@ impl Beam {
     }
 
     /// Loads rays `ray(0..n)`, `n` ≤ [`BEAM`], each with a new walk; false when their
-    /// directions' signs differ (the walks are then to be traced one by one).
+    /// directions' signs differ or one is too nearly parallel to an axis for [`Beam::test`]
+    /// (the walks are then to be traced one by one).
     ///
     /// The beam's constants are computed in vectors: the padded origins as [`BoxRay::planes`]
     /// makes them (then times `inv`, for [`Beam::test`]) and the shear as [`RayPrecomp::new`]
@@ -968,8 +969,16 @@ impl Beam {
         self.inv = d.map(|d| f32x8::ONE / d);
         self.near_origin = std::array::from_fn(|a| (o[a] + pad[a]) * self.inv[a]);
         self.far_origin = std::array::from_fn(|a| (o[a] - pad[a]) * self.inv[a]);
+        // The product overflows where a direction component is tinier than |origin| /
+        // f32::MAX (subnormal in a scene of unit size) but not zero: the fused slab test
+        // would then see ±∞ for a finite distance and could cull the box a ray is in.
+        let overflow = (0..3).fold(0, |m, a| {
+            let inf = self.near_origin[a].is_inf() | self.far_origin[a].is_inf();
+            m | (inf & self.inv[a].is_finite()).move_mask()
+        });
         self.bound = f32x8::new(bound);
         self.live = (1 << n) - 1;
+        let uniform = uniform && overflow == 0;
         self.k = RayPrecomp::axes(self.rays_in[0].1);
         // Compared as small integers: comparing the arrays went through memory and stalled
         // on store forwarding (14% of a beam's time on cbox, perf).
@@ -1683,6 +1692,37 @@ mod tests {
                 r.tmax = 2.0 + (i % 7) as f32 * 0.5;
             }
             check_coherent(&bvh, &rays);
+        }
+    }
+
+    #[test]
+    fn beams_of_nearly_axis_parallel_rays_give_the_single_ray_results() {
+        // Direction components of 0, a subnormal and the least normal, from origins off
+        // and on the axes: the inverse is then infinite or near f32::MAX, and the origin
+        // times it overflows; the beam must still find what each ray alone does.
+        let room: Vec<[Vec3; 3]> = cuboid(Vec3::splat(-4.0), Vec3::splat(4.0), true, 0)
+            .into_iter()
+            .chain(cuboid(Vec3::splat(-0.5), Vec3::splat(0.7), false, 1))
+            .map(|t| t.v)
+            .collect();
+        let bvh = Bvh::build(&room);
+        for tiny in [0.0, 5e-39, f32::MIN_POSITIVE, 1e-30] {
+            for origin in [Vec3::new(3.0, 0.3, 0.2), Vec3::new(0.0, -3.5, 0.0)] {
+                let rays: Vec<BenchRay> = (0..3 * BEAM)
+                    .map(|k| {
+                        let s = k as f32 / BEAM as f32 - 1.5;
+                        BenchRay {
+                            origin,
+                            dir: Vec3::new(tiny, 0.4 + 0.1 * s, 0.9 - 0.05 * s),
+                            tmax: f32::INFINITY,
+                        }
+                    })
+                    .collect();
+                for r in &rays {
+                    assert!(bvh.intersect(r.origin, r.dir, r.tmax).is_some(), "{r:?}");
+                }
+                check_coherent(&bvh, &rays);
+            }
         }
     }
 

@@ -146,24 +146,12 @@ struct BoxRay {
 }
 
 impl BoxRay {
-    /// The scalar constants: origins for the near and far planes, inverse direction, and
-    /// per axis whether the direction is negative.
     #[inline(always)]
-    fn planes(origin: Vec3, dir: Vec3) -> (Vec3, Vec3, Vec3, [usize; 3]) {
+    fn new(origin: Vec3, dir: Vec3) -> BoxRay {
         // Along each axis the near plane's distance falls when the origin moves forward
         // (along the direction's sign) and the far plane's grows when it moves back.
         let pad = Vec3::splat(PAD * origin.abs().max_element()).copysign(dir);
-        let neg = [
-            usize::from(dir.x.is_sign_negative()),
-            usize::from(dir.y.is_sign_negative()),
-            usize::from(dir.z.is_sign_negative()),
-        ];
-        (origin + pad, origin - pad, dir.recip(), neg)
-    }
-
-    #[inline(always)]
-    fn new(origin: Vec3, dir: Vec3) -> BoxRay {
-        let (near, far, inv, neg) = BoxRay::planes(origin, dir);
+        let (near, far, inv) = (origin + pad, origin - pad, dir.recip());
         BoxRay {
             near_origin: [
                 f32x8::splat(near.x),
@@ -180,7 +168,11 @@ impl BoxRay {
                 f32x8::splat(inv.y),
                 f32x8::splat(inv.z),
             ],
-            neg,
+            neg: [
+                usize::from(dir.x.is_sign_negative()),
+                usize::from(dir.y.is_sign_negative()),
+                usize::from(dir.z.is_sign_negative()),
+            ],
         }
     }
 
@@ -934,7 +926,7 @@ impl Beam {
     /// directions' signs differ or one is too nearly parallel to an axis for [`Beam::test`]
     /// (the walks are then to be traced one by one).
     ///
-    /// The beam's constants are computed in vectors: the padded origins as [`BoxRay::planes`]
+    /// The beam's constants are computed in vectors: the padded origins as [`BoxRay::new`]
     /// makes them (then times `inv`, for [`Beam::test`]) and the shear as [`RayPrecomp::new`]
     /// makes it, lane for lane the same operations, so the same values. A walk's own ray
     /// constants are made only when it goes on alone ([`Beam::ready`]): making all eight for
@@ -1482,6 +1474,18 @@ mod tests {
     use super::*;
     use crate::scene::shapes::cuboid;
 
+    /// The triangles of axis-aligned cubes, each `(min, max, inward)` on all three axes.
+    fn cubes(list: &[(f32, f32, bool)]) -> Vec<[Vec3; 3]> {
+        let cube = |(k, &(lo, hi, inward)): (usize, &(f32, f32, bool))| {
+            cuboid(Vec3::splat(lo), Vec3::splat(hi), inward, k as u32)
+        };
+        list.iter()
+            .enumerate()
+            .flat_map(cube)
+            .map(|t| t.v)
+            .collect()
+    }
+
     /// Closest hit by testing every triangle with the scalar watertight test: the least
     /// (distance, triangle index) of the hits before the segment's end.
     fn brute(tris: &[[Vec3; 3]], r: &BenchRay) -> Option<(f32, u32)> {
@@ -1504,10 +1508,8 @@ mod tests {
             check_against_brute_force(&tris, &Bvh::build_with(&tris, preset));
         }
         // A room of large and small triangles, where pre-splitting does split.
-        let room: Vec<[Vec3; 3]> = cuboid(Vec3::splat(-4.0), Vec3::splat(4.0), true, 0)
+        let room: Vec<[Vec3; 3]> = cubes(&[(-4.0, 4.0, true), (-0.5, 0.1, false)])
             .into_iter()
-            .chain(cuboid(Vec3::splat(-0.5), Vec3::splat(0.1), false, 1))
-            .map(|t| t.v)
             .chain(
                 displaced_sphere(2)
                     .into_iter()
@@ -1667,10 +1669,8 @@ mod tests {
     #[test]
     fn coherent_beams_give_the_single_ray_results() {
         let sphere = displaced_sphere(8);
-        let room: Vec<[Vec3; 3]> = cuboid(Vec3::splat(-4.0), Vec3::splat(4.0), true, 0)
+        let room: Vec<[Vec3; 3]> = cubes(&[(-4.0, 4.0, true), (-0.5, 0.1, false)])
             .into_iter()
-            .chain(cuboid(Vec3::splat(-0.5), Vec3::splat(0.1), false, 1))
-            .map(|t| t.v)
             .chain(sphere.iter().map(|t| t.map(|v| v * 0.3 + 1.5)))
             .collect();
         for tris in [&sphere, &room] {
@@ -1700,11 +1700,7 @@ mod tests {
         // Direction components of 0, a subnormal and the least normal, from origins off
         // and on the axes: the inverse is then infinite or near f32::MAX, and the origin
         // times it overflows; the beam must still find what each ray alone does.
-        let room: Vec<[Vec3; 3]> = cuboid(Vec3::splat(-4.0), Vec3::splat(4.0), true, 0)
-            .into_iter()
-            .chain(cuboid(Vec3::splat(-0.5), Vec3::splat(0.7), false, 1))
-            .map(|t| t.v)
-            .collect();
+        let room = cubes(&[(-4.0, 4.0, true), (-0.5, 0.7, false)]);
         let bvh = Bvh::build(&room);
         for tiny in [0.0, 5e-39, f32::MIN_POSITIVE, 1e-30] {
             for origin in [Vec3::new(3.0, 0.3, 0.2), Vec3::new(0.0, -3.5, 0.0)] {
@@ -1805,11 +1801,7 @@ mod tests {
     fn hit_beside_a_flat_box_at_a_concave_edge_is_found() {
         // The ray of `tests/stress.rs` 8 ulps from a box's floor–wall edge: the triangle test
         // puts its hit on the wall, just outside the wall's flat box (see the module doc).
-        let unit: Vec<[Vec3; 3]> = cuboid(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0)
-            .into_iter()
-            .chain(cuboid(Vec3::splat(-4.0), Vec3::splat(4.0), true, 1))
-            .map(|t| t.v)
-            .collect();
+        let unit = cubes(&[(-1.0, 1.0, true), (-4.0, 4.0, true)]);
         // Also 1e4 times larger and away from the world origin.
         for (scale, shift) in [(1.0, Vec3::ZERO), (1e4, Vec3::new(3e4, 0.0, 0.0))] {
             let tris: Vec<[Vec3; 3]> = unit.iter().map(|t| t.map(|v| v * scale + shift)).collect();

@@ -11,7 +11,7 @@ mod lints;
 pub use diagnostic::{Code, Diagnostic, Label, Severity};
 pub use explain::explain;
 
-use crate::syntax::{Ast, Atom, Component, GroupKind, Limits, Parser};
+use crate::syntax::{Ast, Atom, Component, GroupKind, Limits, Parser, Seq};
 
 /// A crex that passed every static rule. It may carry warnings.
 #[derive(Clone, Debug)]
@@ -32,6 +32,39 @@ impl Checked {
     /// The canonical spelling.
     pub fn canonical(&self) -> String {
         crate::syntax::print(&self.ast)
+    }
+
+    /// The pre-selective guidance: the top-level items before the one that holds the
+    /// first `{`, as an expression of its own (`TTM` of `TTM{RSGDTTRSG}`, `MT` of
+    /// `M T(D{S})`). `None` when the expression has no `{ }` or starts with one, so
+    /// that nothing comes before the importance map.
+    ///
+    /// A prefix of a checked sequence passes every static rule (each rule is about one
+    /// item and what it contains), so the result is checked without new errors; its
+    /// warnings are the lints of the prefix alone.
+    pub fn pre_selective(&self) -> Option<Checked> {
+        let items = &self.ast.seq.items;
+        let first = items.iter().position(|item| holds_brace(&item.atom))?;
+        if first == 0 {
+            return None;
+        }
+        let prefix = Ast {
+            seq: Seq {
+                items: items[..first].to_vec(),
+                span: items[0].span.to(items[first - 1].span),
+            },
+        };
+        Some(check(prefix).expect("a prefix of a checked expression passes every rule"))
+    }
+}
+
+/// Whether `atom` is or contains a `{ }` group.
+fn holds_brace(atom: &Atom) -> bool {
+    match atom {
+        Atom::Component { .. } => false,
+        Atom::Group(g) => {
+            g.kind == GroupKind::Brace || g.seq.items.iter().any(|i| holds_brace(&i.atom))
+        }
     }
 }
 

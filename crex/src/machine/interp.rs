@@ -64,6 +64,20 @@ struct Frame {
 /// steps that read it, so later runs see what this one saw). This is what
 /// keeps `((D4096)4096)4096` at a handful of runs: see `Plan::bound`.
 pub fn run<B: RayBackend>(plan: &Plan, backend: &mut B, budget: Budget) -> Result<Run, Error> {
+    run_within(plan, backend, budget.work)
+}
+
+/// [`run`] without a work budget, for a backend whose maximum depth bounds every loop (a
+/// renderer): by [`Plan::bound`] the run ends after finitely many instructions, and a run
+/// without a budget has no error to report.
+pub fn run_to_end<B: RayBackend>(plan: &Plan, backend: &mut B) -> Run {
+    match run_within(plan, backend, u64::MAX) {
+        Ok(run) => run,
+        Err(e) => unreachable!("work is counted in a u64 and never exceeds u64::MAX: {e}"),
+    }
+}
+
+fn run_within<B: RayBackend>(plan: &Plan, backend: &mut B, limit: u64) -> Result<Run, Error> {
     let instrs = plan.instrs();
     let mut stats = vec![StepStats::default(); instrs.len()];
     let mut scopes: Vec<Scope<B::Ray>> = vec![Scope {
@@ -79,9 +93,9 @@ pub fn run<B: RayBackend>(plan: &Plan, backend: &mut B, budget: Budget) -> Resul
         let instr = instrs[pc];
         steps += 1;
         work += 1;
-        if work > budget.work {
+        if work > limit {
             return Err(Error {
-                kind: ErrorKind::WorkLimit { limit: budget.work },
+                kind: ErrorKind::WorkLimit { limit },
                 span: instr.span,
             });
         }

@@ -15,7 +15,7 @@ pub mod path;
 pub mod reference;
 
 pub use graph::{Graph, GraphError};
-pub use interp::{Budget, Run, StepStats, run};
+pub use interp::{Budget, Run, StepStats, run, run_to_end};
 pub use path::{Path, PathBackend};
 
 use crate::plan::Ratio;

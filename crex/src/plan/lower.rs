@@ -1,6 +1,6 @@
 //! Lowering: the checked tree → the instruction list, one item at a time.
 
-use super::{ComponentSet, Instr, Mask, Op, Plan, Ratio, Repeat, ScopeKind};
+use super::{BraceGroup, ComponentSet, Instr, Mask, Op, Plan, Ratio, Repeat, ScopeKind};
 use crate::check::Checked;
 use crate::syntax::{Atom, GroupKind, Item, MultKind, Seq, Span};
 
@@ -14,6 +14,7 @@ pub fn lower(checked: &Checked) -> Plan {
             span: Span::default(),
         }],
         importance_emitted: false,
+        braces: Vec::new(),
     };
     l.seq(&checked.ast().seq, Mask::All);
     let end = checked.ast().seq.span.end;
@@ -21,12 +22,13 @@ pub fn lower(checked: &Checked) -> Plan {
         op: Op::DropPending,
         span: Span::new(end, end),
     });
-    Plan::from_parts(checked.canonical(), l.out)
+    Plan::from_parts(checked.canonical(), l.out, l.braces)
 }
 
 struct Lowering {
     out: Vec<Instr>,
     importance_emitted: bool,
+    braces: Vec<BraceGroup>,
 }
 
 impl Lowering {
@@ -80,6 +82,9 @@ impl Lowering {
                 }
                 self.push(Op::Open(kind), g.open);
                 if g.kind == GroupKind::Brace {
+                    self.braces.push(BraceGroup {
+                        items: g.seq.items.iter().map(crate::syntax::print_item).collect(),
+                    });
                     let n = g.seq.items.len() as u64;
                     for (k, item) in g.seq.items.iter().enumerate() {
                         let t = Ratio::new(k as u64, n).expect("a group has items");

@@ -11,11 +11,13 @@
 //! depth (see [`Plan::bound`]), which belongs to the ray backend, not to the
 //! plan.
 
+mod band;
 mod lower;
 pub mod optimize;
 mod print;
 mod ratio;
 
+pub use band::{Band, BraceGroup, bands};
 pub(crate) use lower::components as lower_components;
 pub use lower::lower;
 pub use optimize::{Pass, PassReport, optimize};
@@ -171,6 +173,7 @@ pub struct Instr {
 pub struct Plan {
     source: String,
     instrs: Vec<Instr>,
+    braces: Vec<BraceGroup>,
 }
 
 impl Plan {
@@ -179,8 +182,28 @@ impl Plan {
         &self.source
     }
 
+    /// The instructions, in execution order.
     pub fn instrs(&self) -> &[Instr] {
         &self.instrs
+    }
+
+    /// The `{ }` groups of the source expression, in source order, each once however
+    /// often it repeats (`{ }` never nests). Optimisation passes keep them as lowered:
+    /// they describe what the expression asks of each importance band, even where a pass
+    /// removed a step that a scene cannot feed.
+    pub fn brace_groups(&self) -> &[BraceGroup] {
+        &self.braces
+    }
+
+    /// The importance bands of the source's `{ }` groups, ascending; one band (all of
+    /// `[0, 1]`) without any.
+    pub fn brace_bands(&self) -> Vec<Band> {
+        let thresholds: Vec<Ratio> = self
+            .braces
+            .iter()
+            .flat_map(BraceGroup::thresholds)
+            .collect();
+        bands(&thresholds)
     }
 
     /// Every threshold of every mask, ascending, without duplicates: the
@@ -257,8 +280,12 @@ impl Plan {
         total
     }
 
-    pub(crate) fn from_parts(source: String, instrs: Vec<Instr>) -> Plan {
-        let plan = Plan { source, instrs };
+    pub(crate) fn from_parts(source: String, instrs: Vec<Instr>, braces: Vec<BraceGroup>) -> Plan {
+        let plan = Plan {
+            source,
+            instrs,
+            braces,
+        };
         debug_assert!(plan.well_formed(), "malformed plan: {plan}");
         plan
     }

@@ -40,7 +40,7 @@ impl Pass {
             Pass::RemoveUnproducible => remove_unproducible(&plan.instrs, graph, &mut removed),
             Pass::CollapseRepeats => collapse_repeats(&plan.instrs, graph, &mut removed),
         };
-        let plan = Plan::from_parts(plan.source.clone(), relink(instrs));
+        let plan = Plan::from_parts(plan.source.clone(), relink(instrs), plan.braces.clone());
         (
             plan,
             PassReport {

@@ -10,13 +10,20 @@ pub fn print(ast: &Ast) -> String {
     out
 }
 
+/// One item (an atom and its multiplier) in canonical spelling.
+pub fn print_item(item: &Item) -> String {
+    let mut out = String::new();
+    write_item(item, &mut out);
+    out
+}
+
 fn print_seq(seq: &Seq, out: &mut String) {
     for item in &seq.items {
-        print_item(item, out);
+        write_item(item, out);
     }
 }
 
-fn print_item(item: &Item, out: &mut String) {
+fn write_item(item: &Item, out: &mut String) {
     match &item.atom {
         Atom::Component { component, .. } => out.push(component.as_char()),
         Atom::Group(g) => {

@@ -14,67 +14,10 @@ pub mod simplify;
 use crate::check::Checked;
 use crate::machine::{self, Budget, Graph, Path, PathBackend, reference};
 use crate::plan::{self, Pass, PassReport, Plan, Ratio};
+pub use crate::plan::{Band, bands};
 use crate::syntax::Span;
 use std::collections::BTreeSet;
 use std::fmt;
-
-/// The importances `I` with `lower < I <= upper` (`0 <= I <= upper` when
-/// `lower` is `None`). No threshold lies inside a band, so every mask admits
-/// all of a band or none of it, and the band's language is that of `upper`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Band {
-    pub lower: Option<Ratio>,
-    pub upper: Ratio,
-}
-
-impl Band {
-    /// The importance that stands for the band.
-    pub fn representative(self) -> Ratio {
-        self.upper
-    }
-
-    pub fn contains(self, i: Ratio) -> bool {
-        self.lower.is_none_or(|l| i > l) && i <= self.upper
-    }
-
-    /// The band of `thresholds` holding `i`.
-    pub fn of(thresholds: &[Ratio], i: Ratio) -> Band {
-        bands(thresholds)
-            .into_iter()
-            .find(|b| b.contains(i))
-            .expect("the bands cover [0, 1]")
-    }
-}
-
-impl fmt::Display for Band {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.lower {
-            None if self.upper == Ratio::ZERO => f.write_str("I = 0"),
-            None => write!(f, "0 <= I <= {}", self.upper),
-            Some(l) => write!(f, "{l} < I <= {}", self.upper),
-        }
-    }
-}
-
-/// The bands that `thresholds` (ascending) cut `[0, 1]` into.
-pub fn bands(thresholds: &[Ratio]) -> Vec<Band> {
-    let mut cuts: Vec<Ratio> = thresholds
-        .iter()
-        .copied()
-        .filter(|t| *t < Ratio::ONE)
-        .collect();
-    cuts.sort();
-    cuts.dedup();
-    cuts.push(Ratio::ONE);
-    let mut lower = None;
-    cuts.into_iter()
-        .map(|upper| {
-            let band = Band { lower, upper };
-            lower = Some(upper);
-            band
-        })
-        .collect()
-}
 
 /// Why verification could not finish, or found a fault.
 #[derive(Clone, Debug, PartialEq, Eq)]

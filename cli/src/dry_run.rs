@@ -59,7 +59,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             args.pixels.unwrap_or(1),
         ),
         Some(name) => {
-            let (mut scene, _) = crate::render::load_scene(name)?;
+            let (scene, _) = crate::render::load_scene(name)?;
             let graph = crex_runtime::backend::transition_graph(&scene);
             let depth = args
                 .depth
@@ -71,7 +71,11 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             let branching = match args.branching {
                 Some(b) => b,
                 None => {
-                    let measured = crex_runtime::backend::probe_branching(&mut scene, 2, 1);
+                    let options = crex_runtime::RenderOptions {
+                        seed: 1,
+                        ..crex_runtime::RenderOptions::default()
+                    };
+                    let measured = crex_runtime::backend::probe_branching(&scene, 2, &options);
                     writeln!(
                         io.stderr,
                         "branching measured on `{name}` (64x64, 2 spp): {}",

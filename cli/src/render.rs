@@ -4,22 +4,23 @@
 use crate::diagnostics;
 use crate::lint::LimitArgs;
 use crate::{EXIT_OK, Io, UsageError};
-use crex_runtime::backend::{render_plan_with_progress, tile_count, transition_graph};
-use crex_runtime::importance::{Context, Source, Viewing};
-use crex_runtime::render::RenderOptions;
+use crex_runtime::importance::{Context, Evaluated, Source, Viewing};
+use crex_runtime::render::{MAX_SEGMENTS, RenderOptions, SampleBudget, Tiles, render};
 use crex_runtime::scene::Scene;
 use crex_runtime::scene::file::ObjectTags;
+use crex_runtime::{ImportanceMap, ScenePlan};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
 
 /// Samples per pixel above this are refused: a render that would take
 /// days is a typo, not a request.
 pub const MAX_SPP: u32 = 1 << 20;
 pub const MAX_SIDE: u32 = crex_runtime::scene::file::MAX_SIDE;
 pub const MAX_PIXELS: u64 = crex_runtime::scene::file::MAX_PIXELS;
-/// Path strings hold at most this many components, so paths have at most
-/// one more segment.
-pub const MAX_DEPTH: u32 = crex_runtime::component::MAX_PATH_LEN as u32 + 1;
+/// The largest `--max-depth`: the segments the tracer can follow.
+pub const MAX_DEPTH: u32 = MAX_SEGMENTS;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -115,34 +116,34 @@ impl ImportanceArgs {
         }
     }
 
-    /// The map for the scene's view (warnings to `stderr`), or `None` when
-    /// no source was given.
+    /// The map for the render's view (warnings to `stderr`), or `None` when no source
+    /// was given.
     pub fn evaluate(
         &self,
         source: Option<&Source>,
-        scene: &mut Scene,
+        scene: &Scene,
+        plan: &ScenePlan,
         tags: &ObjectTags,
-        checked: &crex::Checked,
-        seed: u64,
+        options: &RenderOptions,
         stderr: &mut dyn std::io::Write,
-    ) -> Result<Option<Vec<f32>>, UsageError> {
+    ) -> Result<Option<Evaluated>, UsageError> {
         let Some(source) = source else {
             return Ok(None);
         };
-        let mut cx = Context {
+        let cx = Context {
             scene,
+            plan,
             tags,
-            checked,
-            seed,
             viewing: self.viewing(),
+            options,
         };
         let out = source
-            .evaluate(&mut cx)
+            .evaluate(&cx)
             .map_err(|e| UsageError(format!("--importance: {e}")))?;
         for w in &out.warnings {
             writeln!(stderr, "warning: --importance: {w}")?;
         }
-        Ok(Some(out.values))
+        Ok(Some(out))
     }
 }
 
@@ -184,22 +185,22 @@ fn write_outputs(
     format: Format,
     aovs: Aovs,
     image: &crex_runtime::Image,
-    importance: Option<&[f32]>,
-    checked: &crex::Checked,
+    importance: Option<&ImportanceMap>,
+    plan: &ScenePlan,
 ) -> Result<Vec<PathBuf>, UsageError> {
     use crex_runtime::aov;
     let err = |e: crex_runtime::film::FilmError| UsageError(e.to_string());
     let (w, h) = (image.width, image.height);
     let ones;
     let importance = match importance {
-        Some(map) => map,
+        Some(map) => map.values(),
         None => {
             ones = vec![1.0; w * h];
             &ones
         }
     };
-    let groups = aov::brace_groups(checked);
-    let bands = aov::bands(&groups);
+    let groups = plan.brace_groups();
+    let bands = plan.bands();
     let per_pixel = aov::component_bands(&bands, importance);
     let mut layers = Vec::new();
     if aovs.importance {
@@ -234,7 +235,7 @@ fn write_outputs(
     }
     if aovs.components {
         let path = beside(&args.output, "components");
-        aov::component_map_png(&groups, &bands, &per_pixel, w, h, &path).map_err(err)?;
+        aov::component_map_png(groups, &bands, &per_pixel, w, h, &path).map_err(err)?;
         written.push(path);
     }
     Ok(written)
@@ -356,6 +357,47 @@ pub(crate) fn check_depth_and_threads(
     Ok(())
 }
 
+/// A progress bar over the tiles of each render call (the snapshot's, then the image's),
+/// hidden under `--quiet` or when stderr is not a terminal.
+pub(crate) fn tile_bar(quiet: bool) -> (indicatif::ProgressBar, crex_runtime::render::Progress) {
+    let bar = indicatif::ProgressBar::new(0);
+    if quiet || !std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    } else if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{spinner} {elapsed_precise} [{wide_bar}] {pos}/{len} tiles, ETA {eta}",
+    ) {
+        bar.set_style(style);
+    }
+    let shown = bar.clone();
+    let progress = Arc::new(move |t: Tiles| {
+        if t.done == 1 {
+            shown.reset();
+            shown.set_length(t.total);
+        }
+        shown.set_position(t.done);
+    });
+    (bar, progress)
+}
+
+/// The options of `--size`, `--max-depth`, `--seed` and `--threads`, with a progress
+/// callback.
+pub(crate) fn render_options(
+    size: Option<(u32, u32)>,
+    max_depth: Option<u32>,
+    seed: u64,
+    threads: Option<usize>,
+    progress: Option<crex_runtime::render::Progress>,
+) -> RenderOptions {
+    RenderOptions {
+        seed,
+        threads,
+        size,
+        max_depth,
+        progress,
+        ..RenderOptions::default()
+    }
+}
+
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     // Everything that can be refused is refused before any ray is traced.
     if args.spp == 0 || args.spp > MAX_SPP {
@@ -371,85 +413,70 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     check_writable(&args.output)?;
     let checked = check_crex(&args.crex, &args.limits, io.stderr)?;
     let source = args.importance.source()?;
-    let (mut scene, tags) = load_scene(&args.scene)?;
-    if let Some((w, h)) = size {
-        scene.camera = scene.camera.with_size(w, h);
-    }
-    if let Some(d) = args.max_depth {
-        scene.settings.max_depth = d;
-    }
+    // The user waits for everything from here on: loading, the map, the render, the files.
+    let start = Instant::now();
+    let (scene, tags) = load_scene(&args.scene)?;
     for w in &scene.warnings {
         writeln!(io.stderr, "warning: {}: {w}", args.scene)?;
     }
-    let plan = crex::plan::lower(&checked);
-    let (plan, pruned) = if args.no_prune {
-        (plan, 0)
+    let plan = if args.no_prune {
+        ScenePlan::bind_unpruned(&scene, &checked)
     } else {
-        let (optimised, reports) = crex::plan::optimize(&plan, &transition_graph(&scene));
-        (
-            optimised,
-            reports.iter().map(|r| r.removed.len()).sum::<usize>(),
-        )
+        ScenePlan::bind(&scene, &checked)
     };
-    let options = RenderOptions {
-        spp: args.spp,
-        seed: args.seed,
-        threads: args.threads,
-        ..RenderOptions::default()
-    };
-    let bar = indicatif::ProgressBar::new(tile_count(&scene, &options));
-    if args.quiet || !std::io::stderr().is_terminal() {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    } else if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{spinner} {elapsed_precise} [{wide_bar}] {pos}/{len} tiles, ETA {eta}",
-    ) {
-        bar.set_style(style);
-    }
-    let tick = || bar.inc(1);
-    let importance = args.importance.evaluate(
-        source.as_ref(),
-        &mut scene,
-        &tags,
-        &checked,
+    let (bar, progress) = tile_bar(args.quiet);
+    let options = render_options(
+        size,
+        args.max_depth,
         args.seed,
-        io.stderr,
-    )?;
-    let importance_ref = importance.as_deref().map(crex_runtime::backend::Importance);
-    let (out, stats) = render_plan_with_progress(&scene, &plan, &options, importance_ref, &tick)
-        .map_err(|e| UsageError(format!("render stopped: {e}")))?;
+        args.threads,
+        Some(progress),
+    );
+    let importance =
+        args.importance
+            .evaluate(source.as_ref(), &scene, &plan, &tags, &options, io.stderr)?;
+    let map = importance.as_ref().map(|e| &e.map);
+    let out = render(
+        &scene,
+        &plan,
+        map,
+        &SampleBudget::Uniform(args.spp),
+        0..args.spp,
+        &options,
+    )
+    .map_err(|e| UsageError(format!("render: {e}")))?;
     bar.finish_and_clear();
     if !out.image.all_finite() {
         return Err(UsageError(
             "the render produced non-finite pixels; nothing was written".into(),
         ));
     }
-    let written = write_outputs(
-        &args,
-        format,
-        aovs,
-        &out.image,
-        importance.as_deref(),
-        &checked,
-    )?;
+    let written = write_outputs(&args, format, aovs, &out.image, map, &plan)?;
+    let total_seconds = start.elapsed().as_secs_f64();
     if !args.quiet {
-        let (w, h) = (scene.camera.width, scene.camera.height);
+        let (w, h) = options.image_size(&scene);
         let camera = u64::from(w) * u64::from(h) * u64::from(args.spp);
         let total = out.stats.total();
         writeln!(
             io.stderr,
-            "rendered {} {w}x{h}, {} spp, crex {} in {:.2} s ({:.2} Mrays/s)",
+            "rendered {} {w}x{h}, {} spp, crex {} in {total_seconds:.2} s (render {:.2} s, {:.2} Mrays/s{})",
             scene.name,
             args.spp,
             checked.canonical(),
             out.seconds,
-            total as f64 / out.seconds.max(1e-9) / 1e6
+            total as f64 / out.seconds.max(1e-9) / 1e6,
+            match &importance {
+                Some(e) => format!("; importance map {:.2} s", e.seconds),
+                None => String::new(),
+            }
         )?;
         let per: Vec<String> = crex::Component::ALL
             .iter()
-            .zip(stats.per_component)
+            .zip(out.plan_stats.per_component)
             .filter(|(_, n)| *n > 0)
             .map(|(c, n)| format!("{c} {n}"))
             .collect();
+        let pruned = plan.pruned_steps();
         writeln!(
             io.stderr,
             "rays: camera {camera}, {}, shadow {}; total {total}; {} pending rays dropped at the end{}",
@@ -459,7 +486,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
                 per.join(", ")
             },
             out.stats.shadow_rays,
-            stats.dropped,
+            out.plan_stats.dropped,
             if pruned > 0 {
                 format!("; {pruned} plan steps pruned for this scene")
             } else {

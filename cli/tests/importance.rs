@@ -235,8 +235,7 @@ fn the_component_map_colours_each_pixel_by_the_items_it_received() {
     let importance = aov::read_exr_channel(&out, "importance.Y").unwrap();
     let red = aov::read_exr_channel(&out, "components.R").unwrap();
     let checked = crex::check_str("T{RSGM}").unwrap();
-    let groups = aov::brace_groups(&checked);
-    let bands = aov::bands(&groups);
+    let bands = crex::plan::lower(&checked).brace_bands();
     let png = read_png(&components_png);
     assert!(png.width() >= 64, "the image, and the legend no narrower");
     assert!(png.height() > 8 + 4 * 10, "a legend row per band present");

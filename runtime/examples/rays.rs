@@ -196,7 +196,7 @@ fn main() {
         let t = Instant::now();
         let mut scene = make();
         if single || interleave {
-            scene.set_interleave(interleave);
+            scene = scene.with_interleave(interleave);
         }
         let made = t.elapsed().as_secs_f64();
         let tris = triangles(&scene);

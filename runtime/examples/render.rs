@@ -8,7 +8,7 @@
 //! the image's own noise can be estimated and the error corrected for it.
 
 use crex_runtime::reference::{Reference, compare, mean_and_variance};
-use crex_runtime::{RenderOptions, builtin, render_samples};
+use crex_runtime::{RenderOptions, SampleBudget, ScenePlan, builtin, render};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -38,13 +38,13 @@ fn main() -> ExitCode {
     );
 
     let options = RenderOptions {
-        spp,
         seed,
         threads,
         ..RenderOptions::default()
     };
     let parts = [16, 4].into_iter().find(|&p| spp % p == 0).unwrap_or(1);
     let step = spp / parts;
+    let full = ScenePlan::full(&scene);
     let mut subs = Vec::new();
     let (mut seconds, mut rays) = (0.0, 0u64);
     for k in 0..parts {
@@ -52,7 +52,9 @@ fn main() -> ExitCode {
             seed: (seed << 16) | u64::from(k),
             ..options.clone()
         };
-        let r = render_samples(&scene, &options, 0..step);
+        let budget = SampleBudget::Uniform(step);
+        let r = render(&scene, &full, None, &budget, 0..step, &options)
+            .expect("the full crex renders its scene");
         seconds += r.seconds;
         rays += r.stats.total();
         subs.push(r.image);

@@ -15,7 +15,7 @@
 //! two bracketing spp; a least-squares power law over all points is printed as a check.
 
 use crex_runtime::reference::Reference;
-use crex_runtime::{RenderOptions, Sampler, builtin, render};
+use crex_runtime::{RenderOptions, SampleBudget, Sampler, ScenePlan, builtin, render};
 use std::time::Instant;
 
 /// CPU seconds of this process so far (all threads, user + system), from /proc/self/stat.
@@ -47,19 +47,27 @@ fn main() {
         rayon::current_num_threads()
     );
     let mut points = vec![Vec::new(); samplers.len()];
+    let full = ScenePlan::full(&scene);
     let mut spp = 4;
     while spp <= max_spp {
         let mut sums = vec![(0.0, 0.0, 0.0); samplers.len()];
         for seed in 0..seeds {
             for (k, &sampler) in samplers.iter().enumerate() {
                 let options = RenderOptions {
-                    spp,
                     seed: 1000 + seed,
                     sampler,
                     ..RenderOptions::default()
                 };
                 let (c0, w0) = (cpu_seconds(), Instant::now());
-                let out = render(&scene, &options);
+                let out = render(
+                    &scene,
+                    &full,
+                    None,
+                    &SampleBudget::Uniform(spp),
+                    0..spp,
+                    &options,
+                )
+                .expect("the full crex renders its scene");
                 sums[k].0 += cpu_seconds() - c0;
                 sums[k].1 += w0.elapsed().as_secs_f64();
                 sums[k].2 += out.image.mse(&reference.image);

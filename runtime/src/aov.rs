@@ -15,130 +15,26 @@
 
 use crate::film::{FilmError, Image, write_atomically, write_rgb8_png};
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
-use crex::plan::Ratio;
-use crex::syntax::{Atom, GroupKind, Seq};
+use crex::plan::{Band, BraceGroup};
 use std::path::Path;
 
 /// The font of the legends (DejaVu Sans; its licence is beside it).
 pub const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
 
-/// One `{ }` group of the crex: its top-level items as printed.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct BraceGroup {
-    pub items: Vec<String>,
-}
-
-/// The `{ }` groups of a checked crex, in source order. `{ }` never nests
-/// (E0013), so every group is found once however often it repeats.
-pub fn brace_groups(checked: &crex::Checked) -> Vec<BraceGroup> {
-    fn walk(seq: &Seq, out: &mut Vec<BraceGroup>) {
-        for item in &seq.items {
-            if let Atom::Group(g) = &item.atom {
-                if g.kind == GroupKind::Brace {
-                    out.push(BraceGroup {
-                        items: g
-                            .seq
-                            .items
-                            .iter()
-                            .map(|i| {
-                                crex::print(&crex::Ast {
-                                    seq: Seq {
-                                        items: vec![i.clone()],
-                                        span: i.span,
-                                    },
-                                })
-                            })
-                            .collect(),
-                    });
-                } else {
-                    walk(&g.seq, out);
-                }
-            }
-        }
-    }
-    let mut out = Vec::new();
-    walk(&checked.ast().seq, &mut out);
-    out
-}
-
-/// A range of importance in which every pixel receives the same items.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Band {
-    /// Exclusive lower bound; `None` for the first band, which starts at 0
-    /// inclusive.
-    pub above: Option<Ratio>,
-    /// Inclusive upper bound.
-    pub upto: Ratio,
-    /// Per `{ }` group, how many of its items (the first ones) run.
-    pub received: Vec<usize>,
-}
-
-impl Band {
-    /// The band as text: `I = 0`, `1/4 < I ≤ 1/2`, …
-    pub fn range(&self) -> String {
-        match self.above {
-            None if self.upto == Ratio::ZERO => "I = 0".to_string(),
-            None => format!("I ≤ {}", self.upto),
-            Some(a) => format!("{a} < I ≤ {}", self.upto),
-        }
-    }
-
-    /// What the band's pixels receive: every group's received items, in
-    /// braces, e.g. `{R S}`.
-    pub fn label(&self, groups: &[BraceGroup]) -> String {
-        groups
-            .iter()
-            .zip(&self.received)
-            .map(|(g, &n)| format!("{{{}}}", g.items[..n].join(" ")))
-            .collect::<Vec<_>>()
-            .join(" ")
-    }
-}
-
-/// The bands of a crex's `{ }` groups; one band (everything) without any.
-pub fn bands(groups: &[BraceGroup]) -> Vec<Band> {
-    let mut cuts: Vec<Ratio> = groups
+/// What a band's pixels receive: every group's received items, in braces, e.g. `{R S}`.
+pub fn band_label(band: Band, groups: &[BraceGroup]) -> String {
+    groups
         .iter()
-        .flat_map(|g| {
-            let n = g.items.len() as u64;
-            (0..n).map(move |k| Ratio::new(k, n).expect("0 ≤ k < n"))
-        })
-        .collect();
-    cuts.push(Ratio::ONE);
-    cuts.sort();
-    cuts.dedup();
-    let received = |above: Option<Ratio>| -> Vec<usize> {
-        groups
-            .iter()
-            .map(|g| {
-                let n = g.items.len() as u64;
-                // Item k runs for I > (k−1)/n: in (a, b] when (k−1)/n ≤ a.
-                above.map_or(0, |a| {
-                    (0..n)
-                        .filter(|&k| Ratio::new(k, n).expect("0 ≤ k < n") <= a)
-                        .count()
-                })
-            })
-            .collect()
-    };
-    let mut out = Vec::with_capacity(cuts.len());
-    let mut above = None;
-    for upto in cuts {
-        out.push(Band {
-            above,
-            upto,
-            received: received(above),
-        });
-        above = Some(upto);
-    }
-    out
+        .map(|g| format!("{{{}}}", g.items[..g.received(band)].join(" ")))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The band of an importance value (as the masks compare: exactly).
 pub fn band_of(bands: &[Band], importance: f32) -> usize {
     bands
         .iter()
-        .position(|b| !b.upto.below_f32(importance))
+        .position(|b| !b.upper.below_f32(importance))
         .unwrap_or(bands.len() - 1)
 }
 
@@ -273,7 +169,7 @@ pub fn component_map_png(
                 format!(
                     "{}: {}  ({share:.1}%)",
                     bands[b].range(),
-                    bands[b].label(groups)
+                    band_label(bands[b], groups)
                 ),
             )
         })
@@ -333,67 +229,53 @@ pub fn component_map_png(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crex::plan::Ratio;
 
-    fn groups(src: &str) -> Vec<BraceGroup> {
-        brace_groups(&crex::check_str(src).unwrap())
-    }
-
-    #[test]
-    fn brace_groups_are_found_wherever_they_stand() {
-        assert_eq!(
-            groups("T{RSGM}"),
-            vec![BraceGroup {
-                items: vec!["R".into(), "S".into(), "G".into(), "M".into()]
-            }]
-        );
-        let g = groups("TT{TTMRSGD}2");
-        assert_eq!(g.len(), 1);
-        assert_eq!(g[0].items.len(), 7);
-        let g = groups("M(D{S(DG)}){D2}");
-        assert_eq!(g.len(), 2);
-        assert_eq!(g[0].items, vec!["S".to_string(), "(DG)".to_string()]);
-        assert_eq!(g[1].items, vec!["D2".to_string()]);
-        assert!(groups("(DGSTRM)*").is_empty());
+    fn plan(src: &str) -> crex::plan::Plan {
+        crex::plan::lower(&crex::check_str(src).unwrap())
     }
 
     #[test]
     fn bands_follow_the_mask_rule() {
-        let g = groups("T{RSGM}");
-        let b = bands(&g);
+        let p = plan("T{RSGM}");
+        let (g, b) = (p.brace_groups(), p.brace_bands());
         // [0,0], (0,1/4], (1/4,1/2], (1/2,3/4], (3/4,1]
         assert_eq!(b.len(), 5);
         assert_eq!(
-            b.iter().map(|b| b.received[0]).collect::<Vec<_>>(),
+            b.iter().map(|&b| g[0].received(b)).collect::<Vec<_>>(),
             vec![0, 1, 2, 3, 4]
         );
         assert_eq!(b[0].range(), "I = 0");
         assert_eq!(b[2].range(), "1/4 < I ≤ 1/2");
-        assert_eq!(b[2].label(&g), "{R S}");
+        assert_eq!(band_label(b[2], g), "{R S}");
         assert_eq!(band_of(&b, 0.0), 0);
         assert_eq!(band_of(&b, 0.25), 1, "1/4 is not above 1/4");
         assert_eq!(band_of(&b, 0.2500001), 2);
         assert_eq!(band_of(&b, 1.0), 4);
         // Two groups of different sizes: cuts 0, 1/3, 1/2, 2/3, 1.
-        let g = groups("{DD}{DDD}");
-        let b = bands(&g);
+        let p = plan("{DD}{DDD}");
+        let (g, b) = (p.brace_groups(), p.brace_bands());
         assert_eq!(
-            b.iter().map(|b| b.received.clone()).collect::<Vec<_>>(),
+            b.iter()
+                .map(|&b| g.iter().map(|g| g.received(b)).collect::<Vec<_>>())
+                .collect::<Vec<_>>(),
             vec![vec![0, 0], vec![1, 1], vec![1, 2], vec![2, 2], vec![2, 3]]
         );
         // Brute force: for any importance, the band's counts equal the rule's.
         for i in 0..=120 {
             let v = i as f32 / 120.0;
-            let band = &b[band_of(&b, v)];
+            let band = b[band_of(&b, v)];
+            assert!(band.contains_f32(v), "I = {v} outside {band}");
             for (gi, grp) in g.iter().enumerate() {
                 let n = grp.items.len() as u64;
                 let want = (0..n)
                     .filter(|&k| Ratio::new(k, n).unwrap().below_f32(v))
                     .count();
-                assert_eq!(band.received[gi], want, "I = {v}, group {gi}");
+                assert_eq!(grp.received(band), want, "I = {v}, group {gi}");
             }
         }
         // No braces: one band, everything.
-        assert_eq!(bands(&[]).len(), 1);
+        assert_eq!(plan("(DGSTRM)*").brace_bands().len(), 1);
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! emission and direct light into the tile's film, and hands back the
 //! children tagged by the component of the lobe they were sampled from.
 //!
-//! [`render_plan`] runs one interpreter per tile and sample pass, in
+//! [`crate::render()`] runs one interpreter per tile and sample pass, in
 //! parallel. That is exact, not an approximation of one global run: rays of
 //! different pixels or samples never meet (a step takes *every* admissible
 //! ray of its component, and masks read only the ray's own pixel), and a
@@ -16,16 +16,16 @@
 //! keyed by ray identity the image is the same for any tiling and any
 //! thread count.
 
-use rayon::prelude::*;
 use std::ops::Range;
-use std::time::Instant;
 
-use crex::machine::{Budget, Graph, Queues as PlanQueues, RayBackend};
-use crex::plan::{ComponentSet, Plan, Ratio};
+use crex::machine::{Graph, Queues as PlanQueues, RayBackend};
+use crex::plan::{ComponentSet, Ratio};
 
-use crate::film::{Film, Image};
-use crate::render::{RenderOptions, RenderOutput, in_pool, tile_rects};
+use crate::film::Film;
+use crate::importance::ImportanceMap;
+use crate::render::{RenderOptions, SampleBudget, render};
 use crate::scene::Scene;
+use crate::scene_plan::ScenePlan;
 use crate::shading::Bsdf;
 use crate::wavefront::{PathRay, TraceStats, Tracer};
 
@@ -56,28 +56,29 @@ pub fn transition_graph(scene: &Scene) -> Graph {
     Graph::new(all, [all; 6])
 }
 
-/// Per-pixel importance in [0, 1], row-major over the whole image.
-#[derive(Clone, Copy)]
-pub struct Importance<'a>(pub &'a [f32]);
-
 /// One tile and sample range of a render, as a ray backend.
 pub struct TileBackend<'a, 'f> {
     tracer: Tracer<'a>,
     film: &'f mut Film,
     rect: (u32, u32, u32, u32),
     samples: Range<u32>,
-    importance: Option<Importance<'a>>,
-    /// Rays traced so far, per component of the batch.
+    budget: &'a SampleBudget,
+    importance: Option<&'a ImportanceMap>,
+    /// Rays traced so far.
     pub stats: TraceStats,
+    /// Rays traced after the camera rays, per component of the batch (D G S T R M).
     pub per_component: [u64; 6],
 }
 
 impl<'a, 'f> TileBackend<'a, 'f> {
+    /// The backend of the film's rectangle, for the sample indices of `samples` below each
+    /// pixel's budget.
     pub fn new(
         tracer: Tracer<'a>,
         film: &'f mut Film,
         samples: Range<u32>,
-        importance: Option<Importance<'a>>,
+        budget: &'a SampleBudget,
+        importance: Option<&'a ImportanceMap>,
     ) -> TileBackend<'a, 'f> {
         let rect = (film.x0, film.y0, film.width, film.height);
         TileBackend {
@@ -85,9 +86,18 @@ impl<'a, 'f> TileBackend<'a, 'f> {
             film,
             rect,
             samples,
+            budget,
             importance,
             stats: TraceStats::default(),
             per_component: [0; 6],
+        }
+    }
+
+    /// What the pass cost, with `dropped` rays left pending when its plan ended.
+    pub fn plan_stats(&self, dropped: u64) -> PlanStats {
+        PlanStats {
+            per_component: self.per_component,
+            dropped,
         }
     }
 }
@@ -99,8 +109,13 @@ impl RayBackend for TileBackend<'_, '_> {
         // Sized up front: growing it by doubling copies every ray about twice.
         let (_, _, w, h) = self.rect;
         let mut camera = Vec::with_capacity((w * h) as usize * self.samples.len());
-        self.tracer
-            .camera_rays(self.rect, self.samples.clone(), &mut camera);
+        let budget = self.budget;
+        self.tracer.camera_rays_within(
+            self.rect,
+            self.samples.clone(),
+            |pixel| budget.of(pixel),
+            &mut camera,
+        );
         self.stats.add(self.tracer.trace(&camera, self.film, sink));
         camera.len() as f64
     }
@@ -117,15 +132,15 @@ impl RayBackend for TileBackend<'_, '_> {
 
     fn admits(&self, ray: &PathRay, threshold: Ratio) -> bool {
         let importance = match self.importance {
-            Some(Importance(map)) => map[ray.pixel as usize],
+            Some(map) => map.get(ray.pixel),
             None => 1.0,
         };
         threshold.below_f32(importance)
     }
 }
 
-/// What a plan render cost, beyond [`RenderOutput`].
-#[derive(Clone, Debug, Default)]
+/// What a plan render cost, beyond the rays of [`TraceStats`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct PlanStats {
     /// Rays traced after the camera rays, per component (D G S T R M).
     pub per_component: [u64; 6],
@@ -133,142 +148,42 @@ pub struct PlanStats {
     pub dropped: u64,
 }
 
-/// Renders `plan` (lowered from a checked crex, optimised for this scene or
-/// not) with the options' spp, tiles and seed. `importance`, if given, has
-/// one value in [0, 1] per pixel; without it every pixel has importance 1.
-pub fn render_plan(
-    scene: &Scene,
-    plan: &Plan,
-    options: &RenderOptions,
-    importance: Option<Importance<'_>>,
-) -> Result<(RenderOutput, PlanStats), crex::machine::Error> {
-    render_plan_with_progress(scene, plan, options, importance, &|| {})
-}
-
-/// How many tiles [`render_plan`] cuts the image into.
-pub fn tile_count(scene: &Scene, options: &RenderOptions) -> u64 {
-    tile_rects(scene.camera.width, scene.camera.height, options.tile).len() as u64
-}
-
-/// [`render_plan`], calling `tile_done` (from any thread) as each tile ends.
-pub fn render_plan_with_progress(
-    scene: &Scene,
-    plan: &Plan,
-    options: &RenderOptions,
-    importance: Option<Importance<'_>>,
-    tile_done: &(dyn Fn() + Sync),
-) -> Result<(RenderOutput, PlanStats), crex::machine::Error> {
-    render_plan_samples(scene, plan, options, importance, 0..options.spp, tile_done)
-}
-
-/// [`render_plan_with_progress`] of the sample indices `samples` only (`options.spp` is
-/// ignored): disjoint ranges give independent images, and the count-weighted mean of the
-/// images of consecutive ranges is the image of their union (up to rounding), so a render can
-/// be continued pass by pass (time budgets) or split in halves (variance estimates).
-pub fn render_plan_samples(
-    scene: &Scene,
-    plan: &Plan,
-    options: &RenderOptions,
-    importance: Option<Importance<'_>>,
-    samples: Range<u32>,
-    tile_done: &(dyn Fn() + Sync),
-) -> Result<(RenderOutput, PlanStats), crex::machine::Error> {
-    let start = Instant::now();
-    let (image, stats, plan_stats) = in_pool(options.threads, || {
-        render_tiles(scene, plan, options, importance, samples, tile_done)
-    })?;
-    Ok((
-        RenderOutput {
-            image,
-            stats,
-            seconds: start.elapsed().as_secs_f64(),
-        },
-        plan_stats,
-    ))
-}
-
-type TileResult = (Film, TraceStats, PlanStats);
-
-fn render_tiles(
-    scene: &Scene,
-    plan: &Plan,
-    options: &RenderOptions,
-    importance: Option<Importance<'_>>,
-    samples: Range<u32>,
-    tile_done: &(dyn Fn() + Sync),
-) -> Result<(Image, TraceStats, PlanStats), crex::machine::Error> {
-    let (w, h) = (scene.camera.width, scene.camera.height);
-    let rects = tile_rects(w, h, options.tile);
-    let tracer = Tracer::new(scene, options.seed).with_sampler(options.sampler);
-    // The depth bounds every loop; the budget only guards against a plan
-    // the interpreter's own bound would not stop.
-    let budget = Budget { work: u64::MAX };
-    let results: Vec<Result<TileResult, crex::machine::Error>> = rects
-        .par_iter()
-        .map(|&(x0, y0, rw, rh)| {
-            let mut film = Film::new(w, x0, y0, rw, rh);
-            let mut stats = TraceStats::default();
-            let mut plan_stats = PlanStats::default();
-            let per_pass = (options.max_rays_per_pass / (rw * rh)).max(1);
-            let mut s = samples.start;
-            while s < samples.end {
-                let e = (s + per_pass).min(samples.end);
-                let mut backend = TileBackend::new(tracer, &mut film, s..e, importance);
-                let run = crex::machine::run(plan, &mut backend, budget)?;
-                stats.add(backend.stats);
-                for (a, b) in plan_stats
-                    .per_component
-                    .iter_mut()
-                    .zip(backend.per_component)
-                {
-                    *a += b;
-                }
-                plan_stats.dropped += run.dropped as u64;
-                s = e;
-            }
-            tile_done();
-            Ok((film, stats, plan_stats))
-        })
-        .collect();
-    let mut image = Image::new(w as usize, h as usize);
-    let mut stats = TraceStats::default();
-    let mut plan_stats = PlanStats::default();
-    let count = f64::from(samples.end.saturating_sub(samples.start).max(1));
-    for r in results {
-        let (film, s, p) = r?;
-        film.resolve_into(&mut image, count);
-        stats.add(s);
-        for (a, b) in plan_stats.per_component.iter_mut().zip(p.per_component) {
+impl PlanStats {
+    /// Adds another count.
+    pub fn add(&mut self, other: &PlanStats) {
+        for (a, b) in self.per_component.iter_mut().zip(other.per_component) {
             *a += b;
         }
-        plan_stats.dropped += p.dropped;
+        self.dropped += other.dropped;
     }
-    Ok((image, stats, plan_stats))
 }
 
 /// Expected children of each component (D G S T R M) per executed ray, as
 /// the dry run models branching: measured by a small full render
-/// (`(DGSTRM)*` at no more than 64 × 64 pixels, `spp` samples). Each child a
-/// full render spawns is traced, so the children of component `c` are the
-/// rays of `c` it traced, and every ray traced — camera rays included — is
-/// one executed ray.
-/// The scene's camera is swapped for a small one during the probe and
-/// restored afterwards.
-pub fn probe_branching(scene: &mut Scene, spp: u32, seed: u64) -> [f64; 6] {
-    let (w, h) = (scene.camera.width.min(64), scene.camera.height.min(64));
-    let small = scene.camera.with_size(w, h);
-    let full = std::mem::replace(&mut scene.camera, small);
-    let checked = crex::check_str("(DGSTRM)*").expect("the full crex is valid");
-    let plan = crex::plan::lower(&checked);
+/// (`(DGSTRM)*` at no more than 64 × 64 pixels, `spp` samples, with the options' seed,
+/// threads and depth). Each child a full render spawns is traced, so the children of
+/// component `c` are the rays of `c` it traced, and every ray traced — camera rays
+/// included — is one executed ray.
+pub fn probe_branching(scene: &Scene, spp: u32, options: &RenderOptions) -> [f64; 6] {
+    let (w, h) = options.image_size(scene);
+    let (w, h) = (w.min(64), h.min(64));
     let options = RenderOptions {
-        spp: spp.max(1),
-        seed,
-        ..RenderOptions::default()
+        size: Some((w, h)),
+        ..options.clone()
     };
-    let probed = render_plan(scene, &plan, &options, None);
-    scene.camera = full;
-    let (_, stats) = probed.expect("the full crex runs on any scene");
-    let camera = f64::from(w) * f64::from(h) * f64::from(spp.max(1));
-    let executed = camera + stats.per_component.iter().map(|&n| n as f64).sum::<f64>();
-    stats.per_component.map(|n| n as f64 / executed)
+    let spp = spp.max(1);
+    let plan = ScenePlan::full(scene);
+    let probed = render(
+        scene,
+        &plan,
+        None,
+        &SampleBudget::Uniform(spp),
+        0..spp,
+        &options,
+    )
+    .expect("the full crex bound to the scene renders it");
+    let camera = f64::from(w) * f64::from(h) * f64::from(spp);
+    let per = probed.plan_stats.per_component;
+    let executed = camera + per.iter().map(|&n| n as f64).sum::<f64>();
+    per.map(|n| n as f64 / executed)
 }

@@ -285,6 +285,21 @@ impl Film {
     }
 }
 
+impl Film {
+    /// Writes each pixel's sums / `count(pixel)` (row-major index in the full image) into
+    /// the matching rectangle of `image`.
+    pub fn resolve_counted(&self, image: &mut Image, count: impl Fn(u32) -> f64) {
+        for y in 0..self.height {
+            for x in 0..self.width {
+                let s = self.sums[(y * self.width + x) as usize];
+                let pixel = (self.y0 + y) * self.image_width + self.x0 + x;
+                let n = count(pixel);
+                image.pixels[pixel as usize] = s.map(|v| (v / n) as f32);
+            }
+        }
+    }
+}
+
 impl Splat for Film {
     #[inline]
     fn splat(&mut self, pixel: u32, value: Vec3) {

@@ -19,12 +19,15 @@ pub mod reference;
 pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod scene_plan;
 pub mod shading;
 pub mod wavefront;
 
 pub use component::{Component, PathString};
 pub use film::{Image, Splat};
-pub use render::{RenderOptions, RenderOutput, render, render_samples};
+pub use importance::ImportanceMap;
+pub use render::{RenderError, RenderOptions, Rendered, SampleBudget, render};
 pub use sampling::Sampler;
 pub use scene::{Scene, builtin};
+pub use scene_plan::ScenePlan;
 pub use wavefront::{PathRay, Queues, Tracer};

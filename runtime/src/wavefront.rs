@@ -21,6 +21,7 @@ use crate::film::{Film, Splat};
 use crate::geometry::Hit;
 use crate::sampling::{Dim, Pair, Sampler, seed_hash};
 use crate::scene::Scene;
+use crate::scene::camera::Camera;
 use crate::shading::frame::Frame;
 use crate::shading::mis::power_heuristic;
 
@@ -102,17 +103,19 @@ pub struct Tracer<'a> {
     /// The seed's part of every random-number key, hashed once.
     seed_hash: u64,
     sampler: Sampler,
+    camera: Camera,
     max_depth: u32,
     rr_depth: u32,
 }
 
 impl<'a> Tracer<'a> {
-    /// A tracer with the scene's integrator settings.
+    /// A tracer with the scene's camera and integrator settings.
     pub fn new(scene: &'a Scene, seed: u64) -> Tracer<'a> {
         Tracer {
             scene,
             seed_hash: seed_hash(seed),
             sampler: Sampler::default(),
+            camera: scene.camera,
             max_depth: scene.settings.max_depth,
             rr_depth: scene.settings.rr_depth,
         }
@@ -130,19 +133,38 @@ impl<'a> Tracer<'a> {
         self
     }
 
+    /// The same tracer seeing the scene through another camera (e.g. the scene's at another
+    /// image size).
+    pub fn with_camera(mut self, camera: Camera) -> Tracer<'a> {
+        self.camera = camera;
+        self
+    }
+
     /// Camera rays for every pixel of the rectangle (x0, y0, w, h) and every sample in
     /// `samples`; the position in the pixel is uniform (box filter).
     pub fn camera_rays(
         &self,
-        (x0, y0, w, h): (u32, u32, u32, u32),
+        rect: (u32, u32, u32, u32),
         samples: std::ops::Range<u32>,
         out: &mut Vec<PathRay>,
     ) {
-        let cam = &self.scene.camera;
+        self.camera_rays_within(rect, samples, |_| u32::MAX, out);
+    }
+
+    /// [`Tracer::camera_rays`] of the sample indices below `budget(pixel)` only, pixel by
+    /// pixel along rows and a pixel's samples together, as for a uniform budget.
+    pub fn camera_rays_within(
+        &self,
+        (x0, y0, w, h): (u32, u32, u32, u32),
+        samples: std::ops::Range<u32>,
+        budget: impl Fn(u32) -> u32,
+        out: &mut Vec<PathRay>,
+    ) {
+        let cam = &self.camera;
         for y in y0..y0 + h {
             for x in x0..x0 + w {
                 let pixel = y * cam.width + x;
-                for sample in samples.clone() {
+                for sample in samples.start..samples.end.min(budget(pixel)) {
                     let key =
                         self.sampler
                             .key_hashed(self.seed_hash, pixel, sample, PathString::EMPTY);

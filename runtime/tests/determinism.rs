@@ -3,22 +3,22 @@
 
 use crex_runtime::film::Film;
 use crex_runtime::wavefront::Queues;
-use crex_runtime::{Component, RenderOptions, Tracer, builtin, render};
+mod common;
+
+use common::render_full;
+use crex_runtime::{Component, RenderOptions, Tracer, builtin};
 
 #[test]
 fn one_thread_equals_two_threads_bit_for_bit() {
     for name in builtin::NAMES {
         let scene = builtin::load(name).unwrap();
         let run = |threads| {
-            render(
-                &scene,
-                &RenderOptions {
-                    spp: 2,
-                    seed: 42,
-                    threads: Some(threads),
-                    ..RenderOptions::default()
-                },
-            )
+            let options = RenderOptions {
+                seed: 42,
+                threads: Some(threads),
+                ..RenderOptions::default()
+            };
+            render_full(&scene, 2, &options)
         };
         let (a, b) = (run(1), run(2));
         assert!(a.image.all_finite(), "{name}: non-finite pixels");
@@ -40,21 +40,20 @@ fn interleaved_traversal_gives_the_same_image_bit_for_bit() {
     // interleave (as on a large mesh) every ray must find the same hit and every shadow ray
     // the same answer, and the film must receive the same values in the same order.
     for name in builtin::NAMES {
-        let mut scene = builtin::load(name).unwrap();
+        let scene = builtin::load(name).unwrap();
         assert!(
             !scene.bvh().interleaves(),
             "{name}: small scenes trace one ray at a time"
         );
         let options = RenderOptions {
-            spp: 2,
             seed: 9,
             threads: Some(2),
             ..RenderOptions::default()
         };
-        let single = render(&scene, &options);
-        scene.set_interleave(true);
+        let single = render_full(&scene, 2, &options);
+        let scene = scene.with_interleave(true);
         assert!(scene.bvh().interleaves());
-        let interleaved = render(&scene, &options);
+        let interleaved = render_full(&scene, 2, &options);
         assert_eq!(
             single.stats, interleaved.stats,
             "{name}: different ray counts"

@@ -17,10 +17,11 @@
 
 mod common;
 
+use common::render_full;
 use crex_runtime::scene::shapes::{cuboid, icosphere};
 use crex_runtime::scene::{Camera, FovAxis, Material, Settings};
 use crex_runtime::shading::Bsdf;
-use crex_runtime::{Image, RenderOptions, Scene, render};
+use crex_runtime::{Image, RenderOptions, Scene};
 use glam::Vec3;
 
 fn furnace_box(albedo: f32, extra: &[(Bsdf, Vec3, u32)], settings: Settings) -> Scene {
@@ -70,10 +71,10 @@ fn mean_and_spread(image: &Image) -> (f64, f64) {
 fn diffuse_furnace_matches_truncated_series() {
     let a = 0.5f32;
     let scene = furnace_box(a, &[], Settings::default());
-    let out = render(
+    let out = render_full(
         &scene,
+        64,
         &RenderOptions {
-            spp: 64,
             seed: 3,
             ..RenderOptions::default()
         },
@@ -101,10 +102,10 @@ fn furnace_depth_one_and_two_are_exact() {
                 rr_depth: 5,
             },
         );
-        let out = render(
+        let out = render_full(
             &scene,
+            32,
             &RenderOptions {
-                spp: 32,
                 seed: 1,
                 ..RenderOptions::default()
             },
@@ -144,10 +145,10 @@ fn glass_and_mirror_keep_the_furnace_uniform() {
             rr_depth: 5,
         },
     );
-    let out = render(
+    let out = render_full(
         &scene,
+        64,
         &RenderOptions {
-            spp: 64,
             seed: 5,
             ..RenderOptions::default()
         },

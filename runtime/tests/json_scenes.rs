@@ -3,7 +3,8 @@
 //! from their JSON render the very same image as the built-in loader.
 
 use crex_runtime::Image;
-use crex_runtime::render::{RenderOptions, render};
+use crex_runtime::ScenePlan;
+use crex_runtime::render::{RenderOptions, SampleBudget, render};
 use crex_runtime::scene::{Scene, builtin, json};
 use crex_runtime::shading::Bsdf;
 use std::path::PathBuf;
@@ -15,12 +16,14 @@ fn small(mut scene: Scene) -> Scene {
 
 fn image(scene: &Scene) -> Image {
     let opts = RenderOptions {
-        spp: 2,
         seed: 5,
         threads: Some(2),
         ..RenderOptions::default()
     };
-    render(scene, &opts).image
+    let full = ScenePlan::full(scene);
+    render(scene, &full, None, &SampleBudget::Uniform(2), 0..2, &opts)
+        .unwrap()
+        .image
 }
 
 fn json_of(name: &str) -> PathBuf {

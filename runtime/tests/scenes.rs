@@ -302,13 +302,7 @@ fn odd_but_valid_input_loads_without_panicking() {
         Default::default(),
     )
     .unwrap();
-    let out = crex_runtime::render(
-        &scene,
-        &crex_runtime::RenderOptions {
-            spp: 1,
-            ..Default::default()
-        },
-    );
+    let out = common::render_full(&scene, 1, &crex_runtime::RenderOptions::default());
     assert!(out.image.pixels.iter().flatten().all(|&v| v == 0.0));
     // Non-finite vertices given in code are errors, not panics.
     let bad = vec![crex_runtime::scene::TriangleInput {
@@ -347,7 +341,7 @@ fn the_corridor_has_every_component_and_its_task_objects_in_view() {
         let only = ObjectTags {
             by_group: [(sign.to_string(), vec!["task".to_string()])].into(),
         };
-        let covered = task::coverage(&scene, &only, "task").unwrap();
+        let covered = task::coverage(&scene, &scene.camera, &only, "task").unwrap();
         let n = covered.iter().filter(|&&b| b).count();
         assert!(n >= 20, "{sign}: {n} pixels in view");
     }

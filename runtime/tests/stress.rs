@@ -19,7 +19,7 @@
 
 mod common;
 
-use common::{TempDir, sub_renders, u1, u2};
+use common::{TempDir, render_full, sub_renders, u1, u2};
 use crex_runtime::film::Film;
 use crex_runtime::geometry::{offset_ray_origin, triangle_scale};
 use crex_runtime::reference::{fireflies, mean_and_variance};
@@ -29,7 +29,7 @@ use crex_runtime::shading::Bsdf;
 use crex_runtime::shading::diffuse::cosine_hemisphere;
 use crex_runtime::shading::frame::Frame;
 use crex_runtime::wavefront::Queues;
-use crex_runtime::{Component, Image, PathRay, PathString, RenderOptions, Scene, Tracer, render};
+use crex_runtime::{Component, Image, PathRay, PathString, RenderOptions, Scene, Tracer};
 use glam::Vec3;
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -56,15 +56,11 @@ fn camera(origin: Vec3, target: Vec3, fov: f32, size: u32) -> Camera {
 }
 
 fn render_spp(scene: &Scene, spp: u32, seed: u64) -> Image {
-    render(
-        scene,
-        &RenderOptions {
-            spp,
-            seed,
-            ..RenderOptions::default()
-        },
-    )
-    .image
+    let options = RenderOptions {
+        seed,
+        ..RenderOptions::default()
+    };
+    render_full(scene, spp, &options).image
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -395,12 +391,13 @@ fn light_inside_a_closed_box_obeys_energy_balance() {
     // lamp emits, Φ = π·Le·A_lamp, is absorbed: (1 − a)·∫E dA = Φ. So the area-averaged
     // irradiance is E = π·Le·A_lamp / ((1 − a)·A_total), and the radiance arriving at a point
     // drawn uniformly by area, along a cosine-distributed direction, averages E/π. Those rays
-    // are traced as camera-like rays; with 40 segments the truncation is a³⁹ ≈ 2e-12.
+    // are traced as camera-like rays; at the tracer's 22 segments the truncation is
+    // a²¹ ≈ 5e-7, far below the test's tolerance.
     let (a, le) = (0.5f32, 1.0f32);
     let mut tris = cuboid(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0);
     tris.extend(cuboid(Vec3::splat(-0.2), Vec3::splat(0.2), false, 1));
     let settings = Settings {
-        max_depth: 40,
+        max_depth: crex_runtime::render::MAX_SEGMENTS,
         rr_depth: 5,
     };
     let mut scene = Scene::new(

@@ -4,7 +4,7 @@
 
 use crex_runtime::film::{Film, Image};
 use crex_runtime::wavefront::Queues;
-use crex_runtime::{Component, RenderOptions, Tracer, builtin, render_samples};
+use crex_runtime::{Component, RenderOptions, SampleBudget, ScenePlan, Tracer, builtin, render};
 
 #[test]
 fn children_are_queued_by_component_with_their_path() {
@@ -83,11 +83,20 @@ fn manual_queue_loop_and_parallel_batches_reproduce_render() {
     let mut manual = Image::new(256, 256);
     film.resolve_into(&mut manual, 2.0);
     let options = RenderOptions {
-        spp: 2,
         seed,
         ..RenderOptions::default()
     };
-    let rendered = render_samples(&scene, &options, 0..2).image;
+    let full = ScenePlan::full(&scene);
+    let rendered = render(
+        &scene,
+        &full,
+        None,
+        &SampleBudget::Uniform(2),
+        0..2,
+        &options,
+    )
+    .unwrap()
+    .image;
     for (a, b) in manual
         .pixels
         .iter()

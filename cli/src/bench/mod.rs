@@ -18,11 +18,11 @@ mod stress;
 use crate::lint::LimitArgs;
 use crate::render::{ImportanceArgs, MAX_SPP, check_crex, load_scene, parse_size};
 use crate::{EXIT_OK, Io, UsageError};
-use crex_runtime::backend::{Importance, render_plan_samples, transition_graph};
 use crex_runtime::film::Image;
 use crex_runtime::metrics::{self, Errors};
-use crex_runtime::render::RenderOptions;
+use crex_runtime::render::{RenderOptions, SampleBudget, render};
 use crex_runtime::scene::Scene;
+use crex_runtime::{ImportanceMap, ScenePlan};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -248,22 +248,6 @@ fn check_out_dir(dir: &Path) -> Result<(), UsageError> {
     Ok(())
 }
 
-/// A scene with the run's size and depth applied.
-pub(crate) fn prepared_scene(
-    name: &str,
-    size: Option<(u32, u32)>,
-    max_depth: Option<u32>,
-) -> Result<(Scene, crex_runtime::scene::file::ObjectTags), UsageError> {
-    let (mut scene, tags) = load_scene(name)?;
-    if let Some((w, h)) = size {
-        scene.camera = scene.camera.with_size(w, h);
-    }
-    if let Some(d) = max_depth {
-        scene.settings.max_depth = d;
-    }
-    Ok((scene, tags))
-}
-
 /// A rendered image and what it cost.
 struct Timed {
     image: Image,
@@ -278,23 +262,23 @@ struct Timed {
 /// the machine's speed; only how many passes fit does.
 fn render_level(
     scene: &Scene,
-    plan: &crex::plan::Plan,
+    plan: &ScenePlan,
     options: &RenderOptions,
-    importance: Option<&[f32]>,
+    importance: Option<&ImportanceMap>,
     level: Level,
 ) -> Result<Timed, UsageError> {
     let wall = Instant::now();
     let cpu = cpu_time::ProcessTime::try_now().ok();
-    let imp = importance.map(Importance);
-    let fail = |e: crex::machine::Error| UsageError(format!("render stopped: {e}"));
+    let fail = |e: crex_runtime::RenderError| UsageError(format!("render: {e}"));
     let (image, spp) = match level {
         Level::Spp(spp) => {
-            let (out, _) =
-                render_plan_samples(scene, plan, options, imp, 0..spp, &|| {}).map_err(fail)?;
+            let budget = SampleBudget::Uniform(spp);
+            let out = render(scene, plan, importance, &budget, 0..spp, options).map_err(fail)?;
             (out.image, spp)
         }
         Level::Seconds(budget) => {
-            let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+            let (w, h) = options.image_size(scene);
+            let (w, h) = (w as usize, h as usize);
             let mut sums = vec![[0.0f64; 3]; w * h];
             let mut done = 0u32;
             loop {
@@ -304,9 +288,9 @@ fn render_level(
                 if done > 0 && (pass == 0 || elapsed + per_sample * f64::from(pass) > budget) {
                     break;
                 }
-                let (out, _) =
-                    render_plan_samples(scene, plan, options, imp, done..done + pass, &|| {})
-                        .map_err(fail)?;
+                let all = SampleBudget::Uniform(MAX_SPP);
+                let out = render(scene, plan, importance, &all, done..done + pass, options)
+                    .map_err(fail)?;
                 for (s, p) in sums.iter_mut().zip(&out.image.pixels) {
                     for c in 0..3 {
                         s[c] += f64::from(p[c]) * f64::from(pass);
@@ -388,18 +372,25 @@ fn configs(args: &Args, stderr: &mut dyn std::io::Write) -> Result<Vec<Config>, 
 
 /// Creates the output folder (once everything else has been checked) and returns the render
 /// options every configuration shares.
-fn create_out(args: &Args) -> Result<RenderOptions, UsageError> {
+fn create_out(args: &Args, size: Option<(u32, u32)>) -> Result<RenderOptions, UsageError> {
     std::fs::create_dir_all(&args.out).map_err(|e| {
         UsageError(format!(
             "--out `{}` cannot be created: {e}",
             args.out.display()
         ))
     })?;
-    Ok(RenderOptions {
+    Ok(bench_options(args, size))
+}
+
+/// The render options of every render of a bench run.
+pub(crate) fn bench_options(args: &Args, size: Option<(u32, u32)>) -> RenderOptions {
+    RenderOptions {
         seed: args.seed,
         threads: args.threads,
+        size,
+        max_depth: args.max_depth,
         ..RenderOptions::default()
-    })
+    }
 }
 
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
@@ -469,39 +460,40 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     // Scenes, references and peers, all checked before the first render.
     let mut scenes = Vec::new();
     for name in &args.scene {
-        let (scene, tags) = prepared_scene(name, size, args.max_depth)?;
+        let (scene, tags) = load_scene(name)?;
         for w in &scene.warnings {
             writeln!(io.stderr, "warning: {name}: {w}")?;
         }
-        let plan = reference::Plan::new(&args, name, &scene, &configs)?;
+        let plan =
+            reference::Plan::new(&args, name, &scene, &bench_options(&args, size), &configs)?;
         scenes.push((name.clone(), scene, tags, plan));
     }
     let peers = match scenes.first() {
         Some((_, scene, _, _)) => args
             .peer
             .iter()
-            .map(|p| peer::Peer::load(p, (scene.camera.width, scene.camera.height)))
+            .map(|p| peer::Peer::load(p, bench_options(&args, size).image_size(scene)))
             .collect::<Result<Vec<_>, _>>()?,
         None => Vec::new(),
     };
 
-    let options = create_out(&args)?;
+    let options = create_out(&args, size)?;
     let total = (scenes.len() * configs.len() * levels.len() * args.repeat) as u64;
     let bar = progress(total, args.quiet);
     let mut rows = Vec::new();
     let mut references = Vec::new();
     let mut masked = false;
     let mut sizes = Vec::new();
-    for (name, mut scene, tags, ref_plan) in scenes {
-        let reference = ref_plan.resolve(&args, &mut scene, &tags, &source, io.stderr)?;
-        let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    for (name, scene, tags, ref_plan) in scenes {
+        let reference = ref_plan.resolve(&args, &scene, &tags, &source, &options, io.stderr)?;
+        let (w, h) = options.image_size(&scene);
+        let (w, h) = (w as usize, h as usize);
         if (reference.image.width, reference.image.height) != (w, h) {
             return Err(UsageError(format!(
                 "the reference is {}x{} but the render is {w}x{h}",
                 reference.image.width, reference.image.height
             )));
         }
-        let graph = transition_graph(&scene);
         // The mask of the masked metrics is one map for every row, so that rows compare the
         // same pixels: the map of the first --crex (the selective one), or of the gold.
         let mut mask: Option<Vec<f32>> = None;
@@ -511,30 +503,19 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             .position(|c| c.role == Role::Crex)
             .unwrap_or(0);
         for (i, config) in configs.iter().enumerate() {
-            let checked = &config.checked;
-            let map = args.importance.evaluate(
-                source.as_ref(),
-                &mut scene,
-                &tags,
-                checked,
-                args.seed,
-                io.stderr,
-            )?;
+            let plan = ScenePlan::bind(&scene, &config.checked);
+            let map = args
+                .importance
+                .evaluate(source.as_ref(), &scene, &plan, &tags, &options, io.stderr)?
+                .map(|e| e.map);
             if i == mask_from {
-                mask = map.clone();
+                mask = map.as_ref().map(|m| m.values().to_vec());
             }
-            let (plan, _) = crex::plan::optimize(&crex::plan::lower(checked), &graph);
             for &level in &levels {
                 bar.set_message(format!("{name} {} {}", config.label, level_name(level)));
                 let mut runs = Vec::new();
                 for _ in 0..args.repeat {
-                    runs.push(render_level(
-                        &scene,
-                        &plan,
-                        &options,
-                        map.as_deref(),
-                        level,
-                    )?);
+                    runs.push(render_level(&scene, &plan, &options, map.as_ref(), level)?);
                     bar.inc(1);
                 }
                 // The repeat with the median samples reached (all equal in spp mode) gives

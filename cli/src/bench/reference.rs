@@ -13,11 +13,11 @@
 
 use super::{Args, Config, FULL_CREX, Role};
 use crate::UsageError;
-use crex_runtime::backend::{Importance, render_plan_samples, transition_graph};
+use crex_runtime::ScenePlan;
 use crex_runtime::film::Image;
 use crex_runtime::importance::Source;
 use crex_runtime::metrics::{box_downsample, box_downsample_variance};
-use crex_runtime::render::RenderOptions;
+use crex_runtime::render::{RenderOptions, SampleBudget, render};
 use crex_runtime::scene::Scene;
 use crex_runtime::scene::file::ObjectTags;
 use std::path::{Path, PathBuf};
@@ -151,9 +151,11 @@ impl Plan {
         args: &Args,
         name: &str,
         scene: &Scene,
+        options: &RenderOptions,
         configs: &[Config],
     ) -> Result<Plan, UsageError> {
-        let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+        let (w, h) = options.image_size(scene);
+        let (w, h) = (w as usize, h as usize);
         if let Some(spp) = args.reference_spp {
             let crex = configs
                 .iter()
@@ -243,9 +245,10 @@ impl Plan {
     pub fn resolve(
         self,
         args: &Args,
-        scene: &mut Scene,
+        scene: &Scene,
         tags: &ObjectTags,
         source: &Option<Source>,
+        options: &RenderOptions,
         stderr: &mut dyn std::io::Write,
     ) -> Result<Loaded, UsageError> {
         match self {
@@ -271,7 +274,9 @@ impl Plan {
                 crex,
                 spp,
                 scene_arg,
-            } => render_cached(args, &scene_arg, scene, tags, source, &crex, spp, stderr),
+            } => render_cached(
+                args, &scene_arg, scene, tags, source, options, &crex, spp, stderr,
+            ),
         }
     }
 }
@@ -324,16 +329,17 @@ fn scene_bytes(name: &str) -> Vec<u8> {
 fn render_cached(
     args: &Args,
     scene_arg: &str,
-    scene: &mut Scene,
+    scene: &Scene,
     tags: &ObjectTags,
     source: &Option<Source>,
+    options: &RenderOptions,
     crex: &crex::Checked,
     spp: u32,
     stderr: &mut dyn std::io::Write,
 ) -> Result<Loaded, UsageError> {
     let canonical = crex.canonical();
     let masked = canonical.contains('{');
-    let (w, h) = (scene.camera.width, scene.camera.height);
+    let (w, h) = options.image_size(scene);
     let seed = args.seed.wrapping_add(REFERENCE_SEED_OFFSET);
     let importance = if masked {
         args.importance.importance.clone().unwrap_or_default()
@@ -346,7 +352,7 @@ fn render_cached(
         canonical.as_bytes(),
         &w.to_le_bytes(),
         &h.to_le_bytes(),
-        &scene.settings.max_depth.to_le_bytes(),
+        &options.max_depth(scene).to_le_bytes(),
         &seed.to_le_bytes(),
         &spp.to_le_bytes(),
         importance.as_bytes(),
@@ -374,21 +380,21 @@ fn render_cached(
     }
     std::fs::create_dir_all(&dir)
         .map_err(|e| UsageError(format!("cache `{}`: {e}", dir.display())))?;
+    let plan = ScenePlan::bind(scene, crex);
     let map = args
         .importance
-        .evaluate(source.as_ref(), scene, tags, crex, args.seed, stderr)?;
-    let (plan, _) = crex::plan::optimize(&crex::plan::lower(crex), &transition_graph(scene));
+        .evaluate(source.as_ref(), scene, &plan, tags, options, stderr)?
+        .map(|e| e.map);
     let options = RenderOptions {
         seed,
-        threads: args.threads,
-        ..RenderOptions::default()
+        ..options.clone()
     };
     let half = spp / 2;
-    let imp = map.as_deref().map(Importance);
-    let fail = |e: crex::machine::Error| UsageError(format!("reference render stopped: {e}"));
-    let (a, _) = render_plan_samples(scene, &plan, &options, imp, 0..half, &|| {}).map_err(fail)?;
-    let (b, _) =
-        render_plan_samples(scene, &plan, &options, imp, half..spp, &|| {}).map_err(fail)?;
+    let imp = map.as_ref();
+    let fail = |e: crex_runtime::RenderError| UsageError(format!("reference render: {e}"));
+    let all = SampleBudget::Uniform(spp);
+    let a = render(scene, &plan, imp, &all, 0..half, &options).map_err(fail)?;
+    let b = render(scene, &plan, imp, &all, half..spp, &options).map_err(fail)?;
     let (wa, wb) = (f64::from(half), f64::from(spp - half));
     let mut image = Image::new(w as usize, h as usize);
     let mut variance = Image::new(w as usize, h as usize);

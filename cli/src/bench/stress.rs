@@ -14,12 +14,14 @@
 //!   surfaces beside it at grazing angles. The energy changes by design; the check is for
 //!   NaN, Inf and fireflies.
 
-use super::{Args, Config, create_out, prepared_scene, progress};
+use super::{Args, Config, create_out, progress};
+use crate::render::load_scene;
 use crate::{EXIT_OK, Io, UsageError};
-use crex_runtime::backend::{Importance, render_plan_samples, transition_graph};
+use crex_runtime::ScenePlan;
 use crex_runtime::film::write_atomically;
 use crex_runtime::metrics::non_finite;
 use crex_runtime::reference::fireflies;
+use crex_runtime::render::{SampleBudget, render};
 use crex_runtime::scene::{Scene, TriangleInput};
 use glam::{Quat, Vec3};
 use serde_json::json;
@@ -142,7 +144,7 @@ pub fn run(
 ) -> Result<u8, UsageError> {
     let mut all = Vec::new();
     for name in &args.scene {
-        let (scene, _) = prepared_scene(name, size, args.max_depth)?;
+        let (scene, _) = load_scene(name)?;
         all.push((name.clone(), variants(&scene)?));
     }
     if args.importance.importance.is_some() {
@@ -151,7 +153,7 @@ pub fn run(
             "warning: --stress renders without importance: every pixel has importance 1"
         )?;
     }
-    let options = create_out(args)?;
+    let options = create_out(args, size)?;
     let total: usize = all.iter().map(|(_, v)| v.len() * configs.len()).sum();
     let bar = progress(total as u64, args.quiet);
     let mut rows = Vec::new();
@@ -160,19 +162,10 @@ pub fn run(
             let mut base_mean = None;
             for v in variants {
                 bar.set_message(format!("{scene_name} {} {}", v.name, config.label));
-                let (plan, _) = crex::plan::optimize(
-                    &crex::plan::lower(&config.checked),
-                    &transition_graph(&v.scene),
-                );
-                let (out, _) = render_plan_samples(
-                    &v.scene,
-                    &plan,
-                    &options,
-                    None::<Importance<'_>>,
-                    0..spp,
-                    &|| {},
-                )
-                .map_err(|e| UsageError(format!("render stopped: {e}")))?;
+                let plan = ScenePlan::bind(&v.scene, &config.checked);
+                let budget = SampleBudget::Uniform(spp);
+                let out = render(&v.scene, &plan, None, &budget, 0..spp, &options)
+                    .map_err(|e| UsageError(format!("render: {e}")))?;
                 bar.inc(1);
                 let (nan, inf) = non_finite(&out.image);
                 let finite_mean = {

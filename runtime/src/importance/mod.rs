@@ -6,11 +6,15 @@
 //! [`saliency`](saliency()) of the [`snapshot`], the [`task`] map of tagged objects with
 //! its foveal fall-off, and their maximum or weighted mean.
 
+mod map;
 pub mod saliency;
+pub mod snapshot;
 pub mod source;
 pub mod task;
 
+pub use map::{ImportanceMap, MapError};
 pub use saliency::{Map, saliency};
+pub use snapshot::{saliency_importance, snapshot};
 pub use source::{Context, Evaluated, Source};
 pub use task::Viewing;
 
@@ -31,6 +35,8 @@ pub enum ImportanceError {
     /// A source that cannot be evaluated for this scene (e.g. a task tag
     /// that names no object), with the reason.
     Invalid(String),
+    /// The snapshot could not be rendered.
+    Render(crate::render::RenderError),
 }
 
 impl fmt::Display for ImportanceError {
@@ -44,6 +50,7 @@ impl fmt::Display for ImportanceError {
             ),
             ImportanceError::Write(e) => write!(f, "{e}"),
             ImportanceError::Invalid(message) => f.write_str(message),
+            ImportanceError::Render(e) => write!(f, "the snapshot: {e}"),
             ImportanceError::Format { path } => {
                 write!(
                     f,
@@ -249,153 +256,5 @@ mod file_tests {
             read_map(&dir().join("map.jpg")),
             Err(ImportanceError::Format { .. })
         ));
-    }
-}
-
-/// The part of a crex before its first `{`: the top-level items that come
-/// before the one holding it, as a crex of its own (`None` when the crex
-/// starts with `{`, or has none).
-pub fn pre_selective(checked: &crex::Checked) -> Option<String> {
-    let items = &checked.ast().seq.items;
-    let holds_brace = |item: &crex::syntax::Item| {
-        let single = crex::Ast {
-            seq: crex::syntax::Seq {
-                items: vec![item.clone()],
-                span: item.span,
-            },
-        };
-        crex::print(&single).contains('{')
-    };
-    let first = items.iter().position(holds_brace)?;
-    if first == 0 {
-        return None;
-    }
-    let prefix = crex::Ast {
-        seq: crex::syntax::Seq {
-            items: items[..first].to_vec(),
-            span: items[0].span.to(items[first - 1].span),
-        },
-    };
-    Some(crex::print(&prefix))
-}
-
-/// The snapshot the importance is computed from: a fast first estimate of
-/// the frame — the crex's pre-selective part at 1 spp, or, when the crex
-/// starts with `{`, a 1-spp pass of emission and direct light only.
-pub fn snapshot(scene: &mut crate::scene::Scene, checked: &crex::Checked, seed: u64) -> Image {
-    let options = crate::render::RenderOptions {
-        spp: 1,
-        seed,
-        ..crate::render::RenderOptions::default()
-    };
-    match pre_selective(checked) {
-        Some(prefix) => {
-            let prefix = crex::check_str(&prefix).expect("a prefix of a checked crex is valid");
-            let plan = crex::plan::lower(&prefix);
-            crate::backend::render_plan(scene, &plan, &options, None)
-                .expect("the prefix has no `{ }` and its loops are bounded by depth")
-                .0
-                .image
-        }
-        None => {
-            // Two segments: what the camera sees lit directly.
-            let depth = scene.settings.max_depth;
-            scene.settings.max_depth = depth.min(2);
-            let image = crate::render::render(scene, &options).image;
-            scene.settings.max_depth = depth;
-            image
-        }
-    }
-}
-
-/// Importance from the saliency of the snapshot, one value per pixel.
-pub fn saliency_importance(
-    scene: &mut crate::scene::Scene,
-    checked: &crex::Checked,
-    seed: u64,
-) -> Vec<f32> {
-    let shot = snapshot(scene, checked, seed);
-    saliency(&display(&shot), shot.width, shot.height).data
-}
-
-#[cfg(test)]
-mod snapshot_tests {
-    use super::*;
-
-    #[test]
-    fn the_pre_selective_part_is_what_comes_before_the_first_brace() {
-        let pre = |s: &str| pre_selective(&crex::check_str(s).unwrap());
-        assert_eq!(pre("TTM{RSGDTTRSG}").as_deref(), Some("TTM"));
-        assert_eq!(pre("TT{TTMRSGD}2").as_deref(), Some("TT"));
-        assert_eq!(pre("M T(D{S})").as_deref(), Some("MT"));
-        assert_eq!(pre("{DMT}"), None);
-        assert_eq!(pre("(DGSTRM)*"), None);
-    }
-
-    #[test]
-    fn a_saliency_map_from_a_snapshot_covers_the_frame_in_unit_range() {
-        let mut scene = crate::scene::builtin::load("cbox-spheres").unwrap();
-        scene.camera = scene.camera.with_size(48, 48);
-        let settings = scene.settings;
-        for src in ["T{RSGM}", "{DMT}"] {
-            let map = saliency_importance(&mut scene, &crex::check_str(src).unwrap(), 1);
-            assert_eq!(map.len(), 48 * 48);
-            assert!(map.iter().all(|v| (0.0..=1.0).contains(v)));
-            assert!(
-                map.contains(&1.0) && map.iter().any(|&v| v < 0.5),
-                "{src}: a flat map"
-            );
-            assert_eq!(scene.settings, settings, "the snapshot restores the depth");
-        }
-    }
-
-    /// The snapshot test on cbox: the saliency of its direct-light snapshot peaks on the
-    /// light (the brightest, highest-contrast object), which stands out from the frame as a
-    /// whole. The light's pixels come from the scene's own geometry.
-    #[test]
-    fn cbox_saliency_peaks_on_the_light() {
-        use crate::scene::file::ObjectTags;
-        let mut scene = crate::scene::builtin::load("cbox").unwrap();
-        let checked = crex::check_str("{D}").unwrap();
-        let map = saliency_importance(&mut scene, &checked, 0);
-        let w = scene.camera.width as usize;
-        let region = |group: &str| {
-            let tags = ObjectTags {
-                by_group: [(group.to_string(), vec!["x".to_string()])].into(),
-            };
-            task::coverage(&scene, &tags, "x").unwrap()
-        };
-        let light = region("light");
-        let (best, _) =
-            map.iter().enumerate().fold(
-                (0, f32::MIN),
-                |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
-            );
-        let near_light = (0..light.len()).filter(|&i| light[i]).any(|i| {
-            let (dx, dy) = (
-                (i % w) as i64 - (best % w) as i64,
-                (i / w) as i64 - (best / w) as i64,
-            );
-            dx * dx + dy * dy <= 16
-        });
-        assert!(
-            near_light,
-            "maximum at ({}, {}) is not on the light",
-            best % w,
-            best / w
-        );
-        let mean = |mask: &[bool]| {
-            let (sum, n) = mask
-                .iter()
-                .zip(&map)
-                .filter(|(m, _)| **m)
-                .fold((0.0f64, 0usize), |(s, n), (_, &v)| {
-                    (s + f64::from(v), n + 1)
-                });
-            sum / n.max(1) as f64
-        };
-        let frame = mean(&vec![true; map.len()]);
-        let lit = mean(&light);
-        assert!(lit > 1.5 * frame, "light {lit:.3} vs frame {frame:.3}");
     }
 }

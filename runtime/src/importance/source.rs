@@ -13,10 +13,13 @@
 //! per evaluation even when named twice.
 
 use super::task::{Viewing, task_map};
-use super::{ImportanceError, Map, for_image, read_map, saliency_importance};
+use super::{ImportanceError, ImportanceMap, Map, for_image, read_map, saliency_importance};
+use crate::render::{RenderOptions, in_pool};
 use crate::scene::Scene;
 use crate::scene::file::ObjectTags;
+use crate::scene_plan::ScenePlan;
 use std::path::PathBuf;
+use std::time::Instant;
 
 /// One source of importance.
 #[derive(Clone, Debug, PartialEq)]
@@ -119,30 +122,49 @@ impl std::str::FromStr for Source {
     }
 }
 
-/// What a source is evaluated against.
+/// What a source is evaluated against: the render it is for.
 pub struct Context<'a> {
-    pub scene: &'a mut Scene,
+    /// The scene.
+    pub scene: &'a Scene,
+    /// The plan the map is for (its pre-selective part makes the snapshot).
+    pub plan: &'a ScenePlan,
+    /// The scene's object tags (task maps).
     pub tags: &'a ObjectTags,
-    pub checked: &'a crex::Checked,
-    pub seed: u64,
+    /// The viewing conditions of task maps.
     pub viewing: Viewing,
+    /// The render's options: size, seed, depth and threads hold for the map too.
+    pub options: &'a RenderOptions,
 }
 
-/// An evaluated map: one value in [0, 1] per pixel, and what the user
-/// should know about it (e.g. a task object out of view).
+/// An evaluated map, what the user should know about it (e.g. a task object out of view),
+/// and the wall-clock seconds it took (snapshot included).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Evaluated {
-    pub values: Vec<f32>,
+    /// The map, at the render's size.
+    pub map: ImportanceMap,
+    /// Problems that did not stop the evaluation.
     pub warnings: Vec<String>,
+    /// Wall-clock seconds of the evaluation.
+    pub seconds: f64,
 }
 
 impl Source {
-    /// The importance of every pixel of the scene's camera view.
-    pub fn evaluate(&self, cx: &mut Context<'_>) -> Result<Evaluated, ImportanceError> {
+    /// The importance of every pixel of the render's view, on the render's threads.
+    pub fn evaluate(&self, cx: &Context<'_>) -> Result<Evaluated, ImportanceError> {
+        let start = Instant::now();
+        let (w, h) = cx.options.image_size(cx.scene);
         let mut cache: Vec<(Source, Vec<f32>)> = Vec::new();
         let mut warnings = Vec::new();
-        let values = self.compute(cx, &mut cache, &mut warnings)?;
-        Ok(Evaluated { values, warnings })
+        let values = in_pool(cx.options.threads, || {
+            self.compute(cx, &mut cache, &mut warnings)
+        })?;
+        let map = ImportanceMap::new(w, h, values)
+            .map_err(|e| ImportanceError::Invalid(format!("{self:?}: {e}")))?;
+        Ok(Evaluated {
+            map,
+            warnings,
+            seconds: start.elapsed().as_secs_f64(),
+        })
     }
 
     /// The map of this source; plain sources are computed once per evaluation. The parser
@@ -150,15 +172,13 @@ impl Source {
     /// (an empty `max` is 0 everywhere, an empty or zero-weight `mix` too).
     fn compute(
         &self,
-        cx: &mut Context<'_>,
+        cx: &Context<'_>,
         cache: &mut Vec<(Source, Vec<f32>)>,
         warnings: &mut Vec<String>,
     ) -> Result<Vec<f32>, ImportanceError> {
-        let n = pixels(cx.scene);
-        let (w, h) = (
-            cx.scene.camera.width as usize,
-            cx.scene.camera.height as usize,
-        );
+        let camera = cx.options.camera(cx.scene);
+        let (w, h) = (camera.width as usize, camera.height as usize);
+        let n = w * h;
         match self {
             Source::Max(parts) => {
                 let mut out = vec![0.0f32; n];
@@ -186,13 +206,14 @@ impl Source {
                     .collect())
             }
             Source::Saliency => memo(cache, self, || {
-                Ok(saliency_importance(cx.scene, cx.checked, cx.seed))
+                saliency_importance(cx.scene, cx.plan, cx.options).map_err(ImportanceError::Render)
             }),
             Source::File(path) => memo(cache, self, || Ok(for_image(&read_map(path)?, w, h))),
             Source::Task(tag) => memo(cache, self, || {
                 cx.viewing.validate().map_err(ImportanceError::Invalid)?;
-                let (map, visible): (Map, bool) = task_map(cx.scene, cx.tags, tag, &cx.viewing)
-                    .map_err(|e| ImportanceError::Invalid(e.to_string()))?;
+                let (map, visible): (Map, bool) =
+                    task_map(cx.scene, &camera, cx.tags, tag, &cx.viewing)
+                        .map_err(|e| ImportanceError::Invalid(e.to_string()))?;
                 if !visible {
                     warnings.push(format!(
                         "no object tagged `{tag}` is in view: the task map is 0 everywhere"
@@ -216,10 +237,6 @@ fn memo(
     let map = compute()?;
     cache.push((key.clone(), map.clone()));
     Ok(map)
-}
-
-fn pixels(scene: &Scene) -> usize {
-    scene.camera.width as usize * scene.camera.height as usize
 }
 
 #[cfg(test)]
@@ -267,21 +284,24 @@ mod tests {
 
     #[test]
     fn combinations_built_in_code_nest_and_empty_ones_are_zero() {
-        let mut scene = crate::scene::builtin::load("cbox").unwrap();
-        scene.camera = scene.camera.with_size(8, 6);
-        let checked = crex::check_str("{D}").unwrap();
+        let scene = crate::scene::builtin::load("cbox").unwrap();
+        let plan = ScenePlan::bind(&scene, &crex::check_str("{D}").unwrap());
         let tags = ObjectTags::default();
-        let mut cx = Context {
-            scene: &mut scene,
+        let options = RenderOptions {
+            size: Some((8, 6)),
+            ..RenderOptions::default()
+        };
+        let cx = Context {
+            scene: &scene,
+            plan: &plan,
             tags: &tags,
-            checked: &checked,
-            seed: 0,
             viewing: Viewing::default(),
+            options: &options,
         };
         let empty = Source::Max(vec![Source::Mix(vec![]), Source::Max(vec![])]);
-        assert_eq!(empty.evaluate(&mut cx).unwrap().values, vec![0.0; 48]);
-        let sal = Source::Saliency.evaluate(&mut cx).unwrap().values;
+        assert_eq!(empty.evaluate(&cx).unwrap().map.values(), &[0.0; 48]);
+        let sal = Source::Saliency.evaluate(&cx).unwrap().map;
         let nested = Source::Mix(vec![(Source::Max(vec![Source::Saliency]), 1.0)]);
-        assert_eq!(nested.evaluate(&mut cx).unwrap().values, sal);
+        assert_eq!(nested.evaluate(&cx).unwrap().map, sal);
     }
 }

@@ -28,8 +28,8 @@
 //! are not task pixels: that is the on-screen-distractor renderer's job.
 
 use super::Map;
-use crate::scene::Scene;
 use crate::scene::file::ObjectTags;
+use crate::scene::{Camera, Scene};
 use rayon::prelude::*;
 
 /// The viewing conditions of the foveal fall-off.
@@ -118,10 +118,14 @@ fn tagged_triangles(scene: &Scene, tags: &ObjectTags, tag: &str) -> Result<Vec<b
     Ok(tagged)
 }
 
-/// Which pixels show an object tagged `tag`, row-major.
-pub fn coverage(scene: &Scene, tags: &ObjectTags, tag: &str) -> Result<Vec<bool>, TaskError> {
+/// Which pixels of `camera`'s view of `scene` show an object tagged `tag`, row-major.
+pub fn coverage(
+    scene: &Scene,
+    camera: &Camera,
+    tags: &ObjectTags,
+    tag: &str,
+) -> Result<Vec<bool>, TaskError> {
     let tagged = tagged_triangles(scene, tags, tag)?;
-    let camera = &scene.camera;
     let (w, h) = (camera.width as usize, camera.height as usize);
     let mut out = vec![false; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
@@ -139,16 +143,17 @@ pub fn coverage(scene: &Scene, tags: &ObjectTags, tag: &str) -> Result<Vec<bool>
     Ok(out)
 }
 
-/// The task map of the scene's camera view, and whether any task object is
-/// visible at all (when none is, the map is 0 everywhere).
+/// The task map of `camera`'s view of `scene`, and whether any task object is visible at
+/// all (when none is, the map is 0 everywhere).
 pub fn task_map(
     scene: &Scene,
+    camera: &Camera,
     tags: &ObjectTags,
     tag: &str,
     viewing: &Viewing,
 ) -> Result<(Map, bool), TaskError> {
-    let inside = coverage(scene, tags, tag)?;
-    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    let inside = coverage(scene, camera, tags, tag)?;
+    let (w, h) = (camera.width as usize, camera.height as usize);
     let visible = inside.iter().any(|&b| b);
     Ok((foveal_falloff(&inside, w, h, viewing), visible))
 }

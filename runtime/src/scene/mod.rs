@@ -31,6 +31,25 @@ pub struct Material {
     pub emission: Vec3,
 }
 
+fn fingerprint(
+    name: &str,
+    triangles: &[[Vec3; 3]],
+    material_of: &[u32],
+    materials: &[Material],
+) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    name.hash(&mut h);
+    for (t, m) in triangles.iter().zip(material_of) {
+        for v in t {
+            v.to_array().map(f32::to_bits).hash(&mut h);
+        }
+        m.hash(&mut h);
+    }
+    format!("{materials:?}").hash(&mut h);
+    h.finish()
+}
+
 /// One input triangle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TriangleInput {
@@ -250,6 +269,8 @@ pub struct Scene {
     pub warnings: Vec<String>,
     bvh: Bvh,
     lights: LightSet,
+    /// A hash of the name, the triangles and the materials as built.
+    fingerprint: u64,
 }
 
 impl Scene {
@@ -328,7 +349,9 @@ impl Scene {
                 )
             })
             .collect();
+        let fingerprint = fingerprint(name, &triangles, &triangle_material, &materials);
         Ok(Scene {
+            fingerprint,
             name: name.to_string(),
             // Read at every hit, scattered like the BVH's own arrays (see geometry::pages).
             triangles: on_huge_pages(&triangles),
@@ -342,6 +365,13 @@ impl Scene {
             bvh,
             lights,
         })
+    }
+
+    /// What identifies the scene as built: a hash of its name, triangles (vertices and
+    /// materials) and materials. Two loads of the same scene share it; a plan bound to one
+    /// scene ([`crate::ScenePlan`]) checks it before rendering another.
+    pub fn fingerprint(&self) -> u64 {
+        self.fingerprint
     }
 
     /// Number of (non-degenerate) triangles.
@@ -381,10 +411,12 @@ impl Scene {
         &self.bvh
     }
 
-    /// Overrides whether the scene's BVH interleaves the rays of a batch (see
-    /// [`Bvh::set_interleave`]); images are identical either way.
-    pub fn set_interleave(&mut self, on: bool) {
+    /// The scene with its BVH interleaving the rays of a batch or not (see
+    /// [`Bvh::set_interleave`]); images are identical either way. The scene is taken by
+    /// value: a scene is never changed while plans bound to it may be rendering.
+    pub fn with_interleave(mut self, on: bool) -> Scene {
         self.bvh.set_interleave(on);
+        self
     }
 
     /// The emitting triangles.

@@ -5,9 +5,24 @@
 use crex_runtime::sampling::{Dim, RayKey};
 use crex_runtime::scene::Material;
 use crex_runtime::shading::Bsdf;
-use crex_runtime::{PathString, RenderOptions, Sampler, Scene, render_samples};
+use crex_runtime::{
+    PathString, RenderOptions, Rendered, SampleBudget, Sampler, Scene, ScenePlan, render,
+};
 use glam::{Vec2, Vec3};
 use std::path::PathBuf;
+
+/// `spp` samples of the full path tracer `(DGSTRM)*`.
+pub fn render_full(scene: &Scene, spp: u32, options: &RenderOptions) -> Rendered {
+    render(
+        scene,
+        &ScenePlan::full(scene),
+        None,
+        &SampleBudget::Uniform(spp),
+        0..spp,
+        options,
+    )
+    .expect("the full crex renders the scene it is bound to")
+}
 
 /// Deterministic uniform pair number `i` of stream `stream`.
 pub fn u2(stream: u32, i: u32) -> Vec2 {
@@ -49,12 +64,11 @@ pub fn sub_renders_with(
     (0..parts)
         .map(|k| {
             let options = RenderOptions {
-                spp: step,
                 seed: (seed << 16) | u64::from(k),
                 sampler,
                 ..RenderOptions::default()
             };
-            render_samples(scene, &options, 0..step).image
+            render_full(scene, step, &options).image
         })
         .collect()
 }

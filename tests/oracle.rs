@@ -1,5 +1,5 @@
-//! An independent recogniser of the design note's grammar and static rules
-//! (§2), written separately from the parser (recursive, no nom, no spans),
+//! An independent recogniser of the grammar and static rules of `spec/grammar.md`,
+//! written separately from the parser (recursive, no nom, no spans),
 //! against which the checker's verdict is compared on random strings over
 //! the grammar's alphabet. It decides only valid / invalid.
 

@@ -1,5 +1,5 @@
-//! An independent implementation of the ray-queue machine of the design
-//! note (§3–5), written straight from its text over concrete sets of path
+//! An independent implementation of the ray-queue machine of `spec/semantics.md`
+//! (§2–4), written straight from its text over concrete sets of path
 //! strings for one pixel, compared with `crex coverage` and `crex equiv`
 //! through their documented command-line contract. It shares nothing with
 //! the planner but the parser.

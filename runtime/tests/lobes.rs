@@ -301,7 +301,8 @@ fn ggx_matches_the_reference_formulas() {
             (integral - 1.0).abs() < 2e-3,
             "α {alpha}: ∫D cos = {integral}"
         );
-        // D and G1 in the exact form of materials.md.
+        // D and G1 in the exact form of the reference renderer's GGX (Mitsuba 3's
+        // `roughconductor`: α not squared, separable Smith shadowing).
         for theta_deg in [0.0f32, 20.0, 50.0, 80.0] {
             let t = theta_deg.to_radians();
             let m = Vec3::new(t.sin(), 0.0, t.cos());

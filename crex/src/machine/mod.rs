@@ -3,7 +3,7 @@
 //! reference machine ([`reference`](mod@reference)), the oracle everything else is tested
 //! against.
 //!
-//! The split follows `architecture.md`: the interpreter decides *which* rays
+//! The seam is the [`RayBackend`] trait: the interpreter decides *which* rays
 //! run *when* (scopes, masks, repeats); a backend decides *how* a batch of
 //! rays is traced, which children it spawns, and where the depth limit and
 //! the component-transition graph cut them off. The abstract backend and the

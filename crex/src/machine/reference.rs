@@ -1,4 +1,4 @@
-//! The reference machine: §3 of the design note, as plainly as possible.
+//! The reference machine: the machine of `spec/semantics.md` §2, as plainly as possible.
 //!
 //! It walks the checked tree directly (not the plan), keeps every ray as its
 //! own `String` path, runs `x k` exactly `k` times and `x*` by the letter of

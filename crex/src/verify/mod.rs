@@ -1,4 +1,4 @@
-//! The verifier: the executed-path language of §5, and what is built on it —
+//! The verifier: the executed-path language (`spec/semantics.md` §4), and what is built on it —
 //! coverage, equivalence, the check that each optimisation pass keeps the
 //! language, the differential check of the three machines, the dry run, and
 //! `fmt --simplify`.

@@ -5,6 +5,8 @@
 //! warnings under `--deny-warnings`, or `equiv` found a difference), 2 a
 //! usage or I/O error.
 
+#![forbid(unsafe_code)]
+
 mod bench;
 mod coverage;
 mod diagnostics;

@@ -8,6 +8,8 @@
 //! error against a reference (RMSE, relMSE, ꟻLIP, inside and outside an importance mask). [`mod@reference`] compares
 //! images with the Mitsuba references shipped with the built-in scenes.
 
+#![deny(unsafe_code)]
+
 pub mod aov;
 pub mod backend;
 pub mod component;

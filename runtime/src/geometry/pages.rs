@@ -37,6 +37,7 @@ fn advise(ptr: *const u8, len: usize) {
         // MADV_DONTNEED), and the range lies inside an allocation this function's caller
         // owns. The result is ignored on purpose: the advice is optional (EINVAL where
         // transparent huge pages are disabled).
+        #[allow(unsafe_code)]
         unsafe {
             libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
         }

@@ -45,11 +45,16 @@ impl Bvh {
             for offset in [0, LINE, 2 * LINE, last] {
                 // SAFETY: a prefetch is only a hint: it never faults and reads nothing, so any
                 // address is sound (these are within the arrays anyway).
-                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(offset)) };
+                #[allow(unsafe_code)]
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(offset))
+                };
             }
             for k in 1..=more {
                 for offset in [0, LINE, 2 * LINE, PACKET_BYTES - 1] {
-                    // SAFETY: as above.
+                    // SAFETY: as above: a prefetch never faults and reads nothing, whatever the
+                    // address.
+                    #[allow(unsafe_code)]
                     unsafe {
                         _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(PACKET_BYTES * k + offset))
                     };

@@ -182,13 +182,8 @@ impl<'a> Tracer<'a> {
         let ray = |i: usize| (rays[i].origin, rays[i].dir, f32::INFINITY);
         // Camera rays (no component taken yet) come pixel by pixel, a pixel's samples
         // together, pixels along rows: runs of eight are nearly parallel rays, traced as
-        // beams. Later generations are not coherent. Measured with examples/rays on one core
-        // (AMD EPYC, 2026-12-18): camera rays of cbox 34 against 14 Mrays/s one at a time, of
-        // the 1M-triangle sphere 4.2 against 3.8 through the stream at 256² and 7.7 against
-        // 4.4 at 1024²; whole frames at one sample per pixel, cbox 4% fewer instructions
-        // (callgrind), the sphere 1-3% faster in five of six alternating runs. (Before the
-        // beams' constants were vectorised, one sample per pixel was 2-5% slower as beams on
-        // the sphere, and they were kept for two or more.)
+        // beams, at any number of samples per pixel. Later generations are not coherent, so
+        // they go through the stream. See docs/perf.md for the measurements.
         let camera = rays.first().is_some_and(|r| r.path == PathString::EMPTY);
         if camera {
             bvh.intersect_coherent(rays.len(), ray, |i, h| hits[i] = h);

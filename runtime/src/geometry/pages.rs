@@ -4,10 +4,8 @@
 //! with 4 KiB pages nearly every one of those accesses also misses the TLB (its second level
 //! covers a few MiB), and the page walk adds to the cache miss. With 2 MiB pages the whole
 //! structure needs a few dozen TLB entries. Linux backs anonymous memory with huge pages only
-//! where asked (`madvise` mode, the common default, and the setting of the development
-//! machine): measured there on `examples/rays`, sphere-n 224, interleaved over four rounds,
-//! random rays 0.99-1.16 → 1.18-1.27 Mrays/s and camera rays 2.70-3.04 → 3.15-3.24 with the
-//! arrays advised (through glibc's `glibc.malloc.hugetlb=1` tunable, which does the same).
+//! where asked (`madvise` mode, the common default), hence the advice below; the gain it
+//! brings on the 1M-triangle mesh is logged in `docs/perf.md`.
 
 /// A copy of `items` in a fresh allocation that the kernel is asked to back with
 /// transparent huge pages (a hint: where it is not honoured, this is an ordinary copy).

@@ -147,7 +147,8 @@ pub fn camera_rays(camera: &Camera) -> Vec<BenchRay> {
 
 /// Every continuation ray (depth ≥ 2) of a path-traced frame of `scene` at `spp` samples.
 pub fn bounce_rays(scene: &Scene, spp: u32, seed: u64) -> Vec<BenchRay> {
-    // The independent sampler keeps the benchmark's ray set what it always was.
+    // The independent sampler, so that the benchmark's ray set does not depend on the
+    // sampler renders default to and figures stay comparable.
     let tracer = Tracer::new(scene, seed).with_sampler(Sampler::Independent);
     let (w, h) = (scene.camera.width, scene.camera.height);
     let mut camera = Vec::new();

@@ -33,9 +33,8 @@ impl Bvh {
         }
         with_stacks(|stacks| {
             // Reloaded in place for each run: a beam is a few kilobytes. One beam at a time:
-            // the rays' cache misses are shared already, and interleaving four beams as the
-            // stream interleaves rays was measured slower (1M-triangle sphere, camera rays at
-            // 1024²: 7.0-7.2 against 9.0 Mrays/s; at 256² 4.0-4.1 against 4.1-4.3).
+            // the rays' cache misses are shared already, so interleaving beams as the stream
+            // interleaves rays does not pay (see docs/perf.md).
             let mut beam = Beam::new();
             let stack = &mut stacks[0];
             let mut start = 0;
@@ -74,8 +73,8 @@ struct Beam {
     neg: [usize; 3],
     /// Each ray's test bound (its walk's `tmax`, or less where that exceeds the segment's
     /// end: see [`Beam::leaf_across_rays`]), as lanes. Kept as a vector and updated as one:
-    /// assembled from lanes written one at a time, its load waited for those stores to
-    /// complete (store forwarding cannot join them), on every node a beam visited.
+    /// assembled from lanes written one at a time, its load would wait for those stores to
+    /// complete (store forwarding cannot join them), on every node a beam visits.
     bound: f32x8,
     walks: [Walk; BEAM],
     /// Mask of the lanes that hold rays.
@@ -136,8 +135,9 @@ impl Beam {
     /// The beam's constants are computed in vectors: the padded origins as [`BoxRay::new`]
     /// makes them (then times `inv`, for [`Beam::test`]) and the shear as [`RayPrecomp::new`]
     /// makes it, lane for lane the same operations, so the same values. A walk's own ray
-    /// constants are made only when it goes on alone ([`Beam::ready`]): making all eight for
-    /// every beam was a fifth of a beam's time on cbox (perf), and most beams never split.
+    /// constants are made only when it goes on alone ([`Beam::ready`]): most beams never
+    /// split, and making all eight for every beam is a large share of its time (see
+    /// `docs/perf.md`).
     ///
     /// [`BoxRay::new`]: super::node::BoxRay::new
     #[inline(always)]
@@ -181,8 +181,8 @@ impl Beam {
         self.live = (1 << n) - 1;
         let uniform = uniform && overflow == 0;
         self.k = RayPrecomp::axes(self.rays_in[0].1);
-        // Compared as small integers: comparing the arrays went through memory and stalled
-        // on store forwarding (14% of a beam's time on cbox, perf).
+        // Compared as small integers: comparing the arrays goes through memory and stalls on
+        // store forwarding (see docs/perf.md).
         let code = |k: [usize; 3]| k[0] | k[1] << 2 | k[2] << 4;
         let first = code(self.k);
         self.shared = self.rays_in[1..n]
@@ -280,17 +280,17 @@ impl Beam {
     /// enter it within their bounds.
     ///
     /// [`BoxRay::test`]'s slabs as one fused multiply-add per plane, `plane·inv − origin·inv`
-    /// with the product of the padded origin precomputed (4.5% fewer instructions per beam
-    /// ray, callgrind, 1M-triangle sphere at 1024²). The box test need not match a lone ray's
-    /// bit for bit, only never cull a box a ray's hit is in (the hits come from the triangle
-    /// tests, and the closest is the same in any order of visits). The precomputed product's
-    /// rounding is within the origin's padding ([`PAD`] is 16 u of the origin's magnitude);
-    /// the rest rounds relative to the distance no more often than the unfused test, which
-    /// [`FAR_SCALE`] covers: once fused, or, without FMA hardware, in the product (its part
-    /// beyond the distance again within the padding) and the subtraction. Where a direction
-    /// component is zero, that slab's distances are infinite or, where 0·∞ or ∞ − ∞ arises,
-    /// NaN; NaN slabs fall out of the min/max, so that axis then culls nothing (conservative,
-    /// where the unfused test culls exactly).
+    /// with the product of the padded origin precomputed, which saves instructions on every
+    /// beam ray (see `docs/perf.md`). The box test need not match a lone ray's bit for bit,
+    /// only never cull a box a ray's hit is in (the hits come from the triangle tests, and the
+    /// closest is the same in any order of visits). The precomputed product's rounding is
+    /// within the origin's padding ([`PAD`] is 16 u of the origin's magnitude); the rest rounds
+    /// relative to the distance no more often than the unfused test, which [`FAR_SCALE`]
+    /// covers: once fused, or, without FMA hardware, in the product (its part beyond the
+    /// distance again within the padding) and the subtraction. Where a direction component is
+    /// zero, that slab's distances are infinite or, where 0·∞ or ∞ − ∞ arises, NaN; NaN slabs
+    /// fall out of the min/max, so that axis then culls nothing (conservative, where the
+    /// unfused test culls exactly).
     ///
     /// [`BoxRay::test`]: super::node::BoxRay::test
     #[inline(always)]

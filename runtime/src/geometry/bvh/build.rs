@@ -16,9 +16,8 @@ use super::stream::INTERLEAVE_ABOVE;
 
 /// Most triangles in a leaf (four packets). A leaf's packets are consecutive and prefetched
 /// together, so a larger leaf costs arithmetic but no further dependent cache miss, while one
-/// more node level costs a miss per ray on a mesh larger than the caches. Against a limit of
-/// eight (and the cost model of [`COST_LEAF`]), this was 5-10% faster on the 1M-triangle mesh
-/// and on cbox (interleaved runs of `examples/rays`).
+/// more node level costs a miss per ray on a mesh larger than the caches (the comparison with
+/// a limit of eight, under the cost model of [`COST_LEAF`], is in `docs/perf.md`).
 pub(super) const LEAF_MAX: u32 = 16;
 /// Scenes of fewer triangles than this are built with obvhs's slow preset (see [`Bvh::build`]).
 pub(super) const SLOW_BUILD_BELOW: usize = 100_000;
@@ -53,8 +52,8 @@ impl Bvh {
 /// Relative costs for the surface-area heuristic of [`collapse`]: visiting a node, visiting a
 /// leaf, and testing each of a leaf's packets. A visit of either kind is one dependent memory
 /// access, which on a large mesh is most of the cost; a packet's watertight test is about the
-/// arithmetic of a node's slab test. (Leaves costed at two per packet and nothing per visit
-/// made trees with more levels, 5-10% slower on the 1M-triangle mesh and on cbox.)
+/// arithmetic of a node's slab test. Costing a leaf by its packets alone, with nothing per
+/// visit, makes trees with more levels, which are slower (see `docs/perf.md`).
 const COST_NODE: f32 = 1.0;
 const COST_LEAF: f32 = 1.0;
 const COST_PACKET: f32 = 1.0;
@@ -76,12 +75,12 @@ enum Choice {
 /// Collapses obvhs's binary tree into nodes of [`WIDTH`] children with packet leaves,
 /// choosing by the surface-area heuristic with dynamic programming over the binary tree (after
 /// Ylitie, Karras and Laine, "Efficient Incoherent Ray Traversal on GPUs Through Compressed
-/// Wide BVHs", HPG 2017): for every BVH2 node and every number of slots 1..=WIDTH it computes the
-/// cheapest way to cover the subtree, where a leaf of n ≤ [`LEAF_MAX`] triangles costs
-/// [`COST_LEAF`] + ⌈n/4⌉·[`COST_PACKET`] and a node [`COST_NODE`] plus its children, each weighted by the
-/// box's surface area (the chance that a ray through the parent enters it). A greedy collapse
-/// (open the largest child until the node is full) made leaves that mix a light with two walls and so span
-/// the whole Cornell box: every ray then tested them.
+/// Wide BVHs", HPG 2017): for every BVH2 node and every number of slots 1..=WIDTH it computes
+/// the cheapest way to cover the subtree, where a leaf of n ≤ [`LEAF_MAX`] triangles costs
+/// [`COST_LEAF`] + ⌈n/4⌉·[`COST_PACKET`] and a node [`COST_NODE`] plus its children, each
+/// weighted by the box's surface area (the chance that a ray through the parent enters it). A
+/// greedy collapse (open the largest child until the node is full) can make leaves that mix a
+/// light with two walls and so span the whole Cornell box, which every ray then tests.
 fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
     let b2 = &bvh2.nodes;
     let n = b2.len();

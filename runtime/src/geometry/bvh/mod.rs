@@ -5,9 +5,8 @@
 //! leaves (packets of four triangles).
 //!
 //! Why 8 wide: on a 1M-triangle mesh most of a ray's time is memory latency, one dependent
-//! cache miss per level, and 8-wide nodes halve the levels of 4-wide ones (a random ray
-//! visited 12.2 4-wide nodes); the box test of eight lanes is one AVX operation per step, or
-//! two SSE ones on a build without AVX.
+//! cache miss per level, and 8-wide nodes halve the levels of 4-wide ones; the box test of
+//! eight lanes is one AVX operation per step, or two SSE ones on a build without AVX.
 //!
 //! Rays are traced one at a time ([`Bvh::intersect`], [`Bvh::occluded`]), as streams
 //! ([`Bvh::intersect_stream`], [`Bvh::occluded_stream`]) that, on a hierarchy too large for the
@@ -16,10 +15,10 @@
 //! traversal ([`Bvh::intersect_coherent`]). All three give every ray the same closest hit:
 //! the least in (distance, triangle index) order, whatever order the leaves are visited in.
 //!
-//! Why not obvhs's own CWBVH traversal: its 8-wide nodes store boxes quantised to bytes, and
-//! decoding them costs about 300 instructions per node on SSE2 (measured with callgrind: 3 900
-//! instructions per camera ray on a 1M-triangle mesh, 11 nodes per ray), and each traversal
-//! zeroes a 256-byte stack. A node with `f32` boxes is tested with 18 vector operations.
+//! Why not obvhs's own CWBVH traversal: its 8-wide nodes store boxes quantised to bytes,
+//! whose decoding costs many times the 18 vector operations that test a node of `f32` boxes,
+//! and each of its traversals zeroes a 256-byte stack (the measurements are in
+//! `docs/perf.md`).
 //!
 //! Robustness: a node is entered when the ray's slab interval [near, far] is non-empty, with
 //! `far` scaled by 1 + 2γ₃ (Ize, "Robust BVH Ray Traversal", JCGT 2013), so rounding of the box
@@ -28,14 +27,14 @@
 //! must enlarge the bounds). It works on vertices relative to the ray origin, so it may report
 //! a hit up to a few ulps of max(|vertex|, |origin|) outside its triangle, and its distance
 //! carries an absolute error of that size: a ray through the edge where a floor meets a wall,
-//! 1e-6 from both, hit the wall at t = 2.7387e-6 while the wall's flat box spans
-//! [2.73988e-6, 2.73976e-6] (empty: exactly, the ray crosses the floor first), and the hit
-//! was lost. So every box is enlarged by `PAD` (2⁻²⁰) times its largest coordinate magnitude when
-//! it is built, and per ray the origin is moved by `PAD`·max|origin| away from the near
-//! planes and toward the far ones (equivalent to enlarging every box by that much, at no cost
-//! per node). Where a direction component is zero and the origin lies on a slab plane, 0·∞
-//! gives NaN; the min/max chains are ordered so a NaN lane drops out of them (that axis then
-//! does not cull).
+//! 1e-6 from both, hits the wall at t = 2.7387e-6 while the wall's flat box spans
+//! [2.73988e-6, 2.73976e-6] (empty: exactly, the ray crosses the floor first), so an exact
+//! box test would lose the hit. So every box is enlarged by `PAD` (2⁻²⁰) times its largest
+//! coordinate magnitude when it is built, and per ray the origin is moved by `PAD`·max|origin|
+//! away from the near planes and toward the far ones (equivalent to enlarging every box by
+//! that much, at no cost per node). Where a direction component is zero and the origin lies
+//! on a slab plane, 0·∞ gives NaN; the min/max chains are ordered so a NaN lane drops out of
+//! them (that axis then does not cull).
 
 mod beam;
 mod build;
@@ -95,9 +94,8 @@ impl Bvh {
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         // Small scenes (rooms, a few objects: large triangles of very different sizes) get
         // obvhs's slow build, whose pre-splitting of large triangles into several tight boxes
-        // cut the instructions per ray on cbox by 10-15% (callgrind, camera/random/shadow
-        // sets); it costs milliseconds there. On the 1M-triangle mesh it more than doubled
-        // the build time (0.8 s → 1.9 s) and made random rays no faster (4-13% slower).
+        // saves instructions on every ray for milliseconds of build; on a large mesh it more
+        // than doubles the build time and makes rays no faster (see docs/perf.md).
         let preset = if triangles.len() < SLOW_BUILD_BELOW {
             BvhBuildParams::slow_build()
         } else {

@@ -12,9 +12,9 @@ use super::super::triangle::RayPrecomp;
 pub(super) struct Packet {
     pub(super) v: [[Vec4; 3]; 3],
     /// Index of each lane's triangle in the caller's list (`u32::MAX` for an unused lane).
-    /// Kept with the vertices rather than in an array of its own: reading a hit's index from
-    /// a separate 4 MB array was a cache miss of its own for most rays on the 1M-triangle
-    /// mesh, 15% of a random ray's time (perf).
+    /// Kept with the vertices rather than in an array of its own: on a mesh larger than the
+    /// caches, reading a hit's index from a separate array would be a cache miss of its own
+    /// for most rays (see `docs/perf.md`).
     pub(super) id: [u32; 4],
 }
 
@@ -43,9 +43,11 @@ impl PacketRay {
         }
     }
 
-    /// The watertight test of [`super::super::intersect_triangle`] on the first `lanes` triangles of `p`,
+    /// The watertight test of [`intersect_triangle`] on the first `lanes` triangles of `p`,
     /// lane for lane the same arithmetic (so the same results, bit for bit). Returns the lane
     /// mask of hits within (0, tmax) and (T, det, U·, V, W) to finish them.
+    ///
+    /// [`intersect_triangle`]: super::super::intersect_triangle
     #[inline(always)]
     pub(super) fn test(&self, p: &Packet, lanes: u32, tmax: f32) -> (u32, [Vec4; 4]) {
         let [kx, ky, kz] = self.k;
@@ -87,9 +89,11 @@ impl PacketRay {
 }
 
 /// The edge functions U, V, W of the lanes in `zeros` recomputed in double precision from the
-/// sheared vertices `[ax, ay, bx, by, cx, cy]`, as [`super::super::intersect_triangle`] does when one
-/// is exactly zero in single precision (an edge through the ray, where the sign decides
+/// sheared vertices `[ax, ay, bx, by, cx, cy]`, as [`intersect_triangle`] does when one is
+/// exactly zero in single precision (an edge through the ray, where the sign decides
 /// watertightness).
+///
+/// [`intersect_triangle`]: super::super::intersect_triangle
 #[cold]
 #[inline(never)]
 pub(super) fn exact_edges<const N: usize>(

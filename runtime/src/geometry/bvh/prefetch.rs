@@ -23,9 +23,9 @@ const _: () = assert!(PACKET_BYTES - 1 - 2 * LINE < LINE);
 impl Bvh {
     /// Starts loading the node or leaf of `reference` into the cache, for a stream ray that
     /// visits it after the other rays in flight have taken a step (see
-    /// [`Bvh::intersect_stream`]). Children pushed on the stack are not prefetched: that was
-    /// measured 3-5% slower on meshes in the cache and no faster on the 1M-triangle mesh,
-    /// where a ray's pending children are mostly never visited or visited long after.
+    /// [`Bvh::intersect_stream`]). Children pushed on the stack are not prefetched: a ray's
+    /// pending children are mostly never visited or visited long after, so prefetching them
+    /// costs more than it saves (see `docs/perf.md`).
     #[inline(always)]
     pub(super) fn prefetch(&self, reference: u32) {
         #[cfg(target_arch = "x86_64")]

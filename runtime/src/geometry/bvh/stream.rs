@@ -7,10 +7,9 @@ use super::Bvh;
 use super::walk::{Walk, with_stacks};
 
 /// Hierarchies larger than this many bytes are traced by interleaving rays (see
-/// [`Bvh::intersect_stream`]). Interleaving costs coherent rays their branch prediction: on a
-/// 50k-triangle mesh (3.5 MB) camera rays were 30% slower interleaved and random rays 3%
-/// faster; on a 200k one (14 MB) camera rays lost 15% and random rays gained 50%; on 1M
-/// triangles (70 MB) both gained (20%, 140%).
+/// [`Bvh::intersect_stream`]). Interleaving costs coherent rays their branch prediction, so
+/// it pays only once the hierarchy is well beyond the caches (the sizes measured are in
+/// `docs/perf.md`).
 pub(super) const INTERLEAVE_ABOVE: usize = 8 << 20;
 
 /// Rays in flight at once in [`Bvh::intersect_stream`] and [`Bvh::occluded_stream`].

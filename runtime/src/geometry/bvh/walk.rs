@@ -26,8 +26,9 @@ pub(super) fn pack(reference: u32, near: f32) -> u64 {
 
 thread_local! {
     /// The traversal stacks of the thread's rays, one per stream lane: kept between rays, so
-    /// that a ray neither initialises an array nor allocates (an inline array zeroed per ray
-    /// cost 2% of a render's instructions), and deep trees need no spill logic.
+    /// that a ray neither initialises an array nor allocates (zeroing an inline array per ray
+    /// is a measurable share of a render's instructions: see `docs/perf.md`), and deep trees
+    /// need no spill logic.
     static STACKS: RefCell<[Vec<u64>; STREAM]> = const { RefCell::new([const { Vec::new() }; STREAM]) };
 }
 
@@ -184,8 +185,9 @@ impl Walk {
                 continue;
             }
             // Finished as the scalar test finishes them, lane by lane the same operations.
-            // In vectors, before any lane is read: the division read its operand from the
-            // stack where the vector had just been stored, and waited on it (perf, cbox).
+            // In vectors, before any lane is read: divided lane by lane, each division would
+            // read its operand from the stack where the vector has just been stored, and wait
+            // on that store (see docs/perf.md).
             let inv = Vec4::ONE / det;
             let (t, v, w) = (
                 (t * inv).to_array(),

@@ -182,7 +182,7 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
         }
         slots
     };
-    // (BVH2 node, index of the 4-wide node to fill)
+    // (BVH2 node, index of the node to fill)
     let mut work = vec![(0usize, 0usize)];
     while let Some((src, dst)) = work.pop() {
         // A root that is a BVH2 leaf (a scene of a few triangles) gets a node of one lane.
@@ -204,7 +204,7 @@ fn collapse(bvh2: &Bvh2, triangles: &[[Vec3; 3]]) -> Bvh {
                     work.push((k, idx));
                 }
                 _ => {
-                    // A BVH2 leaf of more than eight triangles: a node of packets of four.
+                    // A BVH2 leaf of more than LEAF_MAX triangles: a node of packets of four.
                     let idx = out.nodes.len();
                     out.nodes.push(empty);
                     node.child[lane] = idx as u32;

@@ -31,7 +31,8 @@ pub(super) const PAD: f32 = 1.0 / 1_048_576.0;
 #[repr(C, align(64))]
 pub(super) struct Node {
     pub(super) bounds: [[[f32; WIDTH]; 3]; 2],
-    /// Child reference: a node index, `LEAF | (triangles − 1) << 28 | packet`, or `EMPTY`.
+    /// Child reference: a node index, `LEAF | (triangles − 1) << LEAF_COUNT_SHIFT | packet`, or
+    /// `EMPTY`.
     pub(super) child: [u32; WIDTH],
 }
 

@@ -5,7 +5,7 @@ use glam::Vec4;
 
 use super::super::triangle::RayPrecomp;
 
-/// Up to four triangles as lanes (`v[vertex][axis]`), tested together; a leaf is one or two.
+/// Up to four triangles as lanes (`v[vertex][axis]`), tested together; a leaf is one to four.
 /// 160 bytes aligned to 32, so a packet spans at most three cache lines.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(32))]

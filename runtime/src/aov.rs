@@ -13,7 +13,7 @@
 //! (`importance.Y`, `components.R/G/B` beside the image's `R`, `G`, `B`), read
 //! by compositing tools as layers; PNGs beside the output show the maps.
 
-use crate::film::{FilmError, Image, write_atomically, write_rgb8_png};
+use crate::film::{EXR_ENCODING, FilmError, Image, write_atomically, write_rgb8_png};
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
 use crex::plan::Ratio;
 use crex::syntax::{Atom, GroupKind, Seq};
@@ -208,7 +208,7 @@ pub fn write_exr_with_layers(
     let layer = Layer::new(
         (w, h),
         LayerAttributes::default(),
-        Encoding::FAST_LOSSLESS,
+        EXR_ENCODING,
         AnyChannels::sort(channels.into()),
     );
     write_atomically(path, |tmp| {

@@ -6,6 +6,16 @@ use glam::Vec3;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// How every EXR is encoded: the `exr` crate's default (RLE in tiles of 64 × 64) with the
+/// tiles stored in increasing order. The default leaves the order unspecified, and the crate
+/// then writes each tile as soon as one of its compression threads has finished it, so the
+/// same pixels could give different files from run to run; with an order declared it sorts
+/// them, and a file's bytes depend on its pixels alone.
+pub(crate) const EXR_ENCODING: exr::prelude::Encoding = exr::prelude::Encoding {
+    line_order: exr::prelude::LineOrder::Increasing,
+    ..exr::prelude::Encoding::FAST_LOSSLESS
+};
+
 /// A linear RGB image, row 0 at the top.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
@@ -180,11 +190,19 @@ impl Image {
 
     /// Writes a float32 RGB EXR.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
+        use exr::prelude::{SpecificChannels, Vec2, WritableImage};
+        let channels = SpecificChannels::rgb(|Vec2(x, y)| {
+            let p = self.get(x, y);
+            (p[0], p[1], p[2])
+        });
         write_atomically(path, |tmp| {
-            exr::prelude::write_rgb_file(tmp, self.width, self.height, |x, y| {
-                let p = self.get(x, y);
-                (p[0], p[1], p[2])
-            })
+            exr::prelude::Image::from_encoded_channels(
+                (self.width, self.height),
+                EXR_ENCODING,
+                channels,
+            )
+            .write()
+            .to_file(tmp)
             .map_err(|e| e.to_string())
         })
     }
@@ -323,6 +341,75 @@ mod tests {
         let names: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
         assert_eq!(names.len(), 2);
         assert!(Image::read_exr(&dir.join("missing.exr")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Whether every layer of the EXR at `path` declares its blocks in increasing order, and
+    /// whether its chunks are stored in that order.
+    fn exr_blocks_in_increasing_order(path: &Path) -> (bool, bool) {
+        use exr::block::chunk::CompressedBlock;
+        use exr::prelude::LineOrder;
+        let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+        let reader = exr::block::read(file, true).unwrap();
+        let headers = reader.headers().to_vec();
+        let declared = headers
+            .iter()
+            .all(|h| h.line_order == LineOrder::Increasing);
+        let increasing: Vec<_> = headers
+            .iter()
+            .enumerate()
+            .flat_map(|(layer, h)| {
+                h.blocks_increasing_y_order()
+                    .map(move |block| (layer, block.location))
+            })
+            .collect();
+        let stored: Vec<_> = reader
+            .all_chunks(true)
+            .unwrap()
+            .map(|chunk| {
+                let chunk = chunk.unwrap();
+                match chunk.compressed_block {
+                    CompressedBlock::Tile(tile) => (chunk.layer_index, tile.coordinates),
+                    other => panic!("a flat image is tiled, not {other:?}"),
+                }
+            })
+            .collect();
+        (declared, stored == increasing)
+    }
+
+    #[test]
+    fn exr_files_store_their_tiles_in_a_fixed_order() {
+        // Twenty tiles that compress at different speeds (flat ones to a few runs, noisy ones
+        // not at all), so that compression threads may finish them out of order. Unless the
+        // file declares an order, `exr` writes the tiles as they finish, and the same pixels
+        // can give different files; with one declared it sorts them. The declaration is
+        // checked as well as the stored order, since one write can come out sorted by luck.
+        let dir = std::env::temp_dir().join(format!("crex-film-order-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut img = Image::new(300, 200);
+        let mut state = 1u32;
+        for (i, p) in img.pixels.iter_mut().enumerate() {
+            let (x, y) = (i % 300, i / 300);
+            *p = if (x / 64 + y / 64) % 2 == 0 {
+                [0.25; 3]
+            } else {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                [state as f32, (state >> 8) as f32, (state >> 16) as f32]
+            };
+        }
+        let rgb = dir.join("rgb.exr");
+        img.write_exr(&rgb).unwrap();
+        let layered = dir.join("layers.exr");
+        let extra = vec![("importance.Y".to_string(), vec![0.5; 300 * 200])];
+        crate::aov::write_exr_with_layers(&img, &extra, &layered).unwrap();
+        for path in [&rgb, &layered] {
+            assert_eq!(
+                exr_blocks_in_increasing_order(path),
+                (true, true),
+                "{path:?}"
+            );
+        }
+        assert_eq!(Image::read_exr(&rgb).unwrap(), img);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -1,12 +1,35 @@
 //! Physically based component path tracer: the ray backend of crex.
 //!
-//! Stages, one module each: [`scene`] (OBJ/MTL loading, built-in scenes, materials),
-//! [`geometry`] (BVH, watertight triangle test, self-intersection offsets), [`shading`] (one
-//! module per lobe, area lights, MIS), [`sampling`] (random numbers keyed by ray identity),
-//! [`wavefront`] (rays as data, batches per component, per-component queues), [`film`]
-//! (images, EXR/PNG) and [`mod@render`] (parallel whole-image rendering). [`metrics`] measures
-//! error against a reference (RMSE, relMSE, ꟻLIP, inside and outside an importance mask). [`mod@reference`] compares
-//! images with the Mitsuba references shipped with the built-in scenes.
+//! The rendering half of the pipeline, one way through and typed at each step:
+//!
+//! ```text
+//! Scene (shared, never changed) + crex::Checked ──ScenePlan::bind──▶ ScenePlan
+//! importance::Source::evaluate(&Scene, &ScenePlan, …, &RenderOptions) ──▶ ImportanceMap
+//! render(&Scene, &ScenePlan, Option<&ImportanceMap>, &SampleBudget, samples, &RenderOptions)
+//!     ──▶ Rendered { image, stats, plan_stats, seconds }
+//! ```
+//!
+//! A bound plan renders only the scene it was pruned for, a map only an image of its size;
+//! every stage takes the same [`RenderOptions`], so seed, size, depth and threads hold for
+//! the snapshot and the maps as for the image.
+//!
+//! Modules, one stage each:
+//! * [`scene`]: OBJ/MTL, scene files (TOML) and the reference renderer's JSON, built-in
+//!   scenes, camera, materials;
+//! * [`scene_plan`]: a crex lowered and pruned for one scene ([`ScenePlan`]);
+//! * [`geometry`]: the BVH, the watertight triangle test, self-intersection offsets;
+//! * [`shading`]: one module per lobe, area lights, MIS;
+//! * [`sampling`]: random numbers keyed by ray identity;
+//! * [`component`]: components and packed path strings;
+//! * [`wavefront`]: rays as data, batches of one component, per-component queues;
+//! * [`backend`]: the tracer as crex's ray backend, the transition graph, the branching probe;
+//! * [`mod@render`]: the one render entry point — tiles, sample passes, budgets;
+//! * [`importance`]: importance maps (files, saliency of the snapshot, task maps);
+//! * [`film`]: images, the f64 accumulation film, EXR/PNG;
+//! * [`aov`]: the importance and component maps as layers and legends;
+//! * [`metrics`]: error against a reference (RMSE, relMSE, ꟻLIP, inside and outside an
+//!   importance mask);
+//! * [`mod@reference`]: comparison with the Mitsuba references of the built-in scenes.
 
 #![deny(unsafe_code)]
 

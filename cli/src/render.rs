@@ -4,11 +4,12 @@
 use crate::diagnostics;
 use crate::lint::LimitArgs;
 use crate::{EXIT_OK, Io, UsageError};
+use crex_runtime::ScenePlan;
+use crex_runtime::aov::{self, Aovs, OutputFormat};
 use crex_runtime::importance::{Context, Evaluated, Source, Viewing};
 use crex_runtime::render::{MAX_SEGMENTS, RenderOptions, SampleBudget, Tiles, render};
 use crex_runtime::scene::Scene;
 use crex_runtime::scene::file::ObjectTags;
-use crex_runtime::{ImportanceMap, ScenePlan};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -147,13 +148,6 @@ impl ImportanceArgs {
     }
 }
 
-/// The AOVs asked for.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-struct Aovs {
-    importance: bool,
-    components: bool,
-}
-
 fn parse_aovs(list: &[String]) -> Result<Aovs, UsageError> {
     let mut aovs = Aovs::default();
     for name in list {
@@ -170,97 +164,13 @@ fn parse_aovs(list: &[String]) -> Result<Aovs, UsageError> {
     Ok(aovs)
 }
 
-/// `dir/name.exr` → `dir/name.SUFFIX.png`.
-fn beside(output: &Path, suffix: &str) -> PathBuf {
-    let stem = output
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    output.with_file_name(format!("{stem}.{suffix}.png"))
-}
-
-/// Writes the image and the AOVs; returns the files written.
-fn write_outputs(
-    args: &Args,
-    format: Format,
-    aovs: Aovs,
-    image: &crex_runtime::Image,
-    importance: Option<&ImportanceMap>,
-    plan: &ScenePlan,
-) -> Result<Vec<PathBuf>, UsageError> {
-    use crex_runtime::aov;
-    let err = |e: crex_runtime::film::FilmError| UsageError(e.to_string());
-    let (w, h) = (image.width, image.height);
-    let ones;
-    let importance = match importance {
-        Some(map) => map.values(),
-        None => {
-            ones = vec![1.0; w * h];
-            &ones
-        }
-    };
-    let groups = plan.brace_groups();
-    let bands = plan.bands();
-    let per_pixel = aov::component_bands(&bands, importance);
-    let mut layers = Vec::new();
-    if aovs.importance {
-        layers.push(("importance.Y".to_string(), importance.to_vec()));
-    }
-    if aovs.components {
-        let colours = aov::component_colours(&bands, &per_pixel);
-        for (c, name) in ["R", "G", "B"].iter().enumerate() {
-            layers.push((
-                format!("components.{name}"),
-                colours.iter().map(|p| p[c]).collect(),
-            ));
-        }
-    }
-    match format {
-        Format::Exr if !layers.is_empty() => {
-            aov::write_exr_with_layers(image, &layers, &args.output).map_err(err)?
-        }
-        Format::Exr => image.write_exr(&args.output).map_err(err)?,
-        Format::Png => image.write_png(&args.output).map_err(err)?,
-    }
-    let mut written = vec![args.output.clone()];
-    if aovs.importance {
-        let path = beside(&args.output, "importance");
-        let map = crex_runtime::importance::Map {
-            width: w,
-            height: h,
-            data: importance.to_vec(),
-        };
-        crex_runtime::importance::write_map(&map, &path).map_err(|e| UsageError(e.to_string()))?;
-        written.push(path);
-    }
-    if aovs.components {
-        let path = beside(&args.output, "components");
-        aov::component_map_png(groups, &bands, &per_pixel, w, h, &path).map_err(err)?;
-        written.push(path);
-    }
-    Ok(written)
-}
-
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Format {
-    Exr,
-    Png,
-}
-
-fn output_format(path: &Path) -> Result<Format, UsageError> {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("exr") => Ok(Format::Exr),
-        Some("png") => Ok(Format::Png),
-        _ => Err(UsageError(format!(
+fn output_format(path: &Path) -> Result<OutputFormat, UsageError> {
+    OutputFormat::of(path).ok_or_else(|| {
+        UsageError(format!(
             "output `{}`: the file name must end in .exr or .png",
             path.display()
-        ))),
-    }
+        ))
+    })
 }
 
 /// Fail before rendering if the output cannot be written: create and remove
@@ -451,7 +361,8 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             "the render produced non-finite pixels; nothing was written".into(),
         ));
     }
-    let written = write_outputs(&args, format, aovs, &out.image, map, &plan)?;
+    let written = aov::write_outputs(&args.output, format, aovs, &out.image, map, plan.plan())
+        .map_err(|e| UsageError(e.to_string()))?;
     let total_seconds = start.elapsed().as_secs_f64();
     if !args.quiet {
         let (w, h) = options.image_size(&scene);

@@ -14,9 +14,134 @@
 //! by compositing tools as layers; PNGs beside the output show the maps.
 
 use crate::film::{EXR_ENCODING, FilmError, Image, write_atomically, write_rgb8_png};
+use crate::importance::{ImportanceError, ImportanceMap, Map, write_map};
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
-use crex::plan::{Band, BraceGroup};
-use std::path::Path;
+use crex::plan::{Band, BraceGroup, Plan};
+use std::path::{Path, PathBuf};
+
+/// Which AOVs a render writes beside its image.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Aovs {
+    /// The importance map: layer `importance.Y`, and `NAME.importance.png`.
+    pub importance: bool,
+    /// The component map: layers `components.R/G/B`, and `NAME.components.png` with a legend.
+    pub components: bool,
+}
+
+/// The format of an output image, by its file name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutputFormat {
+    /// Linear float RGB, with the AOVs as extra layers.
+    Exr,
+    /// sRGB, 8 bits.
+    Png,
+}
+
+impl OutputFormat {
+    /// The format of `path` (`.exr` or `.png`, any case), or `None`.
+    pub fn of(path: &Path) -> Option<OutputFormat> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("exr") => Some(OutputFormat::Exr),
+            Some("png") => Some(OutputFormat::Png),
+            _ => None,
+        }
+    }
+}
+
+/// Why the outputs could not be written.
+#[derive(Debug)]
+pub enum OutputError {
+    /// The image or a layer.
+    Film(FilmError),
+    /// The importance map's PNG.
+    Importance(ImportanceError),
+}
+
+impl std::fmt::Display for OutputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OutputError::Film(e) => e.fmt(f),
+            OutputError::Importance(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for OutputError {}
+
+/// `dir/name.exr` → `dir/name.SUFFIX.png`.
+pub fn beside(output: &Path, suffix: &str) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    output.with_file_name(format!("{stem}.{suffix}.png"))
+}
+
+/// Writes a render's image to `output` and the AOVs asked for: as layers of the EXR, and
+/// as PNGs beside it. Without a map every pixel has importance 1. Returns the files written.
+pub fn write_outputs(
+    output: &Path,
+    format: OutputFormat,
+    aovs: Aovs,
+    image: &Image,
+    importance: Option<&ImportanceMap>,
+    plan: &Plan,
+) -> Result<Vec<PathBuf>, OutputError> {
+    let (w, h) = (image.width, image.height);
+    let ones;
+    let importance = match importance {
+        Some(map) => map.values(),
+        None => {
+            ones = vec![1.0; w * h];
+            &ones
+        }
+    };
+    let groups = plan.brace_groups();
+    let bands = plan.brace_bands();
+    let per_pixel = component_bands(&bands, importance);
+    let mut layers = Vec::new();
+    if aovs.importance {
+        layers.push(("importance.Y".to_string(), importance.to_vec()));
+    }
+    if aovs.components {
+        let colours = component_colours(&bands, &per_pixel);
+        for (c, name) in ["R", "G", "B"].iter().enumerate() {
+            layers.push((
+                format!("components.{name}"),
+                colours.iter().map(|p| p[c]).collect(),
+            ));
+        }
+    }
+    match format {
+        OutputFormat::Exr if !layers.is_empty() => {
+            write_exr_with_layers(image, &layers, output).map_err(OutputError::Film)?
+        }
+        OutputFormat::Exr => image.write_exr(output).map_err(OutputError::Film)?,
+        OutputFormat::Png => image.write_png(output).map_err(OutputError::Film)?,
+    }
+    let mut written = vec![output.to_path_buf()];
+    if aovs.importance {
+        let path = beside(output, "importance");
+        let map = Map {
+            width: w,
+            height: h,
+            data: importance.to_vec(),
+        };
+        write_map(&map, &path).map_err(OutputError::Importance)?;
+        written.push(path);
+    }
+    if aovs.components {
+        let path = beside(output, "components");
+        component_map_png(groups, &bands, &per_pixel, w, h, &path).map_err(OutputError::Film)?;
+        written.push(path);
+    }
+    Ok(written)
+}
 
 /// The font of the legends (DejaVu Sans; its licence is beside it).
 pub const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");

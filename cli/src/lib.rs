@@ -3,7 +3,9 @@
 //! [`run`] takes its streams as arguments so that tests drive the whole
 //! command in-process. Exit codes: 0 success, 1 the input has errors (or
 //! warnings under `--deny-warnings`, or `equiv` found a difference), 2 a
-//! usage or I/O error.
+//! usage or I/O error. Standard output closed by its reader (`crex plan X |
+//! head -1`) is not an error: the command stops and exits 0 silently, as
+//! ripgrep does.
 
 mod bench;
 mod coverage;
@@ -86,10 +88,14 @@ pub fn run(
             return code;
         }
     };
+    let mut stdout = PipeWatch {
+        inner: stdout,
+        closed: false,
+    };
     let mut io = Io {
         stdin,
-        stdout,
-        stderr,
+        stdout: &mut stdout,
+        stderr: &mut *stderr,
     };
     let result = match cli.command {
         Command::Lint(args) => lint::run(args, &mut io),
@@ -103,12 +109,52 @@ pub fn run(
         Command::Saliency(args) => saliency::run(args, &mut io),
         Command::Bench(args) => bench::run(args, &mut io),
     };
+    // Output still buffered must reach its reader before the exit code claims success.
+    let result = result.and_then(|code| io.stdout.flush().map(|()| code).map_err(UsageError::from));
     match result {
         Ok(code) => code,
+        // A write found the reader gone, and every write passes its error up, so this is
+        // that error: nobody is left to read the rest of the output, or a message about it.
+        Err(_) if stdout.closed => EXIT_OK,
         Err(e) => {
-            let _ = writeln!(io.stderr, "error: {e}");
+            let _ = writeln!(stderr, "error: {e}");
             EXIT_USAGE
         }
+    }
+}
+
+/// Standard output, noting when its reader has gone. Rust ignores SIGPIPE, so a write to a
+/// closed pipe fails with [`std::io::ErrorKind::BrokenPipe`] instead of ending the process;
+/// the error still stops the command (every write propagates it), and [`run`] then knows
+/// not to report it.
+struct PipeWatch<'a> {
+    inner: &'a mut dyn Write,
+    closed: bool,
+}
+
+impl PipeWatch<'_> {
+    fn note<T>(&mut self, result: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &result {
+            self.closed |= e.kind() == std::io::ErrorKind::BrokenPipe;
+        }
+        result
+    }
+}
+
+impl Write for PipeWatch<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let result = self.inner.write(buf);
+        self.note(result)
+    }
+
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        let result = self.inner.write_all(buf);
+        self.note(result)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        let result = self.inner.flush();
+        self.note(result)
     }
 }
 

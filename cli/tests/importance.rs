@@ -114,7 +114,13 @@ fn task_tags_that_name_nothing_are_refused_and_out_of_view_is_a_warning() {
         assert!(!out.exists(), "nothing written");
     }
     // The corridor's geometry seen looking down at the floor: the signs are out of view.
-    let obj = crex_runtime::builtin::scene_dir("corridor").join("corridor.obj");
+    // A scene file of the user's own, beside a copy of the corridor's geometry.
+    for file in ["corridor.obj", "corridor.mtl"] {
+        let path = crex_runtime::builtin::path("corridor", file);
+        let bytes = crex_runtime::scene::Files::Builtin.read(&path).unwrap();
+        std::fs::write(tmp(file), bytes).unwrap();
+    }
+    let obj = tmp("corridor.obj");
     let scene = tmp("floor.toml");
     std::fs::write(
         &scene,

@@ -144,18 +144,41 @@ impl Image {
 
     /// Reads the first RGB(A) layer of an EXR file (alpha is ignored).
     pub fn read_exr(path: &Path) -> Result<Image, FilmError> {
-        let image = exr::prelude::read_first_rgba_layer_from_file(
-            path,
-            |res, _| Image::new(res.width(), res.height()),
-            |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-                let w = img.width;
-                img.pixels[pos.y() * w + pos.x()] = [r, g, b];
-            },
-        )
-        .map_err(|e| FilmError::Codec {
+        let file = std::fs::File::open(path).map_err(|source| FilmError::Io {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            source,
         })?;
+        Image::decode_exr_from(std::io::BufReader::new(file), path)
+    }
+
+    /// Decodes the first RGB(A) layer of an EXR file's contents (alpha is ignored); `path`
+    /// names the file in errors.
+    pub fn decode_exr(bytes: &[u8], path: &Path) -> Result<Image, FilmError> {
+        Image::decode_exr_from(std::io::Cursor::new(bytes), path)
+    }
+
+    fn decode_exr_from(
+        reader: impl std::io::Read + std::io::Seek,
+        path: &Path,
+    ) -> Result<Image, FilmError> {
+        use exr::prelude::{ReadChannels as _, ReadLayers as _};
+        let image = exr::prelude::read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .rgba_channels(
+                |res, _| Image::new(res.width(), res.height()),
+                |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                    let w = img.width;
+                    img.pixels[pos.y() * w + pos.x()] = [r, g, b];
+                },
+            )
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(reader)
+            .map_err(|e| FilmError::Codec {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
         Ok(image.layer_data.channel_data.pixels)
     }
 

@@ -11,7 +11,7 @@
 use std::path::Path;
 
 use crate::film::{FilmError, Image};
-use crate::scene::builtin::scene_dir;
+use crate::scene::{Files, builtin};
 
 /// A reference image and the variance of its pixels.
 #[derive(Clone, Debug)]
@@ -27,17 +27,31 @@ pub struct Reference {
 impl Reference {
     /// Loads `ref.exr` and `ref_var.exr` of a built-in scene.
     pub fn load_builtin(name: &str) -> Result<Reference, FilmError> {
-        Reference::load(&scene_dir(name))
+        Reference::load_from(Files::Builtin, &builtin::dir(name))
     }
 
-    /// Loads `ref.exr`, `ref_var.exr` and the spp of `ref.json` from a folder.
+    /// Loads `ref.exr`, `ref_var.exr` and the spp of `ref.json` from a folder on disk.
     pub fn load(dir: &Path) -> Result<Reference, FilmError> {
-        let spp = std::fs::read_to_string(dir.join("ref.json"))
+        Reference::load_from(Files::Disk, dir)
+    }
+
+    /// Loads `ref.exr`, `ref_var.exr` and the spp of `ref.json` from a folder of `files`.
+    pub fn load_from(files: Files, dir: &Path) -> Result<Reference, FilmError> {
+        let spp = files
+            .read_to_string(&dir.join("ref.json"))
             .ok()
             .and_then(|json| json_uint(&json, "spp"));
+        let exr = |name: &str| {
+            let path = dir.join(name);
+            let bytes = files.read(&path).map_err(|source| FilmError::Io {
+                path: path.clone(),
+                source,
+            })?;
+            Image::decode_exr(&bytes, &path)
+        };
         Ok(Reference {
-            image: Image::read_exr(&dir.join("ref.exr"))?,
-            variance: Image::read_exr(&dir.join("ref_var.exr"))?,
+            image: exr("ref.exr")?,
+            variance: exr("ref_var.exr")?,
             spp,
         })
     }

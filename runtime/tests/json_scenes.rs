@@ -4,9 +4,9 @@
 
 use crex_runtime::Image;
 use crex_runtime::render::{RenderOptions, render};
-use crex_runtime::scene::{Scene, builtin, json};
+use crex_runtime::scene::{Files, Scene, builtin, json};
 use crex_runtime::shading::Bsdf;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 fn small(mut scene: Scene) -> Scene {
     scene.camera = scene.camera.with_size(24, 24);
@@ -23,14 +23,25 @@ fn image(scene: &Scene) -> Image {
     render(scene, &opts).image
 }
 
+/// A built-in scene's folder in the source tree: what a user's scene folder on disk looks like.
+fn source_dir(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name)
+}
+
 fn json_of(name: &str) -> PathBuf {
-    builtin::scene_dir(name).join(format!("{name}.json"))
+    source_dir(name).join(format!("{name}.json"))
 }
 
 #[test]
 fn built_in_scenes_from_their_json_render_identically() {
     for name in builtin::WITH_REFERENCE {
-        let from_json = json::load(&json_of(name)).expect("loads");
+        let from_json = json::load_from(
+            Files::Builtin,
+            &builtin::path(name, &format!("{name}.json")),
+        )
+        .expect("loads");
         assert_eq!(
             from_json.settings,
             builtin::load(name).unwrap().settings,
@@ -42,8 +53,7 @@ fn built_in_scenes_from_their_json_render_identically() {
         );
         assert_eq!(a.pixels, b.pixels, "{name}: JSON and built-in differ");
         // A folder resolves to the JSON named after it.
-        let (by_dir, _) =
-            json::resolve(builtin::scene_dir(name).to_str().unwrap()).expect("folder");
+        let (by_dir, _) = json::resolve(source_dir(name).to_str().unwrap()).expect("folder");
         assert_eq!(image(&small(by_dir)).pixels, a.pixels, "{name} by folder");
     }
 }
@@ -58,7 +68,7 @@ fn glossy_cbox(dir: &std::path::Path, bsdf: serde_json::Value) -> PathBuf {
             s["bsdf"] = "metal".into();
         }
     }
-    doc["obj"] = builtin::scene_dir("cbox")
+    doc["obj"] = source_dir("cbox")
         .join("cbox.obj")
         .to_string_lossy()
         .into_owned()

@@ -4,7 +4,7 @@
 mod common;
 
 use common::TempDir;
-use crex_runtime::scene::{SceneError, builtin, obj};
+use crex_runtime::scene::{Files, SceneError, builtin, obj};
 use crex_runtime::shading::Bsdf;
 use glam::Vec3;
 use serde_json::Value;
@@ -23,9 +23,10 @@ fn rgb(v: &Value) -> Vec3 {
 #[test]
 fn builtin_scenes_match_their_json() {
     for name in builtin::WITH_REFERENCE {
-        let dir = builtin::scene_dir(name);
         let json: Value = serde_json::from_str(
-            &std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap(),
+            &Files::Builtin
+                .read_to_string(&builtin::path(name, &format!("{name}.json")))
+                .unwrap(),
         )
         .unwrap();
         let scene = builtin::load(name).unwrap();

@@ -24,7 +24,9 @@ use crex_runtime::film::Film;
 use crex_runtime::geometry::{offset_ray_origin, triangle_scale};
 use crex_runtime::reference::{fireflies, mean_and_variance};
 use crex_runtime::scene::shapes::cuboid;
-use crex_runtime::scene::{Camera, FovAxis, Material, Settings, TriangleInput, builtin, obj};
+use crex_runtime::scene::{
+    Camera, Files, FovAxis, Material, Settings, TriangleInput, builtin, obj,
+};
 use crex_runtime::shading::Bsdf;
 use crex_runtime::shading::diffuse::cosine_hemisphere;
 use crex_runtime::shading::frame::Frame;
@@ -79,7 +81,7 @@ const SCALE_PARTS: u32 = 8;
 /// The Cornell box from its OBJ with every vertex multiplied by `s` and the reference's
 /// camera moved with it (the field of view is scale-free).
 fn cbox_scaled(s: f32) -> Scene {
-    let data = obj::load_obj(&builtin::scene_dir("cbox").join("cbox.obj")).unwrap();
+    let data = obj::load_obj_from(Files::Builtin, &builtin::path("cbox", "cbox.obj")).unwrap();
     let triangles = data
         .triangles
         .into_iter()
@@ -674,13 +676,13 @@ fn load_scene(path: &std::path::Path, size: u32) -> Scene {
 /// The Cornell box OBJ with `extra` appended (vertex indices in `extra` are relative, so
 /// they refer to its own `v` lines).
 fn cbox_with(dir: &TempDir, name: &str, extra: &str) -> PathBuf {
-    let src = builtin::scene_dir("cbox");
-    dir.file(
-        "cbox.mtl",
-        &std::fs::read_to_string(src.join("cbox.mtl")).unwrap(),
-    );
-    let base = std::fs::read_to_string(src.join("cbox.obj")).unwrap();
-    dir.file(name, &format!("{base}{extra}"))
+    let text = |file: &str| {
+        Files::Builtin
+            .read_to_string(&builtin::path("cbox", file))
+            .unwrap()
+    };
+    dir.file("cbox.mtl", &text("cbox.mtl"));
+    dir.file(name, &format!("{}{extra}", text("cbox.obj")))
 }
 
 #[test]
@@ -724,7 +726,7 @@ fn degenerate_faces_are_dropped_and_the_rest_renders_unchanged() {
         assert!(w.contains(why), "{w} should say {why}");
     }
     let junk_scene = load_scene(&path, 32);
-    let plain = load_scene(&builtin::scene_dir("cbox").join("cbox.obj"), 32);
+    let plain = load_scene(&cbox_with(&dir, "plain.obj", ""), 32);
     assert_eq!(junk_scene.triangle_count(), plain.triangle_count());
     let a = render_spp(&junk_scene, 4, 5);
     assert!(a.all_finite());

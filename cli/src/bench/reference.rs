@@ -18,8 +18,8 @@ use crex_runtime::film::Image;
 use crex_runtime::importance::Source;
 use crex_runtime::metrics::{box_downsample, box_downsample_variance};
 use crex_runtime::render::RenderOptions;
-use crex_runtime::scene::Scene;
 use crex_runtime::scene::file::ObjectTags;
+use crex_runtime::scene::{Files, Scene};
 use std::path::{Path, PathBuf};
 
 /// Our own references use the bench seed plus this, so that their noise is independent of
@@ -131,18 +131,18 @@ fn variance_path(path: &Path) -> PathBuf {
 
 /// The folder with a shipped `ref.exr` for a scene argument: a built-in's folder, the folder
 /// itself, or the folder of a scene file.
-fn shipped_dir(name: &str) -> Option<PathBuf> {
-    let dir = if crex_runtime::scene::builtin::NAMES.contains(&name) {
-        crex_runtime::scene::builtin::scene_dir(name)
+fn shipped_dir(name: &str) -> Option<(Files, PathBuf)> {
+    let (files, dir) = if crex_runtime::scene::builtin::NAMES.contains(&name) {
+        (Files::Builtin, crex_runtime::scene::builtin::dir(name))
     } else {
         let p = Path::new(name);
         if p.is_dir() {
-            p.to_path_buf()
+            (Files::Disk, p.to_path_buf())
         } else {
-            p.parent()?.to_path_buf()
+            (Files::Disk, p.parent()?.to_path_buf())
         }
     };
-    dir.join("ref.exr").is_file().then_some(dir)
+    files.is_file(&dir.join("ref.exr")).then_some((files, dir))
 }
 
 impl Plan {
@@ -202,12 +202,12 @@ impl Plan {
                 downsampled_from: None,
             });
         }
-        let dir = shipped_dir(name).ok_or_else(|| {
+        let (files, dir) = shipped_dir(name).ok_or_else(|| {
             UsageError(format!(
                 "scene `{name}` ships no reference: give --reference REF.exr or --reference-spp N"
             ))
         })?;
-        let loaded = crex_runtime::reference::Reference::load(&dir)
+        let loaded = crex_runtime::reference::Reference::load_from(files, &dir)
             .map_err(|e| UsageError(format!("the reference of `{name}`: {e}")))?;
         let (rw, rh) = (loaded.image.width, loaded.image.height);
         let (image, variance, downsampled_from) = if (rw, rh) == (w, h) {

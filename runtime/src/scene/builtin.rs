@@ -1,6 +1,6 @@
-//! The built-in scenes, shipped in `runtime/scenes/<name>/` with their Mitsuba 3.9.1
-//! references, and located through the crate's manifest directory so they load from any
-//! working directory.
+//! The built-in scenes, from `runtime/scenes/<name>/` with their Mitsuba 3.9.1 references.
+//! Their files are compiled into the binary and always loaded from memory ([`Files::Builtin`]),
+//! so they load from any working directory, with or without the source tree.
 //!
 //! The two Cornell boxes are `mi.cornell_box()` variants whose JSON descriptions are
 //! authoritative; the OBJ/MTL mapping of [`super::obj`] reproduces them exactly (the
@@ -16,10 +16,10 @@
 //! and a specular-coated floor, so that task maps and every component have something to do.
 
 use glam::Vec3;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use super::file::{ObjectTags, SceneFile};
-use super::{Camera, FovAxis, Scene, SceneError, Settings, obj};
+use super::{Camera, Files, FovAxis, Scene, SceneError, Settings, obj};
 
 /// Names of the built-in scenes.
 pub const NAMES: [&str; 3] = ["cbox", "cbox-spheres", "corridor"];
@@ -30,11 +30,45 @@ pub const WITH_REFERENCE: [&str; 2] = ["cbox", "cbox-spheres"];
 /// The built-in scenes described by a scene file (with tags) rather than by OBJ/MTL alone.
 const SCENE_FILES: [&str; 1] = ["corridor"];
 
-/// Folder of a built-in scene's files (OBJ, MTL, JSON, README, reference images).
-pub fn scene_dir(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name)
+/// The built-in scenes' files: scene, file name, contents. Everything a scene's loading reads
+/// (OBJ, MTL, scene file) and its reference (images, `ref.json`) and JSON description; not the
+/// READMEs or the corridor's generator.
+macro_rules! embed {
+    ($($scene:literal: [$($file:literal),* $(,)?];)*) => {
+        &[$($(($scene, $file, include_bytes!(concat!("../../scenes/", $scene, "/", $file)))),*),*]
+    };
+}
+
+static FILES: &[(&str, &str, &[u8])] = embed! {
+    "cbox": ["cbox.obj", "cbox.mtl", "cbox.json", "ref.exr", "ref_var.exr", "ref.json"];
+    "cbox-spheres": [
+        "cbox-spheres.obj",
+        "cbox-spheres.mtl",
+        "cbox-spheres.json",
+        "ref.exr",
+        "ref_var.exr",
+        "ref.json",
+    ];
+    "corridor": ["corridor.toml", "corridor.obj", "corridor.mtl"];
+};
+
+/// The folder of a built-in scene's files in [`Files::Builtin`]: `built-in:NAME`, so that a
+/// message naming one of them is not mistaken for a path on disk.
+pub fn dir(name: &str) -> PathBuf {
+    PathBuf::from(format!("built-in:{name}"))
+}
+
+/// The path of one of a built-in scene's files in [`Files::Builtin`].
+pub fn path(name: &str, file: &str) -> PathBuf {
+    dir(name).join(file)
+}
+
+/// The contents of a built-in scene's file, by its [`path`].
+pub fn embedded(path: &Path) -> Option<&'static [u8]> {
+    FILES
+        .iter()
+        .find(|(scene, file, _)| self::path(scene, file) == path)
+        .map(|&(_, _, bytes)| bytes)
 }
 
 /// The references' camera: eye (0, 0, 3.9) looking down −z, 39.3077° full angle on the
@@ -65,10 +99,9 @@ pub fn load_with_tags(name: &str) -> Result<(Scene, ObjectTags), SceneError> {
         )));
     }
     if SCENE_FILES.contains(&name) {
-        return SceneFile::read(&scene_dir(name).join(format!("{name}.toml")))?.load();
+        return SceneFile::read_from(Files::Builtin, &path(name, &format!("{name}.toml")))?.load();
     }
-    let path = scene_dir(name).join(format!("{name}.obj"));
-    let data = obj::load_obj(&path)?;
+    let data = obj::load_obj_from(Files::Builtin, &path(name, &format!("{name}.obj")))?;
     let mut scene = Scene::new(
         name,
         data.triangles,
@@ -82,4 +115,32 @@ pub fn load_with_tags(name: &str) -> Result<(Scene, ObjectTags), SceneError> {
     scene.groups = data.groups;
     scene.warnings.extend(data.warnings);
     Ok((scene, ObjectTags::default()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_built_in_scene_loads_from_memory() {
+        for name in NAMES {
+            let (scene, _) = load_with_tags(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert!(scene.triangle_count() > 0, "{name}");
+        }
+    }
+
+    #[test]
+    fn a_file_that_is_not_built_in_is_named_with_its_scene() {
+        let e = obj::load_obj_from(Files::Builtin, &path("cbox", "nowhere.obj")).unwrap_err();
+        let message = e.to_string();
+        assert!(
+            message.contains("built-in:cbox") && message.contains("nowhere.obj"),
+            "{message}"
+        );
+        assert!(
+            matches!(e, SceneError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound)
+        );
+        assert!(!Files::Builtin.is_file(&path("cbox", "README.txt")));
+        assert!(Files::Builtin.is_file(&path("cbox", "ref.exr")));
+    }
 }

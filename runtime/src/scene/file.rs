@@ -37,7 +37,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
-use super::{Camera, FovAxis, Material, Scene, SceneError, Settings, obj};
+use super::{Camera, Files, FovAxis, Material, Scene, SceneError, Settings, obj};
 use crate::shading::Bsdf;
 
 /// The largest image side, and the largest image, a scene may ask for.
@@ -184,6 +184,8 @@ impl ObjectTags {
 #[derive(Clone, Debug)]
 pub struct SceneFile {
     pub path: PathBuf,
+    /// Where the file came from, and so where its OBJ is read from.
+    pub files: Files,
     pub name: String,
     pub obj: PathBuf,
     pub camera: Camera,
@@ -206,16 +208,25 @@ fn line_of(text: &str, offset: usize) -> usize {
 }
 
 impl SceneFile {
-    /// Reads and validates a scene file.
+    /// Reads and validates a scene file on disk.
     pub fn read(path: &Path) -> Result<SceneFile, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        SceneFile::parse(path, &text)
+        SceneFile::read_from(Files::Disk, path)
     }
 
-    pub fn parse(path: &Path, text: &str) -> Result<SceneFile, SceneError> {
+    /// Reads and validates a scene file of `files`.
+    pub fn read_from(files: Files, path: &Path) -> Result<SceneFile, SceneError> {
+        let text = files
+            .read_to_string(path)
+            .map_err(|source| SceneError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        SceneFile::parse(files, path, &text)
+    }
+
+    /// Validates the text of the scene file at `path` of `files` (its OBJ is named relative
+    /// to `path`, in `files`).
+    pub fn parse(files: Files, path: &Path, text: &str) -> Result<SceneFile, SceneError> {
         let err = |offset: usize, message: String| SceneError::Parse {
             path: path.to_path_buf(),
             line: line_of(text, offset),
@@ -339,6 +350,7 @@ impl SceneFile {
         });
         Ok(SceneFile {
             path: path.to_path_buf(),
+            files,
             name,
             obj: dir.join(raw.obj.get_ref()),
             camera,
@@ -356,7 +368,7 @@ impl SceneFile {
     /// Reads the OBJ/MTL, applies the file's materials and overrides, and
     /// builds the scene. Returns the object tags beside it.
     pub fn load(&self) -> Result<(Scene, ObjectTags), SceneError> {
-        let mut data = obj::load_obj(&self.obj)?;
+        let mut data = obj::load_obj_from(self.files, &self.obj)?;
         let at_line = |line: usize, message: String| SceneError::Parse {
             path: self.path.clone(),
             line,
@@ -580,12 +592,13 @@ tags = ["task"]
 tags = ["distractor"]
 "#;
 
+    /// A scene file beside the built-in cbox's OBJ, so that `obj = "cbox.obj"` finds it.
     fn cbox_path() -> PathBuf {
-        super::super::builtin::scene_dir("cbox").join("cbox.toml")
+        super::super::builtin::path("cbox", "cbox.toml")
     }
 
     fn parse(text: &str) -> Result<SceneFile, SceneError> {
-        SceneFile::parse(&cbox_path(), text)
+        SceneFile::parse(Files::Builtin, &cbox_path(), text)
     }
 
     fn error_line(text: &str) -> (usize, String) {

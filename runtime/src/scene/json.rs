@@ -15,7 +15,7 @@ use glam::Vec3;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-use super::{Camera, FovAxis, Material, Scene, SceneError, Settings, obj};
+use super::{Camera, Files, FovAxis, Material, Scene, SceneError, Settings, obj};
 use crate::shading::Bsdf;
 
 fn invalid(path: &Path, message: String) -> SceneError {
@@ -177,12 +177,19 @@ fn axis(s: &str, path: &Path) -> Result<FovAxis, SceneError> {
     })
 }
 
-/// Loads a scene from its JSON description and the OBJ beside it.
+/// Loads a scene from its JSON description on disk and the OBJ beside it.
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    load_from(Files::Disk, path)
+}
+
+/// Loads a scene from its JSON description in `files` and the OBJ beside it.
+pub fn load_from(files: Files, path: &Path) -> Result<Scene, SceneError> {
+    let text = files
+        .read_to_string(path)
+        .map_err(|source| SceneError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
     let doc: Value = serde_json::from_str(&text).map_err(|e| SceneError::Parse {
         path: path.to_path_buf(),
         line: e.line(),
@@ -197,7 +204,7 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
         Some(o) => dir.join(o),
         None => dir.join(format!("{stem}.obj")),
     };
-    let mut data = obj::load_obj(&obj_path)?;
+    let mut data = obj::load_obj_from(files, &obj_path)?;
 
     let cam = &doc["camera"];
     let width = cam["width"].as_u64().unwrap_or(256);

@@ -1,17 +1,20 @@
 //! Scenes: triangles with materials, the camera and the integrator settings, plus the derived
 //! acceleration structure and light set. Loaded from OBJ/MTL ([`obj`]), built in ([`builtin`])
-//! or assembled in code ([`Scene::new`], with meshes from [`shapes`]).
+//! or assembled in code ([`Scene::new`], with meshes from [`shapes`]); files are read through
+//! [`Files`], from disk or from the built-in scenes compiled into the binary.
 
 pub mod builtin;
 pub mod camera;
 pub mod error;
 pub mod file;
+pub mod files;
 pub mod json;
 pub mod obj;
 pub mod shapes;
 
 pub use camera::{Camera, FovAxis};
 pub use error::SceneError;
+pub use files::Files;
 
 use glam::Vec3;
 

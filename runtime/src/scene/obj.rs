@@ -17,7 +17,7 @@
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 
-use super::{Group, Material, SceneError, TriangleInput, triangle_geometry};
+use super::{Files, Group, Material, SceneError, TriangleInput, triangle_geometry};
 use crate::shading::Bsdf;
 
 /// Triangles, materials and groups read from an OBJ file.
@@ -33,8 +33,8 @@ pub struct ObjData {
     pub warnings: Vec<String>,
 }
 
-fn read(path: &Path) -> Result<String, SceneError> {
-    std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+fn read(files: Files, path: &Path) -> Result<std::borrow::Cow<'static, str>, SceneError> {
+    files.read_to_string(path).map_err(|source| SceneError::Io {
         path: path.to_path_buf(),
         source,
     })
@@ -217,17 +217,27 @@ pub fn material_from_mtl(m: &tobj::Material) -> Material {
     }
 }
 
-/// Loads an OBJ file and the MTL libraries it names (relative to the OBJ's folder).
+/// Loads an OBJ file from disk and the MTL libraries it names (relative to the OBJ's folder).
 pub fn load_obj(path: &Path) -> Result<ObjData, SceneError> {
-    let text = read(path)?;
+    load_obj_from(Files::Disk, path)
+}
+
+/// Loads an OBJ file of `files` and the MTL libraries it names (relative to the OBJ's folder,
+/// in `files` too).
+pub fn load_obj_from(files: Files, path: &Path) -> Result<ObjData, SceneError> {
+    let text = read(files, path)?;
     let Prescan {
         libs,
         faces: face_lines,
     } = prescan_obj(path, &text)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    // Each library is read once, checked, and handed to tobj from memory.
+    let mut mtl_texts = Vec::with_capacity(libs.len());
     for lib in &libs {
         let mtl_path = dir.join(lib);
-        prescan_mtl(&mtl_path, &read(&mtl_path)?)?;
+        let mtl = read(files, &mtl_path)?;
+        prescan_mtl(&mtl_path, &mtl)?;
+        mtl_texts.push(mtl);
     }
     let options = tobj::LoadOptions {
         triangulate: true,
@@ -240,7 +250,12 @@ pub fn load_obj(path: &Path) -> Result<ObjData, SceneError> {
         message: e.to_string(),
     };
     let (models, materials) = tobj::load_obj_buf(&mut text.as_bytes(), &options, |p| {
-        tobj::load_mtl(dir.join(p))
+        // tobj takes the rest of an `mtllib` line as one file name, so a line naming
+        // several libraries fails here, as a missing library does.
+        match libs.iter().position(|lib| Path::new(lib) == p) {
+            Some(i) => tobj::load_mtl_buf(&mut mtl_texts[i].as_bytes()),
+            None => Err(tobj::LoadError::OpenFileFailed),
+        }
     })
     .map_err(|e| format_error(path.to_path_buf(), e))?;
     let mtl_path = || dir.join(libs.first().map(String::as_str).unwrap_or(""));

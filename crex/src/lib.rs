@@ -33,6 +33,8 @@
 //! assert_eq!(errors[0].code.as_str(), "E0012");
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod check;
 pub mod machine;
 pub mod plan;

@@ -5,13 +5,17 @@
 use crate::syntax::{Error, ErrorKind, GroupKind, Span};
 use std::fmt;
 
+/// Whether a diagnostic fails the check.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Severity {
+    /// The expression is rejected: no [`Checked`](super::Checked) is made.
     Error,
+    /// A lint: the expression is accepted with it.
     Warning,
 }
 
 impl Severity {
+    /// Its name in messages and JSON: `error` or `warning`.
     pub fn as_str(self) -> &'static str {
         match self {
             Severity::Error => "error",
@@ -24,15 +28,19 @@ macro_rules! codes {
     ($( $variant:ident = $code:literal, $sev:ident, $title:literal; )*) => {
         /// Every diagnostic code. `E` codes are errors, `W` codes lints.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-        pub enum Code { $( $variant, )* }
+        pub enum Code { $( #[doc = concat!("`", $code, "`: ", $title, ".")] $variant, )* }
 
         impl Code {
+            /// Every code, in the order of their numbers, errors first.
             pub const ALL: &'static [Code] = &[ $( Code::$variant, )* ];
 
+            /// The code as written in messages and the spec: `E0012`.
             pub fn as_str(self) -> &'static str {
                 match self { $( Code::$variant => $code, )* }
             }
 
+            /// Whether a diagnostic with this code fails the check or only warns; fixed
+            /// per code.
             pub fn severity(self) -> Severity {
                 match self { $( Code::$variant => Severity::$sev, )* }
             }
@@ -85,28 +93,39 @@ impl fmt::Display for Code {
     }
 }
 
+/// A secondary location of a diagnostic and what to say under it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Label {
+    /// The bytes it points at.
     pub span: Span,
+    /// The text under them.
     pub message: String,
 }
 
+/// One error or warning about an expression, ready to render.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Diagnostic {
+    /// The rule broken; decides the severity.
     pub code: Code,
+    /// The headline: a short lower-case phrase without a full stop.
     pub message: String,
     /// The primary location and what to say under it.
     pub span: Span,
+    /// The text under the primary location; may be empty.
     pub label: String,
+    /// Related locations: the opening bracket of a mismatched close, the enclosing `{`.
     pub secondary: Vec<Label>,
+    /// How to fix it, if there is a usual fix.
     pub help: Option<String>,
 }
 
 impl Diagnostic {
+    /// Its code's severity.
     pub fn severity(&self) -> Severity {
         self.code.severity()
     }
 
+    /// Whether it rejects the expression.
     pub fn is_error(&self) -> bool {
         self.severity() == Severity::Error
     }

@@ -21,10 +21,12 @@ pub struct Checked {
 }
 
 impl Checked {
+    /// The checked tree, as parsed.
     pub fn ast(&self) -> &Ast {
         &self.ast
     }
 
+    /// The lints it raised, ordered by position.
     pub fn warnings(&self) -> &[Diagnostic] {
         &self.warnings
     }

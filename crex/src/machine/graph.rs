@@ -6,12 +6,14 @@ use crate::plan::ComponentSet;
 use crate::syntax::Component;
 use std::fmt;
 
+/// Which components may start a path and which may follow each component.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Graph {
     first: ComponentSet,
     next: [ComponentSet; 6],
 }
 
+/// A graph description [`Graph::parse`] cannot read, with the reason.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GraphError(pub String);
 
@@ -24,11 +26,14 @@ impl fmt::Display for GraphError {
 impl std::error::Error for GraphError {}
 
 impl Graph {
+    /// Every component may start a path and follow every component.
     pub const UNIVERSAL: Graph = Graph {
         first: ComponentSet::ALL,
         next: [ComponentSet::ALL; 6],
     };
 
+    /// The graph whose base pass spawns `first` and in which component `c` may be followed
+    /// by `next[c.index()]`.
     pub fn new(first: ComponentSet, next: [ComponentSet; 6]) -> Graph {
         Graph { first, next }
     }

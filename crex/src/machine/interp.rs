@@ -8,6 +8,7 @@ use crate::plan::{ComponentSet, Mask, Op, Plan, Repeat, ScopeKind};
 /// with [`ErrorKind::WorkLimit`] rather than hang.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Budget {
+    /// The most units of work allowed (default 50 000 000).
     pub work: u64,
 }
 

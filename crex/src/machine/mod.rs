@@ -40,18 +40,22 @@ impl<R> Default for Queues<R> {
 }
 
 impl<R> Queues<R> {
+    /// Six empty queues.
     pub fn new() -> Queues<R> {
         Queues::default()
     }
 
+    /// The rays of component `c`, oldest first.
     pub fn get(&self, c: Component) -> &[R] {
         &self.queues[c.index()]
     }
 
+    /// The queue of component `c`.
     pub fn get_mut(&mut self, c: Component) -> &mut Vec<R> {
         &mut self.queues[c.index()]
     }
 
+    /// Queue `ray` as a ray of component `c`.
     pub fn push(&mut self, c: Component, ray: R) {
         self.queues[c.index()].push(ray);
     }
@@ -61,10 +65,12 @@ impl<R> Queues<R> {
         std::mem::take(&mut self.queues[c.index()])
     }
 
+    /// The number of rays in all queues.
     pub fn len(&self) -> usize {
         self.queues.iter().map(Vec::len).sum()
     }
 
+    /// Whether every queue is empty.
     pub fn is_empty(&self) -> bool {
         self.queues.iter().all(Vec::is_empty)
     }
@@ -76,6 +82,8 @@ impl<R> Queues<R> {
         }
     }
 
+    /// Every ray with its component, component by component in the order of
+    /// [`Component::ALL`], each queue oldest first.
     pub fn iter(&self) -> impl Iterator<Item = (Component, &R)> {
         Component::ALL
             .into_iter()
@@ -102,6 +110,7 @@ pub fn move_all<R>(to: &mut Vec<R>, from: &mut Vec<R>) {
 /// identity, the interpreter only moves rays between queues keyed by
 /// component.
 pub trait RayBackend {
+    /// The backend's ray: whatever identifies one and carries its state.
     type Ray;
 
     /// Trace the camera rays (the base pass) and push their children, tagged
@@ -130,17 +139,27 @@ pub trait RayBackend {
 /// Why a plan could not be run to the end.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Error {
+    /// Which limit was hit.
     pub kind: ErrorKind,
     /// The source of the instruction that was running.
     pub span: Span,
 }
 
+/// The limits a run can hit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ErrorKind {
     /// The work budget (instructions dispatched plus rays moved) ran out.
-    WorkLimit { limit: u64 },
+    WorkLimit {
+        /// The budget's [`Budget::work`].
+        limit: u64,
+    },
     /// A maximum depth the abstract machines cannot represent.
-    DepthTooLarge { depth: u32, max: u32 },
+    DepthTooLarge {
+        /// The depth asked for.
+        depth: u32,
+        /// The largest depth they represent, [`MAX_DEPTH`].
+        max: u32,
+    },
 }
 
 impl fmt::Display for Error {

@@ -12,18 +12,23 @@ use std::fmt;
 pub struct Path(u64);
 
 impl Path {
+    /// The most components a path holds: three bits each and a marker bit fit a `u64`
+    /// with room to spare.
     pub const MAX_LEN: u32 = 20;
     /// The camera ray's (empty) path.
     pub const EMPTY: Path = Path(1);
 
+    /// Its number of components.
     pub fn len(self) -> u32 {
         (63 - self.0.leading_zeros()) / 3
     }
 
+    /// Whether it is the camera ray's path, with no component.
     pub fn is_empty(self) -> bool {
         self == Path::EMPTY
     }
 
+    /// Its last component: the lobe the ray was sampled from.
     pub fn last(self) -> Option<Component> {
         (!self.is_empty()).then(|| Component::ALL[(self.0 & 7) as usize])
     }
@@ -38,6 +43,7 @@ impl Path {
         (!self.is_empty()).then_some(Path(self.0 >> 3))
     }
 
+    /// Its components, first to last.
     pub fn components(self) -> impl Iterator<Item = Component> {
         let len = self.len();
         (0..len)
@@ -45,6 +51,8 @@ impl Path {
             .map(move |i| Component::ALL[((self.0 >> (3 * i)) & 7) as usize])
     }
 
+    /// The path spelled by component letters (`""` is the empty path); `None` for another
+    /// character or more than [`Path::MAX_LEN`] letters.
     pub fn parse(s: &str) -> Option<Path> {
         s.chars()
             .try_fold(Path::EMPTY, |p, ch| p.child(Component::from_char(ch)?))
@@ -96,6 +104,7 @@ impl PathBackend {
         &self.executed
     }
 
+    /// The executed path strings, in execution order, without copying them.
     pub fn into_executed(self) -> Vec<Path> {
         self.executed
     }

@@ -29,33 +29,42 @@ use std::fmt;
 pub struct ComponentSet(u8);
 
 impl ComponentSet {
+    /// No component.
     pub const EMPTY: ComponentSet = ComponentSet(0);
+    /// All six components.
     pub const ALL: ComponentSet = ComponentSet(0b11_1111);
 
+    /// The set of `c` alone.
     pub fn of(c: Component) -> ComponentSet {
         ComponentSet(1 << c.index())
     }
 
+    /// Whether `c` is a member.
     pub fn contains(self, c: Component) -> bool {
         self.0 & (1 << c.index()) != 0
     }
 
+    /// Add `c` (no change if it is a member).
     pub fn insert(&mut self, c: Component) {
         self.0 |= 1 << c.index();
     }
 
+    /// The components of either set.
     pub fn union(self, other: ComponentSet) -> ComponentSet {
         ComponentSet(self.0 | other.0)
     }
 
+    /// The components of both sets.
     pub fn intersection(self, other: ComponentSet) -> ComponentSet {
         ComponentSet(self.0 & other.0)
     }
 
+    /// Whether it has no member.
     pub fn is_empty(self) -> bool {
         self.0 == 0
     }
 
+    /// Its number of members, 0 to 6.
     pub fn len(self) -> usize {
         self.0.count_ones() as usize
     }
@@ -98,12 +107,14 @@ impl serde::Serialize for ComponentSet {
 /// Groups `{ }` do not nest, so a step has at most one threshold.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Mask {
+    /// Every ray, whatever its pixel's importance: the mask of every step outside `{ }`.
     All,
     /// Strictly above: `I > threshold`.
     Above(Ratio),
 }
 
 impl Mask {
+    /// Whether a ray of a pixel of importance `importance` may be taken.
     pub fn admits(self, importance: Ratio) -> bool {
         match self {
             Mask::All => true,
@@ -112,7 +123,7 @@ impl Mask {
     }
 }
 
-/// The three kinds of scope a group opens.
+/// The two kinds of scope the three kinds of group open.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ScopeKind {
@@ -129,7 +140,10 @@ pub enum Repeat {
     Times(u32),
     /// `x*`: again while the view holds rays of `components` (those the body
     /// executes) and the last run executed at least one ray.
-    UntilEmpty { components: ComponentSet },
+    UntilEmpty {
+        /// The components the body executes.
+        components: ComponentSet,
+    },
 }
 
 /// One instruction.
@@ -141,7 +155,9 @@ pub enum Op {
     /// Take every ray of `components` in the view, at the start of the step,
     /// that `mask` admits; trace them; put their children into the sink.
     Exec {
+        /// The components it takes.
         components: ComponentSet,
+        /// Which of their pixels it takes them from.
         mask: Mask,
     },
     /// Open a scope; its queues are the sink until the matching `Close`.
@@ -149,9 +165,17 @@ pub enum Op {
     /// Close the innermost scope and move its rays to the parent's sink.
     Close,
     /// Run the instructions up to `end` (the matching `EndRepeat`) as a loop body.
-    Repeat { repeat: Repeat, end: usize },
+    Repeat {
+        /// How often.
+        repeat: Repeat,
+        /// The index of the matching `EndRepeat`.
+        end: usize,
+    },
     /// The end of the loop body opened at `start`.
-    EndRepeat { start: usize },
+    EndRepeat {
+        /// The index of the matching `Repeat`.
+        start: usize,
+    },
     /// Compute the importance map (once: at the first `{` reached).
     ImportanceMap,
     /// Drop every pending ray: the selective truncation.
@@ -162,7 +186,9 @@ pub enum Op {
 /// `Base` and `DropPending`, which no source text writes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Instr {
+    /// What it does.
     pub op: Op,
+    /// Where in the source.
     pub span: Span,
 }
 
@@ -179,6 +205,7 @@ impl Plan {
         &self.source
     }
 
+    /// The instructions in execution order; `Base` first.
     pub fn instrs(&self) -> &[Instr] {
         &self.instrs
     }

@@ -19,12 +19,14 @@ pub enum Pass {
 }
 
 impl Pass {
+    /// Every pass, in the order [`optimize`] runs them.
     pub const ALL: [Pass; 3] = [
         Pass::BatchBuffers,
         Pass::RemoveUnproducible,
         Pass::CollapseRepeats,
     ];
 
+    /// Its name in the `plan` listing and JSON: `batch-buffers`.
     pub fn name(self) -> &'static str {
         match self {
             Pass::BatchBuffers => "batch-buffers",
@@ -33,6 +35,8 @@ impl Pass {
         }
     }
 
+    /// Apply the pass alone to `plan` for scenes with transition graph `graph`: the new plan,
+    /// with its loops relinked, and what the pass changed.
     pub fn run(self, plan: &Plan, graph: &Graph) -> (Plan, PassReport) {
         let mut removed = Vec::new();
         let instrs = match self {
@@ -54,13 +58,18 @@ impl Pass {
 /// What one pass changed: one line per rewrite, naming the source span.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct PassReport {
+    /// The pass.
     pub pass: Pass,
+    /// Its rewrites in plan order; empty when it changed nothing.
     pub removed: Vec<Removal>,
 }
 
+/// One rewrite of a pass.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Removal {
+    /// The source of the instructions it removed or merged.
     pub span: Span,
+    /// What it did, in words, for the listing.
     pub what: String,
 }
 

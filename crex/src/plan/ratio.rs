@@ -22,7 +22,9 @@ fn gcd(mut a: u64, mut b: u64) -> u64 {
 }
 
 impl Ratio {
+    /// 0, the lowest importance.
     pub const ZERO: Ratio = Ratio { num: 0, den: 1 };
+    /// 1, the highest importance.
     pub const ONE: Ratio = Ratio { num: 1, den: 1 };
 
     /// `num / den` reduced; `None` when `den == 0`.
@@ -37,14 +39,17 @@ impl Ratio {
         })
     }
 
+    /// The numerator, in lowest terms.
     pub fn num(self) -> u64 {
         self.num
     }
 
+    /// The denominator, in lowest terms; at least 1.
     pub fn den(self) -> u64 {
         self.den
     }
 
+    /// The nearest `f64`, for display and JSON; comparisons use the ratio itself.
     pub fn to_f64(self) -> f64 {
         self.num as f64 / self.den as f64
     }

@@ -11,11 +11,14 @@ use std::fmt;
 /// A half-open byte range `start..end` into the source expression.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
 pub struct Span {
+    /// Offset of the first byte.
     pub start: usize,
+    /// Offset one past the last byte; `end >= start`.
     pub end: usize,
 }
 
 impl Span {
+    /// The span `start..end`.
     pub const fn new(start: usize, end: usize) -> Span {
         Span { start, end }
     }
@@ -25,14 +28,17 @@ impl Span {
         Span::new(self.start.min(other.start), self.end.max(other.end))
     }
 
+    /// Its length in bytes.
     pub fn len(self) -> usize {
         self.end - self.start
     }
 
+    /// Whether it covers no byte (a position, such as the end of the input).
     pub fn is_empty(self) -> bool {
         self.start == self.end
     }
 
+    /// The same bytes as a range, to slice the source with.
     pub fn range(self) -> std::ops::Range<usize> {
         self.start..self.end
     }
@@ -72,6 +78,7 @@ impl Component {
         Component::M,
     ];
 
+    /// The component a letter of the grammar names (`D G S T R M`), if it names one.
     pub fn from_char(c: char) -> Option<Component> {
         Some(match c {
             'D' => Component::D,
@@ -84,6 +91,7 @@ impl Component {
         })
     }
 
+    /// The letter that names it in a crex.
     pub fn as_char(self) -> char {
         match self {
             Component::D => 'D',
@@ -100,6 +108,7 @@ impl Component {
         self as usize
     }
 
+    /// Its name in words, for messages (`indirect diffuse`).
     pub fn name(self) -> &'static str {
         match self {
             Component::D => "indirect diffuse",
@@ -130,6 +139,7 @@ pub enum GroupKind {
 }
 
 impl GroupKind {
+    /// Its opening bracket.
     pub fn open(self) -> char {
         match self {
             GroupKind::Paren => '(',
@@ -138,6 +148,7 @@ impl GroupKind {
         }
     }
 
+    /// Its closing bracket.
     pub fn close(self) -> char {
         match self {
             GroupKind::Paren => ')',
@@ -146,6 +157,7 @@ impl GroupKind {
         }
     }
 
+    /// The kind a character opens, if it is an opening bracket.
     pub fn from_open(c: char) -> Option<GroupKind> {
         Some(match c {
             '(' => GroupKind::Paren,
@@ -155,6 +167,7 @@ impl GroupKind {
         })
     }
 
+    /// The kind a character closes, if it is a closing bracket.
     pub fn from_close(c: char) -> Option<GroupKind> {
         Some(match c {
             ')' => GroupKind::Paren,
@@ -168,12 +181,14 @@ impl GroupKind {
 /// A whole expression: the top-level sequence.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Ast {
+    /// Its items; never empty (the parser rejects an empty expression).
     pub seq: Seq,
 }
 
 /// One or more items, run in order.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Seq {
+    /// The items in source order; never empty.
     pub items: Vec<Item>,
     /// From the first item's start to the last item's end.
     pub span: Span,
@@ -182,7 +197,9 @@ pub struct Seq {
 /// An atom with an optional multiplier.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Item {
+    /// What runs.
     pub atom: Atom,
+    /// How often: `None` is once.
     pub mult: Option<Mult>,
     /// The atom and its multiplier.
     pub span: Span,
@@ -204,6 +221,7 @@ impl Item {
         }
     }
 
+    /// Whether its multiplier is `*`.
     pub fn is_star(&self) -> bool {
         matches!(
             self.mult,
@@ -215,13 +233,22 @@ impl Item {
     }
 }
 
+/// What an item runs: one component, or a bracketed group.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Atom {
-    Component { component: Component, span: Span },
+    /// A component letter.
+    Component {
+        /// The component it names.
+        component: Component,
+        /// The letter.
+        span: Span,
+    },
+    /// A bracketed sequence.
     Group(Box<Group>),
 }
 
 impl Atom {
+    /// Where it is written: the letter, or bracket to bracket.
     pub fn span(&self) -> Span {
         match self {
             Atom::Component { span, .. } => *span,
@@ -230,9 +257,12 @@ impl Atom {
     }
 }
 
+/// A bracketed sequence and the kind of its brackets.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Group {
+    /// Which brackets, and so how its items run.
     pub kind: GroupKind,
+    /// The items between the brackets; never empty (`()` is an error).
     pub seq: Seq,
     /// Opening bracket to closing bracket, inclusive.
     pub span: Span,
@@ -240,18 +270,27 @@ pub struct Group {
     pub open: Span,
 }
 
+/// A multiplier after an atom: `*` or a count.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Mult {
+    /// Which multiplier.
     pub kind: MultKind,
+    /// The `*` or the digits.
     pub span: Span,
 }
 
+/// The two multipliers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MultKind {
     /// `*`: repeat while the body can still find rays.
     Star,
     /// An integer, `value >= 1`; `leading_zeros` records a spelling like `01`.
-    Count { value: u32, leading_zeros: bool },
+    Count {
+        /// How many times the atom runs, 1 to [`Limits::max_multiplier`](super::Limits::max_multiplier).
+        value: u32,
+        /// Whether it was written with leading zeros (`01`), which the checker lints.
+        leading_zeros: bool,
+    },
 }
 
 impl Ast {

@@ -68,6 +68,8 @@ enum Last {
 }
 
 impl Parser {
+    /// A parser enforcing `limits`, with [`Limits::max_nesting`] capped at
+    /// [`Limits::NESTING_CEILING`].
     pub fn new(limits: Limits) -> Parser {
         let limits = Limits {
             max_nesting: limits.max_nesting.min(Limits::NESTING_CEILING),
@@ -76,6 +78,7 @@ impl Parser {
         Parser { limits }
     }
 
+    /// The limits it enforces (after the cap).
     pub fn limits(&self) -> Limits {
         self.limits
     }
@@ -105,6 +108,8 @@ impl Parser {
         }
     }
 
+    /// Parse text: the tree, or the first syntax error in reading order (errors known only
+    /// at the end, an unclosed bracket or an empty expression, come last).
     pub fn parse(&self, src: &str) -> Result<Ast, Error> {
         let at = |rest: &str| src.len() - rest.len();
         let mut stack: Vec<Frame> = vec![Frame {

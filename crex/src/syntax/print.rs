@@ -4,6 +4,8 @@
 use super::ast::{Ast, Atom, Item, MultKind, Seq};
 use std::fmt::Write;
 
+/// The canonical text of a tree: no white space, brackets as written, counts in plain
+/// decimal without leading zeros.
 pub fn print(ast: &Ast) -> String {
     let mut out = String::new();
     print_seq(&ast.seq, &mut out);

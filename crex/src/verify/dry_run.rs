@@ -149,8 +149,11 @@ impl RayBackend for ExpectedBackend {
 /// One line of the dry run: an instruction and what it did.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Step {
+    /// The instruction's index in the plan.
     pub pc: usize,
+    /// The instruction as the plan listing prints it.
     pub instruction: String,
+    /// What it did over the run, in expected rays.
     #[serde(flatten)]
     pub stats: machine::StepStats,
 }
@@ -158,9 +161,13 @@ pub struct Step {
 /// The result of a dry run.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct DryRun {
+    /// The canonical spelling of the expression planned.
     pub crex: String,
+    /// The maximum depth.
     pub depth: u32,
+    /// The camera rays, one per pixel and sample.
     pub pixels: u64,
+    /// One line per instruction of the plan, in plan order.
     pub steps: Vec<Step>,
     /// Rays traced after the base pass.
     pub executed: f64,

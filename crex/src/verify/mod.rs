@@ -23,7 +23,10 @@ use std::fmt;
 /// all of a band or none of it, and the band's language is that of `upper`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Band {
+    /// The threshold below the band, which it excludes; `None` for the band that starts at 0
+    /// (and includes it).
     pub lower: Option<Ratio>,
+    /// The highest importance in the band, a threshold or 1.
     pub upper: Ratio,
 }
 
@@ -33,6 +36,7 @@ impl Band {
         self.upper
     }
 
+    /// Whether importance `i` lies in the band.
     pub fn contains(self, i: Ratio) -> bool {
         self.lower.is_none_or(|l| i > l) && i <= self.upper
     }
@@ -79,16 +83,25 @@ pub fn bands(thresholds: &[Ratio]) -> Vec<Band> {
 /// Why verification could not finish, or found a fault.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Error {
+    /// What went wrong.
     pub kind: ErrorKind,
+    /// The source of the instruction running when a limit was hit; empty when no instruction
+    /// is to blame.
     pub span: Span,
 }
 
+/// The ways verification fails.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum ErrorKind {
     /// Running a plan failed (a limit was hit).
     Run(machine::ErrorKind),
     /// An optimisation pass changed the language: a bug in the pass.
-    PassChangedLanguage { pass: Pass, witness: Witness },
+    PassChangedLanguage {
+        /// The pass.
+        pass: Pass,
+        /// A path executed before the pass and not after it, or the reverse.
+        witness: Witness,
+    },
 }
 
 impl From<machine::Error> for Error {
@@ -122,10 +135,13 @@ impl std::error::Error for Error {}
 /// A path in one language and not the other.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Witness {
+    /// The path string.
     pub path: Path,
     /// Whether the first of the two has it (the second does not).
     pub in_first: bool,
+    /// The maximum depth at which the languages differ (the first, counting up).
     pub depth: u32,
+    /// The importance band at which they differ.
     pub band: Band,
 }
 
@@ -221,7 +237,9 @@ pub fn compare(
 /// A plan after the optimisation passes, with what each removed.
 #[derive(Clone, Debug)]
 pub struct Optimised {
+    /// The plan after every pass.
     pub plan: Plan,
+    /// One report per pass, in the order they ran.
     pub reports: Vec<PassReport>,
 }
 
@@ -274,6 +292,7 @@ pub fn check_pass(
 /// What `crex coverage` reports.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Coverage {
+    /// The maximum depth the paths were executed at.
     pub depth: u32,
     /// The executed paths, shortest first, then in component order.
     pub paths: Vec<Path>,
@@ -341,8 +360,10 @@ pub fn coverage(
 pub enum Verdict {
     /// Equal at every depth `1..=depth` in each of `bands` bands.
     Equivalent {
+        /// The number of importance bands compared.
         bands: usize,
     },
+    /// A path one executes and the other does not, at the smallest depth where they differ.
     Different(Witness),
 }
 
@@ -376,7 +397,9 @@ pub fn equiv(a: &Checked, b: &Checked, graph: &Graph, depth: u32) -> Result<Verd
 /// gave up on (its step budget).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Agreement {
+    /// The (depth, band) cases compared.
     pub cases: usize,
+    /// The cases the reference machine was not run for, having given up on the expression.
     pub skipped: usize,
 }
 

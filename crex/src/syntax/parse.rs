@@ -111,152 +111,191 @@ impl Parser {
     /// Parse text: the tree, or the first syntax error in reading order (errors known only
     /// at the end, an unclosed bracket or an empty expression, come last).
     pub fn parse(&self, src: &str) -> Result<Ast, Error> {
-        let at = |rest: &str| src.len() - rest.len();
-        let mut stack: Vec<Frame> = vec![Frame {
-            kind: None,
-            open: Span::new(0, 0),
+        let mut parse = Parse::new(self.limits, src);
+        while let Some((c, span)) = parse.peek() {
+            parse.step(c, span)?;
+        }
+        parse.finish()
+    }
+}
+
+/// One parse in progress: the text not yet read and the groups still open. Each method is
+/// one step of the grammar, so that [`Parser::parse`] reads as the loop over tokens it is.
+struct Parse<'s> {
+    limits: Limits,
+    src: &'s str,
+    /// The text after the last token read.
+    rest: &'s str,
+    /// The open groups, innermost last, above the top level, which is never popped.
+    stack: Vec<Frame>,
+}
+
+impl<'s> Parse<'s> {
+    fn new(limits: Limits, src: &'s str) -> Parse<'s> {
+        Parse {
+            limits,
+            src,
+            rest: src,
+            stack: vec![Frame {
+                kind: None,
+                open: Span::new(0, 0),
+                items: Vec::new(),
+                last: Last::Start,
+            }],
+        }
+    }
+
+    /// The byte offset of `rest`, a tail of the source.
+    fn offset(&self, rest: &str) -> usize {
+        self.src.len() - rest.len()
+    }
+
+    /// Skips white space; then the next character and its span, not yet consumed, or
+    /// `None` at the end of the text.
+    fn peek(&mut self) -> Option<(char, Span)> {
+        self.rest = white_space(self.rest).map_or(self.rest, |(rest, _)| rest);
+        let (after, c) = anychar::<_, nom::error::Error<&str>>(self.rest).ok()?;
+        Some((c, Span::new(self.offset(self.rest), self.offset(after))))
+    }
+
+    /// Consumes the one-character token at `span`.
+    fn bump(&mut self, span: Span) {
+        self.rest = &self.src[span.end..];
+    }
+
+    /// The innermost open group, or the top level.
+    fn frame(&mut self) -> &mut Frame {
+        self.stack
+            .last_mut()
+            .expect("the top-level frame is never popped")
+    }
+
+    /// Reads the token that starts with `c` at `span` into the tree.
+    fn step(&mut self, c: char, span: Span) -> Result<(), Error> {
+        if let Some(component) = Component::from_char(c) {
+            self.bump(span);
+            self.push_atom(Atom::Component { component, span });
+        } else if let Some(kind) = GroupKind::from_open(c) {
+            self.bump(span);
+            self.push_group(kind, span)?;
+        } else if let Some(kind) = GroupKind::from_close(c) {
+            self.bump(span);
+            let group = self.pop_group(kind, span)?;
+            self.push_atom(Atom::Group(Box::new(group)));
+        } else if c == '*' || c.is_ascii_digit() {
+            let mult = self.parse_multiplier()?;
+            self.push_multiplier(mult)?;
+        } else {
+            return Err(Error::new(
+                ErrorKind::CharacterUnknown { ch: Some(c) },
+                span,
+            ));
+        }
+        Ok(())
+    }
+
+    /// Appends an atom, without a multiplier yet, to the innermost group.
+    fn push_atom(&mut self, atom: Atom) {
+        let frame = self.frame();
+        frame.items.push(Item {
+            span: atom.span(),
+            atom,
+            mult: None,
+        });
+        frame.last = Last::Atom;
+    }
+
+    /// Opens a group at the bracket `open`, unless that nests too deeply.
+    fn push_group(&mut self, kind: GroupKind, open: Span) -> Result<(), Error> {
+        // The top-level frame is not a bracket, so the new group's depth is the stack's
+        // length before it is pushed.
+        let depth = self.stack.len() as u32;
+        if depth > self.limits.max_nesting {
+            return Err(Error::new(
+                ErrorKind::NestingTooDeep {
+                    limit: self.limits.max_nesting,
+                },
+                open,
+            ));
+        }
+        self.stack.push(Frame {
+            kind: Some(kind),
+            open,
             items: Vec::new(),
             last: Last::Start,
-        }];
-        let mut rest = src;
-        loop {
-            rest = white_space(rest).map(|(r, _)| r).unwrap_or(rest);
-            let start = at(rest);
-            let Ok((after, c)) = anychar::<_, nom::error::Error<&str>>(rest) else {
-                break;
-            };
-            let char_span = Span::new(start, at(after));
-            let frame = stack
-                .last_mut()
-                .expect("the top-level frame is never popped");
-            if let Some(component) = Component::from_char(c) {
-                frame.items.push(Item {
-                    atom: Atom::Component {
-                        component,
-                        span: char_span,
-                    },
-                    mult: None,
-                    span: char_span,
-                });
-                frame.last = Last::Atom;
-                rest = after;
-            } else if let Some(kind) = GroupKind::from_open(c) {
-                // The top-level frame is not a bracket.
-                let depth = stack.len() as u32;
-                if depth > self.limits.max_nesting {
-                    return Err(Error::new(
-                        ErrorKind::NestingTooDeep {
-                            limit: self.limits.max_nesting,
-                        },
-                        char_span,
-                    ));
-                }
-                stack.push(Frame {
-                    kind: Some(kind),
-                    open: char_span,
-                    items: Vec::new(),
-                    last: Last::Start,
-                });
-                rest = after;
-            } else if let Some(kind) = GroupKind::from_close(c) {
-                let Some(open_kind) = frame.kind else {
-                    return Err(Error::new(
-                        ErrorKind::BracketUnmatched { found: kind },
-                        char_span,
-                    ));
-                };
-                if open_kind != kind {
-                    return Err(Error::with_aux(
-                        ErrorKind::BracketMismatched {
-                            expected: open_kind,
-                            found: kind,
-                        },
-                        char_span,
-                        frame.open,
-                    ));
-                }
-                let frame = stack.pop().expect("checked above");
-                let span = frame.open.to(char_span);
-                if frame.items.is_empty() {
-                    return Err(Error::new(ErrorKind::GroupEmpty { kind }, span));
-                }
-                let seq = seq_of(frame.items);
-                let parent = stack.last_mut().expect("a group has a parent");
-                parent.items.push(Item {
-                    atom: Atom::Group(Box::new(Group {
-                        kind,
-                        seq,
-                        span,
-                        open: frame.open,
-                    })),
-                    mult: None,
-                    span,
-                });
-                parent.last = Last::Atom;
-                rest = after;
-            } else if c == '*' || c.is_ascii_digit() {
-                let (after, mult) = self.multiplier(src, rest)?;
-                match frame.last {
-                    Last::Start => {
-                        return Err(Error::new(ErrorKind::MultiplierMissingAtom, mult.span));
-                    }
-                    Last::Mult(previous) => {
-                        return Err(Error::with_aux(
-                            ErrorKind::MultiplierRepeated,
-                            mult.span,
-                            previous,
-                        ));
-                    }
-                    Last::Atom => {}
-                }
-                let item = frame.items.last_mut().expect("an atom came before");
-                item.span = item.span.to(mult.span);
-                item.mult = Some(mult);
-                frame.last = Last::Mult(mult.span);
-                rest = after;
-            } else {
-                return Err(Error::new(
-                    ErrorKind::CharacterUnknown { ch: Some(c) },
-                    char_span,
-                ));
-            }
-        }
-        if stack.len() > 1 {
-            let frame = stack.pop().expect("len > 1");
+        });
+        Ok(())
+    }
+
+    /// Closes the innermost group at the bracket `close` and returns it, if `close`
+    /// matches its opening bracket and the group is not empty.
+    fn pop_group(&mut self, kind: GroupKind, close: Span) -> Result<Group, Error> {
+        let frame = self.frame();
+        let Some(open_kind) = frame.kind else {
             return Err(Error::new(
-                ErrorKind::BracketUnclosed {
-                    kind: frame.kind.expect("only the top level has no kind"),
+                ErrorKind::BracketUnmatched { found: kind },
+                close,
+            ));
+        };
+        if open_kind != kind {
+            return Err(Error::with_aux(
+                ErrorKind::BracketMismatched {
+                    expected: open_kind,
+                    found: kind,
                 },
+                close,
                 frame.open,
             ));
         }
-        let top = stack.pop().expect("the top level");
-        if top.items.is_empty() {
-            return Err(Error::new(
-                ErrorKind::ExpressionEmpty,
-                Span::new(0, src.len()),
-            ));
+        let frame = self.stack.pop().expect("checked above: not the top level");
+        let span = frame.open.to(close);
+        if frame.items.is_empty() {
+            return Err(Error::new(ErrorKind::GroupEmpty { kind }, span));
         }
-        Ok(Ast {
-            seq: seq_of(top.items),
+        Ok(Group {
+            kind,
+            seq: seq_of(frame.items),
+            span,
+            open: frame.open,
         })
     }
 
-    /// A `*` or an integer, validated against the limits. `rest` starts at it.
-    fn multiplier<'a>(&self, src: &str, rest: &'a str) -> Result<(&'a str, Mult), Error> {
-        let start = src.len() - rest.len();
-        if let Some(after) = rest.strip_prefix('*') {
-            let span = Span::new(start, start + 1);
-            return Ok((
-                after,
-                Mult {
-                    kind: MultKind::Star,
-                    span,
-                },
-            ));
+    /// Attaches a multiplier to the atom just read, if there is one and it has none yet.
+    fn push_multiplier(&mut self, mult: Mult) -> Result<(), Error> {
+        let frame = self.frame();
+        match frame.last {
+            Last::Start => {
+                return Err(Error::new(ErrorKind::MultiplierMissingAtom, mult.span));
+            }
+            Last::Mult(previous) => {
+                return Err(Error::with_aux(
+                    ErrorKind::MultiplierRepeated,
+                    mult.span,
+                    previous,
+                ));
+            }
+            Last::Atom => {}
+        }
+        let item = frame.items.last_mut().expect("an atom came before");
+        item.span = item.span.to(mult.span);
+        item.mult = Some(mult);
+        frame.last = Last::Mult(mult.span);
+        Ok(())
+    }
+
+    /// Reads a `*` or an integer, validated against the limits, from the start of the
+    /// unread text.
+    fn parse_multiplier(&mut self) -> Result<Mult, Error> {
+        let start = self.offset(self.rest);
+        if let Some(after) = self.rest.strip_prefix('*') {
+            self.rest = after;
+            return Ok(Mult {
+                kind: MultKind::Star,
+                span: Span::new(start, start + 1),
+            });
         }
         let (after, digits) =
-            digit1::<_, nom::error::Error<&str>>(rest).expect("called on an ASCII digit");
+            digit1::<_, nom::error::Error<&str>>(self.rest).expect("called on an ASCII digit");
         let span = Span::new(start, start + digits.len());
         let significant = digits.trim_start_matches('0');
         if significant.is_empty() {
@@ -280,16 +319,37 @@ impl Parser {
                 span,
             ));
         };
-        Ok((
-            after,
-            Mult {
-                kind: MultKind::Count {
-                    value: value as u32,
-                    leading_zeros: significant.len() != digits.len(),
-                },
-                span,
+        self.rest = after;
+        Ok(Mult {
+            kind: MultKind::Count {
+                value: value as u32,
+                leading_zeros: significant.len() != digits.len(),
             },
-        ))
+            span,
+        })
+    }
+
+    /// Ends the parse: every group must be closed and the expression not empty.
+    fn finish(mut self) -> Result<Ast, Error> {
+        if self.stack.len() > 1 {
+            let frame = self.stack.pop().expect("len > 1");
+            return Err(Error::new(
+                ErrorKind::BracketUnclosed {
+                    kind: frame.kind.expect("only the top level has no kind"),
+                },
+                frame.open,
+            ));
+        }
+        let top = self.stack.pop().expect("the top level");
+        if top.items.is_empty() {
+            return Err(Error::new(
+                ErrorKind::ExpressionEmpty,
+                Span::new(0, self.src.len()),
+            ));
+        }
+        Ok(Ast {
+            seq: seq_of(top.items),
+        })
     }
 }
 

@@ -22,16 +22,25 @@ use std::fmt;
 /// Why verification could not finish, or found a fault.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Error {
+    /// What went wrong.
     pub kind: ErrorKind,
+    /// The source of the instruction running when a limit was hit; empty when no instruction
+    /// is to blame.
     pub span: Span,
 }
 
+/// The ways verification fails.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum ErrorKind {
     /// Running a plan failed (a limit was hit).
     Run(machine::ErrorKind),
     /// An optimisation pass changed the language: a bug in the pass.
-    PassChangedLanguage { pass: Pass, witness: Witness },
+    PassChangedLanguage {
+        /// The pass.
+        pass: Pass,
+        /// A path executed before the pass and not after it, or the reverse.
+        witness: Witness,
+    },
 }
 
 impl From<machine::Error> for Error {
@@ -65,10 +74,13 @@ impl std::error::Error for Error {}
 /// A path in one language and not the other.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Witness {
+    /// The path string.
     pub path: Path,
     /// Whether the first of the two has it (the second does not).
     pub in_first: bool,
+    /// The maximum depth at which the languages differ (the first, counting up).
     pub depth: u32,
+    /// The importance band at which they differ.
     pub band: Band,
 }
 
@@ -164,7 +176,9 @@ pub fn compare(
 /// A plan after the optimisation passes, with what each removed.
 #[derive(Clone, Debug)]
 pub struct Optimised {
+    /// The plan after every pass.
     pub plan: Plan,
+    /// One report per pass, in the order they ran.
     pub reports: Vec<PassReport>,
 }
 
@@ -217,6 +231,7 @@ pub fn check_pass(
 /// What `crex coverage` reports.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Coverage {
+    /// The maximum depth the paths were executed at.
     pub depth: u32,
     /// The executed paths, shortest first, then in component order.
     pub paths: Vec<Path>,
@@ -284,8 +299,10 @@ pub fn coverage(
 pub enum Verdict {
     /// Equal at every depth `1..=depth` in each of `bands` bands.
     Equivalent {
+        /// The number of importance bands compared.
         bands: usize,
     },
+    /// A path one executes and the other does not, at the smallest depth where they differ.
     Different(Witness),
 }
 
@@ -319,7 +336,9 @@ pub fn equiv(a: &Checked, b: &Checked, graph: &Graph, depth: u32) -> Result<Verd
 /// gave up on (its step budget).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Agreement {
+    /// The (depth, band) cases compared.
     pub cases: usize,
+    /// The cases the reference machine was not run for, having given up on the expression.
     pub skipped: usize,
 }
 

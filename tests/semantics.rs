@@ -1,6 +1,6 @@
 //! The worked examples of `spec/semantics.md`, run on all three machines.
 
-use crex::machine::{Budget, Graph, Path, PathBackend, reference, run};
+use crex::machine::{Budget, Graph, PathBackend, PathString, reference, run};
 use crex::plan::{Ratio, lower, optimize};
 
 const SPEC: &str = include_str!("../spec/semantics.md");
@@ -50,12 +50,12 @@ fn examples() -> Vec<Example> {
 }
 
 fn sorted(paths: impl IntoIterator<Item = String>) -> Vec<String> {
-    let mut v: Vec<Path> = paths
+    let mut v: Vec<PathString> = paths
         .into_iter()
-        .map(|p| Path::parse(&p).expect("a path"))
+        .map(|p| PathString::parse(&p).expect("a path"))
         .collect();
     v.sort();
-    v.iter().map(Path::to_string).collect()
+    v.iter().map(PathString::to_string).collect()
 }
 
 #[test]
@@ -95,7 +95,7 @@ fn interpreter_runs_the_spec_examples_lowered_and_optimised() {
             let mut backend = PathBackend::new(ex.graph, ex.depth, ex.importance);
             let r = run(plan, &mut backend, Budget::default()).expect("within budget");
             assert!(u128::from(r.steps) <= plan.bound(ex.depth));
-            let got = backend.executed().iter().map(Path::to_string);
+            let got = backend.executed().iter().map(PathString::to_string);
             assert_eq!(
                 sorted(got),
                 ex.executed,
@@ -115,7 +115,7 @@ fn a_step_never_takes_its_own_children() {
     for depth in 1..=8 {
         let mut b = PathBackend::new(Graph::UNIVERSAL, depth, Ratio::ONE);
         run(&lower(&checked), &mut b, Budget::default()).unwrap();
-        assert_eq!(b.executed(), [Path::parse("D").unwrap()]);
+        assert_eq!(b.executed(), [PathString::parse("D").unwrap()]);
     }
 }
 

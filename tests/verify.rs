@@ -167,7 +167,8 @@ fn a_limit_hit_is_said_clearly() {
     let (code, _, err) = cli(&["coverage", "(DGSTRM)*", "--depth", "12"]);
     assert_eq!(code, 1);
     assert!(err.contains("limit hit"), "{err}");
-    let (code, _, err) = cli(&["coverage", "D", "--depth", "21"]);
+    let too_deep = (crex::machine::PathString::MAX_LEN + 1).to_string();
+    let (code, _, err) = cli(&["coverage", "D", "--depth", &too_deep]);
     assert_eq!(code, 2, "{err}");
 }
 

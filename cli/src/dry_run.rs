@@ -64,7 +64,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             let depth = args
                 .depth
                 .unwrap_or(scene.settings.max_depth.saturating_sub(1).max(1))
-                .min(crex::machine::MAX_DEPTH);
+                .min(crex::machine::PathString::MAX_LEN);
             let pixels = args
                 .pixels
                 .unwrap_or(u64::from(scene.camera.width) * u64::from(scene.camera.height));

@@ -38,7 +38,7 @@ fn parse_graph(s: &str) -> Result<Graph, String> {
 
 /// Maximum depths the abstract machines accept.
 pub fn depth_parser() -> clap::builder::RangedI64ValueParser<u32> {
-    clap::value_parser!(u32).range(0..=i64::from(crex::machine::MAX_DEPTH))
+    clap::value_parser!(u32).range(0..=i64::from(crex::machine::PathString::MAX_LEN))
 }
 
 #[derive(clap::Args, Debug)]

@@ -50,7 +50,7 @@ pub struct PathRay {
 impl PathRay {
     /// Segment index of this ray (1 for camera rays).
     pub fn depth(&self) -> u32 {
-        self.path.len() as u32 + 1
+        self.path.len() + 1
     }
 
     /// The queue this ray waits in; `None` for camera rays (the base pass).
@@ -355,7 +355,7 @@ impl<'a> Tracer<'a> {
         let Some(bs) = bsdf.sample(wi, u_lobe, u) else {
             return;
         };
-        let Some(path) = ray.path.push(bs.component) else {
+        let Some(path) = ray.path.child(bs.component) else {
             return;
         };
         let mut throughput = ray.throughput * bs.weight;

@@ -16,14 +16,11 @@ pub mod reference;
 
 pub use graph::{Graph, GraphError};
 pub use interp::{Budget, Run, StepStats, run};
-pub use path::{Path, PathBackend};
+pub use path::{PathBackend, PathString};
 
 use crate::plan::Ratio;
 use crate::syntax::{Component, Span};
 use std::fmt;
-
-/// The longest path string the abstract machines represent.
-pub const MAX_DEPTH: u32 = path::Path::MAX_LEN;
 
 /// One queue of pending rays per component.
 #[derive(Clone, Debug, PartialEq, Eq)]

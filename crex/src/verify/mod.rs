@@ -12,7 +12,7 @@ pub mod dry_run;
 pub mod simplify;
 
 use crate::check::Checked;
-use crate::machine::{self, Budget, Graph, Path, PathBackend, reference};
+use crate::machine::{self, Budget, Graph, PathBackend, PathString, reference};
 use crate::plan::{self, Pass, PassReport, Plan, Ratio};
 use crate::syntax::Span;
 use std::collections::BTreeSet;
@@ -122,7 +122,7 @@ impl std::error::Error for Error {}
 /// A path in one language and not the other.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Witness {
-    pub path: Path,
+    pub path: PathString,
     /// Whether the first of the two has it (the second does not).
     pub in_first: bool,
     pub depth: u32,
@@ -148,11 +148,11 @@ impl fmt::Display for Witness {
 }
 
 fn check_depth(depth: u32) -> Result<(), Error> {
-    if depth > machine::MAX_DEPTH {
+    if depth > PathString::MAX_LEN {
         return Err(Error {
             kind: ErrorKind::Run(machine::ErrorKind::DepthTooLarge {
                 depth,
-                max: machine::MAX_DEPTH,
+                max: PathString::MAX_LEN,
             }),
             span: Span::default(),
         });
@@ -167,7 +167,7 @@ pub fn language(
     depth: u32,
     importance: Ratio,
     budget: Budget,
-) -> Result<BTreeSet<Path>, Error> {
+) -> Result<BTreeSet<PathString>, Error> {
     check_depth(depth)?;
     let mut backend = PathBackend::new(*graph, depth, importance);
     machine::run(plan, &mut backend, budget)?;
@@ -176,7 +176,7 @@ pub fn language(
 
 /// The shortest path (then the first in component order) in one language
 /// and not the other.
-fn difference(a: &BTreeSet<Path>, b: &BTreeSet<Path>) -> Option<(Path, bool)> {
+fn difference(a: &BTreeSet<PathString>, b: &BTreeSet<PathString>) -> Option<(PathString, bool)> {
     let first_a = a.difference(b).next().copied();
     let first_b = b.difference(a).next().copied();
     match (first_a, first_b) {
@@ -276,7 +276,7 @@ pub fn check_pass(
 pub struct Coverage {
     pub depth: u32,
     /// The executed paths, shortest first, then in component order.
-    pub paths: Vec<Path>,
+    pub paths: Vec<PathString>,
     /// The path classes never executed, as sentences.
     pub never: Vec<String>,
 }
@@ -290,9 +290,10 @@ pub fn coverage(
     importance: Ratio,
 ) -> Result<Coverage, Error> {
     let optimised = optimise(checked, graph, depth)?;
-    let paths: Vec<Path> = language(&optimised.plan, graph, depth, importance, Budget::default())?
-        .into_iter()
-        .collect();
+    let paths: Vec<PathString> =
+        language(&optimised.plan, graph, depth, importance, Budget::default())?
+            .into_iter()
+            .collect();
     let mut present = plan::ComponentSet::EMPTY;
     let mut first = plan::ComponentSet::EMPTY;
     let mut pairs = [[false; 6]; 6];
@@ -424,11 +425,11 @@ pub fn agree(checked: &Checked, graph: &Graph, depth: u32) -> Result<Agreement, 
                     ));
                 }
                 let executed = backend.into_executed();
-                let set: BTreeSet<Path> = executed.iter().copied().collect();
+                let set: BTreeSet<PathString> = executed.iter().copied().collect();
                 if set.len() != executed.len() {
                     return Err(format!("{}: {name} plan executed a ray twice", case()));
                 }
-                let got: BTreeSet<String> = set.iter().map(Path::to_string).collect();
+                let got: BTreeSet<String> = set.iter().map(PathString::to_string).collect();
                 let expected = oracle.as_ref().or(first.as_ref());
                 if let Some(expected) = expected.filter(|e| **e != got) {
                     let extra: Vec<_> = got.difference(expected).take(5).collect();

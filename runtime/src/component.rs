@@ -12,5 +12,5 @@ pub use crex::Component;
 pub use crex::machine::PathString;
 
 /// The longest path string, as a `usize` length. A path therefore has at most
-/// `MAX_PATH_LEN + 1` segments whatever the maximum depth.
+/// `MAX_PATH_LEN + 1` segments ([`crate::scene::MAX_DEPTH`]).
 pub const MAX_PATH_LEN: usize = PathString::MAX_LEN as usize;

@@ -18,7 +18,7 @@
 mod common;
 
 use crex_runtime::scene::shapes::{cuboid, icosphere};
-use crex_runtime::scene::{Camera, FovAxis, Material, Settings};
+use crex_runtime::scene::{Camera, FovAxis, MAX_DEPTH, Material, Settings};
 use crex_runtime::shading::Bsdf;
 use crex_runtime::{Image, RenderOptions, Scene, render};
 use glam::Vec3;
@@ -140,7 +140,7 @@ fn glass_and_mirror_keep_the_furnace_uniform() {
             ),
         ],
         Settings {
-            max_depth: 22,
+            max_depth: MAX_DEPTH,
             rr_depth: 5,
         },
     );

@@ -4,7 +4,7 @@
 
 use crex_runtime::Image;
 use crex_runtime::render::{RenderOptions, render};
-use crex_runtime::scene::{Scene, builtin, json};
+use crex_runtime::scene::{MAX_DEPTH, Scene, builtin, json};
 use crex_runtime::shading::Bsdf;
 use std::path::PathBuf;
 
@@ -94,6 +94,40 @@ fn a_rough_conductor_scene_loads_as_ggx_and_renders_finite() {
     );
     let img = image(&small(scene));
     assert!(img.all_finite() && img.mean() > 0.0);
+}
+
+/// cbox's description as shipped, line for line, with `max_depth` set to `depth` and the OBJ
+/// named where it is.
+fn cbox_with_max_depth(dir: &std::path::Path, depth: u32) -> (PathBuf, usize) {
+    let text = std::fs::read_to_string(json_of("cbox")).unwrap();
+    let line = 1 + text
+        .lines()
+        .position(|l| l.contains("\"max_depth\": 8,"))
+        .expect("cbox sets max_depth 8");
+    let obj = builtin::scene_dir("cbox").join("cbox.obj");
+    let obj = serde_json::to_string(obj.to_str().unwrap()).unwrap();
+    let text = text
+        .replacen('{', &format!("{{\"obj\": {obj},"), 1)
+        .replace("\"max_depth\": 8,", &format!("\"max_depth\": {depth},"));
+    std::fs::create_dir_all(dir).unwrap();
+    let path = dir.join("deep.json");
+    std::fs::write(&path, text).unwrap();
+    (path, line)
+}
+
+#[test]
+fn a_max_depth_beyond_the_tracer_is_refused_with_its_line() {
+    let dir = std::env::temp_dir().join(format!("crex-json-deep-{}", std::process::id()));
+    let (path, line) = cbox_with_max_depth(&dir, 64);
+    let e = json::load(&path).err().expect("an error").to_string();
+    assert!(
+        e.contains(&format!("deep.json:{line}: integrator.max_depth is 64")),
+        "{e}"
+    );
+    let (path, _) = cbox_with_max_depth(&dir, MAX_DEPTH);
+    assert_eq!(json::load(&path).unwrap().settings.max_depth, MAX_DEPTH);
+    let (path, _) = cbox_with_max_depth(&dir, MAX_DEPTH + 1);
+    assert!(json::load(&path).is_err());
 }
 
 #[test]

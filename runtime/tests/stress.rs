@@ -24,7 +24,9 @@ use crex_runtime::film::Film;
 use crex_runtime::geometry::{offset_ray_origin, triangle_scale};
 use crex_runtime::reference::{fireflies, mean_and_variance};
 use crex_runtime::scene::shapes::cuboid;
-use crex_runtime::scene::{Camera, FovAxis, Material, Settings, TriangleInput, builtin, obj};
+use crex_runtime::scene::{
+    Camera, FovAxis, MAX_DEPTH, Material, Settings, TriangleInput, builtin, obj,
+};
 use crex_runtime::shading::Bsdf;
 use crex_runtime::shading::diffuse::cosine_hemisphere;
 use crex_runtime::shading::frame::Frame;
@@ -395,12 +397,13 @@ fn light_inside_a_closed_box_obeys_energy_balance() {
     // lamp emits, Φ = π·Le·A_lamp, is absorbed: (1 − a)·∫E dA = Φ. So the area-averaged
     // irradiance is E = π·Le·A_lamp / ((1 − a)·A_total), and the radiance arriving at a point
     // drawn uniformly by area, along a cosine-distributed direction, averages E/π. Those rays
-    // are traced as camera-like rays; with 40 segments the truncation is a³⁹ ≈ 2e-12.
+    // are traced as camera-like rays; at the deepest path the tracer follows, 22 segments, the
+    // truncation is a²¹ ≈ 5e-7.
     let (a, le) = (0.5f32, 1.0f32);
     let mut tris = cuboid(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0);
     tris.extend(cuboid(Vec3::splat(-0.2), Vec3::splat(0.2), false, 1));
     let settings = Settings {
-        max_depth: 40,
+        max_depth: MAX_DEPTH,
         rr_depth: 5,
     };
     let mut scene = Scene::new(

@@ -37,14 +37,12 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
-use super::{Camera, FovAxis, Material, Scene, SceneError, Settings, obj};
+use super::{Camera, FovAxis, MAX_DEPTH, Material, Scene, SceneError, Settings, obj};
 use crate::shading::Bsdf;
 
 /// The largest image side, and the largest image, a scene may ask for.
 pub const MAX_SIDE: u32 = 16_384;
 pub const MAX_PIXELS: u64 = 1 << 26;
-/// The deepest path a scene may ask for, in segments.
-pub const MAX_DEPTH: u32 = 64;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -197,7 +195,7 @@ pub struct SceneFile {
 }
 
 /// Turns a byte offset of the file into a 1-based line number.
-fn line_of(text: &str, offset: usize) -> usize {
+pub(super) fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())]
         .bytes()
         .filter(|b| *b == b'\n')
@@ -288,7 +286,9 @@ impl SceneFile {
         if !(1..=u64::from(MAX_DEPTH)).contains(&max_depth) {
             return Err(err(
                 raw.render.max_depth.span().start,
-                format!("render.max_depth is {max_depth}; it must be 1 to {MAX_DEPTH}"),
+                format!(
+                    "render.max_depth is {max_depth}; it must be 1 to {MAX_DEPTH}, the path segments the tracer follows"
+                ),
             ));
         }
         let rr_depth = (*raw.render.rr_depth.get_ref()).min(u64::from(u32::MAX)) as u32;
@@ -681,6 +681,11 @@ tags = ["distractor"]
                 "pixels",
             ),
             (format!("{CBOX}[render]\nmax_depth = 0\n"), 17, "max_depth"),
+            (
+                format!("{CBOX}[render]\nrr_depth = 5\nmax_depth = 64\n"),
+                18,
+                "max_depth is 64; it must be 1 to 22",
+            ),
             (format!("{CBOX}colour = 1\n"), 16, "colour"),
         ];
         for (text, line, needle) in cases {
@@ -688,6 +693,13 @@ tags = ["distractor"]
             assert_eq!(got, line, "{message}\n{text}");
             assert!(message.contains(needle), "`{message}` lacks `{needle}`");
         }
+    }
+
+    #[test]
+    fn the_deepest_path_the_tracer_follows_is_accepted() {
+        let file = parse(&format!("{CBOX}[render]\nmax_depth = {MAX_DEPTH}\n")).expect("valid");
+        assert_eq!(file.settings.max_depth, MAX_DEPTH);
+        assert!(parse(&format!("{CBOX}[render]\nmax_depth = {}\n", MAX_DEPTH + 1)).is_err());
     }
 
     #[test]

@@ -15,7 +15,7 @@ use glam::Vec3;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-use super::{Camera, FovAxis, Material, Scene, SceneError, Settings, obj};
+use super::{Camera, FovAxis, MAX_DEPTH, Material, Scene, SceneError, Settings, obj};
 use crate::shading::Bsdf;
 
 fn invalid(path: &Path, message: String) -> SceneError {
@@ -23,6 +23,19 @@ fn invalid(path: &Path, message: String) -> SceneError {
         path: path.to_path_buf(),
         message,
     }
+}
+
+/// The 1-based line of the object key `"key"` in the JSON text, when it is the only such key:
+/// `serde_json` values keep no positions, and a key that occurs once is unambiguous.
+fn key_line(text: &str, key: &str) -> Option<usize> {
+    let quoted = format!("\"{key}\"");
+    let mut at = text
+        .match_indices(&quoted)
+        .filter(|&(i, _)| text[i + quoted.len()..].trim_start().starts_with(':'));
+    let (first, _) = at.next()?;
+    at.next()
+        .is_none()
+        .then(|| super::file::line_of(text, first))
 }
 
 fn number(v: &Value, what: &str, path: &Path) -> Result<f32, SceneError> {
@@ -263,14 +276,18 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
         .get("max_depth")
         .and_then(Value::as_i64)
         .unwrap_or(8);
-    if !(1..=i64::from(super::file::MAX_DEPTH)).contains(&max_depth) {
-        return Err(invalid(
-            path,
-            format!(
-                "integrator max_depth {max_depth} must be 1 to {} (-1, unbounded, is not supported)",
-                super::file::MAX_DEPTH
-            ),
-        ));
+    if !(1..=i64::from(MAX_DEPTH)).contains(&max_depth) {
+        let message = format!(
+            "integrator.max_depth is {max_depth}; it must be 1 to {MAX_DEPTH}, the path segments the tracer follows (-1, unbounded, is not supported)"
+        );
+        return Err(match key_line(&text, "max_depth") {
+            Some(line) => SceneError::Parse {
+                path: path.to_path_buf(),
+                line,
+                message,
+            },
+            None => invalid(path, message),
+        });
     }
     let rr_depth = integrator
         .get("rr_depth")

@@ -53,10 +53,18 @@ pub struct Group {
     pub count: usize,
 }
 
+/// The largest `max_depth` the tracer honours, in path segments: one more than the longest path
+/// string ([`PathString::MAX_LEN`](crate::component::PathString::MAX_LEN)), since the camera
+/// ray is segment 1 and every later segment adds a component. Past it the continuation's path
+/// string would not fit, so a deeper path would be cut short; scenes asking for more are
+/// refused instead.
+pub const MAX_DEPTH: u32 = crate::component::PathString::MAX_LEN + 1;
+
 /// Integrator settings of a scene (the reference's `path` integrator parameters).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Settings {
-    /// Maximum number of path segments (1 = emitters seen directly only).
+    /// Maximum number of path segments (1 = emitters seen directly only), at most
+    /// [`MAX_DEPTH`].
     pub max_depth: u32,
     /// First depth at which Russian roulette may end a path.
     pub rr_depth: u32,

@@ -26,24 +26,7 @@ use crex::plan::{ComponentSet, Plan, Ratio};
 use crate::film::{Film, Image};
 use crate::render::{RenderOptions, RenderOutput, in_pool, tile_rects};
 use crate::scene::Scene;
-use crate::shading::Bsdf;
 use crate::wavefront::{PathRay, TraceStats, Tracer};
-
-/// The components a material's lobes spawn.
-pub fn lobes(bsdf: &Bsdf) -> ComponentSet {
-    let mut set = ComponentSet::default();
-    let cs: &[crex::Component] = match bsdf {
-        Bsdf::Diffuse { .. } => &[crex::Component::D],
-        Bsdf::Mirror { .. } => &[crex::Component::M],
-        Bsdf::Dielectric { .. } => &[crex::Component::T, crex::Component::R],
-        Bsdf::RoughConductor { .. } => &[crex::Component::G],
-        Bsdf::Coat { .. } => &[crex::Component::S, crex::Component::D],
-    };
-    for &c in cs {
-        set.insert(c);
-    }
-    set
-}
 
 /// The scene's component-transition graph: any ray may hit any surface, so
 /// the camera and every component can be followed by any lobe of any
@@ -52,7 +35,9 @@ pub fn transition_graph(scene: &Scene) -> Graph {
     let all = scene
         .materials
         .iter()
-        .fold(ComponentSet::default(), |acc, m| acc.union(lobes(&m.bsdf)));
+        .fold(ComponentSet::default(), |acc, m| {
+            acc.union(m.bsdf.components())
+        });
     Graph::new(all, [all; 6])
 }
 

@@ -11,6 +11,7 @@ pub mod light;
 pub mod mirror;
 pub mod mis;
 
+use crex::plan::ComponentSet;
 use glam::{Vec2, Vec3};
 
 use crate::component::Component;
@@ -101,6 +102,20 @@ impl Bsdf {
         }
     }
 
+    /// The components [`Bsdf::sample`] tags its continuations with: the queues this material
+    /// feeds, from which a scene's transition graph prunes plans
+    /// ([`crate::backend::transition_graph`]).
+    pub fn components(&self) -> ComponentSet {
+        let cs: &[Component] = match self {
+            Bsdf::Diffuse { .. } => &[Component::D],
+            Bsdf::Mirror { .. } => &[Component::M],
+            Bsdf::Dielectric { .. } => &[Component::T, Component::R],
+            Bsdf::RoughConductor { .. } => &[Component::G],
+            Bsdf::Coat { .. } => &[Component::S, Component::D],
+        };
+        cs.iter().copied().collect()
+    }
+
     /// Samples one lobe (`u_lobe`) and a direction in it (`u`); `None` when the path ends here.
     pub fn sample(&self, wi: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
         let smooth = |s: diffuse::LobeSample, component| BsdfSample {
@@ -163,6 +178,95 @@ impl Bsdf {
                     coat::sample_diffuse(albedo, eta, wi, u).map(|s| smooth(s, Component::D))
                 }
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One material of each kind, with the parameters that reach each lobe's edge cases: glass
+    /// denser and thinner than its outside (total internal reflection from either side), GGX
+    /// from nearly smooth to fully rough.
+    fn every_kind() -> Vec<Bsdf> {
+        let albedo = Vec3::new(0.8, 0.5, 0.2);
+        vec![
+            Bsdf::Diffuse { albedo },
+            Bsdf::Mirror {
+                reflectance: Vec3::ONE,
+            },
+            Bsdf::Dielectric { eta: 1.5 },
+            Bsdf::Dielectric { eta: 1.0 / 1.5 },
+            Bsdf::RoughConductor {
+                alpha: 0.001,
+                reflectance: Vec3::ONE,
+            },
+            Bsdf::RoughConductor {
+                alpha: 1.0,
+                reflectance: albedo,
+            },
+            Bsdf::Coat { albedo, eta: 1.5 },
+            Bsdf::Coat { albedo, eta: 4.0 },
+        ]
+    }
+
+    /// Incident directions from both sides: normal, oblique and grazing polar angles at a few
+    /// azimuths.
+    fn incident_directions() -> Vec<Vec3> {
+        let thetas = [
+            0.0f32, 10.0, 30.0, 45.0, 60.0, 75.0, 85.0, 89.0, 89.9, 89.999,
+        ];
+        let mut out = Vec::new();
+        for side in [1.0f32, -1.0] {
+            for theta in thetas {
+                for phi in [0.0f32, 1.0, 2.5, 4.0] {
+                    let (t, p) = (theta.to_radians(), phi);
+                    out.push(Vec3::new(
+                        t.sin() * p.cos(),
+                        t.sin() * p.sin(),
+                        side * t.cos(),
+                    ));
+                }
+            }
+        }
+        out
+    }
+
+    /// Random numbers covering [0, 1): a midpoint grid plus 0 and the largest number below 1.
+    fn unit_numbers(n: u32) -> Vec<f32> {
+        let mut out: Vec<f32> = (0..n).map(|i| (i as f32 + 0.5) / n as f32).collect();
+        out.extend([0.0, 1.0 - f32::EPSILON / 2.0]);
+        out
+    }
+
+    #[test]
+    fn sample_returns_exactly_the_declared_components() {
+        let us = unit_numbers(12);
+        for bsdf in every_kind() {
+            let declared = bsdf.components();
+            let mut returned = ComponentSet::EMPTY;
+            for wi in incident_directions() {
+                for &u_lobe in &us {
+                    for &u0 in &us {
+                        for &u1 in &us {
+                            if let Some(s) = bsdf.sample(wi, u_lobe, Vec2::new(u0, u1)) {
+                                assert!(
+                                    declared.contains(s.component),
+                                    "{bsdf:?} at {wi}: sampled {} outside {declared}",
+                                    s.component
+                                );
+                                returned.insert(s.component);
+                            }
+                        }
+                    }
+                }
+            }
+            assert_eq!(
+                returned, declared,
+                "{bsdf:?} never samples some of its components"
+            );
+            assert_eq!(bsdf.chooses_lobe(), declared.len() > 1, "{bsdf:?}");
         }
     }
 }

@@ -80,16 +80,20 @@ fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
     })
 }
 
-/// The sRGB transfer curve of a value clamped to [0, 1], to 8 bits: for display, and the
-/// tone mapping the perceptual metrics see.
-pub fn srgb_encode(x: f32) -> u8 {
-    let x = x.clamp(0.0, 1.0);
-    let y = if x <= 0.003_130_8 {
+/// The sRGB transfer curve (IEC 61966-2-1) of a linear value in [0, 1]: display-referred, in
+/// [0, 1].
+pub fn srgb_curve(x: f32) -> f32 {
+    if x <= 0.003_130_8 {
         12.92 * x
     } else {
         1.055 * x.powf(1.0 / 2.4) - 0.055
-    };
-    (y * 255.0 + 0.5) as u8
+    }
+}
+
+/// The sRGB transfer curve of a value clamped to [0, 1], to 8 bits: for display, and the
+/// tone mapping the perceptual metrics see. NaN gives 0 (`as` saturates it).
+pub fn srgb_encode(x: f32) -> u8 {
+    (srgb_curve(x.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8
 }
 
 impl Image {
@@ -333,5 +337,9 @@ mod tests {
         assert_eq!(srgb_encode(7.0), 255);
         assert_eq!(srgb_encode(f32::NAN), 0);
         assert_eq!(srgb_encode(0.5), 188);
+        assert_eq!(srgb_encode(f32::INFINITY), 255);
+        assert_eq!(srgb_curve(0.0), 0.0);
+        assert_eq!(srgb_curve(0.003_130_8), 12.92 * 0.003_130_8);
+        assert!((srgb_curve(1.0) - 1.0).abs() < 1e-6);
     }
 }

@@ -150,16 +150,11 @@ pub fn read_display_rgb(path: &Path) -> Result<(Vec<[f32; 3]>, usize, usize), Im
 /// A rendered image as a screen shows it (clamped, sRGB curve).
 pub fn display(img: &Image) -> Vec<[f32; 3]> {
     let curve = |x: f32| {
-        let x = if x.is_finite() {
+        crate::film::srgb_curve(if x.is_finite() {
             x.clamp(0.0, 1.0)
         } else {
             0.0
-        };
-        if x <= 0.003_130_8 {
-            12.92 * x
-        } else {
-            1.055 * x.powf(1.0 / 2.4) - 0.055
-        }
+        })
     };
     img.pixels
         .iter()

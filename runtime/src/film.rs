@@ -80,6 +80,21 @@ fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
     })
 }
 
+/// The Rec. 709 luminance weights of linear RGB.
+const REC709_LUMINANCE: [f64; 3] = [0.2126, 0.7152, 0.0722];
+
+/// The Rec. 709 luminance of a linear RGB value.
+pub fn luminance(p: [f32; 3]) -> f32 {
+    let [r, g, b] = REC709_LUMINANCE.map(|w| w as f32);
+    r * p[0] + g * p[1] + b * p[2]
+}
+
+/// [`luminance`] in double precision, for sums and medians over many pixels.
+pub fn luminance_f64(p: [f32; 3]) -> f64 {
+    let [r, g, b] = REC709_LUMINANCE;
+    r * f64::from(p[0]) + g * f64::from(p[1]) + b * f64::from(p[2])
+}
+
 /// The sRGB transfer curve (IEC 61966-2-1) of a linear value in [0, 1]: display-referred, in
 /// [0, 1].
 pub fn srgb_curve(x: f32) -> f32 {
@@ -328,6 +343,24 @@ mod tests {
         assert_eq!(names.len(), 2);
         assert!(Image::read_exr(&dir.join("missing.exr")).is_err());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn luminance_weights_are_rec709_in_either_precision() {
+        // The weights rounded to f32 are the f32 literals, so both precisions weigh alike.
+        let unit = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let weights = [0.2126f32, 0.7152, 0.0722];
+        for (p, w) in unit.into_iter().zip(weights) {
+            assert_eq!(luminance(p), w);
+            assert_eq!(luminance_f64(p) as f32, w);
+        }
+        let p = [0.3, 2.5, 0.01];
+        assert_eq!(luminance(p), 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]);
+        let q = p.map(f64::from);
+        assert_eq!(
+            luminance_f64(p),
+            0.2126 * q[0] + 0.7152 * q[1] + 0.0722 * q[2]
+        );
     }
 
     #[test]

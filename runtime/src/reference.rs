@@ -10,7 +10,7 @@
 
 use std::path::Path;
 
-use crate::film::{FilmError, Image};
+use crate::film::{FilmError, Image, luminance_f64};
 use crate::scene::builtin::scene_dir;
 
 /// A reference image and the variance of its pixels.
@@ -269,10 +269,7 @@ pub const FIREFLY_RATIO: f64 = 100.0;
 /// found by BSDF sampling only).
 pub fn fireflies(image: &Image) -> usize {
     let (w, h) = (image.width, image.height);
-    let luminance = |p: &[f32; 3]| {
-        0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2])
-    };
-    let lum: Vec<f64> = image.pixels.iter().map(luminance).collect();
+    let lum: Vec<f64> = image.pixels.iter().map(|&p| luminance_f64(p)).collect();
     let finite: Vec<f64> = lum.iter().copied().filter(|v| v.is_finite()).collect();
     let floor = 0.1 * finite.iter().sum::<f64>() / finite.len().max(1) as f64;
     let mut count = 0;

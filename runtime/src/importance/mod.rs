@@ -72,11 +72,6 @@ fn read_err(path: &Path, e: impl fmt::Display) -> ImportanceError {
     }
 }
 
-/// Rec. 709 luminance.
-fn luminance(p: [f32; 3]) -> f32 {
-    0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
-}
-
 /// Reads an importance map at its own resolution. PNG values are used as
 /// they are (0 to the largest code value), EXR values as numbers (the
 /// luminance of RGB, which is the value itself for a grey map); NaN is an
@@ -92,7 +87,11 @@ pub fn read_map(path: &Path) -> Result<Map, ImportanceError> {
         }
         Some(_) => {
             let img = Image::read_exr(path).map_err(|e| read_err(path, e))?;
-            let values = img.pixels.iter().map(|&p| luminance(p)).collect();
+            let values = img
+                .pixels
+                .iter()
+                .map(|&p| crate::film::luminance(p))
+                .collect();
             (img.width, img.height, values)
         }
         None => {

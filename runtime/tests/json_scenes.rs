@@ -96,21 +96,21 @@ fn a_rough_conductor_scene_loads_as_ggx_and_renders_finite() {
     assert!(img.all_finite() && img.mean() > 0.0);
 }
 
-/// cbox's description as shipped, line for line, with `max_depth` set to `depth` and the OBJ
-/// named where it is.
-fn cbox_with_max_depth(dir: &std::path::Path, depth: u32) -> (PathBuf, usize) {
+/// cbox's description as shipped, line for line, with `from` replaced by `to` and the OBJ
+/// named where it is; and the line of the replacement.
+fn cbox_edited(dir: &std::path::Path, from: &str, to: &str) -> (PathBuf, usize) {
     let text = std::fs::read_to_string(json_of("cbox")).unwrap();
     let line = 1 + text
         .lines()
-        .position(|l| l.contains("\"max_depth\": 8,"))
-        .expect("cbox sets max_depth 8");
+        .position(|l| l.contains(from))
+        .expect("in cbox");
     let obj = builtin::scene_dir("cbox").join("cbox.obj");
     let obj = serde_json::to_string(obj.to_str().unwrap()).unwrap();
     let text = text
         .replacen('{', &format!("{{\"obj\": {obj},"), 1)
-        .replace("\"max_depth\": 8,", &format!("\"max_depth\": {depth},"));
+        .replace(from, to);
     std::fs::create_dir_all(dir).unwrap();
-    let path = dir.join("deep.json");
+    let path = dir.join("edited.json");
     std::fs::write(&path, text).unwrap();
     (path, line)
 }
@@ -118,16 +118,45 @@ fn cbox_with_max_depth(dir: &std::path::Path, depth: u32) -> (PathBuf, usize) {
 #[test]
 fn a_max_depth_beyond_the_tracer_is_refused_with_its_line() {
     let dir = std::env::temp_dir().join(format!("crex-json-deep-{}", std::process::id()));
-    let (path, line) = cbox_with_max_depth(&dir, 64);
+    let depth = |d: u32| cbox_edited(&dir, "\"max_depth\": 8,", &format!("\"max_depth\": {d},"));
+    let (path, line) = depth(64);
     let e = json::load(&path).err().expect("an error").to_string();
     assert!(
-        e.contains(&format!("deep.json:{line}: integrator.max_depth is 64")),
+        e.contains(&format!(
+            "edited.json:{line}: integrator.max_depth: it is 64; it must be 1 to 22"
+        )),
         "{e}"
     );
-    let (path, _) = cbox_with_max_depth(&dir, MAX_DEPTH);
+    let (path, _) = depth(MAX_DEPTH);
     assert_eq!(json::load(&path).unwrap().settings.max_depth, MAX_DEPTH);
-    let (path, _) = cbox_with_max_depth(&dir, MAX_DEPTH + 1);
+    let (path, _) = depth(MAX_DEPTH + 1);
     assert!(json::load(&path).is_err());
+}
+
+#[test]
+fn a_camera_that_cannot_be_built_is_refused_with_its_line() {
+    let dir = std::env::temp_dir().join(format!("crex-json-camera-{}", std::process::id()));
+    for (from, to, needle) in [
+        (
+            "\"fov_deg\": 39.3077,",
+            "\"fov_deg\": 180,",
+            "camera.fov_deg: the field of view is 180",
+        ),
+        (
+            "\"width\": 256,",
+            "\"width\": 0,",
+            "camera.width: the width is 0",
+        ),
+        (
+            "\"height\": 256",
+            "\"height\": 20000",
+            "camera.height: the height is 20000",
+        ),
+    ] {
+        let (path, line) = cbox_edited(&dir, from, to);
+        let e = json::load(&path).err().expect("an error").to_string();
+        assert!(e.contains(&format!("edited.json:{line}: {needle}")), "{e}");
+    }
 }
 
 #[test]

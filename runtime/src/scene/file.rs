@@ -37,12 +37,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
+use super::camera::CameraField;
 use super::{Camera, FovAxis, MAX_DEPTH, Material, Scene, SceneError, Settings, obj};
 use crate::shading::Bsdf;
 
-/// The largest image side, and the largest image, a scene may ask for.
-pub const MAX_SIDE: u32 = 16_384;
-pub const MAX_PIXELS: u64 = 1 << 26;
+pub use super::camera::{MAX_PIXELS, MAX_SIDE};
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -238,50 +237,25 @@ impl SceneFile {
         let origin = vec3(&raw.camera.origin, "camera.origin")?;
         let target = vec3(&raw.camera.target, "camera.target")?;
         let up = vec3(&raw.camera.up, "camera.up")?;
-        let forward = target - origin;
-        if forward.length_squared() == 0.0 {
-            return Err(err(
-                raw.camera.target.span().start,
-                "camera.target is the camera's origin".into(),
-            ));
-        }
-        if up.length_squared() == 0.0 || forward.normalize().cross(up.normalize()).length() < 1e-4 {
-            return Err(err(
-                raw.camera.up.span().start,
-                "camera.up must not be zero or parallel to the view direction".into(),
-            ));
-        }
         let fov = *raw.camera.fov.get_ref();
-        if !(fov > 0.0 && fov < 180.0) {
-            return Err(err(
-                raw.camera.fov.span().start,
-                format!("camera.fov is {fov}; it must lie strictly between 0 and 180 degrees"),
-            ));
-        }
-        let side = |v: &Spanned<u64>, what: &str| -> Result<u32, SceneError> {
-            let n = *v.get_ref();
-            if (1..=u64::from(MAX_SIDE)).contains(&n) {
-                Ok(n as u32)
-            } else {
-                Err(err(
-                    v.span().start,
-                    format!("film.{what} is {n}; it must be 1 to {MAX_SIDE}"),
-                ))
-            }
+        let axis = match *raw.camera.fov_axis.get_ref() {
+            RawFovAxis::X => FovAxis::X,
+            RawFovAxis::Y => FovAxis::Y,
+            RawFovAxis::Smaller => FovAxis::Smaller,
+            RawFovAxis::Larger => FovAxis::Larger,
+            RawFovAxis::Diagonal => FovAxis::Diagonal,
         };
-        let (width, height) = (
-            side(&raw.film.width, "width")?,
-            side(&raw.film.height, "height")?,
-        );
-        if u64::from(width) * u64::from(height) > MAX_PIXELS {
-            return Err(err(
-                raw.film.width.span().start,
-                format!(
-                    "the film has {} pixels; the limit is {MAX_PIXELS}",
-                    u64::from(width) * u64::from(height)
-                ),
-            ));
-        }
+        let size = (*raw.film.width.get_ref(), *raw.film.height.get_ref());
+        let camera = Camera::checked(origin, target, up, fov, axis, size).map_err(|e| {
+            let (name, at) = match e.field() {
+                CameraField::Target => ("camera.target", raw.camera.target.span()),
+                CameraField::Up => ("camera.up", raw.camera.up.span()),
+                CameraField::Fov => ("camera.fov", raw.camera.fov.span()),
+                CameraField::Width => ("film.width", raw.film.width.span()),
+                CameraField::Height => ("film.height", raw.film.height.span()),
+            };
+            err(at.start, format!("{name}: {e}"))
+        })?;
         let max_depth = *raw.render.max_depth.get_ref();
         if !(1..=u64::from(MAX_DEPTH)).contains(&max_depth) {
             return Err(err(
@@ -292,14 +266,6 @@ impl SceneFile {
             ));
         }
         let rr_depth = (*raw.render.rr_depth.get_ref()).min(u64::from(u32::MAX)) as u32;
-        let axis = match *raw.camera.fov_axis.get_ref() {
-            RawFovAxis::X => FovAxis::X,
-            RawFovAxis::Y => FovAxis::Y,
-            RawFovAxis::Smaller => FovAxis::Smaller,
-            RawFovAxis::Larger => FovAxis::Larger,
-            RawFovAxis::Diagonal => FovAxis::Diagonal,
-        };
-        let camera = Camera::look_at(origin, target, up, fov, axis, width, height);
 
         let mut materials = Vec::new();
         let mut material_lines = BTreeMap::new();

@@ -15,6 +15,7 @@ use glam::Vec3;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
+use super::camera::CameraField;
 use super::{Camera, FovAxis, MAX_DEPTH, Material, Scene, SceneError, Settings, obj};
 use crate::shading::Bsdf;
 
@@ -36,6 +37,20 @@ fn key_line(text: &str, key: &str) -> Option<usize> {
     at.next()
         .is_none()
         .then(|| super::file::line_of(text, first))
+}
+
+/// An error in the field `key` of the object `object`, on the field's line where
+/// [`key_line`] finds it.
+fn field_error(path: &Path, text: &str, object: &str, key: &str, message: String) -> SceneError {
+    let message = format!("{object}.{key}: {message}");
+    match key_line(text, key) {
+        Some(line) => SceneError::Parse {
+            path: path.to_path_buf(),
+            line,
+            message,
+        },
+        None => invalid(path, message),
+    }
 }
 
 fn number(v: &Value, what: &str, path: &Path) -> Result<f32, SceneError> {
@@ -213,57 +228,31 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
     let mut data = obj::load_obj(&obj_path)?;
 
     let cam = &doc["camera"];
-    let width = cam["width"].as_u64().unwrap_or(256);
-    let height = cam["height"].as_u64().unwrap_or(256);
-    let max = u64::from(super::file::MAX_SIDE);
-    if width == 0
-        || height == 0
-        || width > max
-        || height > max
-        || width * height > super::file::MAX_PIXELS
-    {
-        return Err(invalid(
-            path,
-            format!(
-                "camera size {width}x{height} is outside 1..={max} per side or above {} pixels",
-                super::file::MAX_PIXELS
-            ),
-        ));
-    }
+    let size = (
+        cam["width"].as_u64().unwrap_or(256),
+        cam["height"].as_u64().unwrap_or(256),
+    );
     let fov = number(&cam["fov_deg"], "camera fov_deg", path)?;
-    if !(fov > 0.0 && fov < 180.0) {
-        return Err(invalid(
-            path,
-            format!("camera fov_deg {fov} must lie strictly between 0 and 180"),
-        ));
-    }
     let origin = vec3(&cam["origin"], "camera origin", path)?;
     let target = vec3(&cam["target"], "camera target", path)?;
     let up = match cam.get("up") {
         Some(u) => vec3(u, "camera up", path)?,
         None => Vec3::Y,
     };
-    if (target - origin).length_squared() == 0.0
-        || (target - origin).normalize().cross(up).length() < 1e-6
-    {
-        return Err(invalid(
-            path,
-            "camera target must differ from the origin and not lie along `up`".into(),
-        ));
-    }
     let fov_axis = axis(
         cam.get("fov_axis").and_then(Value::as_str).unwrap_or("x"),
         path,
     )?;
-    let camera = Camera::look_at(
-        origin,
-        target,
-        up,
-        fov,
-        fov_axis,
-        width as u32,
-        height as u32,
-    );
+    let camera = Camera::checked(origin, target, up, fov, fov_axis, size).map_err(|e| {
+        let key = match e.field() {
+            CameraField::Target => "target",
+            CameraField::Up => "up",
+            CameraField::Fov => "fov_deg",
+            CameraField::Width => "width",
+            CameraField::Height => "height",
+        };
+        field_error(path, &text, "camera", key, e.to_string())
+    })?;
 
     let integrator = &doc["integrator"];
     if integrator.get("hide_emitters").and_then(Value::as_bool) == Some(true) {
@@ -277,17 +266,15 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
         .and_then(Value::as_i64)
         .unwrap_or(8);
     if !(1..=i64::from(MAX_DEPTH)).contains(&max_depth) {
-        let message = format!(
-            "integrator.max_depth is {max_depth}; it must be 1 to {MAX_DEPTH}, the path segments the tracer follows (-1, unbounded, is not supported)"
-        );
-        return Err(match key_line(&text, "max_depth") {
-            Some(line) => SceneError::Parse {
-                path: path.to_path_buf(),
-                line,
-                message,
-            },
-            None => invalid(path, message),
-        });
+        return Err(field_error(
+            path,
+            &text,
+            "integrator",
+            "max_depth",
+            format!(
+                "it is {max_depth}; it must be 1 to {MAX_DEPTH}, the path segments the tracer follows (-1, unbounded, is not supported)"
+            ),
+        ));
     }
     let rr_depth = integrator
         .get("rr_depth")

@@ -14,7 +14,7 @@ use crex_tests::PAPER;
 /// What `crex plan` shows: the optimised plan, its bound, each pass.
 fn describe(src: &str, graph: &Graph) -> String {
     let checked = crex::check_str(src).unwrap();
-    let optimised = verify::optimise(&checked, graph, 4).unwrap();
+    let optimised = verify::optimize(&checked, graph, 4).unwrap();
     let mut out = format!("{src}\n{}", optimised.plan);
     out.push_str(&format!("bound at depth 4: {}\n", optimised.plan.bound(4)));
     for r in &optimised.reports {

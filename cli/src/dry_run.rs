@@ -88,7 +88,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             (graph, depth, branching, pixels)
         }
     };
-    let result = verify::optimise(&checked, &graph, depth)
+    let result = verify::optimize(&checked, &graph, depth)
         .and_then(|o| dry_run::dry_run(&o.plan, &graph, depth, branching, pixels, args.importance));
     let report = match result {
         Ok(r) => r,

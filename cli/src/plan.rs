@@ -55,8 +55,8 @@ pub struct Args {
     #[arg(long, default_value_t = 4, value_name = "N", value_parser = depth_parser())]
     pub depth: u32,
     /// Print the plan as lowered, before the optimisation passes.
-    #[arg(long)]
-    pub no_optimise: bool,
+    #[arg(long = "no-optimise")]
+    pub no_optimize: bool,
     #[command(flatten)]
     pub graph: GraphArg,
     #[arg(long, value_enum, default_value_t = Color::Auto)]
@@ -113,10 +113,10 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
         return Ok(EXIT_OK);
     }
     let graph = args.graph.graph;
-    let (plan, reports) = if args.no_optimise {
+    let (plan, reports) = if args.no_optimize {
         (crex::plan::lower(&checked), Vec::new())
     } else {
-        match verify::optimise(&checked, &graph, args.depth) {
+        match verify::optimize(&checked, &graph, args.depth) {
             Ok(o) => (o.plan, o.reports),
             Err(e) => {
                 writeln!(io.stderr, "error: {e}")?;
@@ -131,7 +131,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             let doc = serde_json::json!({
                 "crex": checked.canonical(),
                 "graph": graph.to_string(),
-                "optimised": !args.no_optimise,
+                "optimised": !args.no_optimize,
                 "plan": plan,
                 "bound": { "depth": args.depth, "steps": bound64, "saturated": bound64 == u64::MAX },
                 "passes": reports,
@@ -140,7 +140,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             writeln!(io.stdout)?;
         }
         OutFormat::Text => {
-            let how = if args.no_optimise {
+            let how = if args.no_optimize {
                 "as lowered".to_string()
             } else {
                 format!("optimised for the {graph} graph")

@@ -1,5 +1,5 @@
 //! Plan optimisations. Each pass keeps the executed-path language; the
-//! verifier ([`crate::verify::optimise`]) checks that in debug builds and
+//! verifier ([`crate::verify::optimize`]) checks that in debug builds and
 //! in the tests, pass by pass.
 
 use super::{ComponentSet, Instr, Mask, Op, Plan, Repeat, ScopeKind};

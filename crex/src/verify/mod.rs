@@ -220,14 +220,14 @@ pub fn compare(
 
 /// A plan after the optimisation passes, with what each removed.
 #[derive(Clone, Debug)]
-pub struct Optimised {
+pub struct Optimized {
     pub plan: Plan,
     pub reports: Vec<PassReport>,
 }
 
 /// Lower and optimise for `graph`. In debug builds every pass that changed
 /// the plan is checked against the plan before it at depths `1..=depth`.
-pub fn optimise(checked: &Checked, graph: &Graph, depth: u32) -> Result<Optimised, Error> {
+pub fn optimize(checked: &Checked, graph: &Graph, depth: u32) -> Result<Optimized, Error> {
     let lowered = plan::lower(checked);
     let thresholds = lowered.thresholds();
     let mut current = lowered;
@@ -240,7 +240,7 @@ pub fn optimise(checked: &Checked, graph: &Graph, depth: u32) -> Result<Optimise
         current = next;
         reports.push(report);
     }
-    Ok(Optimised {
+    Ok(Optimized {
         plan: current,
         reports,
     })
@@ -289,7 +289,7 @@ pub fn coverage(
     depth: u32,
     importance: Ratio,
 ) -> Result<Coverage, Error> {
-    let optimised = optimise(checked, graph, depth)?;
+    let optimised = optimize(checked, graph, depth)?;
     let paths: Vec<PathString> =
         language(&optimised.plan, graph, depth, importance, Budget::default())?
             .into_iter()
@@ -350,7 +350,7 @@ pub enum Verdict {
 /// Whether `a` and `b` execute the same paths at every maximum depth
 /// `1..=depth` and every importance band of their thresholds, under `graph`.
 pub fn equiv(a: &Checked, b: &Checked, graph: &Graph, depth: u32) -> Result<Verdict, Error> {
-    let (pa, pb) = (optimise(a, graph, depth)?, optimise(b, graph, depth)?);
+    let (pa, pb) = (optimize(a, graph, depth)?, optimize(b, graph, depth)?);
     // The bands come from the unoptimised plans: a pass may remove a masked
     // step, but the language is the same either way.
     let (ta, tb) = (plan::lower(a).thresholds(), plan::lower(b).thresholds());

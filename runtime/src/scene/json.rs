@@ -226,8 +226,17 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
         None => dir.join(format!("{stem}.obj")),
     };
     let mut data = obj::load_obj(&obj_path)?;
+    let camera = camera(&doc["camera"], &text, path)?;
+    let settings = settings(&doc["integrator"], &text, path)?;
+    assign_shapes(&doc, &mut data, path, &obj_path)?;
+    let mut scene = Scene::new(&stem, data.triangles, data.materials, camera, settings)?;
+    scene.groups = data.groups;
+    scene.warnings.extend(data.warnings);
+    Ok(scene)
+}
 
-    let cam = &doc["camera"];
+/// The description's `camera` object.
+fn camera(cam: &Value, text: &str, path: &Path) -> Result<Camera, SceneError> {
     let size = (
         cam["width"].as_u64().unwrap_or(256),
         cam["height"].as_u64().unwrap_or(256),
@@ -243,7 +252,7 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
         cam.get("fov_axis").and_then(Value::as_str).unwrap_or("x"),
         path,
     )?;
-    let camera = Camera::checked(origin, target, up, fov, fov_axis, size).map_err(|e| {
+    Camera::checked(origin, target, up, fov, fov_axis, size).map_err(|e| {
         let key = match e.field() {
             CameraField::Target => "target",
             CameraField::Up => "up",
@@ -251,10 +260,13 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
             CameraField::Width => "width",
             CameraField::Height => "height",
         };
-        field_error(path, &text, "camera", key, e.to_string())
-    })?;
+        field_error(path, text, "camera", key, e.to_string())
+    })
+}
 
-    let integrator = &doc["integrator"];
+/// The description's `integrator` object: the reference's `path` integrator, whose depths
+/// are ours.
+fn settings(integrator: &Value, text: &str, path: &Path) -> Result<Settings, SceneError> {
     if integrator.get("hide_emitters").and_then(Value::as_bool) == Some(true) {
         return Err(invalid(
             path,
@@ -268,7 +280,7 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
     if !(1..=i64::from(MAX_DEPTH)).contains(&max_depth) {
         return Err(field_error(
             path,
-            &text,
+            text,
             "integrator",
             "max_depth",
             format!(
@@ -281,11 +293,42 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
         .and_then(Value::as_i64)
         .unwrap_or(5)
         .clamp(1, i64::from(u32::MAX)) as u32;
-    let settings = Settings {
+    Ok(Settings {
         max_depth: max_depth as u32,
         rr_depth,
-    };
+    })
+}
 
+/// The radiance of shape `name`'s emitter, zero without one.
+fn emission(shape: &Value, name: &str, path: &Path) -> Result<Vec3, SceneError> {
+    let Some(e) = shape.get("emitter").filter(|e| !e.is_null()) else {
+        return Ok(Vec3::ZERO);
+    };
+    if e["type"].as_str() != Some("area") {
+        return Err(invalid(
+            path,
+            format!("shape `{name}`: only area emitters are supported"),
+        ));
+    }
+    let r = e
+        .get("radiance_rgb")
+        .or_else(|| e.get("radiance"))
+        .ok_or_else(|| invalid(path, format!("shape `{name}`: emitter without radiance")))?;
+    let r = rgb(r, "emitter radiance", path)?;
+    if r.min_element() < 0.0 {
+        return Err(invalid(path, format!("shape `{name}`: negative radiance")));
+    }
+    Ok(r)
+}
+
+/// Gives the triangles of every shape's OBJ group the shape's BSDF and emitter (the JSON is
+/// authoritative); groups no shape names keep their MTL material, with a warning.
+fn assign_shapes(
+    doc: &Value,
+    data: &mut obj::ObjData,
+    path: &Path,
+    obj_path: &Path,
+) -> Result<(), SceneError> {
     let bsdfs = doc["bsdfs"]
         .as_object()
         .ok_or_else(|| invalid(path, "no `bsdfs` object".into()))?;
@@ -305,49 +348,25 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
             .get(bsdf_name)
             .ok_or_else(|| invalid(path, format!("shape `{name}`: no bsdf `{bsdf_name}`")))?;
         let scattering = bsdf(bsdf_name, b, path)?;
-        let emission = match s.get("emitter").filter(|e| !e.is_null()) {
-            None => Vec3::ZERO,
-            Some(e) => {
-                if e["type"].as_str() != Some("area") {
-                    return Err(invalid(
-                        path,
-                        format!("shape `{name}`: only area emitters are supported"),
-                    ));
-                }
-                let r = e
-                    .get("radiance_rgb")
-                    .or_else(|| e.get("radiance"))
-                    .ok_or_else(|| {
-                        invalid(path, format!("shape `{name}`: emitter without radiance"))
-                    })?;
-                let r = rgb(r, "emitter radiance", path)?;
-                if r.min_element() < 0.0 {
-                    return Err(invalid(path, format!("shape `{name}`: negative radiance")));
-                }
-                r
-            }
-        };
+        let emission = emission(s, name, path)?;
         // An emitter shares its BSDF with other shapes (the light is white
         // like the walls), so each shape gets the material it needs.
-        let material_name = if emission == Vec3::ZERO {
-            bsdf_name.to_string()
-        } else {
-            format!("{bsdf_name}+{name}")
+        let material = Material {
+            name: if emission == Vec3::ZERO {
+                bsdf_name.to_string()
+            } else {
+                format!("{bsdf_name}+{name}")
+            },
+            bsdf: scattering,
+            emission,
         };
-        let index =
-            match data.materials.iter().position(|m| {
-                m.name == material_name && m.bsdf == scattering && m.emission == emission
-            }) {
-                Some(i) => i,
-                None => {
-                    data.materials.push(Material {
-                        name: material_name,
-                        bsdf: scattering,
-                        emission,
-                    });
-                    data.materials.len() - 1
-                }
-            };
+        let index = match data.materials.iter().position(|m| *m == material) {
+            Some(i) => i,
+            None => {
+                data.materials.push(material);
+                data.materials.len() - 1
+            }
+        };
         let g = data
             .groups
             .iter()
@@ -376,10 +395,7 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
             ));
         }
     }
-    let mut scene = Scene::new(&stem, data.triangles, data.materials, camera, settings)?;
-    scene.groups = data.groups;
-    scene.warnings.extend(data.warnings);
-    Ok(scene)
+    Ok(())
 }
 
 /// A scene named on the command line: a built-in name, a `.toml` scene

@@ -190,7 +190,6 @@ pub struct SceneFile {
     pub objects: BTreeMap<String, (Option<String>, Vec<String>)>,
     /// Lines of the objects' entries, to report unknown groups.
     object_lines: BTreeMap<String, usize>,
-    material_lines: BTreeMap<String, usize>,
 }
 
 /// Turns a byte offset of the file into a 1-based line number.
@@ -268,10 +267,7 @@ impl SceneFile {
         let rr_depth = (*raw.render.rr_depth.get_ref()).min(u64::from(u32::MAX)) as u32;
 
         let mut materials = Vec::new();
-        let mut material_lines = BTreeMap::new();
         for (name, m) in &raw.materials {
-            let at = m.span().start;
-            material_lines.insert(name.clone(), line_of(text, at));
             materials.push(material(name, m.get_ref()).map_err(|(at, msg)| err(at, msg))?);
         }
         let mut objects = BTreeMap::new();
@@ -315,7 +311,6 @@ impl SceneFile {
             materials,
             objects,
             object_lines,
-            material_lines,
         })
     }
 
@@ -367,7 +362,6 @@ impl SceneFile {
                 tags.by_group.insert(group.clone(), group_tags.clone());
             }
         }
-        debug_assert!(self.material_lines.len() == self.materials.len());
         let mut scene = Scene::new(
             &self.name,
             data.triangles,

@@ -201,6 +201,110 @@ pub(super) fn line_of(text: &str, offset: usize) -> usize {
         + 1
 }
 
+/// The text of a scene file and where it came from, to report mistakes at their line.
+struct Source<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+impl Source<'_> {
+    /// The error `message` at byte `offset`.
+    fn error(&self, offset: usize, message: String) -> SceneError {
+        SceneError::Parse {
+            path: self.path.to_path_buf(),
+            line: line_of(self.text, offset),
+            message,
+        }
+    }
+}
+
+/// The `[camera]` and `[film]` tables.
+fn camera(raw: &RawCamera, film: &RawFilm, at: &Source) -> Result<Camera, SceneError> {
+    let vec3 = |v: &Spanned<[f32; 3]>, what: &str| -> Result<Vec3, SceneError> {
+        let [x, y, z] = *v.get_ref();
+        if [x, y, z].iter().all(|c| c.is_finite()) {
+            Ok(Vec3::new(x, y, z))
+        } else {
+            Err(at.error(
+                v.span().start,
+                format!("{what} must be three finite numbers"),
+            ))
+        }
+    };
+    let origin = vec3(&raw.origin, "camera.origin")?;
+    let target = vec3(&raw.target, "camera.target")?;
+    let up = vec3(&raw.up, "camera.up")?;
+    let fov = *raw.fov.get_ref();
+    let axis = match *raw.fov_axis.get_ref() {
+        RawFovAxis::X => FovAxis::X,
+        RawFovAxis::Y => FovAxis::Y,
+        RawFovAxis::Smaller => FovAxis::Smaller,
+        RawFovAxis::Larger => FovAxis::Larger,
+        RawFovAxis::Diagonal => FovAxis::Diagonal,
+    };
+    let size = (*film.width.get_ref(), *film.height.get_ref());
+    Camera::checked(origin, target, up, fov, axis, size).map_err(|e| {
+        let (name, span) = match e.field() {
+            CameraField::Target => ("camera.target", raw.target.span()),
+            CameraField::Up => ("camera.up", raw.up.span()),
+            CameraField::Fov => ("camera.fov", raw.fov.span()),
+            CameraField::Width => ("film.width", film.width.span()),
+            CameraField::Height => ("film.height", film.height.span()),
+        };
+        at.error(span.start, format!("{name}: {e}"))
+    })
+}
+
+/// The `[render]` table.
+fn settings(raw: &RawRender, at: &Source) -> Result<Settings, SceneError> {
+    let max_depth = *raw.max_depth.get_ref();
+    if !(1..=u64::from(MAX_DEPTH)).contains(&max_depth) {
+        return Err(at.error(
+            raw.max_depth.span().start,
+            format!(
+                "render.max_depth is {max_depth}; it must be 1 to {MAX_DEPTH}, the path segments the tracer follows"
+            ),
+        ));
+    }
+    Ok(Settings {
+        max_depth: max_depth as u32,
+        rr_depth: (*raw.rr_depth.get_ref()).min(u64::from(u32::MAX)) as u32,
+    })
+}
+
+/// Per-group overrides and tags, as [`SceneFile::objects`] holds them, and each entry's line.
+type Objects = (
+    BTreeMap<String, (Option<String>, Vec<String>)>,
+    BTreeMap<String, usize>,
+);
+
+/// The `[objects.*]` tables, with their tags checked.
+fn objects(raw: &BTreeMap<String, Spanned<RawObject>>, at: &Source) -> Result<Objects, SceneError> {
+    let mut objects = BTreeMap::new();
+    let mut lines = BTreeMap::new();
+    for (group, o) in raw {
+        let offset = o.span().start;
+        lines.insert(group.clone(), line_of(at.text, offset));
+        for t in &o.get_ref().tags {
+            let ok = !t.is_empty()
+                && t.bytes().all(|b| {
+                    b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-' || b == b'_'
+                });
+            if !ok {
+                return Err(at.error(
+                    offset,
+                    format!("object `{group}`: tag `{t}` must be a word of a-z, 0-9, `-` and `_`"),
+                ));
+            }
+        }
+        objects.insert(
+            group.clone(),
+            (o.get_ref().material.clone(), o.get_ref().tags.clone()),
+        );
+    }
+    Ok((objects, lines))
+}
+
 impl SceneFile {
     /// Reads and validates a scene file.
     pub fn read(path: &Path) -> Result<SceneFile, SceneError> {
@@ -212,88 +316,18 @@ impl SceneFile {
     }
 
     pub fn parse(path: &Path, text: &str) -> Result<SceneFile, SceneError> {
-        let err = |offset: usize, message: String| SceneError::Parse {
-            path: path.to_path_buf(),
-            line: line_of(text, offset),
-            message,
-        };
+        let at = Source { path, text };
         let raw: Raw = toml::from_str(text).map_err(|e| {
             let offset = e.span().map_or(0, |s| s.start);
-            err(offset, e.message().to_string())
+            at.error(offset, e.message().to_string())
         })?;
-
-        let vec3 = |v: &Spanned<[f32; 3]>, what: &str| -> Result<Vec3, SceneError> {
-            let [x, y, z] = *v.get_ref();
-            if [x, y, z].iter().all(|c| c.is_finite()) {
-                Ok(Vec3::new(x, y, z))
-            } else {
-                Err(err(
-                    v.span().start,
-                    format!("{what} must be three finite numbers"),
-                ))
-            }
-        };
-        let origin = vec3(&raw.camera.origin, "camera.origin")?;
-        let target = vec3(&raw.camera.target, "camera.target")?;
-        let up = vec3(&raw.camera.up, "camera.up")?;
-        let fov = *raw.camera.fov.get_ref();
-        let axis = match *raw.camera.fov_axis.get_ref() {
-            RawFovAxis::X => FovAxis::X,
-            RawFovAxis::Y => FovAxis::Y,
-            RawFovAxis::Smaller => FovAxis::Smaller,
-            RawFovAxis::Larger => FovAxis::Larger,
-            RawFovAxis::Diagonal => FovAxis::Diagonal,
-        };
-        let size = (*raw.film.width.get_ref(), *raw.film.height.get_ref());
-        let camera = Camera::checked(origin, target, up, fov, axis, size).map_err(|e| {
-            let (name, at) = match e.field() {
-                CameraField::Target => ("camera.target", raw.camera.target.span()),
-                CameraField::Up => ("camera.up", raw.camera.up.span()),
-                CameraField::Fov => ("camera.fov", raw.camera.fov.span()),
-                CameraField::Width => ("film.width", raw.film.width.span()),
-                CameraField::Height => ("film.height", raw.film.height.span()),
-            };
-            err(at.start, format!("{name}: {e}"))
-        })?;
-        let max_depth = *raw.render.max_depth.get_ref();
-        if !(1..=u64::from(MAX_DEPTH)).contains(&max_depth) {
-            return Err(err(
-                raw.render.max_depth.span().start,
-                format!(
-                    "render.max_depth is {max_depth}; it must be 1 to {MAX_DEPTH}, the path segments the tracer follows"
-                ),
-            ));
-        }
-        let rr_depth = (*raw.render.rr_depth.get_ref()).min(u64::from(u32::MAX)) as u32;
-
+        let camera = camera(&raw.camera, &raw.film, &at)?;
+        let settings = settings(&raw.render, &at)?;
         let mut materials = Vec::new();
         for (name, m) in &raw.materials {
-            materials.push(material(name, m.get_ref()).map_err(|(at, msg)| err(at, msg))?);
+            materials.push(material(name, m.get_ref()).map_err(|(o, msg)| at.error(o, msg))?);
         }
-        let mut objects = BTreeMap::new();
-        let mut object_lines = BTreeMap::new();
-        for (group, o) in &raw.objects {
-            let at = o.span().start;
-            object_lines.insert(group.clone(), line_of(text, at));
-            for t in &o.get_ref().tags {
-                let ok = !t.is_empty()
-                    && t.bytes().all(|b| {
-                        b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-' || b == b'_'
-                    });
-                if !ok {
-                    return Err(err(
-                        at,
-                        format!(
-                            "object `{group}`: tag `{t}` must be a word of a-z, 0-9, `-` and `_`"
-                        ),
-                    ));
-                }
-            }
-            objects.insert(
-                group.clone(),
-                (o.get_ref().material.clone(), o.get_ref().tags.clone()),
-            );
-        }
+        let (objects, object_lines) = objects(&raw.objects, &at)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let name = raw.name.clone().unwrap_or_else(|| {
             path.file_stem()
@@ -304,10 +338,7 @@ impl SceneFile {
             name,
             obj: dir.join(raw.obj.get_ref()),
             camera,
-            settings: Settings {
-                max_depth: max_depth as u32,
-                rr_depth,
-            },
+            settings,
             materials,
             objects,
             object_lines,
@@ -379,144 +410,182 @@ impl SceneFile {
 type FieldError = (usize, String);
 
 fn material(name: &str, m: &RawMaterial) -> Result<Material, FieldError> {
-    let kind = m.kind.get_ref().as_str();
-    let allowed: &[&str] = match kind {
-        "diffuse" => &["reflectance", "emission"],
-        "mirror" => &["reflectance", "emission"],
-        "glass" => &["ior", "ext_ior", "emission"],
-        "ggx" => &["alpha", "reflectance", "emission"],
-        "coat" => &["reflectance", "ior", "emission"],
-        other => {
-            return Err((
-                m.kind.span().start,
-                format!(
-                    "material `{name}`: unknown type `{other}` (diffuse, mirror, glass, ggx, coat)"
-                ),
-            ));
-        }
+    let m = MaterialTable {
+        name,
+        kind: m.kind.get_ref().as_str(),
+        raw: m,
     };
-    let present = [
-        (
-            "reflectance",
-            m.reflectance.as_ref().map(|v| v.span().start),
-        ),
-        ("alpha", m.alpha.as_ref().map(|v| v.span().start)),
-        ("ior", m.ior.as_ref().map(|v| v.span().start)),
-        ("ext_ior", m.ext_ior.as_ref().map(|v| v.span().start)),
-        ("emission", m.emission.as_ref().map(|v| v.span().start)),
-    ];
-    for (field, at) in present {
-        if let Some(at) = at {
-            if !allowed.contains(&field) {
+    m.check_fields()?;
+    let emission = m.emission()?;
+    Ok(Material {
+        name: name.to_string(),
+        bsdf: m.bsdf()?,
+        emission,
+    })
+}
+
+/// One `[materials.*]` table being validated: its name and type, for the messages.
+struct MaterialTable<'a> {
+    name: &'a str,
+    kind: &'a str,
+    raw: &'a RawMaterial,
+}
+
+impl MaterialTable<'_> {
+    /// A known type, and only fields that apply to it.
+    fn check_fields(&self) -> Result<(), FieldError> {
+        let (name, kind, m) = (self.name, self.kind, self.raw);
+        let allowed: &[&str] = match kind {
+            "diffuse" => &["reflectance", "emission"],
+            "mirror" => &["reflectance", "emission"],
+            "glass" => &["ior", "ext_ior", "emission"],
+            "ggx" => &["alpha", "reflectance", "emission"],
+            "coat" => &["reflectance", "ior", "emission"],
+            other => {
                 return Err((
-                    at,
-                    format!("material `{name}`: `{field}` does not apply to a {kind} material"),
+                    m.kind.span().start,
+                    format!(
+                        "material `{name}`: unknown type `{other}` (diffuse, mirror, glass, ggx, coat)"
+                    ),
                 ));
             }
-        }
-    }
-    let required = |v: Option<&Spanned<f32>>, field: &str| {
-        v.map(|s| (s.span().start, *s.get_ref())).ok_or((
-            m.kind.span().start,
-            format!("material `{name}`: a {kind} material needs `{field}`"),
-        ))
-    };
-    let unit =
-        |v: Option<&Spanned<[f32; 3]>>, default: Option<[f32; 3]>| -> Result<Vec3, FieldError> {
-            let (at, v) = match (v, default) {
-                (Some(s), _) => (s.span().start, *s.get_ref()),
-                (None, Some(d)) => (0, d),
-                (None, None) => {
+        };
+        let present = [
+            (
+                "reflectance",
+                m.reflectance.as_ref().map(|v| v.span().start),
+            ),
+            ("alpha", m.alpha.as_ref().map(|v| v.span().start)),
+            ("ior", m.ior.as_ref().map(|v| v.span().start)),
+            ("ext_ior", m.ext_ior.as_ref().map(|v| v.span().start)),
+            ("emission", m.emission.as_ref().map(|v| v.span().start)),
+        ];
+        for (field, at) in present {
+            if let Some(at) = at {
+                if !allowed.contains(&field) {
                     return Err((
-                        m.kind.span().start,
-                        format!("material `{name}`: a {kind} material needs `reflectance`"),
+                        at,
+                        format!("material `{name}`: `{field}` does not apply to a {kind} material"),
                     ));
                 }
-            };
-            if v.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
-                Ok(Vec3::from_array(v))
-            } else {
-                Err((
-                    at,
-                    format!(
-                        "material `{name}`: reflectance must be three numbers in [0, 1], got {v:?}"
-                    ),
-                ))
+            }
+        }
+        Ok(())
+    }
+
+    /// A number the type needs, with where it stands.
+    fn required(&self, v: Option<&Spanned<f32>>, field: &str) -> Result<(usize, f32), FieldError> {
+        let (name, kind) = (self.name, self.kind);
+        v.map(|s| (s.span().start, *s.get_ref())).ok_or((
+            self.raw.kind.span().start,
+            format!("material `{name}`: a {kind} material needs `{field}`"),
+        ))
+    }
+
+    /// The reflectance, three numbers in [0, 1]; `default` where the type has one.
+    fn reflectance(&self, default: Option<[f32; 3]>) -> Result<Vec3, FieldError> {
+        let (name, kind) = (self.name, self.kind);
+        let (at, v) = match (&self.raw.reflectance, default) {
+            (Some(s), _) => (s.span().start, *s.get_ref()),
+            (None, Some(d)) => (0, d),
+            (None, None) => {
+                return Err((
+                    self.raw.kind.span().start,
+                    format!("material `{name}`: a {kind} material needs `reflectance`"),
+                ));
             }
         };
-    let ior = |(at, v): (usize, f32), field: &str| -> Result<f32, FieldError> {
+        if v.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
+            Ok(Vec3::from_array(v))
+        } else {
+            Err((
+                at,
+                format!(
+                    "material `{name}`: reflectance must be three numbers in [0, 1], got {v:?}"
+                ),
+            ))
+        }
+    }
+
+    /// An index of refraction, in [1, 4].
+    fn ior(&self, (at, v): (usize, f32), field: &str) -> Result<f32, FieldError> {
         if v.is_finite() && (1.0..=4.0).contains(&v) {
             Ok(v)
         } else {
+            let name = self.name;
             Err((
                 at,
                 format!("material `{name}`: {field} is {v}; it must lie in [1, 4]"),
             ))
         }
-    };
-    let emission = match &m.emission {
-        None => Vec3::ZERO,
-        Some(e) if e.get_ref().iter().all(|c| c.is_finite() && *c >= 0.0) => {
-            Vec3::from_array(*e.get_ref())
-        }
-        Some(e) => {
-            return Err((
+    }
+
+    /// The emitted radiance, zero by default.
+    fn emission(&self) -> Result<Vec3, FieldError> {
+        match &self.raw.emission {
+            None => Ok(Vec3::ZERO),
+            Some(e) if e.get_ref().iter().all(|c| c.is_finite() && *c >= 0.0) => {
+                Ok(Vec3::from_array(*e.get_ref()))
+            }
+            Some(e) => Err((
                 e.span().start,
                 format!(
-                    "material `{name}`: emission must be three finite numbers >= 0, got {:?}",
+                    "material `{}`: emission must be three finite numbers >= 0, got {:?}",
+                    self.name,
                     e.get_ref()
                 ),
-            ));
+            )),
         }
-    };
-    let bsdf = match kind {
-        "diffuse" => Bsdf::Diffuse {
-            albedo: unit(m.reflectance.as_ref(), None)?,
-        },
-        "mirror" => Bsdf::Mirror {
-            reflectance: unit(m.reflectance.as_ref(), Some([1.0; 3]))?,
-        },
-        "glass" => {
-            let inside = ior(required(m.ior.as_ref(), "ior")?, "ior")?;
-            let outside = match &m.ext_ior {
-                Some(e) => ior((e.span().start, *e.get_ref()), "ext_ior")?,
-                None => 1.0,
-            };
-            Bsdf::Dielectric {
-                eta: inside / outside,
+    }
+
+    /// The scattering model of the (checked) type.
+    fn bsdf(&self) -> Result<Bsdf, FieldError> {
+        let m = self.raw;
+        Ok(match self.kind {
+            "diffuse" => Bsdf::Diffuse {
+                albedo: self.reflectance(None)?,
+            },
+            "mirror" => Bsdf::Mirror {
+                reflectance: self.reflectance(Some([1.0; 3]))?,
+            },
+            "glass" => {
+                let inside = self.ior(self.required(m.ior.as_ref(), "ior")?, "ior")?;
+                let outside = match &m.ext_ior {
+                    Some(e) => self.ior((e.span().start, *e.get_ref()), "ext_ior")?,
+                    None => 1.0,
+                };
+                Bsdf::Dielectric {
+                    eta: inside / outside,
+                }
             }
-        }
-        "ggx" => {
-            let (at, alpha) = required(m.alpha.as_ref(), "alpha")?;
-            if !(alpha.is_finite() && (1e-3..=1.0).contains(&alpha)) {
-                return Err((
-                    at,
-                    format!(
-                        "material `{name}`: alpha is {alpha}; it must lie in [0.001, 1] (use a mirror for a perfectly smooth conductor)"
-                    ),
-                ));
+            "ggx" => {
+                let (at, alpha) = self.required(m.alpha.as_ref(), "alpha")?;
+                if !(alpha.is_finite() && (1e-3..=1.0).contains(&alpha)) {
+                    return Err((
+                        at,
+                        format!(
+                            "material `{}`: alpha is {alpha}; it must lie in [0.001, 1] (use a mirror for a perfectly smooth conductor)",
+                            self.name
+                        ),
+                    ));
+                }
+                Bsdf::RoughConductor {
+                    alpha,
+                    reflectance: self.reflectance(Some([1.0; 3]))?,
+                }
             }
-            Bsdf::RoughConductor {
-                alpha,
-                reflectance: unit(m.reflectance.as_ref(), Some([1.0; 3]))?,
+            _ => {
+                let eta = match &m.ior {
+                    Some(i) => self.ior((i.span().start, *i.get_ref()), "ior")?,
+                    None => 1.5,
+                };
+                Bsdf::Coat {
+                    albedo: self.reflectance(None)?,
+                    eta,
+                }
             }
-        }
-        _ => {
-            let eta = match &m.ior {
-                Some(i) => ior((i.span().start, *i.get_ref()), "ior")?,
-                None => 1.5,
-            };
-            Bsdf::Coat {
-                albedo: unit(m.reflectance.as_ref(), None)?,
-                eta,
-            }
-        }
-    };
-    Ok(Material {
-        name: name.to_string(),
-        bsdf,
-        emission,
-    })
+        })
+    }
 }
 
 #[cfg(test)]

@@ -19,10 +19,11 @@ use rayon::prelude::*;
 use crate::component::{Component, PathString};
 use crate::film::{Film, Splat};
 use crate::geometry::Hit;
-use crate::sampling::{Dim, Pair, Sampler, seed_hash};
-use crate::scene::Scene;
+use crate::sampling::{Dim, Pair, RayKey, Sampler, seed_hash};
+use crate::scene::{Material, Scene, Surface};
 use crate::shading::frame::Frame;
 use crate::shading::mis::power_heuristic;
+use crate::shading::{Bsdf, BsdfSample};
 
 /// One ray of a path, with everything needed to continue it: a batch is just a slice of these.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -277,22 +278,10 @@ impl<'a> Tracer<'a> {
         out: &mut Queues,
         shadows: &mut Vec<Shadow>,
     ) {
-        let scene = self.scene;
-        let si = scene.surface(hit);
-        let material = &scene.materials[si.material as usize];
+        let si = self.scene.surface(hit);
+        let material = &self.scene.materials[si.material as usize];
         let wi_world = -ray.dir;
-        let cos_wi = si.ns.dot(wi_world);
-
-        // Emission seen by this ray, front side only.
-        if material.emission.max_element() > 0.0 && cos_wi > 0.0 {
-            let weight = if ray.prev_delta {
-                1.0
-            } else {
-                let pdf_light = scene.lights().pdf_area() * hit.t * hit.t / cos_wi;
-                power_heuristic(ray.prev_pdf, pdf_light)
-            };
-            film.splat(ray.pixel, ray.throughput * material.emission * weight);
-        }
+        self.add_emitted(ray, hit, material, si.ns.dot(wi_world), film);
 
         let depth = ray.depth();
         if depth >= self.max_depth {
@@ -304,88 +293,159 @@ impl<'a> Tracer<'a> {
         let bsdf = material.bsdf;
         let frame = si.frame.unwrap_or_else(|| Frame::from_normal(si.ns));
         let wi = frame.to_local(wi_world);
-
-        // Next-event estimation: one point on the lights, MIS against BSDF sampling.
         if bsdf.has_smooth() {
-            let u = Vec2::from(key.uniform2(0, Pair::Light));
-            if let Some(lp) = scene.lights().sample(key.uniform(0, Dim::LightPick), u) {
-                let to_light = lp.p - si.p;
-                let dist2 = to_light.length_squared();
-                let dist = dist2.sqrt();
-                let dir = to_light / dist;
-                let cos_light = -lp.n.dot(dir);
-                // The BSDF only where the light faces the point: it is pure, so evaluating it
-                // after the test rather than before changes nothing but the work.
-                let (wo, f) = if cos_light > 0.0 && dist > 0.0 {
-                    let wo = frame.to_local(dir);
-                    (wo, bsdf.eval(wi, wo))
-                } else {
-                    (Vec3::ZERO, Vec3::ZERO)
-                };
-                if f.max_element() > 0.0 {
-                    // Each end moves to the side of its surface the segment leaves into.
-                    let from = si.offset.apply(si.p, si.ng.dot(dir) >= 0.0);
-                    let to = lp.offset.apply(lp.p, lp.ng.dot(-dir) >= 0.0);
-                    let seg = to - from;
-                    let len = seg.length();
-                    if len > 0.0 {
-                        let pdf_light = lp.pdf_area * dist2 / cos_light;
-                        let w = power_heuristic(pdf_light, bsdf.pdf(wi, wo));
-                        shadows.push(Shadow {
-                            from,
-                            dir: seg / len,
-                            len,
-                            pixel: ray.pixel,
-                            light: ray.throughput * f * lp.emission * (w / pdf_light),
-                        });
-                    }
-                }
-            }
+            shadows.extend(self.sample_light(ray, &si, &frame, &bsdf, wi, key));
         }
-
-        // BSDF sampling: the continuation, tagged with its lobe's component.
-        let u = Vec2::from(key.uniform2(0, Pair::Dir));
-        // Drawing a number costs a hash and two scrambles; most lobes have no choice to make.
-        // The number is a pure function of the key, so skipping it changes nothing else.
-        let u_lobe = if bsdf.chooses_lobe() {
-            key.uniform(0, Dim::Lobe)
-        } else {
-            0.0
-        };
-        let Some(bs) = bsdf.sample(wi, u_lobe, u) else {
+        let Some(bs) = sample_bsdf(&bsdf, wi, key) else {
             return;
         };
         let Some(path) = ray.path.child(bs.component) else {
             return;
         };
+        let Some((throughput, eta)) = self.russian_roulette(ray, &bs, depth, key) else {
+            return;
+        };
+        // Zero throughput cannot contribute; NaN or infinity would poison the pixel.
+        if !throughput.is_finite() || throughput.max_element() <= 0.0 {
+            return;
+        }
+        out.push(
+            bs.component,
+            spawn(ray, &si, &frame, &bs, path, throughput, eta),
+        );
+    }
+
+    /// Emission seen by `ray` at its hit (front side only, `cos_wi` > 0), MIS-weighted against
+    /// the light sampling that could have produced the segment.
+    fn add_emitted(
+        &self,
+        ray: &PathRay,
+        hit: &Hit,
+        material: &Material,
+        cos_wi: f32,
+        film: &mut impl Splat,
+    ) {
+        if material.emission.max_element() > 0.0 && cos_wi > 0.0 {
+            let weight = if ray.prev_delta {
+                1.0
+            } else {
+                let pdf_light = self.scene.lights().pdf_area() * hit.t * hit.t / cos_wi;
+                power_heuristic(ray.prev_pdf, pdf_light)
+            };
+            film.splat(ray.pixel, ray.throughput * material.emission * weight);
+        }
+    }
+
+    /// Next-event estimation: one point on the lights, MIS against BSDF sampling, as the
+    /// shadow ray that adds it unless blocked. `None` when the point cannot contribute.
+    fn sample_light(
+        &self,
+        ray: &PathRay,
+        si: &Surface,
+        frame: &Frame,
+        bsdf: &Bsdf,
+        wi: Vec3,
+        key: RayKey,
+    ) -> Option<Shadow> {
+        let u = Vec2::from(key.uniform2(0, Pair::Light));
+        let lp = self
+            .scene
+            .lights()
+            .sample(key.uniform(0, Dim::LightPick), u)?;
+        let to_light = lp.p - si.p;
+        let dist2 = to_light.length_squared();
+        let dist = dist2.sqrt();
+        let dir = to_light / dist;
+        let cos_light = -lp.n.dot(dir);
+        // The BSDF only where the light faces the point: it is pure, so evaluating it after
+        // the test rather than before changes nothing but the work.
+        let (wo, f) = if cos_light > 0.0 && dist > 0.0 {
+            let wo = frame.to_local(dir);
+            (wo, bsdf.eval(wi, wo))
+        } else {
+            (Vec3::ZERO, Vec3::ZERO)
+        };
+        // Written as "not positive" so that NaN, which compares false, is refused too.
+        let positive = |x: f32| x > 0.0;
+        if !positive(f.max_element()) {
+            return None;
+        }
+        // Each end moves to the side of its surface the segment leaves into.
+        let from = si.offset.apply(si.p, si.ng.dot(dir) >= 0.0);
+        let to = lp.offset.apply(lp.p, lp.ng.dot(-dir) >= 0.0);
+        let seg = to - from;
+        let len = seg.length();
+        if !positive(len) {
+            return None;
+        }
+        let pdf_light = lp.pdf_area * dist2 / cos_light;
+        let w = power_heuristic(pdf_light, bsdf.pdf(wi, wo));
+        Some(Shadow {
+            from,
+            dir: seg / len,
+            len,
+            pixel: ray.pixel,
+            light: ray.throughput * f * lp.emission * (w / pdf_light),
+        })
+    }
+
+    /// Russian roulette from `rr_depth` on, with survival q = min(max(throughput)·η², 0.95):
+    /// the continuation's throughput and η, or `None` when the path ends.
+    fn russian_roulette(
+        &self,
+        ray: &PathRay,
+        bs: &BsdfSample,
+        depth: u32,
+        key: RayKey,
+    ) -> Option<(Vec3, f32)> {
         let mut throughput = ray.throughput * bs.weight;
         let eta = ray.eta * bs.eta;
         if depth >= self.rr_depth {
             let q = (throughput.max_element() * eta * eta).min(0.95);
             if key.uniform(0, Dim::Roulette) >= q {
-                return;
+                return None;
             }
             throughput /= q;
         }
-        // Zero throughput cannot contribute; NaN or infinity would poison the pixel.
-        if !throughput.is_finite() || throughput.max_element() <= 0.0 {
-            return;
-        }
-        // Only for a ray that survives: roulette and the checks above do not depend on it.
-        let dir = frame.to_world(bs.wo).normalize();
-        out.push(
-            bs.component,
-            PathRay {
-                origin: si.offset.apply(si.p, si.ng.dot(dir) >= 0.0),
-                dir,
-                throughput,
-                pixel: ray.pixel,
-                sample: ray.sample,
-                path,
-                eta,
-                prev_pdf: bs.pdf,
-                prev_delta: bs.delta,
-            },
-        );
+        Some((throughput, eta))
+    }
+}
+
+/// BSDF sampling: the continuation's direction, weight and lobe.
+fn sample_bsdf(bsdf: &Bsdf, wi: Vec3, key: RayKey) -> Option<BsdfSample> {
+    let u = Vec2::from(key.uniform2(0, Pair::Dir));
+    // Drawing a number costs a hash and two scrambles; most lobes have no choice to make.
+    // The number is a pure function of the key, so skipping it changes nothing else.
+    let u_lobe = if bsdf.chooses_lobe() {
+        key.uniform(0, Dim::Lobe)
+    } else {
+        0.0
+    };
+    bsdf.sample(wi, u_lobe, u)
+}
+
+/// The continuation ray of a surviving path, tagged with its lobe's component. Its direction
+/// is only computed here, for a ray that survives: roulette and the checks before do not
+/// depend on it.
+fn spawn(
+    ray: &PathRay,
+    si: &Surface,
+    frame: &Frame,
+    bs: &BsdfSample,
+    path: PathString,
+    throughput: Vec3,
+    eta: f32,
+) -> PathRay {
+    let dir = frame.to_world(bs.wo).normalize();
+    PathRay {
+        origin: si.offset.apply(si.p, si.ng.dot(dir) >= 0.0),
+        dir,
+        throughput,
+        pixel: ray.pixel,
+        sample: ray.sample,
+        path,
+        eta,
+        prev_pdf: bs.pdf,
+        prev_delta: bs.delta,
     }
 }

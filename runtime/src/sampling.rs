@@ -1,12 +1,12 @@
 //! Random numbers keyed by ray identity.
 //!
-//! Every random number is a pure function of (seed, pixel, sample, path string, lobe,
-//! dimension), computed by hashing, with no generator state. So a ray's samples do not depend
+//! Every random number is a pure function of (seed, pixel, sample, path string, dimension),
+//! computed by hashing, with no generator state. So a ray's samples do not depend
 //! on which thread traced it, in which batch or in what order: an image is bit-identical for
 //! any thread count, and two plans that execute the same rays render the same image.
 //!
 //! Two samplers ([`Sampler`]):
-//! * [`Sampler::Sobol`] (the default): per pixel, path string, lobe and dimension pair, the
+//! * [`Sampler::Sobol`] (the default): per pixel, path string and dimension pair, the
 //!   pixel's samples are the points of a 2D Sobol (0, 2)-sequence, shuffled and
 //!   Owen-scrambled by hashes of that key (Burley, "Practical Hash-based Owen Scrambling",
 //!   JCGT 2020; pbrt-v4's `PaddedSobolSampler` and its `FastOwenScrambler`). The first 2^m
@@ -257,11 +257,11 @@ impl RayKey {
         Sampler::Independent.key(seed, pixel, sample, path)
     }
 
-    /// The hash of this key's (lobe, dimension) stream. Inlined so that, for the constant
-    /// lobe and dimension of a call site, the inner mix folds away.
+    /// The hash of this key's stream for `dim`. Inlined so that, for the constant dimension of
+    /// a call site, the inner mix folds away.
     #[inline(always)]
-    fn stream(self, lobe: u32, dim: Dim) -> u64 {
-        mix64(self.hash ^ mix64((u64::from(lobe) << 8) | dim as u64))
+    fn stream(self, dim: Dim) -> u64 {
+        mix64(self.hash ^ mix64(dim as u64))
     }
 
     /// The reversed index of this key's sample in the sequence of stream `s`: the sample
@@ -276,17 +276,17 @@ impl RayKey {
     /// and 1.0 is never returned). For a dimension of a [`Pair`] it is that coordinate of
     /// [`RayKey::uniform2`].
     #[inline(always)]
-    pub fn uniform(self, lobe: u32, dim: Dim) -> f32 {
+    pub fn uniform(self, dim: Dim) -> f32 {
         if !self.sobol {
-            return self.independent_uniform(lobe, dim);
+            return self.independent_uniform(dim);
         }
         match dim.pair() {
             Some((pair, second)) => {
-                let (a, b) = self.sobol2(lobe, pair);
+                let (a, b) = self.sobol2(pair);
                 if second { b } else { a }
             }
             None => {
-                let s = self.stream(lobe, dim);
+                let s = self.stream(dim);
                 // Dimension 0 of the sequence (van der Corput), shuffled and scrambled: the
                 // reversed point is the shuffled index itself.
                 let index = self.shuffled_rev(s).reverse_bits();
@@ -297,14 +297,14 @@ impl RayKey {
 
     /// The two coordinates of `pair`, each as [`RayKey::uniform`].
     #[inline(always)]
-    pub fn uniform2(self, lobe: u32, pair: Pair) -> (f32, f32) {
+    pub fn uniform2(self, pair: Pair) -> (f32, f32) {
         if self.sobol {
-            self.sobol2(lobe, pair)
+            self.sobol2(pair)
         } else {
             let (first, second) = pair.dims();
             (
-                self.independent_uniform(lobe, first),
-                self.independent_uniform(lobe, second),
+                self.independent_uniform(first),
+                self.independent_uniform(second),
             )
         }
     }
@@ -312,16 +312,16 @@ impl RayKey {
     /// [`RayKey::uniform`] of the independent sampler. `uniform` and `uniform2` call this and
     /// [`RayKey::sobol2`] rather than each other so that neither is recursive and both inline.
     #[inline(always)]
-    fn independent_uniform(self, lobe: u32, dim: Dim) -> f32 {
-        unit((self.stream(lobe, dim) >> 32) as u32)
+    fn independent_uniform(self, dim: Dim) -> f32 {
+        unit((self.stream(dim) >> 32) as u32)
     }
 
     /// [`RayKey::uniform2`] of the Sobol sampler: for the shuffled index i, `owen(vdc(i))` and
     /// `owen(sobol1(i))` with independent seeds, computed on reversed values (reversed, vdc(i)
     /// is i and sobol1(i) is a table lookup on the reversed index).
     #[inline(always)]
-    fn sobol2(self, lobe: u32, pair: Pair) -> (f32, f32) {
-        let s = self.stream(lobe, pair.dims().0);
+    fn sobol2(self, pair: Pair) -> (f32, f32) {
+        let s = self.stream(pair.dims().0);
         let rev = self.shuffled_rev(s);
         let x = lk(rev.reverse_bits(), (s >> 32) as u32);
         let y = lk(sobol1_rev(rev), mix64(s) as u32);
@@ -342,9 +342,7 @@ mod tests {
             let mut hist = [0u32; 16];
             let n = 160_000;
             for i in 0..n {
-                let u = sampler
-                    .key(7, i, 0, PathString::EMPTY)
-                    .uniform(0, Dim::DirU);
+                let u = sampler.key(7, i, 0, PathString::EMPTY).uniform(Dim::DirU);
                 assert!((0.0..1.0).contains(&u));
                 hist[(u * 16.0) as usize] += 1;
             }
@@ -359,6 +357,24 @@ mod tests {
     }
 
     #[test]
+    fn the_numbers_of_a_key_do_not_change() {
+        // Images are reproducible across versions only while these stay bit for bit.
+        let p = PathString::parse("TDG").unwrap();
+        let bits = |k: RayKey| {
+            let (u, v) = k.uniform2(Pair::Dir);
+            [k.uniform(Dim::Roulette), u, v, k.uniform(Dim::LightV)].map(f32::to_bits)
+        };
+        assert_eq!(
+            bits(RayKey::new(9, 40_000, 17, p)),
+            [1_062_981_105, 1_051_149_470, 1_035_645_920, 1_035_536_744]
+        );
+        assert_eq!(
+            bits(RayKey::independent(9, 40_000, 17, p)),
+            [1_031_519_248, 1_060_030_470, 1_056_127_664, 1_062_360_090]
+        );
+    }
+
+    #[test]
     fn keys_differ_by_every_field() {
         for s in [Sampler::Sobol, Sampler::Independent] {
             let d = PathString::parse("D").unwrap();
@@ -367,8 +383,7 @@ mod tests {
             assert_ne!(base, s.key(1, 3, 3, d));
             assert_ne!(base, s.key(1, 2, 4, d));
             assert_ne!(base, s.key(1, 2, 3, PathString::parse("G").unwrap()));
-            assert_ne!(base.uniform(0, Dim::DirU), base.uniform(1, Dim::DirU));
-            assert_ne!(base.uniform(0, Dim::DirU), base.uniform(0, Dim::DirV));
+            assert_ne!(base.uniform(Dim::DirU), base.uniform(Dim::DirV));
         }
     }
 
@@ -380,7 +395,7 @@ mod tests {
         for pixel in [0, 17, 40_000] {
             let keys: Vec<RayKey> = (0..256).map(|i| RayKey::new(5, pixel, i, d)).collect();
             for pair in [Pair::Pixel, Pair::Dir, Pair::Light] {
-                let pts: Vec<(f32, f32)> = keys.iter().map(|k| k.uniform2(1, pair)).collect();
+                let pts: Vec<(f32, f32)> = keys.iter().map(|k| k.uniform2(pair)).collect();
                 for a in 0..=8 {
                     let (nx, ny) = (1usize << a, 1usize << (8 - a));
                     let mut cells = vec![0u8; 256];
@@ -394,14 +409,14 @@ mod tests {
             for dim in [Dim::Lobe, Dim::LightPick, Dim::Roulette] {
                 let mut cells = vec![0u8; 256];
                 for k in &keys {
-                    cells[(k.uniform(0, dim) * 256.0) as usize] += 1;
+                    cells[(k.uniform(dim) * 256.0) as usize] += 1;
                 }
                 assert!(cells.iter().all(|&c| c == 1), "{dim:?}");
             }
             // The first 16 samples alone are a net too (a prefix of 2^m is stratified).
             let mut cells = [0u8; 16];
             for k in &keys[..16] {
-                let (x, y) = k.uniform2(0, Pair::Dir);
+                let (x, y) = k.uniform2(Pair::Dir);
                 cells[(y * 4.0) as usize * 4 + (x * 4.0) as usize] += 1;
             }
             assert!(cells.iter().all(|&c| c == 1));
@@ -452,29 +467,27 @@ mod tests {
             (9, u32::MAX),
         ] {
             let k = RayKey::new(9, pixel, sample, path);
-            for lobe in [0, 2] {
-                for pair in [Pair::Pixel, Pair::Dir, Pair::Light] {
-                    let s = k.stream(lobe, pair.dims().0);
-                    let index = owen(sample, s as u32);
-                    let x = unit(owen(index.reverse_bits(), (s >> 32) as u32));
-                    let y = unit(owen(sobol1(index), mix64(s) as u32));
-                    assert_eq!(k.uniform2(lobe, pair), (x, y), "{pair:?}");
-                    assert_eq!(k.uniform(lobe, pair.dims().0), x);
-                    assert_eq!(k.uniform(lobe, pair.dims().1), y);
-                }
-                for dim in [Dim::Lobe, Dim::LightPick, Dim::Roulette] {
-                    let s = k.stream(lobe, dim);
-                    let index = owen(sample, s as u32);
-                    let x = unit(owen(index.reverse_bits(), (s >> 32) as u32));
-                    assert_eq!(k.uniform(lobe, dim), x, "{dim:?}");
-                }
+            for pair in [Pair::Pixel, Pair::Dir, Pair::Light] {
+                let s = k.stream(pair.dims().0);
+                let index = owen(sample, s as u32);
+                let x = unit(owen(index.reverse_bits(), (s >> 32) as u32));
+                let y = unit(owen(sobol1(index), mix64(s) as u32));
+                assert_eq!(k.uniform2(pair), (x, y), "{pair:?}");
+                assert_eq!(k.uniform(pair.dims().0), x);
+                assert_eq!(k.uniform(pair.dims().1), y);
+            }
+            for dim in [Dim::Lobe, Dim::LightPick, Dim::Roulette] {
+                let s = k.stream(dim);
+                let index = owen(sample, s as u32);
+                let x = unit(owen(index.reverse_bits(), (s >> 32) as u32));
+                assert_eq!(k.uniform(dim), x, "{dim:?}");
             }
         }
     }
 
     #[test]
     fn sobol_pairs_are_scrambled_independently() {
-        // The same sample index in different pixels, pairs or lobes gives unrelated points:
+        // The same sample index in different pixels or pairs gives unrelated points:
         // the correlation of x across pixels and between pairs is at the 1/√n level.
         let n = 20_000;
         let corr = |f: &dyn Fn(u32) -> (f32, f32)| {
@@ -495,13 +508,13 @@ mod tests {
         let e = PathString::EMPTY;
         let c = corr(&|i| {
             let k = RayKey::new(3, i, 0, e);
-            (k.uniform(0, Dim::DirU), k.uniform(0, Dim::LightU))
+            (k.uniform(Dim::DirU), k.uniform(Dim::LightU))
         });
         assert!(c.abs() < 0.03, "pairs: {c}");
         let c = corr(&|i| {
             (
-                RayKey::new(3, 2 * i, 5, e).uniform(0, Dim::PixelX),
-                RayKey::new(3, 2 * i + 1, 5, e).uniform(0, Dim::PixelX),
+                RayKey::new(3, 2 * i, 5, e).uniform(Dim::PixelX),
+                RayKey::new(3, 2 * i + 1, 5, e).uniform(Dim::PixelX),
             )
         });
         assert!(c.abs() < 0.03, "pixels: {c}");

@@ -147,7 +147,7 @@ impl<'a> Tracer<'a> {
                     let key =
                         self.sampler
                             .key_hashed(self.seed_hash, pixel, sample, PathString::EMPTY);
-                    let (ux, uy) = key.uniform2(0, Pair::Pixel);
+                    let (ux, uy) = key.uniform2(Pair::Pixel);
                     let (px, py) = (x as f32 + ux, y as f32 + uy);
                     out.push(PathRay {
                         origin: cam.origin,
@@ -347,11 +347,8 @@ impl<'a> Tracer<'a> {
         wi: Vec3,
         key: RayKey,
     ) -> Option<Shadow> {
-        let u = Vec2::from(key.uniform2(0, Pair::Light));
-        let lp = self
-            .scene
-            .lights()
-            .sample(key.uniform(0, Dim::LightPick), u)?;
+        let u = Vec2::from(key.uniform2(Pair::Light));
+        let lp = self.scene.lights().sample(key.uniform(Dim::LightPick), u)?;
         let to_light = lp.p - si.p;
         let dist2 = to_light.length_squared();
         let dist = dist2.sqrt();
@@ -402,7 +399,7 @@ impl<'a> Tracer<'a> {
         let eta = ray.eta * bs.eta;
         if depth >= self.rr_depth {
             let q = (throughput.max_element() * eta * eta).min(0.95);
-            if key.uniform(0, Dim::Roulette) >= q {
+            if key.uniform(Dim::Roulette) >= q {
                 return None;
             }
             throughput /= q;
@@ -413,11 +410,11 @@ impl<'a> Tracer<'a> {
 
 /// BSDF sampling: the continuation's direction, weight and lobe.
 fn sample_bsdf(bsdf: &Bsdf, wi: Vec3, key: RayKey) -> Option<BsdfSample> {
-    let u = Vec2::from(key.uniform2(0, Pair::Dir));
+    let u = Vec2::from(key.uniform2(Pair::Dir));
     // Drawing a number costs a hash and two scrambles; most lobes have no choice to make.
     // The number is a pure function of the key, so skipping it changes nothing else.
     let u_lobe = if bsdf.chooses_lobe() {
-        key.uniform(0, Dim::Lobe)
+        key.uniform(Dim::Lobe)
     } else {
         0.0
     };

@@ -177,7 +177,7 @@ pub fn random_rays(lo: Vec3, hi: Vec3, count: usize, seed: u64) -> Vec<BenchRay>
     (0..count)
         .map(|i| {
             let k = RayKey::independent(seed, i as u32, 0, PathString::EMPTY);
-            let u = |d| k.uniform(0, d);
+            let u = |d| k.uniform(d);
             let origin = lo + (hi - lo) * Vec3::new(u(Dim::PixelX), u(Dim::PixelY), u(Dim::Lobe));
             let z = 1.0 - 2.0 * u(Dim::DirU);
             let r = (1.0 - z * z).max(0.0).sqrt();

@@ -12,12 +12,12 @@ use std::path::PathBuf;
 /// Deterministic uniform pair number `i` of stream `stream`.
 pub fn u2(stream: u32, i: u32) -> Vec2 {
     let k = RayKey::new(0xC0FFEE, stream, i, PathString::EMPTY);
-    Vec2::new(k.uniform(0, Dim::DirU), k.uniform(0, Dim::DirV))
+    Vec2::new(k.uniform(Dim::DirU), k.uniform(Dim::DirV))
 }
 
 /// Deterministic uniform number `i` of stream `stream`.
 pub fn u1(stream: u32, i: u32) -> f32 {
-    RayKey::new(0xC0FFEE, stream, i, PathString::EMPTY).uniform(0, Dim::Lobe)
+    RayKey::new(0xC0FFEE, stream, i, PathString::EMPTY).uniform(Dim::Lobe)
 }
 
 /// Upper critical value of the chi-square distribution with `dof` degrees of freedom at a

@@ -245,13 +245,7 @@ pub struct RayKey {
 }
 
 impl RayKey {
-    /// Key of the ray (pixel, sample, path) of a render with `seed`, for the default sampler.
-    #[inline]
-    pub fn new(seed: u64, pixel: u32, sample: u32, path: PathString) -> RayKey {
-        Sampler::Sobol.key(seed, pixel, sample, path)
-    }
-
-    /// The same for [`Sampler::Independent`].
+    /// [`Sampler::key`] of [`Sampler::Independent`].
     #[inline]
     pub fn independent(seed: u64, pixel: u32, sample: u32, path: PathString) -> RayKey {
         Sampler::Independent.key(seed, pixel, sample, path)
@@ -365,7 +359,7 @@ mod tests {
             [k.uniform(Dim::Roulette), u, v, k.uniform(Dim::LightV)].map(f32::to_bits)
         };
         assert_eq!(
-            bits(RayKey::new(9, 40_000, 17, p)),
+            bits(Sampler::Sobol.key(9, 40_000, 17, p)),
             [1_062_981_105, 1_051_149_470, 1_035_645_920, 1_035_536_744]
         );
         assert_eq!(
@@ -393,7 +387,9 @@ mod tests {
         // every cell holds exactly one point, and in 1D each of 256 intervals one number.
         let d = PathString::parse("DD").unwrap();
         for pixel in [0, 17, 40_000] {
-            let keys: Vec<RayKey> = (0..256).map(|i| RayKey::new(5, pixel, i, d)).collect();
+            let keys: Vec<RayKey> = (0..256)
+                .map(|i| Sampler::Sobol.key(5, pixel, i, d))
+                .collect();
             for pair in [Pair::Pixel, Pair::Dir, Pair::Light] {
                 let pts: Vec<(f32, f32)> = keys.iter().map(|k| k.uniform2(pair)).collect();
                 for a in 0..=8 {
@@ -466,7 +462,7 @@ mod tests {
             (40_000, 1_000_003),
             (9, u32::MAX),
         ] {
-            let k = RayKey::new(9, pixel, sample, path);
+            let k = Sampler::Sobol.key(9, pixel, sample, path);
             for pair in [Pair::Pixel, Pair::Dir, Pair::Light] {
                 let s = k.stream(pair.dims().0);
                 let index = owen(sample, s as u32);
@@ -507,14 +503,14 @@ mod tests {
         };
         let e = PathString::EMPTY;
         let c = corr(&|i| {
-            let k = RayKey::new(3, i, 0, e);
+            let k = Sampler::Sobol.key(3, i, 0, e);
             (k.uniform(Dim::DirU), k.uniform(Dim::LightU))
         });
         assert!(c.abs() < 0.03, "pairs: {c}");
         let c = corr(&|i| {
             (
-                RayKey::new(3, 2 * i, 5, e).uniform(Dim::PixelX),
-                RayKey::new(3, 2 * i + 1, 5, e).uniform(Dim::PixelX),
+                Sampler::Sobol.key(3, 2 * i, 5, e).uniform(Dim::PixelX),
+                Sampler::Sobol.key(3, 2 * i + 1, 5, e).uniform(Dim::PixelX),
             )
         });
         assert!(c.abs() < 0.03, "pixels: {c}");

@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-use crex_runtime::sampling::{Dim, RayKey};
+use crex_runtime::sampling::Dim;
 use crex_runtime::scene::Material;
 use crex_runtime::shading::Bsdf;
 use crex_runtime::{PathString, RenderOptions, Sampler, Scene, render_samples};
@@ -11,13 +11,15 @@ use std::path::PathBuf;
 
 /// Deterministic uniform pair number `i` of stream `stream`.
 pub fn u2(stream: u32, i: u32) -> Vec2 {
-    let k = RayKey::new(0xC0FFEE, stream, i, PathString::EMPTY);
+    let k = Sampler::Sobol.key(0xC0FFEE, stream, i, PathString::EMPTY);
     Vec2::new(k.uniform(Dim::DirU), k.uniform(Dim::DirV))
 }
 
 /// Deterministic uniform number `i` of stream `stream`.
 pub fn u1(stream: u32, i: u32) -> f32 {
-    RayKey::new(0xC0FFEE, stream, i, PathString::EMPTY).uniform(Dim::Lobe)
+    Sampler::Sobol
+        .key(0xC0FFEE, stream, i, PathString::EMPTY)
+        .uniform(Dim::Lobe)
 }
 
 /// Upper critical value of the chi-square distribution with `dof` degrees of freedom at a

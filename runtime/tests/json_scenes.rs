@@ -2,6 +2,9 @@
 //! the reference's materials, camera and depths: the built-in scenes loaded
 //! from their JSON render the very same image as the built-in loader.
 
+mod common;
+
+use common::material_of;
 use crex_runtime::Image;
 use crex_runtime::render::{RenderOptions, render};
 use crex_runtime::scene::{MAX_DEPTH, Scene, builtin, json};
@@ -79,16 +82,16 @@ fn a_rough_conductor_scene_loads_as_ggx_and_renders_finite() {
     let scene = json::load(&path).expect("loads");
     let g = scene.groups.iter().find(|g| g.name == "small-box").unwrap();
     assert!(
-        matches!(scene.material_of(g.first).bsdf, Bsdf::RoughConductor { alpha, .. } if alpha == 0.2)
+        matches!(material_of(&scene, g.first).bsdf, Bsdf::RoughConductor { alpha, .. } if alpha == 0.2)
     );
     let light = scene.groups.iter().find(|g| g.name == "light").unwrap();
     assert!(
-        scene.material_of(light.first).emission.max_element() > 18.0,
+        material_of(&scene, light.first).emission.max_element() > 18.0,
         "the light keeps its emitter"
     );
     let floor = scene.groups.iter().find(|g| g.name == "floor").unwrap();
     assert_eq!(
-        scene.material_of(floor.first).emission.max_element(),
+        material_of(&scene, floor.first).emission.max_element(),
         0.0,
         "the floor shares `white` but emits nothing"
     );

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::TempDir;
+use common::{TempDir, material_of};
 use crex_runtime::scene::{SceneError, builtin, obj};
 use crex_runtime::shading::Bsdf;
 use glam::Vec3;
@@ -73,7 +73,7 @@ fn builtin_scenes_match_their_json() {
                     None => assert!(!smooth, "{group_name}: smooth group without normals"),
                 }
             }
-            let material = scene.material_of(g.first);
+            let material = material_of(&scene, g.first);
             let bsdf = &json["bsdfs"][shape["bsdf"].as_str().unwrap()];
             match bsdf["type"].as_str().unwrap() {
                 "diffuse" => assert_eq!(
@@ -358,7 +358,7 @@ fn the_corridor_has_every_component_and_its_task_objects_in_view() {
         .filter(|g| g.name.starts_with("exit-sign-") && !g.name.ends_with("-backing"))
     {
         assert!(
-            scene.material_of(g.first).emission.max_element() > 1.0,
+            material_of(&scene, g.first).emission.max_element() > 1.0,
             "{}",
             g.name
         );

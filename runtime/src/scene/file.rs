@@ -640,16 +640,18 @@ tags = ["distractor"]
         let (scene, tags) = file.load().expect("loads");
         assert_eq!(tags.groups_with("task"), vec!["large-box"]);
         assert_eq!(tags.groups_with("distractor"), vec!["light"]);
+        let triangles = scene.triangle_inputs();
+        let material_of = |t: usize| &scene.materials[triangles[t].material as usize];
         let g = scene.groups.iter().find(|g| g.name == "large-box").unwrap();
         for t in g.first..g.first + g.count {
-            assert_eq!(scene.material_of(t).name, "brushed");
+            assert_eq!(material_of(t).name, "brushed");
             assert!(
-                matches!(scene.material_of(t).bsdf, Bsdf::RoughConductor { alpha, .. } if alpha == 0.3)
+                matches!(material_of(t).bsdf, Bsdf::RoughConductor { alpha, .. } if alpha == 0.3)
             );
         }
         let small = scene.groups.iter().find(|g| g.name == "small-box").unwrap();
         assert!(matches!(
-            scene.material_of(small.first).bsdf,
+            material_of(small.first).bsdf,
             Bsdf::Diffuse { .. }
         ));
     }

@@ -367,11 +367,6 @@ impl Scene {
         self.vertex_normals[i]
     }
 
-    /// Material of triangle `i`.
-    pub fn material_of(&self, i: usize) -> &Material {
-        &self.materials[self.data[i].material as usize]
-    }
-
     /// The scene's triangles as [`Scene::new`] takes them, to build a variant of the scene
     /// (moved, scaled, with other materials).
     pub fn triangle_inputs(&self) -> Vec<TriangleInput> {

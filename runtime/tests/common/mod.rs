@@ -9,6 +9,11 @@ use crex_runtime::{PathString, RenderOptions, Sampler, Scene, render_samples};
 use glam::{Vec2, Vec3};
 use std::path::PathBuf;
 
+/// The material of triangle `i`.
+pub fn material_of(scene: &Scene, i: usize) -> &Material {
+    &scene.materials[scene.triangle_inputs()[i].material as usize]
+}
+
 /// Deterministic uniform pair number `i` of stream `stream`.
 pub fn u2(stream: u32, i: u32) -> Vec2 {
     let k = Sampler::Sobol.key(0xC0FFEE, stream, i, PathString::EMPTY);

@@ -14,8 +14,9 @@ pub enum SceneError {
         /// The operating system's error.
         source: std::io::Error,
     },
-    /// A line of an OBJ or MTL file is malformed (bad number, non-finite coordinate, index out
-    /// of range, face with fewer than three vertices).
+    /// A line of a file is wrong: of an OBJ or MTL file (bad number, non-finite coordinate,
+    /// index out of range, face with fewer than three vertices), or a value of a scene file or
+    /// JSON description out of range.
     Parse {
         /// The file.
         path: PathBuf,

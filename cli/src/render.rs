@@ -7,8 +7,9 @@ use crate::{EXIT_OK, Io, UsageError};
 use crex_runtime::ScenePlan;
 use crex_runtime::aov::{self, Aovs, OutputFormat};
 use crex_runtime::importance::{Context, Evaluated, Source, Viewing};
-use crex_runtime::render::{MAX_SEGMENTS, RenderOptions, SampleBudget, Tiles, render};
+use crex_runtime::render::{RenderOptions, SampleBudget, Tiles, render};
 use crex_runtime::scene::Scene;
+use crex_runtime::scene::camera::image_size;
 use crex_runtime::scene::file::ObjectTags;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -18,10 +19,8 @@ use std::time::Instant;
 /// Samples per pixel above this are refused: a render that would take
 /// days is a typo, not a request.
 pub const MAX_SPP: u32 = 1 << 20;
-pub const MAX_SIDE: u32 = crex_runtime::scene::file::MAX_SIDE;
-pub const MAX_PIXELS: u64 = crex_runtime::scene::file::MAX_PIXELS;
 /// The largest `--max-depth`: the segments the tracer can follow.
-pub const MAX_DEPTH: u32 = MAX_SEGMENTS;
+pub const MAX_DEPTH: u32 = crex_runtime::scene::MAX_DEPTH;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -202,18 +201,7 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), UsageError> {
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
     let w: u64 = w.trim().parse().map_err(|_| bad())?;
     let h: u64 = h.trim().parse().map_err(|_| bad())?;
-    if w == 0 || h == 0 || w > u64::from(MAX_SIDE) || h > u64::from(MAX_SIDE) {
-        return Err(UsageError(format!(
-            "--size {w}x{h}: each side must be 1 to {MAX_SIDE} pixels"
-        )));
-    }
-    if w * h > MAX_PIXELS {
-        return Err(UsageError(format!(
-            "--size {w}x{h}: {} pixels is above the limit of {MAX_PIXELS}",
-            w * h
-        )));
-    }
-    Ok((w as u32, h as u32))
+    image_size(w, h).map_err(|e| UsageError(format!("--size {w}x{h}: {e}")))
 }
 
 /// The crex checked, or its diagnostics written to `stderr` and an error: nothing is

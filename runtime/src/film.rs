@@ -90,16 +90,35 @@ fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
     })
 }
 
-/// The sRGB transfer curve of a value clamped to [0, 1], to 8 bits: for display, and the
-/// tone mapping the perceptual metrics see.
-pub fn srgb_encode(x: f32) -> u8 {
-    let x = x.clamp(0.0, 1.0);
-    let y = if x <= 0.003_130_8 {
+/// The Rec. 709 luminance weights of linear RGB.
+const REC709_LUMINANCE: [f64; 3] = [0.2126, 0.7152, 0.0722];
+
+/// The Rec. 709 luminance of a linear RGB value.
+pub fn luminance(p: [f32; 3]) -> f32 {
+    let [r, g, b] = REC709_LUMINANCE.map(|w| w as f32);
+    r * p[0] + g * p[1] + b * p[2]
+}
+
+/// [`luminance`] in double precision, for sums and medians over many pixels.
+pub fn luminance_f64(p: [f32; 3]) -> f64 {
+    let [r, g, b] = REC709_LUMINANCE;
+    r * f64::from(p[0]) + g * f64::from(p[1]) + b * f64::from(p[2])
+}
+
+/// The sRGB transfer curve (IEC 61966-2-1) of a linear value in [0, 1]: display-referred, in
+/// [0, 1].
+pub fn srgb_curve(x: f32) -> f32 {
+    if x <= 0.003_130_8 {
         12.92 * x
     } else {
         1.055 * x.powf(1.0 / 2.4) - 0.055
-    };
-    (y * 255.0 + 0.5) as u8
+    }
+}
+
+/// The sRGB transfer curve of a value clamped to [0, 1], to 8 bits: for display, and the
+/// tone mapping the perceptual metrics see. NaN gives 0 (`as` saturates it).
+pub fn srgb_encode(x: f32) -> u8 {
+    (srgb_curve(x.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8
 }
 
 impl Image {
@@ -452,11 +471,33 @@ mod tests {
     }
 
     #[test]
+    fn luminance_weights_are_rec709_in_either_precision() {
+        // The weights rounded to f32 are the f32 literals, so both precisions weigh alike.
+        let unit = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let weights = [0.2126f32, 0.7152, 0.0722];
+        for (p, w) in unit.into_iter().zip(weights) {
+            assert_eq!(luminance(p), w);
+            assert_eq!(luminance_f64(p) as f32, w);
+        }
+        let p = [0.3, 2.5, 0.01];
+        assert_eq!(luminance(p), 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]);
+        let q = p.map(f64::from);
+        assert_eq!(
+            luminance_f64(p),
+            0.2126 * q[0] + 0.7152 * q[1] + 0.0722 * q[2]
+        );
+    }
+
+    #[test]
     fn srgb_curve_endpoints() {
         assert_eq!(srgb_encode(0.0), 0);
         assert_eq!(srgb_encode(1.0), 255);
         assert_eq!(srgb_encode(7.0), 255);
         assert_eq!(srgb_encode(f32::NAN), 0);
         assert_eq!(srgb_encode(0.5), 188);
+        assert_eq!(srgb_encode(f32::INFINITY), 255);
+        assert_eq!(srgb_curve(0.0), 0.0);
+        assert_eq!(srgb_curve(0.003_130_8), 12.92 * 0.003_130_8);
+        assert!((srgb_curve(1.0) - 1.0).abs() < 1e-6);
     }
 }

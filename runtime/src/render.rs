@@ -28,18 +28,13 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use crate::backend::{PlanStats, TileBackend};
-use crate::component::MAX_PATH_LEN;
 use crate::film::{Film, Image};
 use crate::importance::ImportanceMap;
 use crate::sampling::Sampler;
-use crate::scene::Scene;
 use crate::scene::camera::Camera;
+use crate::scene::{MAX_DEPTH, Scene};
 use crate::scene_plan::{SceneMismatch, ScenePlan};
 use crate::wavefront::{TraceStats, Tracer};
-
-/// Path segments the tracer can follow: a path string holds at most
-/// [`MAX_PATH_LEN`] components, and a path has one segment more.
-pub const MAX_SEGMENTS: u32 = MAX_PATH_LEN as u32 + 1;
 
 /// Called from a render's worker threads as tiles finish.
 pub type Progress = Arc<dyn Fn(Tiles) + Send + Sync>;
@@ -221,7 +216,7 @@ impl fmt::Display for RenderError {
             ),
             RenderError::Depth(d) => write!(
                 f,
-                "maximum depth {d}: the tracer follows 1 to {MAX_SEGMENTS} path segments"
+                "maximum depth {d}: the tracer follows 1 to {MAX_DEPTH} path segments"
             ),
             RenderError::Threads => f.write_str("a render needs at least one thread"),
         }
@@ -282,7 +277,7 @@ fn validate(
         }
     }
     let depth = options.max_depth(scene);
-    if depth == 0 || depth > MAX_SEGMENTS {
+    if depth == 0 || depth > MAX_DEPTH {
         return Err(RenderError::Depth(depth));
     }
     if options.threads == Some(0) {

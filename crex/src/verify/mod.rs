@@ -12,7 +12,7 @@ pub mod dry_run;
 pub mod simplify;
 
 use crate::check::Checked;
-use crate::machine::{self, Budget, Graph, Path, PathBackend, reference};
+use crate::machine::{self, Budget, Graph, PathBackend, PathString, reference};
 use crate::plan::{self, Pass, PassReport, Plan, Ratio};
 pub use crate::plan::{Band, bands};
 use crate::syntax::Span;
@@ -75,7 +75,7 @@ impl std::error::Error for Error {}
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Witness {
     /// The path string.
-    pub path: Path,
+    pub path: PathString,
     /// Whether the first of the two has it (the second does not).
     pub in_first: bool,
     /// The maximum depth at which the languages differ (the first, counting up).
@@ -103,11 +103,11 @@ impl fmt::Display for Witness {
 }
 
 fn check_depth(depth: u32) -> Result<(), Error> {
-    if depth > machine::MAX_DEPTH {
+    if depth > PathString::MAX_LEN {
         return Err(Error {
             kind: ErrorKind::Run(machine::ErrorKind::DepthTooLarge {
                 depth,
-                max: machine::MAX_DEPTH,
+                max: PathString::MAX_LEN,
             }),
             span: Span::default(),
         });
@@ -122,7 +122,7 @@ pub fn language(
     depth: u32,
     importance: Ratio,
     budget: Budget,
-) -> Result<BTreeSet<Path>, Error> {
+) -> Result<BTreeSet<PathString>, Error> {
     check_depth(depth)?;
     let mut backend = PathBackend::new(*graph, depth, importance);
     machine::run(plan, &mut backend, budget)?;
@@ -131,7 +131,7 @@ pub fn language(
 
 /// The shortest path (then the first in component order) in one language
 /// and not the other.
-fn difference(a: &BTreeSet<Path>, b: &BTreeSet<Path>) -> Option<(Path, bool)> {
+fn difference(a: &BTreeSet<PathString>, b: &BTreeSet<PathString>) -> Option<(PathString, bool)> {
     let first_a = a.difference(b).next().copied();
     let first_b = b.difference(a).next().copied();
     match (first_a, first_b) {
@@ -175,7 +175,7 @@ pub fn compare(
 
 /// A plan after the optimisation passes, with what each removed.
 #[derive(Clone, Debug)]
-pub struct Optimised {
+pub struct Optimized {
     /// The plan after every pass.
     pub plan: Plan,
     /// One report per pass, in the order they ran.
@@ -184,7 +184,7 @@ pub struct Optimised {
 
 /// Lower and optimise for `graph`. In debug builds every pass that changed
 /// the plan is checked against the plan before it at depths `1..=depth`.
-pub fn optimise(checked: &Checked, graph: &Graph, depth: u32) -> Result<Optimised, Error> {
+pub fn optimize(checked: &Checked, graph: &Graph, depth: u32) -> Result<Optimized, Error> {
     let lowered = plan::lower(checked);
     let thresholds = lowered.thresholds();
     let mut current = lowered;
@@ -197,7 +197,7 @@ pub fn optimise(checked: &Checked, graph: &Graph, depth: u32) -> Result<Optimise
         current = next;
         reports.push(report);
     }
-    Ok(Optimised {
+    Ok(Optimized {
         plan: current,
         reports,
     })
@@ -234,7 +234,7 @@ pub struct Coverage {
     /// The maximum depth the paths were executed at.
     pub depth: u32,
     /// The executed paths, shortest first, then in component order.
-    pub paths: Vec<Path>,
+    pub paths: Vec<PathString>,
     /// The path classes never executed, as sentences.
     pub never: Vec<String>,
 }
@@ -247,10 +247,11 @@ pub fn coverage(
     depth: u32,
     importance: Ratio,
 ) -> Result<Coverage, Error> {
-    let optimised = optimise(checked, graph, depth)?;
-    let paths: Vec<Path> = language(&optimised.plan, graph, depth, importance, Budget::default())?
-        .into_iter()
-        .collect();
+    let optimised = optimize(checked, graph, depth)?;
+    let paths: Vec<PathString> =
+        language(&optimised.plan, graph, depth, importance, Budget::default())?
+            .into_iter()
+            .collect();
     let mut present = plan::ComponentSet::EMPTY;
     let mut first = plan::ComponentSet::EMPTY;
     let mut pairs = [[false; 6]; 6];
@@ -309,7 +310,7 @@ pub enum Verdict {
 /// Whether `a` and `b` execute the same paths at every maximum depth
 /// `1..=depth` and every importance band of their thresholds, under `graph`.
 pub fn equiv(a: &Checked, b: &Checked, graph: &Graph, depth: u32) -> Result<Verdict, Error> {
-    let (pa, pb) = (optimise(a, graph, depth)?, optimise(b, graph, depth)?);
+    let (pa, pb) = (optimize(a, graph, depth)?, optimize(b, graph, depth)?);
     // The bands come from the unoptimised plans: a pass may remove a masked
     // step, but the language is the same either way.
     let (ta, tb) = (plan::lower(a).thresholds(), plan::lower(b).thresholds());
@@ -386,11 +387,11 @@ pub fn agree(checked: &Checked, graph: &Graph, depth: u32) -> Result<Agreement, 
                     ));
                 }
                 let executed = backend.into_executed();
-                let set: BTreeSet<Path> = executed.iter().copied().collect();
+                let set: BTreeSet<PathString> = executed.iter().copied().collect();
                 if set.len() != executed.len() {
                     return Err(format!("{}: {name} plan executed a ray twice", case()));
                 }
-                let got: BTreeSet<String> = set.iter().map(Path::to_string).collect();
+                let got: BTreeSet<String> = set.iter().map(PathString::to_string).collect();
                 let expected = oracle.as_ref().or(first.as_ref());
                 if let Some(expected) = expected.filter(|e| **e != got) {
                     let extra: Vec<_> = got.difference(expected).take(5).collect();

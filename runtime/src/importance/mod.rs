@@ -80,11 +80,6 @@ fn read_err(path: &Path, e: impl fmt::Display) -> ImportanceError {
     }
 }
 
-/// Rec. 709 luminance.
-fn luminance(p: [f32; 3]) -> f32 {
-    0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
-}
-
 /// Reads an importance map at its own resolution. PNG values are used as
 /// they are (0 to the largest code value), EXR values as numbers (the
 /// luminance of RGB, which is the value itself for a grey map); NaN is an
@@ -100,7 +95,11 @@ pub fn read_map(path: &Path) -> Result<Map, ImportanceError> {
         }
         Some(_) => {
             let img = Image::read_exr(path).map_err(|e| read_err(path, e))?;
-            let values = img.pixels.iter().map(|&p| luminance(p)).collect();
+            let values = img
+                .pixels
+                .iter()
+                .map(|&p| crate::film::luminance(p))
+                .collect();
             (img.width, img.height, values)
         }
         None => {
@@ -158,16 +157,11 @@ pub fn read_display_rgb(path: &Path) -> Result<(Vec<[f32; 3]>, usize, usize), Im
 /// A rendered image as a screen shows it (clamped, sRGB curve).
 pub fn display(img: &Image) -> Vec<[f32; 3]> {
     let curve = |x: f32| {
-        let x = if x.is_finite() {
+        crate::film::srgb_curve(if x.is_finite() {
             x.clamp(0.0, 1.0)
         } else {
             0.0
-        };
-        if x <= 0.003_130_8 {
-            12.92 * x
-        } else {
-            1.055 * x.powf(1.0 / 2.4) - 0.055
-        }
+        })
     };
     img.pixels
         .iter()

@@ -37,14 +37,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
-use super::{Camera, Files, FovAxis, Material, Scene, SceneError, Settings, obj};
+use super::camera::CameraField;
+use super::{Camera, Files, FovAxis, MAX_DEPTH, Material, Scene, SceneError, Settings, obj};
 use crate::shading::Bsdf;
 
-/// The largest image side, and the largest image, a scene may ask for.
-pub const MAX_SIDE: u32 = 16_384;
-pub const MAX_PIXELS: u64 = 1 << 26;
-/// The deepest path a scene may ask for, in segments.
-pub const MAX_DEPTH: u32 = 64;
+pub use super::camera::{MAX_PIXELS, MAX_SIDE};
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -195,16 +192,119 @@ pub struct SceneFile {
     pub objects: BTreeMap<String, (Option<String>, Vec<String>)>,
     /// Lines of the objects' entries, to report unknown groups.
     object_lines: BTreeMap<String, usize>,
-    material_lines: BTreeMap<String, usize>,
 }
 
 /// Turns a byte offset of the file into a 1-based line number.
-fn line_of(text: &str, offset: usize) -> usize {
+pub(super) fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())]
         .bytes()
         .filter(|b| *b == b'\n')
         .count()
         + 1
+}
+
+/// The text of a scene file and where it came from, to report mistakes at their line.
+struct Source<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+impl Source<'_> {
+    /// The error `message` at byte `offset`.
+    fn error(&self, offset: usize, message: String) -> SceneError {
+        SceneError::Parse {
+            path: self.path.to_path_buf(),
+            line: line_of(self.text, offset),
+            message,
+        }
+    }
+}
+
+/// The `[camera]` and `[film]` tables.
+fn camera(raw: &RawCamera, film: &RawFilm, at: &Source) -> Result<Camera, SceneError> {
+    let vec3 = |v: &Spanned<[f32; 3]>, what: &str| -> Result<Vec3, SceneError> {
+        let [x, y, z] = *v.get_ref();
+        if [x, y, z].iter().all(|c| c.is_finite()) {
+            Ok(Vec3::new(x, y, z))
+        } else {
+            Err(at.error(
+                v.span().start,
+                format!("{what} must be three finite numbers"),
+            ))
+        }
+    };
+    let origin = vec3(&raw.origin, "camera.origin")?;
+    let target = vec3(&raw.target, "camera.target")?;
+    let up = vec3(&raw.up, "camera.up")?;
+    let fov = *raw.fov.get_ref();
+    let axis = match *raw.fov_axis.get_ref() {
+        RawFovAxis::X => FovAxis::X,
+        RawFovAxis::Y => FovAxis::Y,
+        RawFovAxis::Smaller => FovAxis::Smaller,
+        RawFovAxis::Larger => FovAxis::Larger,
+        RawFovAxis::Diagonal => FovAxis::Diagonal,
+    };
+    let size = (*film.width.get_ref(), *film.height.get_ref());
+    Camera::checked(origin, target, up, fov, axis, size).map_err(|e| {
+        let (name, span) = match e.field() {
+            CameraField::Target => ("camera.target", raw.target.span()),
+            CameraField::Up => ("camera.up", raw.up.span()),
+            CameraField::Fov => ("camera.fov", raw.fov.span()),
+            CameraField::Width => ("film.width", film.width.span()),
+            CameraField::Height => ("film.height", film.height.span()),
+        };
+        at.error(span.start, format!("{name}: {e}"))
+    })
+}
+
+/// The `[render]` table.
+fn settings(raw: &RawRender, at: &Source) -> Result<Settings, SceneError> {
+    let max_depth = *raw.max_depth.get_ref();
+    if !(1..=u64::from(MAX_DEPTH)).contains(&max_depth) {
+        return Err(at.error(
+            raw.max_depth.span().start,
+            format!(
+                "render.max_depth is {max_depth}; it must be 1 to {MAX_DEPTH}, the path segments the tracer follows"
+            ),
+        ));
+    }
+    Ok(Settings {
+        max_depth: max_depth as u32,
+        rr_depth: (*raw.rr_depth.get_ref()).min(u64::from(u32::MAX)) as u32,
+    })
+}
+
+/// Per-group overrides and tags, as [`SceneFile::objects`] holds them, and each entry's line.
+type Objects = (
+    BTreeMap<String, (Option<String>, Vec<String>)>,
+    BTreeMap<String, usize>,
+);
+
+/// The `[objects.*]` tables, with their tags checked.
+fn objects(raw: &BTreeMap<String, Spanned<RawObject>>, at: &Source) -> Result<Objects, SceneError> {
+    let mut objects = BTreeMap::new();
+    let mut lines = BTreeMap::new();
+    for (group, o) in raw {
+        let offset = o.span().start;
+        lines.insert(group.clone(), line_of(at.text, offset));
+        for t in &o.get_ref().tags {
+            let ok = !t.is_empty()
+                && t.bytes().all(|b| {
+                    b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-' || b == b'_'
+                });
+            if !ok {
+                return Err(at.error(
+                    offset,
+                    format!("object `{group}`: tag `{t}` must be a word of a-z, 0-9, `-` and `_`"),
+                ));
+            }
+        }
+        objects.insert(
+            group.clone(),
+            (o.get_ref().material.clone(), o.get_ref().tags.clone()),
+        );
+    }
+    Ok((objects, lines))
 }
 
 impl SceneFile {
@@ -227,122 +327,18 @@ impl SceneFile {
     /// Validates the text of the scene file at `path` of `files` (its OBJ is named relative
     /// to `path`, in `files`).
     pub fn parse(files: Files, path: &Path, text: &str) -> Result<SceneFile, SceneError> {
-        let err = |offset: usize, message: String| SceneError::Parse {
-            path: path.to_path_buf(),
-            line: line_of(text, offset),
-            message,
-        };
+        let at = Source { path, text };
         let raw: Raw = toml::from_str(text).map_err(|e| {
             let offset = e.span().map_or(0, |s| s.start);
-            err(offset, e.message().to_string())
+            at.error(offset, e.message().to_string())
         })?;
-
-        let vec3 = |v: &Spanned<[f32; 3]>, what: &str| -> Result<Vec3, SceneError> {
-            let [x, y, z] = *v.get_ref();
-            if [x, y, z].iter().all(|c| c.is_finite()) {
-                Ok(Vec3::new(x, y, z))
-            } else {
-                Err(err(
-                    v.span().start,
-                    format!("{what} must be three finite numbers"),
-                ))
-            }
-        };
-        let origin = vec3(&raw.camera.origin, "camera.origin")?;
-        let target = vec3(&raw.camera.target, "camera.target")?;
-        let up = vec3(&raw.camera.up, "camera.up")?;
-        let forward = target - origin;
-        if forward.length_squared() == 0.0 {
-            return Err(err(
-                raw.camera.target.span().start,
-                "camera.target is the camera's origin".into(),
-            ));
-        }
-        if up.length_squared() == 0.0 || forward.normalize().cross(up.normalize()).length() < 1e-4 {
-            return Err(err(
-                raw.camera.up.span().start,
-                "camera.up must not be zero or parallel to the view direction".into(),
-            ));
-        }
-        let fov = *raw.camera.fov.get_ref();
-        if !(fov > 0.0 && fov < 180.0) {
-            return Err(err(
-                raw.camera.fov.span().start,
-                format!("camera.fov is {fov}; it must lie strictly between 0 and 180 degrees"),
-            ));
-        }
-        let side = |v: &Spanned<u64>, what: &str| -> Result<u32, SceneError> {
-            let n = *v.get_ref();
-            if (1..=u64::from(MAX_SIDE)).contains(&n) {
-                Ok(n as u32)
-            } else {
-                Err(err(
-                    v.span().start,
-                    format!("film.{what} is {n}; it must be 1 to {MAX_SIDE}"),
-                ))
-            }
-        };
-        let (width, height) = (
-            side(&raw.film.width, "width")?,
-            side(&raw.film.height, "height")?,
-        );
-        if u64::from(width) * u64::from(height) > MAX_PIXELS {
-            return Err(err(
-                raw.film.width.span().start,
-                format!(
-                    "the film has {} pixels; the limit is {MAX_PIXELS}",
-                    u64::from(width) * u64::from(height)
-                ),
-            ));
-        }
-        let max_depth = *raw.render.max_depth.get_ref();
-        if !(1..=u64::from(MAX_DEPTH)).contains(&max_depth) {
-            return Err(err(
-                raw.render.max_depth.span().start,
-                format!("render.max_depth is {max_depth}; it must be 1 to {MAX_DEPTH}"),
-            ));
-        }
-        let rr_depth = (*raw.render.rr_depth.get_ref()).min(u64::from(u32::MAX)) as u32;
-        let axis = match *raw.camera.fov_axis.get_ref() {
-            RawFovAxis::X => FovAxis::X,
-            RawFovAxis::Y => FovAxis::Y,
-            RawFovAxis::Smaller => FovAxis::Smaller,
-            RawFovAxis::Larger => FovAxis::Larger,
-            RawFovAxis::Diagonal => FovAxis::Diagonal,
-        };
-        let camera = Camera::look_at(origin, target, up, fov, axis, width, height);
-
+        let camera = camera(&raw.camera, &raw.film, &at)?;
+        let settings = settings(&raw.render, &at)?;
         let mut materials = Vec::new();
-        let mut material_lines = BTreeMap::new();
         for (name, m) in &raw.materials {
-            let at = m.span().start;
-            material_lines.insert(name.clone(), line_of(text, at));
-            materials.push(material(name, m.get_ref()).map_err(|(at, msg)| err(at, msg))?);
+            materials.push(material(name, m.get_ref()).map_err(|(o, msg)| at.error(o, msg))?);
         }
-        let mut objects = BTreeMap::new();
-        let mut object_lines = BTreeMap::new();
-        for (group, o) in &raw.objects {
-            let at = o.span().start;
-            object_lines.insert(group.clone(), line_of(text, at));
-            for t in &o.get_ref().tags {
-                let ok = !t.is_empty()
-                    && t.bytes().all(|b| {
-                        b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-' || b == b'_'
-                    });
-                if !ok {
-                    return Err(err(
-                        at,
-                        format!(
-                            "object `{group}`: tag `{t}` must be a word of a-z, 0-9, `-` and `_`"
-                        ),
-                    ));
-                }
-            }
-            objects.insert(
-                group.clone(),
-                (o.get_ref().material.clone(), o.get_ref().tags.clone()),
-            );
-        }
+        let (objects, object_lines) = objects(&raw.objects, &at)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let name = raw.name.clone().unwrap_or_else(|| {
             path.file_stem()
@@ -354,14 +350,10 @@ impl SceneFile {
             name,
             obj: dir.join(raw.obj.get_ref()),
             camera,
-            settings: Settings {
-                max_depth: max_depth as u32,
-                rr_depth,
-            },
+            settings,
             materials,
             objects,
             object_lines,
-            material_lines,
         })
     }
 
@@ -413,7 +405,6 @@ impl SceneFile {
                 tags.by_group.insert(group.clone(), group_tags.clone());
             }
         }
-        debug_assert!(self.material_lines.len() == self.materials.len());
         let mut scene = Scene::new(
             &self.name,
             data.triangles,
@@ -431,144 +422,182 @@ impl SceneFile {
 type FieldError = (usize, String);
 
 fn material(name: &str, m: &RawMaterial) -> Result<Material, FieldError> {
-    let kind = m.kind.get_ref().as_str();
-    let allowed: &[&str] = match kind {
-        "diffuse" => &["reflectance", "emission"],
-        "mirror" => &["reflectance", "emission"],
-        "glass" => &["ior", "ext_ior", "emission"],
-        "ggx" => &["alpha", "reflectance", "emission"],
-        "coat" => &["reflectance", "ior", "emission"],
-        other => {
-            return Err((
-                m.kind.span().start,
-                format!(
-                    "material `{name}`: unknown type `{other}` (diffuse, mirror, glass, ggx, coat)"
-                ),
-            ));
-        }
+    let m = MaterialTable {
+        name,
+        kind: m.kind.get_ref().as_str(),
+        raw: m,
     };
-    let present = [
-        (
-            "reflectance",
-            m.reflectance.as_ref().map(|v| v.span().start),
-        ),
-        ("alpha", m.alpha.as_ref().map(|v| v.span().start)),
-        ("ior", m.ior.as_ref().map(|v| v.span().start)),
-        ("ext_ior", m.ext_ior.as_ref().map(|v| v.span().start)),
-        ("emission", m.emission.as_ref().map(|v| v.span().start)),
-    ];
-    for (field, at) in present {
-        if let Some(at) = at {
-            if !allowed.contains(&field) {
+    m.check_fields()?;
+    let emission = m.emission()?;
+    Ok(Material {
+        name: name.to_string(),
+        bsdf: m.bsdf()?,
+        emission,
+    })
+}
+
+/// One `[materials.*]` table being validated: its name and type, for the messages.
+struct MaterialTable<'a> {
+    name: &'a str,
+    kind: &'a str,
+    raw: &'a RawMaterial,
+}
+
+impl MaterialTable<'_> {
+    /// A known type, and only fields that apply to it.
+    fn check_fields(&self) -> Result<(), FieldError> {
+        let (name, kind, m) = (self.name, self.kind, self.raw);
+        let allowed: &[&str] = match kind {
+            "diffuse" => &["reflectance", "emission"],
+            "mirror" => &["reflectance", "emission"],
+            "glass" => &["ior", "ext_ior", "emission"],
+            "ggx" => &["alpha", "reflectance", "emission"],
+            "coat" => &["reflectance", "ior", "emission"],
+            other => {
                 return Err((
-                    at,
-                    format!("material `{name}`: `{field}` does not apply to a {kind} material"),
+                    m.kind.span().start,
+                    format!(
+                        "material `{name}`: unknown type `{other}` (diffuse, mirror, glass, ggx, coat)"
+                    ),
                 ));
             }
-        }
-    }
-    let required = |v: Option<&Spanned<f32>>, field: &str| {
-        v.map(|s| (s.span().start, *s.get_ref())).ok_or((
-            m.kind.span().start,
-            format!("material `{name}`: a {kind} material needs `{field}`"),
-        ))
-    };
-    let unit =
-        |v: Option<&Spanned<[f32; 3]>>, default: Option<[f32; 3]>| -> Result<Vec3, FieldError> {
-            let (at, v) = match (v, default) {
-                (Some(s), _) => (s.span().start, *s.get_ref()),
-                (None, Some(d)) => (0, d),
-                (None, None) => {
+        };
+        let present = [
+            (
+                "reflectance",
+                m.reflectance.as_ref().map(|v| v.span().start),
+            ),
+            ("alpha", m.alpha.as_ref().map(|v| v.span().start)),
+            ("ior", m.ior.as_ref().map(|v| v.span().start)),
+            ("ext_ior", m.ext_ior.as_ref().map(|v| v.span().start)),
+            ("emission", m.emission.as_ref().map(|v| v.span().start)),
+        ];
+        for (field, at) in present {
+            if let Some(at) = at {
+                if !allowed.contains(&field) {
                     return Err((
-                        m.kind.span().start,
-                        format!("material `{name}`: a {kind} material needs `reflectance`"),
+                        at,
+                        format!("material `{name}`: `{field}` does not apply to a {kind} material"),
                     ));
                 }
-            };
-            if v.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
-                Ok(Vec3::from_array(v))
-            } else {
-                Err((
-                    at,
-                    format!(
-                        "material `{name}`: reflectance must be three numbers in [0, 1], got {v:?}"
-                    ),
-                ))
+            }
+        }
+        Ok(())
+    }
+
+    /// A number the type needs, with where it stands.
+    fn required(&self, v: Option<&Spanned<f32>>, field: &str) -> Result<(usize, f32), FieldError> {
+        let (name, kind) = (self.name, self.kind);
+        v.map(|s| (s.span().start, *s.get_ref())).ok_or((
+            self.raw.kind.span().start,
+            format!("material `{name}`: a {kind} material needs `{field}`"),
+        ))
+    }
+
+    /// The reflectance, three numbers in [0, 1]; `default` where the type has one.
+    fn reflectance(&self, default: Option<[f32; 3]>) -> Result<Vec3, FieldError> {
+        let (name, kind) = (self.name, self.kind);
+        let (at, v) = match (&self.raw.reflectance, default) {
+            (Some(s), _) => (s.span().start, *s.get_ref()),
+            (None, Some(d)) => (0, d),
+            (None, None) => {
+                return Err((
+                    self.raw.kind.span().start,
+                    format!("material `{name}`: a {kind} material needs `reflectance`"),
+                ));
             }
         };
-    let ior = |(at, v): (usize, f32), field: &str| -> Result<f32, FieldError> {
+        if v.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
+            Ok(Vec3::from_array(v))
+        } else {
+            Err((
+                at,
+                format!(
+                    "material `{name}`: reflectance must be three numbers in [0, 1], got {v:?}"
+                ),
+            ))
+        }
+    }
+
+    /// An index of refraction, in [1, 4].
+    fn ior(&self, (at, v): (usize, f32), field: &str) -> Result<f32, FieldError> {
         if v.is_finite() && (1.0..=4.0).contains(&v) {
             Ok(v)
         } else {
+            let name = self.name;
             Err((
                 at,
                 format!("material `{name}`: {field} is {v}; it must lie in [1, 4]"),
             ))
         }
-    };
-    let emission = match &m.emission {
-        None => Vec3::ZERO,
-        Some(e) if e.get_ref().iter().all(|c| c.is_finite() && *c >= 0.0) => {
-            Vec3::from_array(*e.get_ref())
-        }
-        Some(e) => {
-            return Err((
+    }
+
+    /// The emitted radiance, zero by default.
+    fn emission(&self) -> Result<Vec3, FieldError> {
+        match &self.raw.emission {
+            None => Ok(Vec3::ZERO),
+            Some(e) if e.get_ref().iter().all(|c| c.is_finite() && *c >= 0.0) => {
+                Ok(Vec3::from_array(*e.get_ref()))
+            }
+            Some(e) => Err((
                 e.span().start,
                 format!(
-                    "material `{name}`: emission must be three finite numbers >= 0, got {:?}",
+                    "material `{}`: emission must be three finite numbers >= 0, got {:?}",
+                    self.name,
                     e.get_ref()
                 ),
-            ));
+            )),
         }
-    };
-    let bsdf = match kind {
-        "diffuse" => Bsdf::Diffuse {
-            albedo: unit(m.reflectance.as_ref(), None)?,
-        },
-        "mirror" => Bsdf::Mirror {
-            reflectance: unit(m.reflectance.as_ref(), Some([1.0; 3]))?,
-        },
-        "glass" => {
-            let inside = ior(required(m.ior.as_ref(), "ior")?, "ior")?;
-            let outside = match &m.ext_ior {
-                Some(e) => ior((e.span().start, *e.get_ref()), "ext_ior")?,
-                None => 1.0,
-            };
-            Bsdf::Dielectric {
-                eta: inside / outside,
+    }
+
+    /// The scattering model of the (checked) type.
+    fn bsdf(&self) -> Result<Bsdf, FieldError> {
+        let m = self.raw;
+        Ok(match self.kind {
+            "diffuse" => Bsdf::Diffuse {
+                albedo: self.reflectance(None)?,
+            },
+            "mirror" => Bsdf::Mirror {
+                reflectance: self.reflectance(Some([1.0; 3]))?,
+            },
+            "glass" => {
+                let inside = self.ior(self.required(m.ior.as_ref(), "ior")?, "ior")?;
+                let outside = match &m.ext_ior {
+                    Some(e) => self.ior((e.span().start, *e.get_ref()), "ext_ior")?,
+                    None => 1.0,
+                };
+                Bsdf::Dielectric {
+                    eta: inside / outside,
+                }
             }
-        }
-        "ggx" => {
-            let (at, alpha) = required(m.alpha.as_ref(), "alpha")?;
-            if !(alpha.is_finite() && (1e-3..=1.0).contains(&alpha)) {
-                return Err((
-                    at,
-                    format!(
-                        "material `{name}`: alpha is {alpha}; it must lie in [0.001, 1] (use a mirror for a perfectly smooth conductor)"
-                    ),
-                ));
+            "ggx" => {
+                let (at, alpha) = self.required(m.alpha.as_ref(), "alpha")?;
+                if !(alpha.is_finite() && (1e-3..=1.0).contains(&alpha)) {
+                    return Err((
+                        at,
+                        format!(
+                            "material `{}`: alpha is {alpha}; it must lie in [0.001, 1] (use a mirror for a perfectly smooth conductor)",
+                            self.name
+                        ),
+                    ));
+                }
+                Bsdf::RoughConductor {
+                    alpha,
+                    reflectance: self.reflectance(Some([1.0; 3]))?,
+                }
             }
-            Bsdf::RoughConductor {
-                alpha,
-                reflectance: unit(m.reflectance.as_ref(), Some([1.0; 3]))?,
+            _ => {
+                let eta = match &m.ior {
+                    Some(i) => self.ior((i.span().start, *i.get_ref()), "ior")?,
+                    None => 1.5,
+                };
+                Bsdf::Coat {
+                    albedo: self.reflectance(None)?,
+                    eta,
+                }
             }
-        }
-        _ => {
-            let eta = match &m.ior {
-                Some(i) => ior((i.span().start, *i.get_ref()), "ior")?,
-                None => 1.5,
-            };
-            Bsdf::Coat {
-                albedo: unit(m.reflectance.as_ref(), None)?,
-                eta,
-            }
-        }
-    };
-    Ok(Material {
-        name: name.to_string(),
-        bsdf,
-        emission,
-    })
+        })
+    }
 }
 
 #[cfg(test)]
@@ -624,16 +653,18 @@ tags = ["distractor"]
         let (scene, tags) = file.load().expect("loads");
         assert_eq!(tags.groups_with("task"), vec!["large-box"]);
         assert_eq!(tags.groups_with("distractor"), vec!["light"]);
+        let triangles = scene.triangle_inputs();
+        let material_of = |t: usize| &scene.materials[triangles[t].material as usize];
         let g = scene.groups.iter().find(|g| g.name == "large-box").unwrap();
         for t in g.first..g.first + g.count {
-            assert_eq!(scene.material_of(t).name, "brushed");
+            assert_eq!(material_of(t).name, "brushed");
             assert!(
-                matches!(scene.material_of(t).bsdf, Bsdf::RoughConductor { alpha, .. } if alpha == 0.3)
+                matches!(material_of(t).bsdf, Bsdf::RoughConductor { alpha, .. } if alpha == 0.3)
             );
         }
         let small = scene.groups.iter().find(|g| g.name == "small-box").unwrap();
         assert!(matches!(
-            scene.material_of(small.first).bsdf,
+            material_of(small.first).bsdf,
             Bsdf::Diffuse { .. }
         ));
     }
@@ -694,6 +725,11 @@ tags = ["distractor"]
                 "pixels",
             ),
             (format!("{CBOX}[render]\nmax_depth = 0\n"), 17, "max_depth"),
+            (
+                format!("{CBOX}[render]\nrr_depth = 5\nmax_depth = 64\n"),
+                18,
+                "max_depth is 64; it must be 1 to 22",
+            ),
             (format!("{CBOX}colour = 1\n"), 16, "colour"),
         ];
         for (text, line, needle) in cases {
@@ -701,6 +737,13 @@ tags = ["distractor"]
             assert_eq!(got, line, "{message}\n{text}");
             assert!(message.contains(needle), "`{message}` lacks `{needle}`");
         }
+    }
+
+    #[test]
+    fn the_deepest_path_the_tracer_follows_is_accepted() {
+        let file = parse(&format!("{CBOX}[render]\nmax_depth = {MAX_DEPTH}\n")).expect("valid");
+        assert_eq!(file.settings.max_depth, MAX_DEPTH);
+        assert!(parse(&format!("{CBOX}[render]\nmax_depth = {}\n", MAX_DEPTH + 1)).is_err());
     }
 
     #[test]

@@ -15,13 +15,41 @@ use glam::Vec3;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-use super::{Camera, Files, FovAxis, Material, Scene, SceneError, Settings, obj};
+use super::camera::CameraField;
+use super::{Camera, Files, FovAxis, MAX_DEPTH, Material, Scene, SceneError, Settings, obj};
 use crate::shading::Bsdf;
 
 fn invalid(path: &Path, message: String) -> SceneError {
     SceneError::Format {
         path: path.to_path_buf(),
         message,
+    }
+}
+
+/// The 1-based line of the object key `"key"` in the JSON text, when it is the only such key:
+/// `serde_json` values keep no positions, and a key that occurs once is unambiguous.
+fn key_line(text: &str, key: &str) -> Option<usize> {
+    let quoted = format!("\"{key}\"");
+    let mut at = text
+        .match_indices(&quoted)
+        .filter(|&(i, _)| text[i + quoted.len()..].trim_start().starts_with(':'));
+    let (first, _) = at.next()?;
+    at.next()
+        .is_none()
+        .then(|| super::file::line_of(text, first))
+}
+
+/// An error in the field `key` of the object `object`, on the field's line where
+/// [`key_line`] finds it.
+fn field_error(path: &Path, text: &str, object: &str, key: &str, message: String) -> SceneError {
+    let message = format!("{object}.{key}: {message}");
+    match key_line(text, key) {
+        Some(line) => SceneError::Parse {
+            path: path.to_path_buf(),
+            line,
+            message,
+        },
+        None => invalid(path, message),
     }
 }
 
@@ -205,61 +233,47 @@ pub fn load_from(files: Files, path: &Path) -> Result<Scene, SceneError> {
         None => dir.join(format!("{stem}.obj")),
     };
     let mut data = obj::load_obj_from(files, &obj_path)?;
+    let camera = camera(&doc["camera"], &text, path)?;
+    let settings = settings(&doc["integrator"], &text, path)?;
+    assign_shapes(&doc, &mut data, path, &obj_path)?;
+    let mut scene = Scene::new(&stem, data.triangles, data.materials, camera, settings)?;
+    scene.groups = data.groups;
+    scene.warnings.extend(data.warnings);
+    Ok(scene)
+}
 
-    let cam = &doc["camera"];
-    let width = cam["width"].as_u64().unwrap_or(256);
-    let height = cam["height"].as_u64().unwrap_or(256);
-    let max = u64::from(super::file::MAX_SIDE);
-    if width == 0
-        || height == 0
-        || width > max
-        || height > max
-        || width * height > super::file::MAX_PIXELS
-    {
-        return Err(invalid(
-            path,
-            format!(
-                "camera size {width}x{height} is outside 1..={max} per side or above {} pixels",
-                super::file::MAX_PIXELS
-            ),
-        ));
-    }
+/// The description's `camera` object.
+fn camera(cam: &Value, text: &str, path: &Path) -> Result<Camera, SceneError> {
+    let size = (
+        cam["width"].as_u64().unwrap_or(256),
+        cam["height"].as_u64().unwrap_or(256),
+    );
     let fov = number(&cam["fov_deg"], "camera fov_deg", path)?;
-    if !(fov > 0.0 && fov < 180.0) {
-        return Err(invalid(
-            path,
-            format!("camera fov_deg {fov} must lie strictly between 0 and 180"),
-        ));
-    }
     let origin = vec3(&cam["origin"], "camera origin", path)?;
     let target = vec3(&cam["target"], "camera target", path)?;
     let up = match cam.get("up") {
         Some(u) => vec3(u, "camera up", path)?,
         None => Vec3::Y,
     };
-    if (target - origin).length_squared() == 0.0
-        || (target - origin).normalize().cross(up).length() < 1e-6
-    {
-        return Err(invalid(
-            path,
-            "camera target must differ from the origin and not lie along `up`".into(),
-        ));
-    }
     let fov_axis = axis(
         cam.get("fov_axis").and_then(Value::as_str).unwrap_or("x"),
         path,
     )?;
-    let camera = Camera::look_at(
-        origin,
-        target,
-        up,
-        fov,
-        fov_axis,
-        width as u32,
-        height as u32,
-    );
+    Camera::checked(origin, target, up, fov, fov_axis, size).map_err(|e| {
+        let key = match e.field() {
+            CameraField::Target => "target",
+            CameraField::Up => "up",
+            CameraField::Fov => "fov_deg",
+            CameraField::Width => "width",
+            CameraField::Height => "height",
+        };
+        field_error(path, text, "camera", key, e.to_string())
+    })
+}
 
-    let integrator = &doc["integrator"];
+/// The description's `integrator` object: the reference's `path` integrator, whose depths
+/// are ours.
+fn settings(integrator: &Value, text: &str, path: &Path) -> Result<Settings, SceneError> {
     if integrator.get("hide_emitters").and_then(Value::as_bool) == Some(true) {
         return Err(invalid(
             path,
@@ -270,12 +284,14 @@ pub fn load_from(files: Files, path: &Path) -> Result<Scene, SceneError> {
         .get("max_depth")
         .and_then(Value::as_i64)
         .unwrap_or(8);
-    if !(1..=i64::from(super::file::MAX_DEPTH)).contains(&max_depth) {
-        return Err(invalid(
+    if !(1..=i64::from(MAX_DEPTH)).contains(&max_depth) {
+        return Err(field_error(
             path,
+            text,
+            "integrator",
+            "max_depth",
             format!(
-                "integrator max_depth {max_depth} must be 1 to {} (-1, unbounded, is not supported)",
-                super::file::MAX_DEPTH
+                "it is {max_depth}; it must be 1 to {MAX_DEPTH}, the path segments the tracer follows (-1, unbounded, is not supported)"
             ),
         ));
     }
@@ -284,11 +300,42 @@ pub fn load_from(files: Files, path: &Path) -> Result<Scene, SceneError> {
         .and_then(Value::as_i64)
         .unwrap_or(5)
         .clamp(1, i64::from(u32::MAX)) as u32;
-    let settings = Settings {
+    Ok(Settings {
         max_depth: max_depth as u32,
         rr_depth,
-    };
+    })
+}
 
+/// The radiance of shape `name`'s emitter, zero without one.
+fn emission(shape: &Value, name: &str, path: &Path) -> Result<Vec3, SceneError> {
+    let Some(e) = shape.get("emitter").filter(|e| !e.is_null()) else {
+        return Ok(Vec3::ZERO);
+    };
+    if e["type"].as_str() != Some("area") {
+        return Err(invalid(
+            path,
+            format!("shape `{name}`: only area emitters are supported"),
+        ));
+    }
+    let r = e
+        .get("radiance_rgb")
+        .or_else(|| e.get("radiance"))
+        .ok_or_else(|| invalid(path, format!("shape `{name}`: emitter without radiance")))?;
+    let r = rgb(r, "emitter radiance", path)?;
+    if r.min_element() < 0.0 {
+        return Err(invalid(path, format!("shape `{name}`: negative radiance")));
+    }
+    Ok(r)
+}
+
+/// Gives the triangles of every shape's OBJ group the shape's BSDF and emitter (the JSON is
+/// authoritative); groups no shape names keep their MTL material, with a warning.
+fn assign_shapes(
+    doc: &Value,
+    data: &mut obj::ObjData,
+    path: &Path,
+    obj_path: &Path,
+) -> Result<(), SceneError> {
     let bsdfs = doc["bsdfs"]
         .as_object()
         .ok_or_else(|| invalid(path, "no `bsdfs` object".into()))?;
@@ -308,49 +355,25 @@ pub fn load_from(files: Files, path: &Path) -> Result<Scene, SceneError> {
             .get(bsdf_name)
             .ok_or_else(|| invalid(path, format!("shape `{name}`: no bsdf `{bsdf_name}`")))?;
         let scattering = bsdf(bsdf_name, b, path)?;
-        let emission = match s.get("emitter").filter(|e| !e.is_null()) {
-            None => Vec3::ZERO,
-            Some(e) => {
-                if e["type"].as_str() != Some("area") {
-                    return Err(invalid(
-                        path,
-                        format!("shape `{name}`: only area emitters are supported"),
-                    ));
-                }
-                let r = e
-                    .get("radiance_rgb")
-                    .or_else(|| e.get("radiance"))
-                    .ok_or_else(|| {
-                        invalid(path, format!("shape `{name}`: emitter without radiance"))
-                    })?;
-                let r = rgb(r, "emitter radiance", path)?;
-                if r.min_element() < 0.0 {
-                    return Err(invalid(path, format!("shape `{name}`: negative radiance")));
-                }
-                r
-            }
-        };
+        let emission = emission(s, name, path)?;
         // An emitter shares its BSDF with other shapes (the light is white
         // like the walls), so each shape gets the material it needs.
-        let material_name = if emission == Vec3::ZERO {
-            bsdf_name.to_string()
-        } else {
-            format!("{bsdf_name}+{name}")
+        let material = Material {
+            name: if emission == Vec3::ZERO {
+                bsdf_name.to_string()
+            } else {
+                format!("{bsdf_name}+{name}")
+            },
+            bsdf: scattering,
+            emission,
         };
-        let index =
-            match data.materials.iter().position(|m| {
-                m.name == material_name && m.bsdf == scattering && m.emission == emission
-            }) {
-                Some(i) => i,
-                None => {
-                    data.materials.push(Material {
-                        name: material_name,
-                        bsdf: scattering,
-                        emission,
-                    });
-                    data.materials.len() - 1
-                }
-            };
+        let index = match data.materials.iter().position(|m| *m == material) {
+            Some(i) => i,
+            None => {
+                data.materials.push(material);
+                data.materials.len() - 1
+            }
+        };
         let g = data
             .groups
             .iter()
@@ -379,10 +402,7 @@ pub fn load_from(files: Files, path: &Path) -> Result<Scene, SceneError> {
             ));
         }
     }
-    let mut scene = Scene::new(&stem, data.triangles, data.materials, camera, settings)?;
-    scene.groups = data.groups;
-    scene.warnings.extend(data.warnings);
-    Ok(scene)
+    Ok(())
 }
 
 /// A scene named on the command line: a built-in name, a `.toml` scene

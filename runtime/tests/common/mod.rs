@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-use crex_runtime::sampling::{Dim, RayKey};
+use crex_runtime::sampling::Dim;
 use crex_runtime::scene::Material;
 use crex_runtime::shading::Bsdf;
 use crex_runtime::{
@@ -24,15 +24,22 @@ pub fn render_full(scene: &Scene, spp: u32, options: &RenderOptions) -> Rendered
     .expect("the full crex renders the scene it is bound to")
 }
 
+/// The material of triangle `i`.
+pub fn material_of(scene: &Scene, i: usize) -> &Material {
+    &scene.materials[scene.triangle_inputs()[i].material as usize]
+}
+
 /// Deterministic uniform pair number `i` of stream `stream`.
 pub fn u2(stream: u32, i: u32) -> Vec2 {
-    let k = RayKey::new(0xC0FFEE, stream, i, PathString::EMPTY);
-    Vec2::new(k.uniform(0, Dim::DirU), k.uniform(0, Dim::DirV))
+    let k = Sampler::Sobol.key(0xC0FFEE, stream, i, PathString::EMPTY);
+    Vec2::new(k.uniform(Dim::DirU), k.uniform(Dim::DirV))
 }
 
 /// Deterministic uniform number `i` of stream `stream`.
 pub fn u1(stream: u32, i: u32) -> f32 {
-    RayKey::new(0xC0FFEE, stream, i, PathString::EMPTY).uniform(0, Dim::Lobe)
+    Sampler::Sobol
+        .key(0xC0FFEE, stream, i, PathString::EMPTY)
+        .uniform(Dim::Lobe)
 }
 
 /// Upper critical value of the chi-square distribution with `dof` degrees of freedom at a

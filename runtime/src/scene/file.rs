@@ -315,12 +315,7 @@ impl SceneFile {
 
     /// Reads and validates a scene file of `files`.
     pub fn read_from(files: Files, path: &Path) -> Result<SceneFile, SceneError> {
-        let text = files
-            .read_to_string(path)
-            .map_err(|source| SceneError::Io {
-                path: path.to_path_buf(),
-                source,
-            })?;
+        let text = files.read_scene_text(path)?;
         SceneFile::parse(files, path, &text)
     }
 

@@ -47,6 +47,16 @@ impl Files {
         }
     }
 
+    /// [`Files::read_to_string`] for a scene loader: a failure is the scene error naming the
+    /// file.
+    pub fn read_scene_text(self, path: &Path) -> Result<Cow<'static, str>, super::SceneError> {
+        self.read_to_string(path)
+            .map_err(|source| super::SceneError::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+    }
+
     /// Whether `path` names a file of this source.
     pub fn is_file(self, path: &Path) -> bool {
         match self {

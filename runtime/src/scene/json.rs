@@ -212,12 +212,7 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
 
 /// Loads a scene from its JSON description in `files` and the OBJ beside it.
 pub fn load_from(files: Files, path: &Path) -> Result<Scene, SceneError> {
-    let text = files
-        .read_to_string(path)
-        .map_err(|source| SceneError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+    let text = files.read_scene_text(path)?;
     let doc: Value = serde_json::from_str(&text).map_err(|e| SceneError::Parse {
         path: path.to_path_buf(),
         line: e.line(),

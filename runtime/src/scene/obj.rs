@@ -33,13 +33,6 @@ pub struct ObjData {
     pub warnings: Vec<String>,
 }
 
-fn read(files: Files, path: &Path) -> Result<std::borrow::Cow<'static, str>, SceneError> {
-    files.read_to_string(path).map_err(|source| SceneError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
 fn parse_error(path: &Path, line: usize, message: impl Into<String>) -> SceneError {
     SceneError::Parse {
         path: path.to_path_buf(),
@@ -225,7 +218,7 @@ pub fn load_obj(path: &Path) -> Result<ObjData, SceneError> {
 /// Loads an OBJ file of `files` and the MTL libraries it names (relative to the OBJ's folder,
 /// in `files` too).
 pub fn load_obj_from(files: Files, path: &Path) -> Result<ObjData, SceneError> {
-    let text = read(files, path)?;
+    let text = files.read_scene_text(path)?;
     let Prescan {
         libs,
         faces: face_lines,
@@ -235,7 +228,7 @@ pub fn load_obj_from(files: Files, path: &Path) -> Result<ObjData, SceneError> {
     let mut mtl_texts = Vec::with_capacity(libs.len());
     for lib in &libs {
         let mtl_path = dir.join(lib);
-        let mtl = read(files, &mtl_path)?;
+        let mtl = files.read_scene_text(&mtl_path)?;
         prescan_mtl(&mtl_path, &mtl)?;
         mtl_texts.push(mtl);
     }

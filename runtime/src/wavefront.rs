@@ -14,10 +14,9 @@
 //! string plus one: the camera ray is segment 1.
 
 use glam::{Vec2, Vec3};
-use rayon::prelude::*;
 
 use crate::component::{Component, PathString};
-use crate::film::{Film, Splat};
+use crate::film::Splat;
 use crate::geometry::Hit;
 use crate::sampling::{Dim, Pair, RayKey, Sampler, seed_hash};
 use crate::scene::camera::Camera;
@@ -231,35 +230,6 @@ impl<'a> Tracer<'a> {
             if !blocked {
                 film.splat(shadow.pixel, shadow.light);
             }
-        }
-        stats
-    }
-
-    /// [`Tracer::trace`] on all threads: the batch is cut into fixed chunks of `chunk` rays,
-    /// each traced into its own film and queues, and the results are merged in chunk order, so
-    /// the outcome does not depend on the thread count. `film` must cover every ray's pixel.
-    pub fn trace_parallel(
-        &self,
-        rays: &[PathRay],
-        film: &mut Film,
-        out: &mut Queues,
-        chunk: usize,
-    ) -> TraceStats {
-        let shape = (film.image_width, film.x0, film.y0, film.width, film.height);
-        let parts: Vec<(Film, Queues, TraceStats)> = rays
-            .par_chunks(chunk.max(1))
-            .map(|batch| {
-                let mut f = Film::new(shape.0, shape.1, shape.2, shape.3, shape.4);
-                let mut q = Queues::default();
-                let s = self.trace(batch, &mut f, &mut q);
-                (f, q, s)
-            })
-            .collect();
-        let mut stats = TraceStats::default();
-        for (f, mut q, s) in parts {
-            film.add(&f);
-            out.append(&mut q);
-            stats.add(s);
         }
         stats
     }

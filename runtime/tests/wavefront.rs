@@ -65,7 +65,7 @@ fn depth_limit_stops_spawning() {
 }
 
 #[test]
-fn manual_queue_loop_and_parallel_batches_reproduce_render() {
+fn a_manual_queue_loop_in_batches_reproduces_render() {
     let scene = builtin::load("cbox-spheres").unwrap();
     let seed = 11;
     let tracer = Tracer::new(&scene, seed);
@@ -73,11 +73,17 @@ fn manual_queue_loop_and_parallel_batches_reproduce_render() {
     tracer.camera_rays((0, 0, 256, 256), 0..2, &mut camera);
     let mut film = Film::new(256, 0, 0, 256, 256);
     let mut pending = Queues::default();
-    tracer.trace_parallel(&camera, &mut film, &mut pending, 5000);
+    // Batches of 5000 rays, each traced as it comes: the order of the plan interpreter's
+    // tiles is not the order here, and the image is the same up to summation order.
+    for batch in camera.chunks(5000) {
+        tracer.trace(batch, &mut film, &mut pending);
+    }
     while !pending.is_empty() {
         for c in Component::ALL {
-            let batch = pending.take(c);
-            tracer.trace_parallel(&batch, &mut film, &mut pending, 5000);
+            let queue = pending.take(c);
+            for batch in queue.chunks(5000) {
+                tracer.trace(batch, &mut film, &mut pending);
+            }
         }
     }
     let mut manual = Image::new(256, 256);

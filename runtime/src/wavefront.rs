@@ -281,7 +281,9 @@ impl<'a> Tracer<'a> {
         let frame = si.frame.unwrap_or_else(|| Frame::from_normal(si.ns));
         let wi = frame.to_local(wi_world);
         if bsdf.has_smooth() {
-            shadows.extend(self.sample_light(ray, &si, &frame, &bsdf, wi, key));
+            if let Some(shadow) = self.sample_light(ray, &si, &frame, &bsdf, wi, key) {
+                shadows.push(shadow);
+            }
         }
         let Some(bs) = sample_bsdf(&bsdf, wi, key) else {
             return;

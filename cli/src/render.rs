@@ -16,7 +16,7 @@ use std::time::Instant;
 
 /// Samples per pixel above this are refused: a render that would take
 /// days is a typo, not a request.
-pub const MAX_SPP: u32 = 1 << 20;
+pub const MAX_SPP: u32 = crex_runtime::bench::levels::MAX_SPP;
 pub const MAX_SIDE: u32 = crex_runtime::scene::file::MAX_SIDE;
 pub const MAX_PIXELS: u64 = crex_runtime::scene::file::MAX_PIXELS;
 /// The largest `--max-depth`: the segments the tracer can follow.
@@ -339,7 +339,7 @@ pub fn load_scene(name: &str) -> Result<(Scene, ObjectTags), UsageError> {
     crex_runtime::scene::json::resolve(name).map_err(|e| UsageError(e.to_string()))
 }
 
-/// The limits on `--max-depth` and `--threads` (shared with `bench`).
+/// The limits on `--max-depth` and `--threads`.
 pub(crate) fn check_depth_and_threads(
     max_depth: Option<u32>,
     threads: Option<usize>,

@@ -1,15 +1,15 @@
 //! Ray throughput on one thread (criterion reports elements/s = rays/s): closest-hit rays of
-//! three sets (camera, bounce, random; see `crex_runtime::geometry::workload`) and unoccluded
+//! three sets (camera, bounce, random; see `crex_runtime::bench::workload`) and unoccluded
 //! shadow segments, on `cbox` and on a generated 1M-triangle displaced sphere, plus BVH build
 //! times. `cargo bench -p crex-runtime --bench rays`; `examples/rays.rs` prints the same
 //! figures as a table without criterion.
 
-use crex_runtime::builtin;
-use crex_runtime::geometry::Bvh;
-use crex_runtime::geometry::workload::{
+use crex_runtime::bench::workload::{
     BenchRay, bounce_rays, bounds, camera_rays, displaced_sphere_scene, random_rays,
     shadow_segments, trace_closest, trace_occluded,
 };
+use crex_runtime::builtin;
+use crex_runtime::geometry::Bvh;
 use crex_runtime::scene::Scene;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;

@@ -1,6 +1,6 @@
 //! Ray throughput on one thread: closest-hit Mrays/s for camera, bounce and random rays on
 //! `cbox` and on a generated 1M-triangle displaced sphere, occlusion rays, whole path-traced
-//! frames (`render`: rays of every kind per second, shading included), and BVH build times. The workloads are those of `crex_runtime::geometry::workload` (see there for what
+//! frames (`render`: rays of every kind per second, shading included), and BVH build times. The workloads are those of `crex_runtime::bench::workload` (see there for what
 //! each ray set is); `benches/rays.rs` measures the same with criterion.
 //!
 //! cargo run --release --example rays -- [--dump DIR] [--single | --interleave] [--camera N]
@@ -42,12 +42,12 @@
 //! Raw f32 bits are written, so the other engine reads the very values we trace (a text format
 //! would round them).
 
-use crex_runtime::film::Film;
-use crex_runtime::geometry::Bvh;
-use crex_runtime::geometry::workload::{
+use crex_runtime::bench::workload::{
     BenchRay, bounce_rays, bounds, camera_rays, displaced_sphere_scene, random_rays,
     shadow_segments, trace_closest, trace_coherent, trace_occluded,
 };
+use crex_runtime::film::Film;
+use crex_runtime::geometry::Bvh;
 use crex_runtime::scene::Scene;
 use crex_runtime::{Sampler, Tracer, builtin};
 use glam::Vec3;

@@ -12,8 +12,10 @@
 //! (mean variance 3.7e-6) is included, as in Mitsuba's figure. Each spp is rendered with
 //! `seeds` different seeds (default 3) and the MSE and CPU time averaged, since one render's
 //! RMSE is itself noisy. Interpolation is linear in log(CPU) against log(RMSE) between the
-//! two bracketing spp; a least-squares power law over all points is printed as a check.
+//! two bracketing spp (the bench's [`time_to_rmse`]); a least-squares power law over all
+//! points is printed as a check.
 
+use crex_runtime::bench::target::time_to_rmse;
 use crex_runtime::reference::Reference;
 use crex_runtime::{RenderOptions, SampleBudget, Sampler, ScenePlan, builtin, render};
 use std::time::Instant;
@@ -91,23 +93,15 @@ fn main() {
 
 /// The interpolated and the fitted CPU time at the target RMSEs.
 fn report(sampler: &str, points: &[(u32, f64, f64)]) {
+    let cpu: Vec<(f64, f64)> = points.iter().map(|p| (p.1, p.2)).collect();
+    let spp: Vec<(f64, f64)> = points.iter().map(|p| (f64::from(p.0), p.2)).collect();
     for target in [0.0233, 0.02] {
-        let bracket = points
-            .windows(2)
-            .find(|w| w[0].2 >= target && w[1].2 <= target);
-        match bracket {
-            Some(w) => {
-                let (a, b) = (w[0], w[1]);
-                let f = (target.ln() - a.2.ln()) / (b.2.ln() - a.2.ln());
-                let cpu = (a.1.ln() + f * (b.1.ln() - a.1.ln())).exp();
-                let spp =
-                    (f64::from(a.0).ln() + f * (f64::from(b.0).ln() - f64::from(a.0).ln())).exp();
-                println!(
-                    "{sampler}: RMSE {target}: {cpu:.3} CPU-s (≈ {spp:.1} spp); {:.3}× Mitsuba's 2.07 CPU-s",
-                    cpu / 2.07
-                );
-            }
-            None => println!("{sampler}: RMSE {target}: not bracketed by the rendered spp"),
+        match (time_to_rmse(&cpu, target), time_to_rmse(&spp, target)) {
+            (Ok(cpu), Ok(spp)) => println!(
+                "{sampler}: RMSE {target}: {cpu:.3} CPU-s (≈ {spp:.1} spp); {:.3}× Mitsuba's 2.07 CPU-s",
+                cpu / 2.07
+            ),
+            (Err(why), _) | (_, Err(why)) => println!("{sampler}: RMSE {target}: {why}"),
         }
     }
     // Power-law fit log(rmse) = a + b·log(cpu) over all points.

@@ -6,10 +6,13 @@
 //! [`wavefront`] (rays as data, batches per component, per-component queues), [`film`]
 //! (images, EXR/PNG) and [`mod@render`] (parallel whole-image rendering). [`metrics`] measures
 //! error against a reference (RMSE, relMSE, ꟻLIP, inside and outside an importance mask). [`mod@reference`] compares
-//! images with the Mitsuba references shipped with the built-in scenes.
+//! images with the Mitsuba references shipped with the built-in scenes. [`mod@bench`] measures
+//! run time against error (the engine of `crex bench`) and holds the ray-throughput
+//! benchmarks' workloads.
 
 pub mod aov;
 pub mod backend;
+pub mod bench;
 pub mod component;
 pub mod film;
 pub mod geometry;

@@ -16,6 +16,7 @@
 //! elsewhere is the rest, as the `{ }` masks of a crex use it.
 
 use crate::film::Image;
+use serde::{Deserialize, Serialize};
 
 /// The ε of relMSE's denominator r² + ε.
 pub const REL_EPSILON: f64 = 0.01;
@@ -24,23 +25,68 @@ pub const ATTENDED: f32 = 0.5;
 /// ꟻLIP's default viewing condition: 0.7 m from a 0.7 m wide 3840-pixel monitor.
 pub const DEFAULT_PPD: f32 = nv_flip::DEFAULT_PIXELS_PER_DEGREE;
 
-/// The errors over one region of the image.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The errors over one region of the image. As JSON, a NaN or infinite value is `null`,
+/// which reads back as NaN.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RegionErrors {
     /// Pixels in the region.
     pub pixels: usize,
+    #[serde(with = "finite_or_null")]
     pub mse: f64,
+    #[serde(with = "finite_or_null")]
     pub rmse: f64,
+    #[serde(with = "finite_or_null")]
     pub relmse: f64,
     /// Mean of the ꟻLIP error map over the region, in [0, 1].
+    #[serde(with = "finite_or_null")]
     pub flip: f64,
     /// `mse` minus the mean reference variance over the region, when the variance is known.
+    #[serde(with = "finite_or_null_opt")]
     pub corrected_mse: Option<f64>,
+}
+
+/// Serde of an `f64` that may be NaN or infinite (a measurement of a broken image): a
+/// number when finite, else `null`, which reads back as NaN, so that JSON stays valid.
+pub mod finite_or_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    /// `v`, or `null` when it is not finite.
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    /// A number, or NaN for `null`.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Option::<f64>::deserialize(d).map(|v| v.unwrap_or(f64::NAN))
+    }
+}
+
+/// [`finite_or_null`] for an optional value: `None` and non-finite values are `null`, which
+/// reads back as `None`.
+pub mod finite_or_null_opt {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    /// `v`, or `null` when it is `None` or not finite.
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(v) if v.is_finite() => s.serialize_some(v),
+            _ => s.serialize_none(),
+        }
+    }
+
+    /// A number, or `None` for `null`.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Option::<f64>::deserialize(d)
+    }
 }
 
 /// The errors over the whole image and, given an importance map, inside and outside its mask.
 /// A region with no pixels is `None`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Errors {
     pub overall: RegionErrors,
     pub attended: Option<RegionErrors>,

@@ -20,6 +20,7 @@
 mod common;
 
 use common::{TempDir, render_full, sub_renders, u1, u2};
+use crex_runtime::bench::stress;
 use crex_runtime::film::Film;
 use crex_runtime::geometry::{offset_ray_origin, triangle_scale};
 use crex_runtime::reference::{fireflies, mean_and_variance};
@@ -72,35 +73,12 @@ const SCALE_SIZE: u32 = 64;
 const SCALE_SPP: u32 = 64;
 const SCALE_PARTS: u32 = 8;
 
-/// The Cornell box from its OBJ with every vertex multiplied by `s` and the reference's
-/// camera moved with it (the field of view is scale-free).
+/// The Cornell box at `SCALE_SIZE`² with every vertex and its camera multiplied by `s` (the
+/// bench's stress variant; the field of view is scale-free).
 fn cbox_scaled(s: f32) -> Scene {
-    let data = obj::load_obj(&builtin::scene_dir("cbox").join("cbox.obj")).unwrap();
-    let triangles = data
-        .triangles
-        .into_iter()
-        .map(|t| TriangleInput {
-            v: t.v.map(|v| v * s),
-            ..t
-        })
-        .collect();
-    let camera = Camera::look_at(
-        Vec3::new(0.0, 0.0, 3.9) * s,
-        Vec3::new(0.0, 0.0, 2.9) * s,
-        Vec3::Y,
-        39.3077,
-        FovAxis::Smaller,
-        SCALE_SIZE,
-        SCALE_SIZE,
-    );
-    Scene::new(
-        "cbox",
-        triangles,
-        data.materials,
-        camera,
-        Settings::default(),
-    )
-    .unwrap()
+    let mut cbox = builtin::load("cbox").unwrap();
+    cbox.camera = cbox.camera.with_size(SCALE_SIZE, SCALE_SIZE);
+    stress::scaled(&cbox, s, "scaled").unwrap().scene
 }
 
 /// Mean and per-pixel variance of the unscaled box, shared by the scale tests.

@@ -1470,8 +1470,8 @@ impl Bvh {
 #[cfg(test)]
 mod tests {
     use super::super::intersect_triangle;
-    use super::super::workload::{BenchRay, displaced_sphere, random_rays};
     use super::*;
+    use crate::bench::workload::{BenchRay, displaced_sphere, random_rays};
     use crate::scene::shapes::cuboid;
 
     /// The triangles of axis-aligned cubes, each `(min, max, inward)` on all three axes.

@@ -7,18 +7,21 @@
 //! text is sized with it and names the generic `sans-serif` family, which every SVG viewer
 //! has.
 
-use super::Row;
-use crate::UsageError;
-use crex_runtime::film::write_atomically;
+use super::BenchError;
+use super::results::Row;
+use crate::film::write_atomically;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
 
 /// The one bundled font, shared with the component map's legend.
-const FONT: &[u8] = crex_runtime::aov::FONT;
+const FONT: &[u8] = crate::aov::FONT;
 const FAMILY: &str = "sans-serif";
+/// Width and height of the PNG, and of the SVG's canvas.
 pub const SIZE: (u32, u32) = (900, 600);
+/// The x axis's title.
 pub const X_TITLE: &str = "wall-clock time (s)";
+/// The y axis's title.
 pub const Y_TITLE: &str = "RMSE";
 
 fn register_font() {
@@ -137,17 +140,17 @@ fn draw<DB: DrawingBackend>(
 }
 
 /// Writes `stem.svg` and `stem.png` (atomically) for `rows`.
-pub fn write(stem: &Path, title: &str, rows: &[&Row]) -> Result<(), UsageError> {
+pub fn write(stem: &Path, title: &str, rows: &[&Row]) -> Result<(), BenchError> {
     register_font();
     let lines = series(rows);
-    let fail = |e: crex_runtime::film::FilmError| UsageError(format!("plot: {e}"));
+    let fail = |e: crate::film::FilmError| BenchError(format!("plot: {e}"));
     let mut svg = String::new();
     draw(
         SVGBackend::with_string(&mut svg, SIZE).into_drawing_area(),
         title,
         &lines,
     )
-    .map_err(|e| UsageError(format!("plot: {e}")))?;
+    .map_err(|e| BenchError(format!("plot: {e}")))?;
     write_atomically(&stem.with_extension("svg"), |tmp| {
         std::fs::write(tmp, svg.as_bytes()).map_err(|e| e.to_string())
     })
@@ -158,9 +161,9 @@ pub fn write(stem: &Path, title: &str, rows: &[&Row]) -> Result<(), UsageError> 
         title,
         &lines,
     )
-    .map_err(|e| UsageError(format!("plot: {e}")))?;
+    .map_err(|e| BenchError(format!("plot: {e}")))?;
     let img = image::RgbImage::from_raw(SIZE.0, SIZE.1, rgb)
-        .ok_or_else(|| UsageError("plot: buffer size".into()))?;
+        .ok_or_else(|| BenchError("plot: buffer size".into()))?;
     write_atomically(&stem.with_extension("png"), |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|e| e.to_string())

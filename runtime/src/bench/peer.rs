@@ -11,22 +11,25 @@
 //! peer's numbers are its own measurements on the machine the script ran on; they are
 //! comparable with ours only when both ran side by side.
 
-use crate::UsageError;
-use crex_runtime::film::Image;
+use super::BenchError;
+use crate::film::Image;
 use std::path::Path;
 
-/// The peer's levels: (spp, wall seconds, CPU seconds, image).
+/// A peer's images and timings.
 pub struct Peer {
+    /// The name its rows are labelled with.
     pub name: String,
+    /// Renders its timings are medians of.
     pub repeats: usize,
+    /// Its levels, by spp: (spp, wall seconds, CPU seconds, image).
     pub levels: Vec<(u32, f64, f64, Image)>,
 }
 
 impl Peer {
     /// Parses `NAME=DIR` and reads everything, checking each image's size and channels.
-    pub fn load(spec: &str, size: (u32, u32)) -> Result<Peer, UsageError> {
+    pub fn load(spec: &str, size: (u32, u32)) -> Result<Peer, BenchError> {
         let (name, dir) = spec.split_once('=').ok_or_else(|| {
-            UsageError(format!(
+            BenchError(format!(
                 "--peer `{spec}`: expected NAME=DIR, e.g. mitsuba=target/mitsuba-cbox"
             ))
         })?;
@@ -35,14 +38,14 @@ impl Peer {
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.');
         if !ok_name {
-            return Err(UsageError(format!(
+            return Err(BenchError(format!(
                 "--peer `{spec}`: the name must be letters, digits, `-`, `_` or `.`"
             )));
         }
         let dir = Path::new(dir);
         let json_path = dir.join(format!("{name}.json"));
         let bad =
-            |why: String| UsageError(format!("--peer {name}: `{}`: {why}", json_path.display()));
+            |why: String| BenchError(format!("--peer {name}: `{}`: {why}", json_path.display()));
         let text = std::fs::read_to_string(&json_path).map_err(|e| bad(e.to_string()))?;
         let json: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
@@ -75,7 +78,7 @@ impl Peer {
             let image_path = dir.join(format!("{name}_spp{spp}.exr"));
             let image = super::reference::read_rgb_exr(&image_path, &format!("--peer {name}"))?;
             if (image.width as u32, image.height as u32) != size {
-                return Err(UsageError(format!(
+                return Err(BenchError(format!(
                     "--peer {name}: `{}` is {}x{} but the render is {}x{} (render the peer at --size {}x{})",
                     image_path.display(),
                     image.width,

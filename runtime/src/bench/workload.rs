@@ -11,9 +11,9 @@
 
 use glam::Vec3;
 
-use super::{Bvh, Hit};
 use crate::component::{Component, PathString};
 use crate::film::Film;
+use crate::geometry::{Bvh, Hit};
 use crate::sampling::{Dim, RayKey, Sampler};
 use crate::scene::{Camera, FovAxis, Material, Scene, Settings, TriangleInput};
 use crate::shading::Bsdf;

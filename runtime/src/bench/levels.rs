@@ -1,0 +1,243 @@
+//! A configuration at a level: a sample count rendered in one call, or a wall-clock budget
+//! filled with progressive passes; repeated, timed (wall clock and the process's CPU time),
+//! and reduced to medians.
+
+use super::BenchError;
+use crate::ScenePlan;
+use crate::film::Image;
+use crate::importance::ImportanceMap;
+use crate::render::{RenderOptions, SampleBudget, render};
+use crate::scene::Scene;
+use std::time::Instant;
+
+/// Sample counts above this are refused: a render that would take days is a typo, not a
+/// request.
+pub const MAX_SPP: u32 = 1 << 20;
+/// Time budgets above a day are refused.
+pub const MAX_BUDGET_SECONDS: f64 = 86_400.0;
+/// The largest progressive pass of a time budget, in samples per pixel.
+pub const MAX_PASS: u32 = 64;
+
+/// What a level is: a sample count, or a wall-clock budget.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Level {
+    /// Samples per pixel.
+    Spp(u32),
+    /// Seconds of wall clock: passes are rendered until the next would overrun them.
+    Seconds(f64),
+}
+
+impl Level {
+    /// `16 spp` or `0.5 s`.
+    pub fn name(self) -> String {
+        match self {
+            Level::Spp(n) => format!("{n} spp"),
+            Level::Seconds(s) => format!("{s} s"),
+        }
+    }
+
+    /// The time budget, for a budgeted level.
+    pub fn budget(self) -> Option<f64> {
+        match self {
+            Level::Seconds(s) => Some(s),
+            Level::Spp(_) => None,
+        }
+    }
+}
+
+/// The samples per pixel of the pass after `done` samples of a budgeted level: 1, 1, 2, 4,
+/// …, doubling the samples so far up to [`MAX_PASS`], never beyond [`MAX_SPP`] in all.
+pub fn next_pass(done: u32) -> u32 {
+    done.clamp(1, MAX_PASS).min(MAX_SPP.saturating_sub(done))
+}
+
+/// One render of a level and what it cost.
+#[derive(Clone, Debug)]
+pub struct Timed {
+    /// The image.
+    pub image: Image,
+    /// Samples per pixel (reached, for a budget).
+    pub spp: u32,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// CPU seconds of the process, all threads (NaN where the platform has no such clock).
+    pub cpu_seconds: f64,
+}
+
+/// Renders one configuration at one level: `spp` samples in one call, or, for a budget,
+/// passes of [`next_pass`] samples until the next pass would overrun it. The pass boundaries
+/// do not depend on timing, so the image at a given spp is the same whatever the machine's
+/// speed; only how many passes fit does.
+pub fn render_level(
+    scene: &Scene,
+    plan: &ScenePlan,
+    options: &RenderOptions,
+    importance: Option<&ImportanceMap>,
+    level: Level,
+) -> Result<Timed, BenchError> {
+    let wall = Instant::now();
+    let cpu = cpu_time::ProcessTime::try_now().ok();
+    let fail = |e: crate::RenderError| BenchError(format!("render: {e}"));
+    let (image, spp) = match level {
+        Level::Spp(spp) => {
+            let budget = SampleBudget::Uniform(spp);
+            let out = render(scene, plan, importance, &budget, 0..spp, options).map_err(fail)?;
+            (out.image, spp)
+        }
+        Level::Seconds(budget) => {
+            let (w, h) = options.image_size(scene);
+            let (w, h) = (w as usize, h as usize);
+            let mut sums = vec![[0.0f64; 3]; w * h];
+            let mut done = 0u32;
+            loop {
+                let pass = next_pass(done);
+                let elapsed = wall.elapsed().as_secs_f64();
+                let per_sample = elapsed / f64::from(done.max(1));
+                if done > 0 && (pass == 0 || elapsed + per_sample * f64::from(pass) > budget) {
+                    break;
+                }
+                let all = SampleBudget::Uniform(MAX_SPP);
+                let out = render(scene, plan, importance, &all, done..done + pass, options)
+                    .map_err(fail)?;
+                for (s, p) in sums.iter_mut().zip(&out.image.pixels) {
+                    for c in 0..3 {
+                        s[c] += f64::from(p[c]) * f64::from(pass);
+                    }
+                }
+                done += pass;
+            }
+            let mut image = Image::new(w, h);
+            for (p, s) in image.pixels.iter_mut().zip(&sums) {
+                *p = s.map(|v| (v / f64::from(done)) as f32);
+            }
+            (image, done)
+        }
+    };
+    Ok(Timed {
+        image,
+        spp,
+        seconds: wall.elapsed().as_secs_f64(),
+        cpu_seconds: cpu.map_or(f64::NAN, |c| c.elapsed().as_secs_f64()),
+    })
+}
+
+/// The median of `values` (NaN for none).
+pub fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+/// A level measured over its repeats.
+#[derive(Clone, Debug)]
+pub struct Measured {
+    /// The image of the repeat with the median samples reached (every repeat's, in spp
+    /// mode).
+    pub image: Image,
+    /// Samples per pixel of that repeat.
+    pub spp: u32,
+    /// Median wall-clock seconds over the repeats in spp mode; that repeat's own for a
+    /// budget, where time is the level, not the measurement.
+    pub seconds: f64,
+    /// CPU seconds, the same way.
+    pub cpu_seconds: f64,
+}
+
+/// Renders `level` `repeat` times (at least once), calling `rendered` after each.
+pub fn measure(
+    scene: &Scene,
+    plan: &ScenePlan,
+    options: &RenderOptions,
+    importance: Option<&ImportanceMap>,
+    level: Level,
+    repeat: usize,
+    rendered: &mut dyn FnMut(),
+) -> Result<Measured, BenchError> {
+    let mut runs = Vec::new();
+    for _ in 0..repeat.max(1) {
+        runs.push(render_level(scene, plan, options, importance, level)?);
+        rendered();
+    }
+    runs.sort_by_key(|r| r.spp);
+    let mid = runs.len() / 2;
+    let (seconds, cpu_seconds) = match level {
+        Level::Spp(_) => (
+            median(&mut runs.iter().map(|r| r.seconds).collect::<Vec<_>>()),
+            median(&mut runs.iter().map(|r| r.cpu_seconds).collect::<Vec<_>>()),
+        ),
+        Level::Seconds(_) => (runs[mid].seconds, runs[mid].cpu_seconds),
+    };
+    let run = runs.swap_remove(mid);
+    Ok(Measured {
+        image: run.image,
+        spp: run.spp,
+        seconds,
+        cpu_seconds,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::builtin;
+
+    #[test]
+    fn budget_passes_double_the_samples_so_far_up_to_the_largest_pass() {
+        let mut done = 0;
+        let mut passes = Vec::new();
+        while done < 300 {
+            let p = next_pass(done);
+            passes.push(p);
+            done += p;
+        }
+        assert_eq!(passes, [1, 1, 2, 4, 8, 16, 32, 64, 64, 64, 64]);
+        assert_eq!(next_pass(MAX_SPP - 3), 3);
+        assert_eq!(next_pass(MAX_SPP), 0);
+    }
+
+    #[test]
+    fn medians_of_odd_and_even_counts() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert!(median(&mut []).is_nan());
+        assert_eq!(Level::Spp(16).name(), "16 spp");
+        assert_eq!(Level::Seconds(0.5).name(), "0.5 s");
+        assert_eq!(Level::Seconds(0.5).budget(), Some(0.5));
+        assert_eq!(Level::Spp(16).budget(), None);
+    }
+
+    #[test]
+    fn a_budget_renders_the_image_of_the_samples_it_reached() {
+        let scene = builtin::load("cbox").unwrap();
+        let plan = ScenePlan::full(&scene);
+        let options = RenderOptions {
+            size: Some((8, 8)),
+            ..RenderOptions::default()
+        };
+        let budgeted = render_level(&scene, &plan, &options, None, Level::Seconds(0.05)).unwrap();
+        assert!(budgeted.spp >= 1);
+        let direct = render_level(&scene, &plan, &options, None, Level::Spp(budgeted.spp)).unwrap();
+        // The same samples, summed pass by pass instead of in one call.
+        for (a, b) in budgeted.image.pixels.iter().zip(&direct.image.pixels) {
+            for c in 0..3 {
+                assert!(
+                    (a[c] - b[c]).abs() <= 1e-5 * (1.0 + b[c].abs()),
+                    "{a:?} {b:?}"
+                );
+            }
+        }
+        let mut calls = 0;
+        let m = measure(&scene, &plan, &options, None, Level::Spp(2), 3, &mut || {
+            calls += 1
+        })
+        .unwrap();
+        assert_eq!((calls, m.spp), (3, 2));
+        assert!(m.seconds > 0.0);
+    }
+}

@@ -1,0 +1,530 @@
+//! The reference a bench compares with, and its own noise.
+//!
+//! Three kinds: an EXR given as [`ReferenceChoice::File`] (variance from `STEM_var.exr`
+//! beside it, if there is one); the scene's shipped Mitsuba reference (`ref.exr` +
+//! `ref_var.exr` in its folder: the default), reduced by box filtering when the bench renders
+//! at an integer fraction of its size; or a render of our own ([`ReferenceChoice::Render`]),
+//! made of two halves so that its noise can be estimated, and cached under a hash of
+//! everything that determines it ([`CacheKey`]).
+//!
+//! The noise matters because no image can get closer to a noisy reference than the
+//! reference's own variance: mean(ref_var) is the floor under every MSE, and MSE − that floor
+//! is the noise-corrected MSE reported next to it.
+
+use super::results::{ReferenceInfo, ReferenceKind};
+use super::{BenchError, BenchSpec, Config, Event, ReferenceChoice, Role};
+use crate::ScenePlan;
+use crate::film::Image;
+use crate::metrics::{box_downsample, box_downsample_variance};
+use crate::render::{RenderOptions, SampleBudget, render};
+use crate::scene::Scene;
+use crate::scene::file::ObjectTags;
+use crate::scene_plan::FULL_CREX;
+use std::path::{Path, PathBuf};
+
+/// Our own references use the bench seed plus this, so that their noise is independent of
+/// the measured renders' (same seed, same samples would correlate them).
+pub const REFERENCE_SEED_OFFSET: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// What the reference will be, decided (and checked) before any rendering.
+pub enum Plan {
+    /// An image read already.
+    File {
+        /// Where it was read from.
+        path: PathBuf,
+        /// The image at the bench's size.
+        image: Image,
+        /// Its variance, if known.
+        variance: Option<Image>,
+        /// Its samples per pixel, if known.
+        spp: Option<u32>,
+        /// A file given, or the scene's shipped reference.
+        kind: ReferenceKind,
+        /// The size it was box-filtered from.
+        downsampled_from: Option<(usize, usize)>,
+    },
+    /// Our own render, to be made (or found in the cache).
+    Render {
+        /// The crex it renders.
+        crex: crex::Checked,
+        /// Its samples per pixel.
+        spp: u32,
+        /// The scene argument, whose files' bytes are part of the cache key.
+        scene_arg: String,
+    },
+}
+
+/// A reference ready to compare with.
+pub struct Loaded {
+    /// What it is, for the records.
+    pub info: ReferenceInfo,
+    /// The image.
+    pub image: Image,
+    /// Per-pixel variance of the reference's mean, if known.
+    pub variance: Option<Image>,
+}
+
+/// A linear RGB EXR (R, G and B channels at least), refused otherwise.
+pub fn read_rgb_exr(path: &Path, what: &str) -> Result<Image, BenchError> {
+    let channels = Image::exr_channels(path)
+        .map_err(|e| BenchError(format!("{what} `{}`: {e}", path.display())))?;
+    if !["R", "G", "B"]
+        .iter()
+        .all(|c| channels.iter().any(|n| n == c))
+    {
+        return Err(BenchError(format!(
+            "{what} `{}` has channels [{}]; need linear R, G, B (A optional)",
+            path.display(),
+            channels.join(", ")
+        )));
+    }
+    Image::read_exr(path).map_err(|e| BenchError(format!("{what}: {e}")))
+}
+
+/// `STEM_var.exr` beside `STEM.exr`.
+fn variance_path(path: &Path) -> PathBuf {
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    path.with_file_name(format!("{stem}_var.exr"))
+}
+
+/// The folder with a shipped `ref.exr` for a scene argument: a built-in's folder, the folder
+/// itself, or the folder of a scene file.
+fn shipped_dir(name: &str) -> Option<PathBuf> {
+    let dir = if crate::scene::builtin::NAMES.contains(&name) {
+        crate::scene::builtin::scene_dir(name)
+    } else {
+        let p = Path::new(name);
+        if p.is_dir() {
+            p.to_path_buf()
+        } else {
+            p.parent()?.to_path_buf()
+        }
+    };
+    dir.join("ref.exr").is_file().then_some(dir)
+}
+
+impl Plan {
+    /// Decides the reference of scene argument `name` and checks it against the render's
+    /// size.
+    pub fn new(
+        spec: &BenchSpec,
+        name: &str,
+        scene: &Scene,
+        options: &RenderOptions,
+        configs: &[Config],
+    ) -> Result<Plan, BenchError> {
+        let (w, h) = options.image_size(scene);
+        let (w, h) = (w as usize, h as usize);
+        match &spec.reference {
+            ReferenceChoice::Render { spp } => {
+                let crex = configs
+                    .iter()
+                    .find(|c| c.role == Role::Gold)
+                    .map(|c| c.checked.clone())
+                    .unwrap_or_else(|| crex::check_str(FULL_CREX).expect("the full crex is valid"));
+                Ok(Plan::Render {
+                    crex,
+                    spp: *spp,
+                    scene_arg: name.to_string(),
+                })
+            }
+            ReferenceChoice::File(path) => {
+                let image = read_rgb_exr(path, "--reference")?;
+                if (image.width, image.height) != (w, h) {
+                    return Err(BenchError(format!(
+                        "--reference `{}` is {}x{} but the render is {w}x{h} (give --size {}x{})",
+                        path.display(),
+                        image.width,
+                        image.height,
+                        image.width,
+                        image.height
+                    )));
+                }
+                let vpath = variance_path(path);
+                let variance = if vpath.is_file() {
+                    let v = read_rgb_exr(&vpath, "reference variance")?;
+                    if (v.width, v.height) != (w, h) {
+                        return Err(BenchError(format!(
+                            "reference variance `{}` is {}x{}, not {w}x{h}",
+                            vpath.display(),
+                            v.width,
+                            v.height
+                        )));
+                    }
+                    Some(v)
+                } else {
+                    None
+                };
+                Ok(Plan::File {
+                    path: path.clone(),
+                    image,
+                    variance,
+                    spp: None,
+                    kind: ReferenceKind::File,
+                    downsampled_from: None,
+                })
+            }
+            ReferenceChoice::Shipped => shipped(name, w, h),
+        }
+    }
+
+    /// The reference itself: loaded, or rendered (or found in the cache).
+    pub fn resolve(
+        self,
+        spec: &BenchSpec,
+        scene: &Scene,
+        tags: &ObjectTags,
+        options: &RenderOptions,
+        progress: &mut dyn FnMut(Event),
+    ) -> Result<Loaded, BenchError> {
+        let (w, h) = options.image_size(scene);
+        let size = (w as usize, h as usize);
+        match self {
+            Plan::File {
+                path,
+                image,
+                variance,
+                spp,
+                kind,
+                downsampled_from,
+            } => Ok(Loaded {
+                info: ReferenceInfo {
+                    scene: scene.name.clone(),
+                    kind,
+                    path: Some(path.display().to_string()),
+                    spp,
+                    crex: None,
+                    cached: None,
+                    size,
+                    downsampled_from,
+                    noise_mse: variance.as_ref().map(Image::mean),
+                    noise_rmse: variance.as_ref().map(|v| v.mean().sqrt()),
+                },
+                image,
+                variance,
+            }),
+            Plan::Render {
+                crex,
+                spp,
+                scene_arg,
+            } => render_cached(spec, &scene_arg, scene, tags, options, &crex, spp, progress),
+        }
+    }
+}
+
+/// The scene's shipped reference at `w` × `h`.
+fn shipped(name: &str, w: usize, h: usize) -> Result<Plan, BenchError> {
+    let dir = shipped_dir(name).ok_or_else(|| {
+        BenchError(format!(
+            "scene `{name}` ships no reference: give --reference REF.exr or --reference-spp N"
+        ))
+    })?;
+    let loaded = crate::reference::Reference::load(&dir)
+        .map_err(|e| BenchError(format!("the reference of `{name}`: {e}")))?;
+    let (rw, rh) = (loaded.image.width, loaded.image.height);
+    let (image, variance, downsampled_from) = if (rw, rh) == (w, h) {
+        (loaded.image, loaded.variance, None)
+    } else {
+        match (
+            box_downsample(&loaded.image, w, h),
+            box_downsample_variance(&loaded.variance, w, h),
+        ) {
+            (Some(i), Some(v)) => (i, v, Some((rw, rh))),
+            _ => {
+                return Err(BenchError(format!(
+                    "the reference of `{name}` is {rw}x{rh}; a {w}x{h} render can only be \
+                     compared with it at a size that divides it (e.g. --size {}x{}), or give \
+                     --reference-spp N",
+                    rw / 8,
+                    rh / 8
+                )));
+            }
+        }
+    };
+    Ok(Plan::File {
+        path: dir.join("ref.exr"),
+        image,
+        variance: Some(variance),
+        spp: loaded.spp,
+        kind: ReferenceKind::Shipped,
+        downsampled_from,
+    })
+}
+
+/// FNV-1a, 64 bits: a hash that is the same on every platform and Rust version, so that a
+/// cache made by one build is found by the next.
+pub fn fnv1a(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for part in parts {
+        // Length-prefixed, so that ("ab", "c") and ("a", "bc") differ.
+        for b in (part.len() as u64).to_le_bytes().iter().chain(part.iter()) {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// The bytes that determine a scene argument's content: the file's (or the folder's scene
+/// files') bytes, or the name of a built-in (whose files ship with this build).
+pub fn scene_bytes(name: &str) -> Vec<u8> {
+    let p = Path::new(name);
+    let mut bytes = name.as_bytes().to_vec();
+    let files: Vec<PathBuf> = if p.is_file() {
+        vec![p.to_path_buf()]
+    } else if p.is_dir() {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+            .map(|d| {
+                d.filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|f| {
+                        f.extension()
+                            .and_then(|e| e.to_str())
+                            .is_some_and(|e| ["json", "toml", "obj", "mtl"].contains(&e))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        v.sort();
+        v
+    } else {
+        Vec::new()
+    };
+    for f in files {
+        bytes.extend(std::fs::read(&f).unwrap_or_default());
+    }
+    bytes
+}
+
+/// Everything a cached reference render is keyed by.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CacheKey {
+    /// [`scene_bytes`] of the scene argument.
+    pub scene: Vec<u8>,
+    /// The canonical crex.
+    pub crex: String,
+    /// Image width and height.
+    pub size: (u32, u32),
+    /// Maximum path segments.
+    pub max_depth: u32,
+    /// The reference's seed.
+    pub seed: u64,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// The importance source as given, for a crex with `{ }` (empty otherwise).
+    pub importance: String,
+}
+
+impl CacheKey {
+    /// The hash naming the cache files.
+    pub fn hash(&self) -> u64 {
+        fnv1a(&[
+            b"crex-bench-reference-v1",
+            &self.scene,
+            self.crex.as_bytes(),
+            &self.size.0.to_le_bytes(),
+            &self.size.1.to_le_bytes(),
+            &self.max_depth.to_le_bytes(),
+            &self.seed.to_le_bytes(),
+            &self.spp.to_le_bytes(),
+            self.importance.as_bytes(),
+        ])
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn render_cached(
+    spec: &BenchSpec,
+    scene_arg: &str,
+    scene: &Scene,
+    tags: &ObjectTags,
+    options: &RenderOptions,
+    crex: &crex::Checked,
+    spp: u32,
+    progress: &mut dyn FnMut(Event),
+) -> Result<Loaded, BenchError> {
+    let canonical = crex.canonical();
+    let masked = canonical.contains('{');
+    let (w, h) = options.image_size(scene);
+    let seed = spec.seed.wrapping_add(REFERENCE_SEED_OFFSET);
+    let key = CacheKey {
+        scene: scene_bytes(scene_arg),
+        crex: canonical.clone(),
+        size: (w, h),
+        max_depth: options.max_depth(scene),
+        seed,
+        spp,
+        importance: match (&spec.importance, masked) {
+            (Some(i), true) => i.text.clone(),
+            _ => String::new(),
+        },
+    }
+    .hash();
+    let dir = spec.cache_dir();
+    let stem = format!("ref-{key:016x}");
+    let path = dir.join(format!("{stem}.exr"));
+    let vpath = dir.join(format!("{stem}_var.exr"));
+    let loaded = |image: Image, variance: Image, cached| Loaded {
+        info: ReferenceInfo {
+            scene: scene.name.clone(),
+            kind: ReferenceKind::Render,
+            path: Some(path.display().to_string()),
+            spp: Some(spp),
+            crex: Some(canonical.clone()),
+            cached: Some(cached),
+            size: (w as usize, h as usize),
+            downsampled_from: None,
+            noise_mse: Some(variance.mean()),
+            noise_rmse: Some(variance.mean().sqrt()),
+        },
+        image,
+        variance: Some(variance),
+    };
+    if let (Ok(image), Ok(variance)) = (Image::read_exr(&path), Image::read_exr(&vpath)) {
+        if (image.width, image.height) == (w as usize, h as usize) {
+            return Ok(loaded(image, variance, true));
+        }
+    }
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| BenchError(format!("cache `{}`: {e}", dir.display())))?;
+    let plan = ScenePlan::bind(scene, crex);
+    let map = super::evaluate_map(spec, scene, &plan, tags, options, progress)?.map(|e| e.map);
+    let options = RenderOptions {
+        seed,
+        ..options.clone()
+    };
+    let half = spp / 2;
+    let imp = map.as_ref();
+    let fail = |e: crate::RenderError| BenchError(format!("reference render: {e}"));
+    let all = SampleBudget::Uniform(spp);
+    let a = render(scene, &plan, imp, &all, 0..half, &options).map_err(fail)?;
+    let b = render(scene, &plan, imp, &all, half..spp, &options).map_err(fail)?;
+    let (image, variance) = combine_halves(&a.image, &b.image, half, spp - half);
+    if !image.all_finite() {
+        return Err(BenchError(
+            "the reference render produced non-finite pixels".into(),
+        ));
+    }
+    image
+        .write_exr(&path)
+        .and_then(|()| variance.write_exr(&vpath))
+        .map_err(|e| BenchError(format!("cache: {e}")))?;
+    Ok(loaded(image, variance, false))
+}
+
+/// The count-weighted mean of two renders of `na` and `nb` samples, and the variance of that
+/// mean estimated from their difference: (x − y)² / 4 in expectation for equal halves of
+/// independent samples (an odd spp is close).
+pub fn combine_halves(a: &Image, b: &Image, na: u32, nb: u32) -> (Image, Image) {
+    let (wa, wb) = (f64::from(na), f64::from(nb));
+    let mut image = Image::new(a.width, a.height);
+    let mut variance = Image::new(a.width, a.height);
+    for i in 0..image.pixels.len() {
+        for c in 0..3 {
+            let (x, y) = (f64::from(a.pixels[i][c]), f64::from(b.pixels[i][c]));
+            image.pixels[i][c] = ((x * wa + y * wb) / (wa + wb)) as f32;
+            variance.pixels[i][c] = ((x - y) * (x - y) / 4.0) as f32;
+        }
+    }
+    (image, variance)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fnv1a_is_stable_and_length_prefixed() {
+        assert_eq!(fnv1a(&[]), 0xcbf2_9ce4_8422_2325);
+        assert_ne!(fnv1a(&[b"ab", b"c"]), fnv1a(&[b"a", b"bc"]));
+        assert_eq!(fnv1a(&[b"x"]), fnv1a(&[b"x"]));
+    }
+
+    fn key() -> CacheKey {
+        CacheKey {
+            scene: scene_bytes("cbox"),
+            crex: "TT{TTMRSGD}2".into(),
+            size: (32, 24),
+            max_depth: 8,
+            seed: 7,
+            spp: 64,
+            importance: "saliency".into(),
+        }
+    }
+
+    #[test]
+    fn every_input_of_the_reference_changes_the_cache_key() {
+        let base = key().hash();
+        assert_eq!(key().hash(), base, "the key is a function of its inputs");
+        let changed: Vec<(&str, CacheKey)> = vec![
+            (
+                "scene",
+                CacheKey {
+                    scene: scene_bytes("cbox-spheres"),
+                    ..key()
+                },
+            ),
+            (
+                "crex",
+                CacheKey {
+                    crex: "TT(TTMRSGD)2".into(),
+                    ..key()
+                },
+            ),
+            (
+                "width",
+                CacheKey {
+                    size: (24, 32),
+                    ..key()
+                },
+            ),
+            (
+                "height",
+                CacheKey {
+                    size: (32, 25),
+                    ..key()
+                },
+            ),
+            (
+                "depth",
+                CacheKey {
+                    max_depth: 9,
+                    ..key()
+                },
+            ),
+            ("seed", CacheKey { seed: 8, ..key() }),
+            ("spp", CacheKey { spp: 65, ..key() }),
+            (
+                "importance",
+                CacheKey {
+                    importance: "task".into(),
+                    ..key()
+                },
+            ),
+        ];
+        for (what, k) in changed {
+            assert_ne!(k.hash(), base, "{what} does not change the key");
+        }
+    }
+
+    #[test]
+    fn a_scene_file_is_keyed_by_its_bytes() {
+        let dir = super::super::test_dir("scene-bytes");
+        let file = dir.join("s.toml");
+        std::fs::write(&file, "a = 1\n").unwrap();
+        let name = file.to_str().unwrap();
+        let before = scene_bytes(name);
+        std::fs::write(&file, "a = 2\n").unwrap();
+        assert_ne!(scene_bytes(name), before);
+    }
+
+    #[test]
+    fn two_halves_give_their_weighted_mean_and_a_variance_from_their_difference() {
+        let mut a = Image::new(1, 1);
+        let mut b = Image::new(1, 1);
+        a.pixels[0] = [1.0, 2.0, 0.0];
+        b.pixels[0] = [3.0, 2.0, 4.0];
+        let (mean, var) = combine_halves(&a, &b, 2, 2);
+        assert_eq!(mean.pixels[0], [2.0, 2.0, 2.0]);
+        assert_eq!(var.pixels[0], [1.0, 0.0, 4.0]);
+    }
+}

@@ -545,3 +545,41 @@ fn bad_input_is_refused_before_anything_is_written() {
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("is not a folder"), "{}", r.stderr);
 }
+
+#[test]
+fn selective_rows_report_the_map_time_they_include() {
+    let out = tmp("map-time");
+    let o = crex(&[
+        "bench",
+        "--scene",
+        "cbox",
+        "--gold",
+        "TT(TTMRSGD)2",
+        "--crex",
+        "TT{TTMRSGD}2",
+        "--importance",
+        "saliency",
+        "--spp-list",
+        "1,2",
+        "--size",
+        "16x16",
+        "--repeat",
+        "2",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let (header, rows) = read_csv(&out.join("results.csv"));
+    assert_eq!(rows.len(), 4);
+    for r in &rows {
+        let (seconds, map) = (num(&header, r, "seconds"), num(&header, r, "map_seconds"));
+        match cell(&header, r, "role") {
+            "gold" => assert_eq!(map, 0.0, "gold reads no map"),
+            _ => assert!(map > 0.0 && seconds > map, "{seconds} s, map {map} s"),
+        }
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert!(json["rows"][2]["map_seconds"].as_f64().unwrap() > 0.0);
+    assert!(o.stdout.contains("map s"), "{}", o.stdout);
+}

@@ -48,6 +48,7 @@ pub fn levels(results: &Results) -> String {
             "spp",
             "wall s",
             "cpu s",
+            "map s",
             "speed-up",
             "RMSE",
             "relMSE",
@@ -81,6 +82,7 @@ pub fn levels(results: &Results) -> String {
             r.spp.to_string(),
             format!("{:.3}", r.seconds),
             format!("{:.3}", r.cpu_seconds),
+            format!("{:.3}", r.map_seconds),
             r.speedup
                 .map(|s| format!("{s:.2}x"))
                 .unwrap_or_else(|| "–".into()),

@@ -1,11 +1,15 @@
 //! A configuration at a level: a sample count rendered in one call, or a wall-clock budget
 //! filled with progressive passes; repeated, timed (wall clock and the process's CPU time),
 //! and reduced to medians.
+//!
+//! A selective configuration's importance map (snapshot, saliency, task map) is part of what
+//! it costs: each repeat evaluates it inside its own timed region, so the times count it, and
+//! reports its share on its own as `map_seconds`.
 
 use super::BenchError;
 use crate::ScenePlan;
 use crate::film::Image;
-use crate::importance::ImportanceMap;
+use crate::importance::{Evaluated, ImportanceMap};
 use crate::render::{RenderOptions, SampleBudget, render};
 use crate::scene::Scene;
 use std::time::Instant;
@@ -62,21 +66,34 @@ pub struct Timed {
     pub seconds: f64,
     /// CPU seconds of the process, all threads (NaN where the platform has no such clock).
     pub cpu_seconds: f64,
+    /// Wall-clock seconds of evaluating the importance map, part of `seconds` (0 without a
+    /// map).
+    pub map_seconds: f64,
+    /// The map evaluated, with its warnings.
+    pub map: Option<Evaluated>,
 }
 
-/// Renders one configuration at one level: `spp` samples in one call, or, for a budget,
-/// passes of [`next_pass`] samples until the next pass would overrun it. The pass boundaries
-/// do not depend on timing, so the image at a given spp is the same whatever the machine's
-/// speed; only how many passes fit does.
+/// Where a render's importance map comes from: evaluated afresh by each call (`Ok(None)`
+/// for a render without one).
+pub type MapSource<'a> = &'a dyn Fn() -> Result<Option<Evaluated>, BenchError>;
+
+/// Renders one configuration at one level: its importance map from `map`, then `spp`
+/// samples in one call, or, for a budget, passes of [`next_pass`] samples until the next pass
+/// would overrun it (the map's time counts against the budget). The pass boundaries do not
+/// depend on timing, so the image at a given spp is the same whatever the machine's speed;
+/// only how many passes fit does.
 pub fn render_level(
     scene: &Scene,
     plan: &ScenePlan,
     options: &RenderOptions,
-    importance: Option<&ImportanceMap>,
+    map: MapSource<'_>,
     level: Level,
 ) -> Result<Timed, BenchError> {
     let wall = Instant::now();
     let cpu = cpu_time::ProcessTime::try_now().ok();
+    let evaluated = map()?;
+    let map_seconds = evaluated.as_ref().map_or(0.0, |e| e.seconds);
+    let importance: Option<&ImportanceMap> = evaluated.as_ref().map(|e| &e.map);
     let fail = |e: crate::RenderError| BenchError(format!("render: {e}"));
     let (image, spp) = match level {
         Level::Spp(spp) => {
@@ -89,10 +106,11 @@ pub fn render_level(
             let (w, h) = (w as usize, h as usize);
             let mut sums = vec![[0.0f64; 3]; w * h];
             let mut done = 0u32;
+            let passes = Instant::now();
             loop {
                 let pass = next_pass(done);
                 let elapsed = wall.elapsed().as_secs_f64();
-                let per_sample = elapsed / f64::from(done.max(1));
+                let per_sample = passes.elapsed().as_secs_f64() / f64::from(done.max(1));
                 if done > 0 && (pass == 0 || elapsed + per_sample * f64::from(pass) > budget) {
                     break;
                 }
@@ -118,6 +136,8 @@ pub fn render_level(
         spp,
         seconds: wall.elapsed().as_secs_f64(),
         cpu_seconds: cpu.map_or(f64::NAN, |c| c.elapsed().as_secs_f64()),
+        map_seconds,
+        map: evaluated,
     })
 }
 
@@ -147,31 +167,49 @@ pub struct Measured {
     pub seconds: f64,
     /// CPU seconds, the same way.
     pub cpu_seconds: f64,
+    /// Seconds of evaluating the importance map (included in `seconds`), the same way.
+    pub map_seconds: f64,
+    /// The first repeat's map, with its warnings (every repeat evaluates the same map).
+    pub map: Option<Evaluated>,
 }
 
-/// Renders `level` `repeat` times (at least once), calling `rendered` after each.
+/// Renders `level` `repeat` times (at least once), each with a map of its own from `map`,
+/// calling `rendered` after each.
 pub fn measure(
     scene: &Scene,
     plan: &ScenePlan,
     options: &RenderOptions,
-    importance: Option<&ImportanceMap>,
+    map: MapSource<'_>,
     level: Level,
     repeat: usize,
     rendered: &mut dyn FnMut(),
 ) -> Result<Measured, BenchError> {
     let mut runs = Vec::new();
-    for _ in 0..repeat.max(1) {
-        runs.push(render_level(scene, plan, options, importance, level)?);
+    let mut first_map = None;
+    for k in 0..repeat.max(1) {
+        let mut run = render_level(scene, plan, options, map, level)?;
+        if k == 0 {
+            first_map = run.map.take();
+        }
+        runs.push(run);
         rendered();
     }
     runs.sort_by_key(|r| r.spp);
     let mid = runs.len() / 2;
-    let (seconds, cpu_seconds) = match level {
-        Level::Spp(_) => (
-            median(&mut runs.iter().map(|r| r.seconds).collect::<Vec<_>>()),
-            median(&mut runs.iter().map(|r| r.cpu_seconds).collect::<Vec<_>>()),
+    let (seconds, cpu_seconds, map_seconds) = match level {
+        Level::Spp(_) => {
+            let of = |f: fn(&Timed) -> f64| median(&mut runs.iter().map(f).collect::<Vec<_>>());
+            (
+                of(|r| r.seconds),
+                of(|r| r.cpu_seconds),
+                of(|r| r.map_seconds),
+            )
+        }
+        Level::Seconds(_) => (
+            runs[mid].seconds,
+            runs[mid].cpu_seconds,
+            runs[mid].map_seconds,
         ),
-        Level::Seconds(_) => (runs[mid].seconds, runs[mid].cpu_seconds),
     };
     let run = runs.swap_remove(mid);
     Ok(Measured {
@@ -179,6 +217,8 @@ pub fn measure(
         spp: run.spp,
         seconds,
         cpu_seconds,
+        map_seconds,
+        map: first_map,
     })
 }
 
@@ -220,9 +260,17 @@ mod tests {
             size: Some((8, 8)),
             ..RenderOptions::default()
         };
-        let budgeted = render_level(&scene, &plan, &options, None, Level::Seconds(0.05)).unwrap();
+        let budgeted =
+            render_level(&scene, &plan, &options, &|| Ok(None), Level::Seconds(0.05)).unwrap();
         assert!(budgeted.spp >= 1);
-        let direct = render_level(&scene, &plan, &options, None, Level::Spp(budgeted.spp)).unwrap();
+        let direct = render_level(
+            &scene,
+            &plan,
+            &options,
+            &|| Ok(None),
+            Level::Spp(budgeted.spp),
+        )
+        .unwrap();
         // The same samples, summed pass by pass instead of in one call.
         for (a, b) in budgeted.image.pixels.iter().zip(&direct.image.pixels) {
             for c in 0..3 {
@@ -233,11 +281,79 @@ mod tests {
             }
         }
         let mut calls = 0;
-        let m = measure(&scene, &plan, &options, None, Level::Spp(2), 3, &mut || {
-            calls += 1
-        })
+        let m = measure(
+            &scene,
+            &plan,
+            &options,
+            &|| Ok(None),
+            Level::Spp(2),
+            3,
+            &mut || calls += 1,
+        )
         .unwrap();
         assert_eq!((calls, m.spp), (3, 2));
         assert!(m.seconds > 0.0);
+        assert_eq!(m.map_seconds, 0.0);
+    }
+
+    /// A map source that spends at least `cpu` seconds of wall clock and of process CPU time
+    /// (so both clocks see it), and counts its calls.
+    fn costly_map(
+        width: u32,
+        height: u32,
+        cpu: f64,
+        calls: &std::cell::Cell<usize>,
+    ) -> impl Fn() -> Result<Option<Evaluated>, BenchError> + '_ {
+        move || {
+            calls.set(calls.get() + 1);
+            let wall = Instant::now();
+            let start = cpu_time::ProcessTime::now();
+            while start.elapsed().as_secs_f64() < cpu || wall.elapsed().as_secs_f64() < cpu {
+                std::hint::black_box(0u64);
+            }
+            let values = vec![1.0; (width * height) as usize];
+            Ok(Some(Evaluated {
+                map: ImportanceMap::new(width, height, values).unwrap(),
+                warnings: vec!["a warning".into()],
+                seconds: wall.elapsed().as_secs_f64(),
+            }))
+        }
+    }
+
+    #[test]
+    fn every_repeat_evaluates_its_map_inside_its_timed_region() {
+        let scene = builtin::load("cbox").unwrap();
+        let checked = crex::check_str("TT{TTMRSGD}2").unwrap();
+        let plan = ScenePlan::bind(&scene, &checked);
+        let options = RenderOptions {
+            size: Some((8, 8)),
+            ..RenderOptions::default()
+        };
+        let cost = 0.05;
+        for level in [Level::Spp(1), Level::Seconds(0.01)] {
+            let calls = std::cell::Cell::new(0);
+            let map = costly_map(8, 8, cost, &calls);
+            let mut rendered = 0;
+            let m = measure(&scene, &plan, &options, &map, level, 3, &mut || {
+                rendered += 1
+            })
+            .unwrap();
+            assert_eq!(
+                (calls.get(), rendered),
+                (3, 3),
+                "{level:?}: one map per repeat"
+            );
+            assert!(m.map_seconds >= cost, "{level:?}: map {} s", m.map_seconds);
+            assert!(
+                m.seconds > m.map_seconds,
+                "{level:?}: {} s in all, of which the map {} s",
+                m.seconds,
+                m.map_seconds
+            );
+            assert!(m.cpu_seconds >= cost, "{level:?}: cpu {} s", m.cpu_seconds);
+            assert_eq!(m.map.unwrap().warnings, ["a warning"]);
+            // A budget smaller than the map still renders a pass.
+            assert!(m.spp >= 1);
+        }
     }
 }

@@ -136,15 +136,14 @@ pub fn run(spec: &BenchSpec, progress: &mut dyn FnMut(Event)) -> Result<Outcome,
     run_levels(spec, progress).map(Outcome::Levels)
 }
 
-/// The map `spec`'s importance source gives for `plan` on `scene` (warnings as events), or
-/// `None` without a source.
+/// The map `spec`'s importance source gives for `plan` on `scene`, or `None` without a
+/// source.
 pub(crate) fn evaluate_map(
     spec: &BenchSpec,
     scene: &Scene,
     plan: &ScenePlan,
     tags: &ObjectTags,
     options: &RenderOptions,
-    progress: &mut dyn FnMut(Event),
 ) -> Result<Option<Evaluated>, BenchError> {
     let Some(importance) = &spec.importance else {
         return Ok(None);
@@ -156,14 +155,18 @@ pub(crate) fn evaluate_map(
         viewing: spec.viewing,
         options,
     };
-    let out = importance
+    importance
         .source
         .evaluate(&cx)
-        .map_err(|e| BenchError(format!("--importance: {e}")))?;
-    for w in &out.warnings {
+        .map(Some)
+        .map_err(|e| BenchError(format!("--importance: {e}")))
+}
+
+/// The warnings of an evaluated map, as events.
+pub(crate) fn warn(evaluated: Option<&Evaluated>, progress: &mut dyn FnMut(Event)) {
+    for w in evaluated.iter().flat_map(|e| &e.warnings) {
         progress(Event::Warning(format!("--importance: {w}")));
     }
-    Ok(Some(out))
 }
 
 /// A scene ready to measure: loaded, and its reference decided.
@@ -232,11 +235,18 @@ fn run_levels(spec: &BenchSpec, progress: &mut dyn FnMut(Event)) -> Result<Resul
         let mut rows = Vec::new();
         for (i, config) in configs.iter().enumerate() {
             let plan = ScenePlan::bind(&scene, &config.checked);
-            let map = evaluate_map(spec, &scene, &plan, &tags, &options, progress)?.map(|e| e.map);
-            if i == mask_from {
-                mask = map.as_ref().map(|m| m.values().to_vec());
+            // A selective crex evaluates its map in every repeat, inside the timed region: the
+            // map is part of what selective rendering costs. Other crexes read no map.
+            let selective = plan.is_selective() && spec.importance.is_some();
+            let evaluate = || evaluate_map(spec, &scene, &plan, &tags, &options);
+            let none = || Ok(None);
+            let map: levels::MapSource<'_> = if selective { &evaluate } else { &none };
+            if i == mask_from && !selective {
+                let e = evaluate()?;
+                warn(e.as_ref(), progress);
+                mask = e.map(|e| e.map.values().to_vec());
             }
-            for &level in &spec.levels {
+            for (k, &level) in spec.levels.iter().enumerate() {
                 progress(Event::Working(format!(
                     "{name} {} {}",
                     config.label,
@@ -246,11 +256,17 @@ fn run_levels(spec: &BenchSpec, progress: &mut dyn FnMut(Event)) -> Result<Resul
                     &scene,
                     &plan,
                     &options,
-                    map.as_ref(),
+                    map,
                     level,
                     spec.repeat,
                     &mut || progress(Event::Rendered),
                 )?;
+                if k == 0 {
+                    warn(m.map.as_ref(), progress);
+                    if i == mask_from && selective {
+                        mask = m.map.as_ref().map(|e| e.map.values().to_vec());
+                    }
+                }
                 if !m.image.all_finite() {
                     progress(Event::Warning(format!(
                         "{name} {} {}: non-finite pixels (errors will be NaN)",
@@ -266,6 +282,7 @@ fn run_levels(spec: &BenchSpec, progress: &mut dyn FnMut(Event)) -> Result<Resul
                     budget: level.budget(),
                     seconds: m.seconds,
                     cpu_seconds: m.cpu_seconds,
+                    map_seconds: m.map_seconds,
                     repeats: spec.repeat,
                     speedup: None,
                     errors: metrics::unmeasured(),
@@ -284,6 +301,7 @@ fn run_levels(spec: &BenchSpec, progress: &mut dyn FnMut(Event)) -> Result<Resul
                         budget: None,
                         seconds: *seconds,
                         cpu_seconds: *cpu_seconds,
+                        map_seconds: 0.0,
                         repeats: p.repeats,
                         speedup: None,
                         errors: metrics::unmeasured(),
@@ -367,4 +385,59 @@ pub(crate) fn test_dir(name: &str) -> std::path::PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::importance::Source;
+
+    #[test]
+    fn selective_rows_count_their_map_and_speed_ups_use_the_full_times() {
+        let dir = test_dir("map-time");
+        let spec = BenchSpec {
+            gold: Some(crex::check_str("TT(TTMRSGD)2").unwrap()),
+            crexes: vec![crex::check_str("TT{TTMRSGD}2").unwrap()],
+            levels: vec![Level::Spp(1), Level::Spp(2)],
+            repeat: 2,
+            importance: Some(Importance {
+                text: "saliency".into(),
+                source: Source::Saliency,
+            }),
+            ..test_spec(&dir.join("out"))
+        };
+        let mut rendered = 0;
+        let Outcome::Levels(results) = run(&spec, &mut |e| {
+            if e == Event::Rendered {
+                rendered += 1
+            }
+        })
+        .unwrap() else {
+            panic!("not a levels run")
+        };
+        assert_eq!(rendered, 2 * 2 * 2);
+        let gold: Vec<&Row> = results
+            .rows
+            .iter()
+            .filter(|r| r.role == Role::Gold)
+            .collect();
+        let selective: Vec<&Row> = results
+            .rows
+            .iter()
+            .filter(|r| r.role == Role::Crex)
+            .collect();
+        assert_eq!((gold.len(), selective.len()), (2, 2));
+        for (g, r) in gold.iter().zip(&selective) {
+            assert_eq!(g.map_seconds, 0.0, "gold reads no map");
+            assert!(r.map_seconds > 0.0, "the saliency map takes time");
+            assert!(
+                r.seconds > r.map_seconds,
+                "{} s with its map {} s",
+                r.seconds,
+                r.map_seconds
+            );
+            assert_eq!(r.speedup, Some(g.seconds / r.seconds));
+            assert!(r.errors.attended.is_some() || r.errors.elsewhere.is_some());
+        }
+    }
 }

@@ -387,7 +387,9 @@ fn render_cached(
     std::fs::create_dir_all(&dir)
         .map_err(|e| BenchError(format!("cache `{}`: {e}", dir.display())))?;
     let plan = ScenePlan::bind(scene, crex);
-    let map = super::evaluate_map(spec, scene, &plan, tags, options, progress)?.map(|e| e.map);
+    let evaluated = super::evaluate_map(spec, scene, &plan, tags, options)?;
+    super::warn(evaluated.as_ref(), progress);
+    let map = evaluated.map(|e| e.map);
     let options = RenderOptions {
         seed,
         ..options.clone()

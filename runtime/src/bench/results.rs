@@ -68,6 +68,10 @@ pub struct Row {
     /// Median CPU seconds of the process (all threads).
     #[serde(with = "finite_or_null")]
     pub cpu_seconds: f64,
+    /// Median seconds of evaluating the importance map, included in `seconds` and
+    /// `cpu_seconds`: a selective crex's map is part of its cost (0 for rows without a map).
+    #[serde(with = "finite_or_null")]
+    pub map_seconds: f64,
     /// Renders measured.
     pub repeats: usize,
     /// The baseline's time over this row's at the same scene and spp.
@@ -256,7 +260,7 @@ fn opt(v: Option<f64>) -> String {
 pub const REGION_COLUMNS: [&str; 5] = ["rmse", "relmse", "flip", "mse", "corrected_mse"];
 
 /// The columns before the regions'.
-pub const ROW_COLUMNS: [&str; 9] = [
+pub const ROW_COLUMNS: [&str; 10] = [
     "scene",
     "crex",
     "role",
@@ -264,6 +268,7 @@ pub const ROW_COLUMNS: [&str; 9] = [
     "budget_seconds",
     "seconds",
     "cpu_seconds",
+    "map_seconds",
     "repeats",
     "speedup",
 ];
@@ -318,6 +323,7 @@ impl Results {
                 opt(r.budget),
                 num(r.seconds),
                 num(r.cpu_seconds),
+                num(r.map_seconds),
                 r.repeats.to_string(),
                 opt(r.speedup),
             ];
@@ -441,6 +447,7 @@ pub(crate) mod tests {
             budget: None,
             seconds: 0.123_456_789 * f64::from(spp),
             cpu_seconds: 0.246_913_578 * f64::from(spp),
+            map_seconds: 0.0,
             repeats: 3,
             speedup: None,
             errors: Errors {
@@ -457,6 +464,7 @@ pub(crate) mod tests {
         gold.speedup = Some(1.0);
         let mut sel = row("cbox", "TT{TTMRSGD}2", 4);
         sel.speedup = Some(2.5);
+        sel.map_seconds = 0.012_345_678_9;
         sel.errors.attended = Some(region(3.0));
         sel.errors.elsewhere = Some(region(5.0));
         let mut peer = row("cbox", "mitsuba, \"llvm\"", 16);
@@ -586,6 +594,7 @@ pub(crate) mod tests {
             assert_eq!(number(at("budget_seconds")), row.budget);
             assert_eq!(number(at("seconds")), Some(row.seconds));
             assert_eq!(number(at("cpu_seconds")), Some(row.cpu_seconds));
+            assert_eq!(number(at("map_seconds")), Some(row.map_seconds));
             assert_eq!(at("repeats").parse::<usize>().unwrap(), row.repeats);
             assert_eq!(number(at("speedup")), row.speedup);
             let regions = [

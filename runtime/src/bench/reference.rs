@@ -4,8 +4,9 @@
 //! beside it, if there is one); the scene's shipped Mitsuba reference (`ref.exr` +
 //! `ref_var.exr` in its folder: the default), reduced by box filtering when the bench renders
 //! at an integer fraction of its size; or a render of our own ([`ReferenceChoice::Render`]),
-//! made of two halves so that its noise can be estimated, and cached under a hash of
-//! everything that determines it ([`CacheKey`]).
+//! made of two halves of independent seeds so that its noise can be estimated
+//! ([`render_reference`]), and cached under a hash of everything that determines it
+//! ([`CacheKey`]).
 //!
 //! The noise matters because no image can get closer to a noisy reference than the
 //! reference's own variance: mean(ref_var) is the floor under every MSE, and MSE − that floor
@@ -318,7 +319,7 @@ impl CacheKey {
     /// The hash naming the cache files.
     pub fn hash(&self) -> u64 {
         fnv1a(&[
-            b"crex-bench-reference-v1",
+            b"crex-bench-reference-v2",
             &self.scene,
             self.crex.as_bytes(),
             &self.size.0.to_le_bytes(),
@@ -394,13 +395,7 @@ fn render_cached(
         seed,
         ..options.clone()
     };
-    let half = spp / 2;
-    let imp = map.as_ref();
-    let fail = |e: crate::RenderError| BenchError(format!("reference render: {e}"));
-    let all = SampleBudget::Uniform(spp);
-    let a = render(scene, &plan, imp, &all, 0..half, &options).map_err(fail)?;
-    let b = render(scene, &plan, imp, &all, half..spp, &options).map_err(fail)?;
-    let (image, variance) = combine_halves(&a.image, &b.image, half, spp - half);
+    let (image, variance) = render_reference(scene, &plan, map.as_ref(), spp, &options)?;
     if !image.all_finite() {
         return Err(BenchError(
             "the reference render produced non-finite pixels".into(),
@@ -413,18 +408,56 @@ fn render_cached(
     Ok(loaded(image, variance, false))
 }
 
-/// The count-weighted mean of two renders of `na` and `nb` samples, and the variance of that
-/// mean estimated from their difference: (x − y)² / 4 in expectation for equal halves of
-/// independent samples (an odd spp is close).
+/// The seeds of a reference's two halves, derived from the reference's seed. The halves
+/// need seeds of their own: the default sampler stratifies a pixel's samples over the sample
+/// indices, so two index ranges of one seed fill each other's strata, are anti-correlated,
+/// and their difference overstates the noise of their mean.
+pub fn half_seeds(seed: u64) -> [u64; 2] {
+    [0u8, 1].map(|k| fnv1a(&[b"crex-bench-reference-half", &seed.to_le_bytes(), &[k]]))
+}
+
+/// A reference of `spp` samples per pixel from `options.seed`: two independent halves of
+/// ⌊spp/2⌋ and ⌈spp/2⌉ samples with the seeds [`half_seeds`], combined by [`combine_halves`].
+pub fn render_reference(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&crate::ImportanceMap>,
+    spp: u32,
+    options: &RenderOptions,
+) -> Result<(Image, Image), BenchError> {
+    let counts = [spp / 2, spp - spp / 2];
+    let fail = |e: crate::RenderError| BenchError(format!("reference render: {e}"));
+    let mut halves = Vec::with_capacity(2);
+    for (seed, n) in half_seeds(options.seed).into_iter().zip(counts) {
+        let options = RenderOptions {
+            seed,
+            ..options.clone()
+        };
+        let budget = SampleBudget::Uniform(n);
+        halves.push(render(scene, plan, importance, &budget, 0..n, &options).map_err(fail)?);
+    }
+    Ok(combine_halves(
+        &halves[0].image,
+        &halves[1].image,
+        counts[0],
+        counts[1],
+    ))
+}
+
+/// The count-weighted mean of two independent renders of `na` and `nb` samples, and the
+/// variance of that mean estimated from their difference. With per-sample variance σ², the
+/// halves differ by E[(x − y)²] = σ²(1/na + 1/nb), and the mean's variance is σ²/(na + nb),
+/// so the estimate is (x − y)² · na·nb / (na + nb)²: (x − y)² / 4 for equal halves.
 pub fn combine_halves(a: &Image, b: &Image, na: u32, nb: u32) -> (Image, Image) {
     let (wa, wb) = (f64::from(na), f64::from(nb));
+    let share = wa * wb / ((wa + wb) * (wa + wb));
     let mut image = Image::new(a.width, a.height);
     let mut variance = Image::new(a.width, a.height);
     for i in 0..image.pixels.len() {
         for c in 0..3 {
             let (x, y) = (f64::from(a.pixels[i][c]), f64::from(b.pixels[i][c]));
             image.pixels[i][c] = ((x * wa + y * wb) / (wa + wb)) as f32;
-            variance.pixels[i][c] = ((x - y) * (x - y) / 4.0) as f32;
+            variance.pixels[i][c] = ((x - y) * (x - y) * share) as f32;
         }
     }
     (image, variance)
@@ -528,5 +561,44 @@ mod tests {
         let (mean, var) = combine_halves(&a, &b, 2, 2);
         assert_eq!(mean.pixels[0], [2.0, 2.0, 2.0]);
         assert_eq!(var.pixels[0], [1.0, 0.0, 4.0]);
+        // 1 and 3 samples: the mean weights them so, the variance is (x − y)² · 3/16.
+        let (mean, var) = combine_halves(&a, &b, 1, 3);
+        assert_eq!(mean.pixels[0], [2.5, 2.0, 3.0]);
+        assert_eq!(var.pixels[0], [0.75, 0.0, 3.0]);
+        let [s, t] = half_seeds(7);
+        assert!(s != t && s != 7 && t != 7);
+        assert_eq!(half_seeds(7), [s, t]);
+        assert_ne!(half_seeds(8), [s, t]);
+    }
+
+    #[test]
+    fn the_variance_estimate_predicts_the_spread_between_two_references() {
+        // Independent references r1 and r2 differ by E[(r1 − r2)²] = Var r1 + Var r2, which
+        // their variance images estimate. Pooled over many pairs of small direct-light renders
+        // (one pair's ratio is too noisy, 0.3–3.5): 1.00 with these seeds and 0.93–1.09 with
+        // five other sets, against 0.28–0.32 when each reference's halves were two sample
+        // ranges of one seed.
+        let scene = crate::builtin::load("cbox").unwrap();
+        let plan = ScenePlan::full(&scene);
+        let (mut spread, mut predicted) = (0.0, 0.0);
+        for k in 0..128 {
+            let reference = |seed| {
+                let options = RenderOptions {
+                    seed,
+                    size: Some((16, 16)),
+                    max_depth: Some(1),
+                    ..RenderOptions::default()
+                };
+                render_reference(&scene, &plan, None, 16, &options).unwrap()
+            };
+            let ((r1, v1), (r2, v2)) = (reference(2 * k), reference(2 * k + 1));
+            spread += r1.mse(&r2);
+            predicted += v1.mean() + v2.mean();
+        }
+        let ratio = spread / predicted;
+        assert!(
+            (0.8..1.25).contains(&ratio),
+            "spread / predicted = {ratio:.3}"
+        );
     }
 }

@@ -29,7 +29,7 @@ pub mod wavefront;
 pub use component::{Component, PathString};
 pub use film::{Image, Splat};
 pub use importance::ImportanceMap;
-pub use render::{RenderError, RenderOptions, Rendered, SampleBudget, render};
+pub use render::{RENDERER_VERSION, RenderError, RenderOptions, Rendered, SampleBudget, render};
 pub use sampling::Sampler;
 pub use scene::{Scene, builtin};
 pub use scene_plan::ScenePlan;

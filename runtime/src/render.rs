@@ -41,6 +41,12 @@ use crate::wavefront::{TraceStats, Tracer};
 /// [`MAX_PATH_LEN`] components, and a path has one segment more.
 pub const MAX_SEGMENTS: u32 = MAX_PATH_LEN as u32 + 1;
 
+/// The version of the tracer's output: bump it whenever a change makes the tracer render a
+/// different image from the same inputs (sampling, a lobe, light transport, the film).
+/// Renders cached across runs (the bench's references) are keyed by it together with the
+/// crate's version, so that a cache made by an older tracer is not taken for this one's.
+pub const RENDERER_VERSION: u32 = 1;
+
 /// Called from a render's worker threads as tiles finish.
 pub type Progress = Arc<dyn Fn(Tiles) + Send + Sync>;
 

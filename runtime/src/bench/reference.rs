@@ -16,8 +16,10 @@ use super::results::{ReferenceInfo, ReferenceKind};
 use super::{BenchError, BenchSpec, Config, Event, ReferenceChoice, Role};
 use crate::ScenePlan;
 use crate::film::Image;
+use crate::importance::{Source, Viewing};
 use crate::metrics::{box_downsample, box_downsample_variance};
-use crate::render::{RenderOptions, SampleBudget, render};
+use crate::render::{RENDERER_VERSION, RenderOptions, SampleBudget, render};
+use crate::sampling::Sampler;
 use crate::scene::Scene;
 use crate::scene::file::ObjectTags;
 use crate::scene_plan::FULL_CREX;
@@ -296,7 +298,40 @@ pub fn scene_bytes(name: &str) -> Vec<u8> {
     bytes
 }
 
-/// Everything a cached reference render is keyed by.
+/// The version of the renderer whose output a cache holds: the crate's version and
+/// [`RENDERER_VERSION`].
+pub fn renderer_version() -> String {
+    format!("{}+{RENDERER_VERSION}", env!("CARGO_PKG_VERSION"))
+}
+
+/// The bytes that determine an importance source's map: its description, and the bytes of
+/// the files it reads.
+pub fn source_bytes(source: &Source) -> Vec<Vec<u8>> {
+    match source {
+        Source::Saliency => vec![b"saliency".to_vec()],
+        Source::Task(tag) => vec![b"task".to_vec(), tag.as_bytes().to_vec()],
+        Source::File(path) => vec![
+            b"file".to_vec(),
+            path.to_string_lossy().as_bytes().to_vec(),
+            std::fs::read(path).unwrap_or_default(),
+        ],
+        Source::Max(parts) => {
+            let mut out = vec![b"max".to_vec(), (parts.len() as u64).to_le_bytes().to_vec()];
+            out.extend(parts.iter().flat_map(source_bytes));
+            out
+        }
+        Source::Mix(parts) => {
+            let mut out = vec![b"mix".to_vec(), (parts.len() as u64).to_le_bytes().to_vec()];
+            for (part, weight) in parts {
+                out.extend(source_bytes(part));
+                out.push(weight.to_bits().to_le_bytes().to_vec());
+            }
+            out
+        }
+    }
+}
+
+/// Everything a cached reference render depends on: every input that changes its image.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CacheKey {
     /// [`scene_bytes`] of the scene argument.
@@ -311,25 +346,80 @@ pub struct CacheKey {
     pub seed: u64,
     /// Samples per pixel.
     pub spp: u32,
-    /// The importance source as given, for a crex with `{ }` (empty otherwise).
-    pub importance: String,
+    /// How random numbers are drawn.
+    pub sampler: Sampler,
+    /// For a crex with `{ }`: the importance source and the viewing conditions of task maps
+    /// (`None` for a crex without, whose image no map changes).
+    pub importance: Option<(Source, Viewing)>,
+    /// [`renderer_version`].
+    pub renderer: String,
 }
 
 impl CacheKey {
+    /// The key of `spec`'s reference render of `crex` at `spp` on scene argument `scene_arg`
+    /// (loaded as `scene`), rendered with `options` but for its own seed.
+    pub fn new(
+        spec: &BenchSpec,
+        scene_arg: &str,
+        scene: &Scene,
+        options: &RenderOptions,
+        crex: &crex::Checked,
+        spp: u32,
+    ) -> CacheKey {
+        let canonical = crex.canonical();
+        let selective = canonical.contains('{');
+        CacheKey {
+            scene: scene_bytes(scene_arg),
+            crex: canonical,
+            size: options.image_size(scene),
+            max_depth: options.max_depth(scene),
+            seed: reference_seed(spec),
+            spp,
+            sampler: options.sampler,
+            importance: spec
+                .importance
+                .as_ref()
+                .filter(|_| selective)
+                .map(|i| (i.source.clone(), spec.viewing)),
+            renderer: renderer_version(),
+        }
+    }
+
     /// The hash naming the cache files.
     pub fn hash(&self) -> u64 {
-        fnv1a(&[
-            b"crex-bench-reference-v2",
-            &self.scene,
-            self.crex.as_bytes(),
-            &self.size.0.to_le_bytes(),
-            &self.size.1.to_le_bytes(),
-            &self.max_depth.to_le_bytes(),
-            &self.seed.to_le_bytes(),
-            &self.spp.to_le_bytes(),
-            self.importance.as_bytes(),
-        ])
+        let sampler: &[u8] = match self.sampler {
+            Sampler::Sobol => b"sobol",
+            Sampler::Independent => b"independent",
+        };
+        let mut parts: Vec<Vec<u8>> = vec![
+            b"crex-bench-reference-v3".to_vec(),
+            self.renderer.as_bytes().to_vec(),
+            self.scene.clone(),
+            self.crex.as_bytes().to_vec(),
+            self.size.0.to_le_bytes().to_vec(),
+            self.size.1.to_le_bytes().to_vec(),
+            self.max_depth.to_le_bytes().to_vec(),
+            self.seed.to_le_bytes().to_vec(),
+            self.spp.to_le_bytes().to_vec(),
+            sampler.to_vec(),
+        ];
+        if let Some((source, viewing)) = &self.importance {
+            parts.extend(source_bytes(source));
+            for v in [
+                viewing.foveal_angle,
+                viewing.viewing_distance,
+                viewing.screen_width,
+            ] {
+                parts.push(v.to_bits().to_le_bytes().to_vec());
+            }
+        }
+        fnv1a(&parts.iter().map(Vec::as_slice).collect::<Vec<_>>())
     }
+}
+
+/// The seed of `spec`'s reference renders.
+pub fn reference_seed(spec: &BenchSpec) -> u64 {
+    spec.seed.wrapping_add(REFERENCE_SEED_OFFSET)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -344,22 +434,9 @@ fn render_cached(
     progress: &mut dyn FnMut(Event),
 ) -> Result<Loaded, BenchError> {
     let canonical = crex.canonical();
-    let masked = canonical.contains('{');
     let (w, h) = options.image_size(scene);
-    let seed = spec.seed.wrapping_add(REFERENCE_SEED_OFFSET);
-    let key = CacheKey {
-        scene: scene_bytes(scene_arg),
-        crex: canonical.clone(),
-        size: (w, h),
-        max_depth: options.max_depth(scene),
-        seed,
-        spp,
-        importance: match (&spec.importance, masked) {
-            (Some(i), true) => i.text.clone(),
-            _ => String::new(),
-        },
-    }
-    .hash();
+    let seed = reference_seed(spec);
+    let key = CacheKey::new(spec, scene_arg, scene, options, crex, spp).hash();
     let dir = spec.cache_dir();
     let stem = format!("ref-{key:016x}");
     let path = dir.join(format!("{stem}.exr"));
@@ -474,71 +551,94 @@ mod tests {
         assert_eq!(fnv1a(&[b"x"]), fnv1a(&[b"x"]));
     }
 
-    fn key() -> CacheKey {
-        CacheKey {
-            scene: scene_bytes("cbox"),
-            crex: "TT{TTMRSGD}2".into(),
-            size: (32, 24),
-            max_depth: 8,
-            seed: 7,
-            spp: 64,
-            importance: "saliency".into(),
-        }
-    }
-
     #[test]
-    fn every_input_of_the_reference_changes_the_cache_key() {
-        let base = key().hash();
-        assert_eq!(key().hash(), base, "the key is a function of its inputs");
-        let changed: Vec<(&str, CacheKey)> = vec![
-            (
-                "scene",
-                CacheKey {
-                    scene: scene_bytes("cbox-spheres"),
-                    ..key()
-                },
-            ),
+    fn every_input_that_changes_the_image_changes_the_cache_key() {
+        let dir = crate::bench::test_dir("cache-key");
+        let map = dir.join("map.png");
+        std::fs::write(&map, b"one map").unwrap();
+        let scene = crate::builtin::load("cbox").unwrap();
+        let selective = crex::check_str("TT{TTMRSGD}2").unwrap();
+        let task = |spec: &mut BenchSpec, text: &str| {
+            spec.importance = Some(crate::bench::Importance {
+                text: text.into(),
+                source: text.parse().unwrap(),
+            })
+        };
+        let mut spec = crate::bench::test_spec(&dir.join("out"));
+        task(&mut spec, "task");
+        let options = crate::bench::render_options(&spec);
+        let key = |spec: &BenchSpec, options: &RenderOptions, crex: &crex::Checked, spp| {
+            CacheKey::new(spec, "cbox", &scene, options, crex, spp).hash()
+        };
+        let base = key(&spec, &options, &selective, 64);
+        assert_eq!(
+            key(&spec, &options, &selective, 64),
+            base,
+            "a function of its inputs"
+        );
+        let of_scene = CacheKey::new(&spec, "cbox-spheres", &scene, &options, &selective, 64);
+        let mut changed: Vec<(&str, u64)> = vec![
+            ("scene", of_scene.hash()),
+            ("spp", key(&spec, &options, &selective, 65)),
             (
                 "crex",
-                CacheKey {
-                    crex: "TT(TTMRSGD)2".into(),
-                    ..key()
-                },
-            ),
-            (
-                "width",
-                CacheKey {
-                    size: (24, 32),
-                    ..key()
-                },
-            ),
-            (
-                "height",
-                CacheKey {
-                    size: (32, 25),
-                    ..key()
-                },
-            ),
-            (
-                "depth",
-                CacheKey {
-                    max_depth: 9,
-                    ..key()
-                },
-            ),
-            ("seed", CacheKey { seed: 8, ..key() }),
-            ("spp", CacheKey { spp: 65, ..key() }),
-            (
-                "importance",
-                CacheKey {
-                    importance: "task".into(),
-                    ..key()
-                },
+                key(
+                    &spec,
+                    &options,
+                    &crex::check_str("TT{TTMRSG}2").unwrap(),
+                    64,
+                ),
             ),
         ];
-        for (what, k) in changed {
-            assert_ne!(k.hash(), base, "{what} does not change the key");
+        let with = |f: &dyn Fn(&mut BenchSpec)| {
+            let mut s = spec.clone();
+            f(&mut s);
+            key(&s, &crate::bench::render_options(&s), &selective, 64)
+        };
+        changed.extend([
+            ("width", with(&|s| s.size = Some((24, 16)))),
+            ("height", with(&|s| s.size = Some((16, 24)))),
+            ("depth", with(&|s| s.max_depth = Some(5))),
+            ("seed", with(&|s| s.seed = 1)),
+            ("source", with(&|s| task(s, "saliency"))),
+            ("tag", with(&|s| task(s, "task:exit"))),
+            ("foveal angle", with(&|s| s.viewing.foveal_angle = 3.0)),
+            (
+                "viewing distance",
+                with(&|s| s.viewing.viewing_distance = 0.7),
+            ),
+            ("screen width", with(&|s| s.viewing.screen_width = 0.4)),
+            ("mix weight", with(&|s| task(s, "mix:task=1,saliency=2"))),
+        ]);
+        let independent = RenderOptions {
+            sampler: Sampler::Independent,
+            ..options.clone()
+        };
+        changed.push(("sampler", key(&spec, &independent, &selective, 64)));
+        let other_renderer = CacheKey {
+            renderer: format!("{}+{}", env!("CARGO_PKG_VERSION"), RENDERER_VERSION + 1),
+            ..CacheKey::new(&spec, "cbox", &scene, &options, &selective, 64)
+        };
+        changed.push(("renderer version", other_renderer.hash()));
+        let file = format!("file:{}", map.display());
+        let before = with(&|s| task(s, &file));
+        std::fs::write(&map, b"another map").unwrap();
+        assert_ne!(
+            with(&|s| task(s, &file)),
+            before,
+            "the map file's bytes do not count"
+        );
+        changed.push(("file source", before));
+        for (what, k) in &changed {
+            assert_ne!(*k, base, "{what} does not change the key");
         }
+        // A crex without `{ }` reads no map: its reference is shared whatever the map.
+        let full = crex::check_str("(DGSTRM)*").unwrap();
+        let plain = key(&spec, &options, &full, 64);
+        let mut other = spec.clone();
+        task(&mut other, "saliency");
+        other.viewing.screen_width = 0.4;
+        assert_eq!(key(&other, &options, &full, 64), plain);
     }
 
     #[test]

@@ -77,6 +77,8 @@ pub fn run(
     stdout: &mut dyn Write,
     stderr: &mut dyn Write,
 ) -> u8 {
+    // The command line as given, for the records of the commands that keep one.
+    let argv = args.clone();
     let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
@@ -101,7 +103,7 @@ pub fn run(
         Command::DryRun(args) => dry_run::run(args, &mut io),
         Command::Render(args) => render::run(args, &mut io),
         Command::Saliency(args) => saliency::run(args, &mut io),
-        Command::Bench(args) => bench::run(args, &mut io),
+        Command::Bench(args) => bench::run(args, &argv, &mut io),
     };
     match result {
         Ok(code) => code,

@@ -583,3 +583,50 @@ fn selective_rows_report_the_map_time_they_include() {
     assert!(json["rows"][2]["map_seconds"].as_f64().unwrap() > 0.0);
     assert!(o.stdout.contains("map s"), "{}", o.stdout);
 }
+
+#[test]
+fn the_results_record_the_command_line_as_given() {
+    let out = tmp("command");
+    let table = out.join("table.md");
+    let args = [
+        "bench",
+        "--crex",
+        "(DGSTRM)*",
+        "--spp-list",
+        "1",
+        "--size",
+        "16x16",
+        "--threads",
+        "1",
+        "--max-depth",
+        "4",
+        "--quiet",
+        "--repeat",
+        "1",
+        "--table",
+        s(&table),
+        "--out",
+        s(&out),
+    ];
+    let o = crex(&args);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let quoted: Vec<String> = std::iter::once("crex")
+        .chain(args)
+        .map(|a| {
+            if a.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_./=,:".contains(c))
+            {
+                a.to_string()
+            } else {
+                format!("'{a}'")
+            }
+        })
+        .collect();
+    let command = quoted.join(" ");
+    assert!(command.contains("--threads 1 --max-depth 4 --quiet"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(json["command"], command.as_str());
+    let md = std::fs::read_to_string(&table).unwrap();
+    assert!(md.contains(&format!("```sh\n{command}\n```")), "{md}");
+}

@@ -11,6 +11,7 @@ use crex_runtime::bench::levels::{MAX_BUDGET_SECONDS, MAX_SPP};
 use crex_runtime::bench::spec::shell_quote;
 use crex_runtime::bench::{self, BenchError, BenchSpec, Event, Importance, Level, Outcome};
 use crex_runtime::metrics;
+use std::ffi::OsString;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
@@ -160,60 +161,21 @@ fn crexes(
     Ok((gold, crexes))
 }
 
-/// The command that reproduces this run, from the parsed options.
-fn command_line(args: &Args) -> String {
-    let mut parts = vec!["crex".to_string(), "bench".to_string()];
-    let mut flag = |name: &str, value: &str| {
-        parts.push(name.to_string());
-        parts.push(shell_quote(value));
-    };
-    for s in &args.scene {
-        flag("--scene", s);
-    }
-    if let Some(g) = &args.gold {
-        flag("--gold", g);
-    }
-    for c in &args.crex {
-        flag("--crex", c);
-    }
-    if let Some(t) = &args.time_list {
-        flag("--time-list", t);
-    } else {
-        flag(
-            "--spp-list",
-            args.spp_list.as_deref().unwrap_or("1,4,16,64"),
-        );
-    }
-    if let Some(s) = &args.size {
-        flag("--size", s);
-    }
-    if let Some(d) = args.max_depth {
-        flag("--max-depth", &d.to_string());
-    }
-    flag("--seed", &args.seed.to_string());
-    flag("--repeat", &args.repeat.to_string());
-    if let Some(r) = &args.reference {
-        flag("--reference", &r.display().to_string());
-    }
-    if let Some(n) = args.reference_spp {
-        flag("--reference-spp", &n.to_string());
-    }
-    if let Some(i) = &args.importance.importance {
-        flag("--importance", i);
-    }
-    for p in &args.peer {
-        flag("--peer", p);
-    }
-    if let Some(t) = &args.table {
-        flag("--table", &t.display().to_string());
-    }
-    flag("--out", &args.out.display().to_string());
-    parts.join(" ")
+/// The command line as given (program name first), shell-quoted.
+fn command_line(argv: &[OsString]) -> String {
+    argv.iter()
+        .map(|a| shell_quote(&a.to_string_lossy()))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The bench the arguments describe: lists, size, crexes and the importance source parsed;
 /// the rest is checked by [`BenchSpec::validate`].
-fn spec(args: &Args, stderr: &mut dyn std::io::Write) -> Result<BenchSpec, UsageError> {
+fn spec(
+    args: &Args,
+    argv: &[OsString],
+    stderr: &mut dyn std::io::Write,
+) -> Result<BenchSpec, UsageError> {
     let levels = levels(args)?;
     let size = args.size.as_deref().map(parse_size).transpose()?;
     let (gold, crexes) = crexes(args, stderr)?;
@@ -249,7 +211,7 @@ fn spec(args: &Args, stderr: &mut dyn std::io::Write) -> Result<BenchSpec, Usage
         table: args.table.clone(),
         stress: args.stress,
         out: args.out.clone(),
-        command: command_line(args),
+        command: command_line(argv),
     })
 }
 
@@ -270,8 +232,8 @@ fn usage(e: BenchError) -> UsageError {
     UsageError(e.0)
 }
 
-pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
-    let spec = spec(&args, io.stderr)?;
+pub fn run(args: Args, argv: &[OsString], io: &mut Io<'_>) -> Result<u8, UsageError> {
+    let spec = spec(&args, argv, io.stderr)?;
     let bar = progress_bar(args.quiet);
     let mut stderr_failed = None;
     let stderr = &mut *io.stderr;

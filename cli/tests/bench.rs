@@ -124,7 +124,10 @@ fn two_crexes_on_cbox_give_falling_error_valid_flip_and_a_readable_plot() {
     assert_eq!(reference["kind"], "shipped");
     assert_eq!(reference["downsampled_from"], serde_json::json!([256, 256]));
     assert!(reference["noise_mse"].as_f64().unwrap() > 0.0);
-    assert_eq!(json["flip"]["pixels_per_degree"], 67.0);
+    // The image's 32 pixels fill a 0.5 m screen seen from 0.6 m (the default viewing).
+    let ppd = 32.0 / (2.0 * (0.5f64 / 1.2).atan()).to_degrees();
+    let got = json["flip"]["pixels_per_degree"].as_f64().unwrap();
+    assert!((got - ppd).abs() < 1e-5, "{got} ppd, not {ppd}");
     assert!(
         json["target_rmse"]["times"][0]["seconds"]
             .as_f64()

@@ -7,8 +7,9 @@
 //! * ꟻLIP (Andersson et al. 2020, NVIDIA's implementation through `nv-flip`): the LDR
 //!   variant, on both images tone-mapped the way `crex render` writes PNGs — linear values
 //!   clamped to [0, 1], then the sRGB curve, 8 bits — and viewed at a stated number of pixels
-//!   per degree of visual angle ([`DEFAULT_PPD`] by default). Its per-pixel error map lies in
-//!   [0, 1]; the metric is the map's mean over the region.
+//!   per degree of visual angle ([`DEFAULT_PPD`] is ꟻLIP's own; the bench takes them from the
+//!   viewing conditions, [`crate::importance::Viewing::pixels_per_degree`]). Its per-pixel
+//!   error map lies in [0, 1]; the metric is the map's mean over the region.
 //! * Noise-corrected MSE: MSE minus the mean per-pixel variance of the reference, the floor
 //!   that the reference's own noise puts under any image's MSE (see [`crate::reference`]).
 //!

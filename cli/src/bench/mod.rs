@@ -10,7 +10,6 @@ use crex_runtime::bench::ReferenceChoice;
 use crex_runtime::bench::levels::{MAX_BUDGET_SECONDS, MAX_SPP};
 use crex_runtime::bench::spec::shell_quote;
 use crex_runtime::bench::{self, BenchError, BenchSpec, Event, Importance, Level, Outcome};
-use crex_runtime::metrics;
 use std::ffi::OsString;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -66,9 +65,11 @@ pub struct Args {
     pub cache: Option<PathBuf>,
     #[command(flatten)]
     pub importance: ImportanceArgs,
-    /// ꟻLIP's viewing condition, in pixels per degree of visual angle.
-    #[arg(long, value_name = "PPD", default_value_t = metrics::DEFAULT_PPD)]
-    pub flip_ppd: f32,
+    /// ꟻLIP's viewing condition, in pixels per degree of visual angle (default: those of
+    /// --viewing-distance and --screen-width, the image filling the screen's width, as the
+    /// task maps assume).
+    #[arg(long, value_name = "PPD")]
+    pub flip_ppd: Option<f32>,
     /// Report the time each crex needs to reach this RMSE (log–log interpolation between
     /// the levels that bracket it).
     #[arg(long, value_name = "X")]

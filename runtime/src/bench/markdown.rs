@@ -2,7 +2,7 @@
 //! selective crex at each spp with time, speed-up and error overall, attended and elsewhere,
 //! with the command that made it, the machine and the references stated.
 
-use super::results::{Results, Role};
+use super::results::{PpdFrom, Results, Role};
 use crate::metrics::{ATTENDED, REL_EPSILON};
 use std::fmt::Write as _;
 
@@ -12,6 +12,28 @@ pub fn fmt_e(v: f64) -> String {
         format!("{v:.3e}")
     } else {
         "–".into()
+    }
+}
+
+/// Pixels per degree in at most two decimals, without trailing zeros.
+fn ppd(p: f32) -> String {
+    let s = format!("{p:.2}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// The sentence end on ꟻLIP's pixels per degree: their value and where they come from.
+fn flip_condition(results: &Results) -> String {
+    let f = &results.flip;
+    let value = match f.pixels_per_degree {
+        Some(p) => format!("at {} pixels per degree", ppd(p)),
+        None => "at each scene's pixels per degree (with its reference below)".into(),
+    };
+    match (f.ppd_from, f.screen_width, f.viewing_distance) {
+        (PpdFrom::Viewing, Some(w), Some(d)) => format!(
+            "{value}: the image filling a {w} m wide screen seen from {d} m, as the task maps \
+             assume"
+        ),
+        _ => format!("{value} (`--flip-ppd`)"),
     }
 }
 
@@ -26,10 +48,9 @@ pub fn markdown(results: &Results) -> String {
         "Time is the median wall-clock time of {} render(s) per row (CPU time in `results.csv`); \
          speed-up is the gold (first) row's time over the row's at the same spp. Errors are \
          against the reference below; relMSE = mean((x − r)² / (r² + {REL_EPSILON})); ꟻLIP is the \
-         mean of the LDR ꟻLIP map of sRGB-encoded, [0, 1]-clamped images at {} pixels per \
-         degree.{}\n",
+         mean of the LDR ꟻLIP map of sRGB-encoded, [0, 1]-clamped images {}.{}\n",
         results.repeat,
-        results.flip.pixels_per_degree,
+        flip_condition(results),
         if results.masked() {
             format!(
                 " Attended pixels have importance ≥ {ATTENDED} (`--importance {}`), elsewhere the rest.",
@@ -40,7 +61,12 @@ pub fn markdown(results: &Results) -> String {
         }
     );
     for r in &results.references {
-        let _ = writeln!(s, "- Reference of {}", r.describe());
+        let _ = writeln!(
+            s,
+            "- Reference of {}. ꟻLIP at {} pixels per degree.",
+            r.describe(),
+            ppd(r.flip_ppd)
+        );
     }
     s.push('\n');
     let masked = results.masked();

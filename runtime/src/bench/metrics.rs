@@ -76,6 +76,7 @@ mod tests {
                 downsampled_from: None,
                 noise_mse: None,
                 noise_rmse: None,
+                flip_ppd: 67.0,
             },
             image: reference,
             variance: None,

@@ -312,7 +312,8 @@ fn run_levels(spec: &BenchSpec, progress: &mut dyn FnMut(Event)) -> Result<Resul
         }
         for (row, image) in &mut rows {
             let what = format!("{} {}", row.scene, row.label);
-            row.errors = metrics::score(&what, image, &reference, mask.as_deref(), spec.flip_ppd)?;
+            let ppd = reference.info.flip_ppd;
+            row.errors = metrics::score(&what, image, &reference, mask.as_deref(), ppd)?;
         }
         results.rows.extend(rows.into_iter().map(|(r, _)| r));
         results.references.push(reference.info);
@@ -320,6 +321,11 @@ fn run_levels(spec: &BenchSpec, progress: &mut dyn FnMut(Event)) -> Result<Resul
     if let Some(base) = configs.first() {
         speedup::speedups(&mut results.rows, &base.label);
     }
+    let ppds: Vec<f32> = results.references.iter().map(|r| r.flip_ppd).collect();
+    results.flip.pixels_per_degree = ppds
+        .first()
+        .copied()
+        .filter(|p| ppds.iter().all(|q| q == p));
     results.target_rmse = spec.target_rmse.map(|x| results::TargetRmse {
         rmse: x,
         times: target::targets(&results.rows, x),
@@ -390,7 +396,7 @@ pub(crate) fn test_dir(name: &str) -> std::path::PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::importance::Source;
+    use crate::importance::{Source, Viewing};
 
     #[test]
     fn selective_rows_count_their_map_and_speed_ups_use_the_full_times() {
@@ -439,5 +445,38 @@ mod tests {
             assert_eq!(r.speedup, Some(g.seconds / r.seconds));
             assert!(r.errors.attended.is_some() || r.errors.elsewhere.is_some());
         }
+    }
+
+    #[test]
+    fn flip_sees_the_image_under_the_viewing_conditions_unless_told_otherwise() {
+        let dir = test_dir("ppd");
+        let run_with = |f: &dyn Fn(&mut BenchSpec)| {
+            let mut spec = BenchSpec {
+                levels: vec![Level::Spp(1)],
+                ..test_spec(&dir.join("out"))
+            };
+            f(&mut spec);
+            match run(&spec, &mut |_| {}).unwrap() {
+                Outcome::Levels(r) => r,
+                Outcome::Stress(_) => panic!("not a levels run"),
+            }
+        };
+        let near = run_with(&|_| {});
+        let expected = Viewing::default().pixels_per_degree(16) as f32;
+        assert_eq!(near.flip.pixels_per_degree, Some(expected));
+        assert_eq!(near.references[0].flip_ppd, expected);
+        assert_eq!(near.flip.ppd_from, results::PpdFrom::Viewing);
+        assert_eq!(near.flip.viewing_distance, Some(0.6));
+        let far = run_with(&|s| s.viewing.viewing_distance = 6.0);
+        let far_ppd = far.flip.pixels_per_degree.unwrap();
+        assert!(far_ppd > 9.0 * expected, "{far_ppd} against {expected}");
+        // The same images seen at other pixels per degree: another ꟻLIP, the same RMSE.
+        let (a, b) = (&near.rows[0].errors.overall, &far.rows[0].errors.overall);
+        assert_eq!(a.rmse, b.rmse);
+        assert_ne!(a.flip, b.flip);
+        let given = run_with(&|s| s.flip_ppd = Some(67.0));
+        assert_eq!(given.flip.pixels_per_degree, Some(67.0));
+        assert_eq!(given.flip.ppd_from, results::PpdFrom::Given);
+        assert_eq!(given.flip.screen_width, None);
     }
 }

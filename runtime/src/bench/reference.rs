@@ -182,6 +182,7 @@ impl Plan {
     ) -> Result<Loaded, BenchError> {
         let (w, h) = options.image_size(scene);
         let size = (w as usize, h as usize);
+        let flip_ppd = spec.flip_ppd_for(w);
         match self {
             Plan::File {
                 path,
@@ -202,6 +203,7 @@ impl Plan {
                     downsampled_from,
                     noise_mse: variance.as_ref().map(Image::mean),
                     noise_rmse: variance.as_ref().map(|v| v.mean().sqrt()),
+                    flip_ppd,
                 },
                 image,
                 variance,
@@ -453,6 +455,7 @@ fn render_cached(
             downsampled_from: None,
             noise_mse: Some(variance.mean()),
             noise_rmse: Some(variance.mean().sqrt()),
+            flip_ppd: spec.flip_ppd_for(w),
         },
         image,
         variance: Some(variance),

@@ -117,6 +117,8 @@ pub struct ReferenceInfo {
     pub noise_mse: Option<f64>,
     /// Its square root.
     pub noise_rmse: Option<f64>,
+    /// ꟻLIP's pixels per degree for this scene's images.
+    pub flip_ppd: f32,
 }
 
 impl ReferenceInfo {
@@ -161,11 +163,28 @@ impl ReferenceInfo {
     }
 }
 
+/// Where ꟻLIP's pixels per degree come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PpdFrom {
+    /// The viewing conditions of the task maps, the image filling the screen's width.
+    Viewing,
+    /// Given (`--flip-ppd`).
+    Given,
+}
+
 /// ꟻLIP's viewing condition and tone mapping.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FlipInfo {
-    /// Pixels per degree of visual angle.
-    pub pixels_per_degree: f32,
+    /// Pixels per degree of visual angle of every scene; `None` when the scenes' image
+    /// widths give them different ones (each reference has its own, `flip_ppd`).
+    pub pixels_per_degree: Option<f32>,
+    /// Where they come from.
+    pub ppd_from: PpdFrom,
+    /// Eye to screen, metres, when they follow from the viewing conditions.
+    pub viewing_distance: Option<f64>,
+    /// Width of the displayed image, metres, likewise.
+    pub screen_width: Option<f64>,
     /// How both images are tone-mapped first.
     pub tone_mapping: String,
 }
@@ -410,7 +429,17 @@ pub(crate) fn conditions(spec: &super::BenchSpec) -> Results {
         repeat: spec.repeat,
         seed: spec.seed,
         flip: FlipInfo {
-            pixels_per_degree: spec.flip_ppd,
+            pixels_per_degree: None,
+            ppd_from: if spec.flip_ppd.is_some() {
+                PpdFrom::Given
+            } else {
+                PpdFrom::Viewing
+            },
+            viewing_distance: spec
+                .flip_ppd
+                .is_none()
+                .then_some(spec.viewing.viewing_distance),
+            screen_width: spec.flip_ppd.is_none().then_some(spec.viewing.screen_width),
             tone_mapping: FLIP_TONE_MAPPING.into(),
         },
         relmse_epsilon: REL_EPSILON,
@@ -479,7 +508,10 @@ pub(crate) mod tests {
             repeat: 3,
             seed: 0,
             flip: FlipInfo {
-                pixels_per_degree: 67.0,
+                pixels_per_degree: Some(0.707_106_77),
+                ppd_from: PpdFrom::Viewing,
+                viewing_distance: Some(0.6),
+                screen_width: Some(0.5),
                 tone_mapping: FLIP_TONE_MAPPING.into(),
             },
             relmse_epsilon: REL_EPSILON,
@@ -496,6 +528,7 @@ pub(crate) mod tests {
                 downsampled_from: Some((256, 256)),
                 noise_mse: Some(1e-6),
                 noise_rmse: Some(1e-3),
+                flip_ppd: 0.707_106_77,
             }],
             rows: vec![gold, sel, peer, budget],
             target_rmse: Some(TargetRmse {
@@ -534,7 +567,9 @@ pub(crate) mod tests {
             v["references"][0]["downsampled_from"],
             serde_json::json!([256, 256])
         );
-        assert_eq!(v["flip"]["pixels_per_degree"], 67.0);
+        assert_eq!(v["flip"]["ppd_from"], "viewing");
+        let ppd = v["references"][0]["flip_ppd"].as_f64().unwrap();
+        assert_eq!(ppd as f32, 0.707_106_77);
         assert_eq!(v["mode"], "spp");
         assert!(v["target_rmse"]["times"][1].get("note").is_some());
         assert!(v["target_rmse"]["times"][0].get("note").is_none());

@@ -4,7 +4,6 @@
 use super::BenchError;
 use super::levels::{Level, MAX_BUDGET_SECONDS, MAX_SPP};
 use crate::importance::{Source, Viewing};
-use crate::metrics::DEFAULT_PPD;
 use crate::render::MAX_SEGMENTS;
 use crate::scene::file::{MAX_PIXELS, MAX_SIDE};
 use std::path::{Path, PathBuf};
@@ -68,8 +67,9 @@ pub struct BenchSpec {
     pub importance: Option<Importance>,
     /// The viewing conditions of task maps.
     pub viewing: Viewing,
-    /// ꟻLIP's pixels per degree of visual angle.
-    pub flip_ppd: f32,
+    /// ꟻLIP's pixels per degree of visual angle; `None` derives them from `viewing` and each
+    /// scene's image width ([`Viewing::pixels_per_degree`]).
+    pub flip_ppd: Option<f32>,
     /// Report each crex's time to this RMSE.
     pub target_rmse: Option<f64>,
     /// Peer renderers' images, `NAME=DIR` each (see [`super::peer`]).
@@ -102,7 +102,7 @@ impl BenchSpec {
             cache: None,
             importance: None,
             viewing: Viewing::default(),
-            flip_ppd: DEFAULT_PPD,
+            flip_ppd: None,
             target_rmse: None,
             peers: Vec::new(),
             table: None,
@@ -149,11 +149,10 @@ impl BenchSpec {
                 ));
             }
         }
-        if !(self.flip_ppd.is_finite() && self.flip_ppd > 0.0) {
-            return fail(format!(
-                "--flip-ppd {}: must be a positive number",
-                self.flip_ppd
-            ));
+        if let Some(ppd) = self.flip_ppd {
+            if !(ppd.is_finite() && ppd > 0.0) {
+                return fail(format!("--flip-ppd {ppd}: must be a positive number"));
+            }
         }
         if let Some(x) = self.target_rmse {
             if !(x.is_finite() && x > 0.0) {
@@ -228,6 +227,13 @@ impl BenchSpec {
             }
         }
         Ok(())
+    }
+
+    /// ꟻLIP's pixels per degree for an image `width` pixels wide: as given, or from the
+    /// viewing conditions.
+    pub fn flip_ppd_for(&self, width: u32) -> f32 {
+        self.flip_ppd
+            .unwrap_or_else(|| self.viewing.pixels_per_degree(width) as f32)
     }
 
     /// Whether the levels are time budgets.
@@ -345,7 +351,7 @@ mod tests {
             ),
             (
                 BenchSpec {
-                    flip_ppd: -1.0,
+                    flip_ppd: Some(-1.0),
                     ..ok.clone()
                 },
                 "--flip-ppd",

@@ -55,6 +55,17 @@ impl Default for Viewing {
 }
 
 impl Viewing {
+    /// Pixels per degree of visual angle of an image `width` pixels wide filling the screen's
+    /// width, over the whole width: width / (2·atan(screen_width / (2·viewing_distance))),
+    /// the angle in degrees. The same conditions as the foveal fall-off, so that a perceptual
+    /// metric sees the image as the task maps assume it is seen. (ꟻLIP's own default of 67
+    /// takes the value at the screen's centre, d·(width/screen_width)·π/180, which is
+    /// smaller: pixels off the centre are seen obliquely and subtend less.)
+    pub fn pixels_per_degree(&self, width: u32) -> f64 {
+        let field = 2.0 * (self.screen_width / (2.0 * self.viewing_distance)).atan();
+        f64::from(width) / field.to_degrees()
+    }
+
     /// Refuses what has no meaning: non-finite, zero or negative values, or a
     /// foveal angle of 90° or more.
     pub fn validate(&self) -> Result<(), String> {
@@ -385,6 +396,30 @@ mod tests {
         assert!(sum(&wider) > 2.0 * sum(&base));
         // Nearer, each pixel subtends a larger angle: the fall-off covers fewer pixels.
         assert!(sum(&nearer) < sum(&base));
+    }
+
+    #[test]
+    fn pixels_per_degree_follow_from_the_screen_and_the_distance() {
+        // 0.5 m seen from 0.6 m spans 2·atan(0.25 / 0.6) = 45.24°.
+        let v = Viewing::default();
+        assert!((v.pixels_per_degree(256) - 256.0 / 45.2397).abs() < 1e-3);
+        // ꟻLIP's default monitor, 3840 pixels 0.7 m wide at 0.7 m: 3840 / 53.13° over its
+        // width, against the 67 at its centre that ꟻLIP's default is.
+        let flip = Viewing {
+            viewing_distance: 0.7,
+            screen_width: 0.7,
+            ..v
+        };
+        assert!((flip.pixels_per_degree(3840) - 3840.0 / 53.1301).abs() < 1e-3);
+        let centre = 0.7 * (3840.0 / 0.7) * std::f64::consts::PI / 180.0;
+        assert!((centre - 67.02).abs() < 0.01 && flip.pixels_per_degree(3840) > centre);
+        // Twice as far, nearly twice the pixels per degree (the angle is not small).
+        let far = Viewing {
+            viewing_distance: 1.2,
+            ..v
+        };
+        let ratio = far.pixels_per_degree(256) / v.pixels_per_degree(256);
+        assert!(ratio > 1.9 && ratio < 2.0, "{ratio}");
     }
 
     #[test]

@@ -552,6 +552,7 @@ fn bad_input_is_refused_before_anything_is_written() {
 #[test]
 fn selective_rows_report_the_map_time_they_include() {
     let out = tmp("map-time");
+    let table = out.join("table.md");
     let o = crex(&[
         "bench",
         "--scene",
@@ -568,12 +569,16 @@ fn selective_rows_report_the_map_time_they_include() {
         "16x16",
         "--repeat",
         "2",
+        "--table",
+        s(&table),
         "--out",
         s(&out),
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let (header, rows) = read_csv(&out.join("results.csv"));
     assert_eq!(rows.len(), 4);
+    let md = std::fs::read_to_string(&table).unwrap();
+    assert!(md.contains("| time (s) | map (s) |"), "{md}");
     for r in &rows {
         let (seconds, map) = (num(&header, r, "seconds"), num(&header, r, "map_seconds"));
         match cell(&header, r, "role") {

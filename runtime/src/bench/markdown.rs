@@ -46,7 +46,9 @@ pub fn markdown(results: &Results) -> String {
     let _ = writeln!(
         s,
         "Time is the median wall-clock time of {} render(s) per row (CPU time in `results.csv`); \
-         speed-up is the gold (first) row's time over the row's at the same spp. Errors are \
+         a selective crex's time includes evaluating its importance map (snapshot, saliency, \
+         task map) in every render, and `map (s)` is that part alone (0 for rows without a map). \
+         Speed-up is the gold (first) row's time over the row's at the same spp. Errors are \
          against the reference below; relMSE = mean((x − r)² / (r² + {REL_EPSILON})); ꟻLIP is the \
          mean of the LDR ꟻLIP map of sRGB-encoded, [0, 1]-clamped images {}.{}\n",
         results.repeat,
@@ -71,7 +73,7 @@ pub fn markdown(results: &Results) -> String {
     s.push('\n');
     let masked = results.masked();
     let mut header = vec![
-        "scene", "crex", "spp", "time (s)", "speed-up", "RMSE", "relMSE", "ꟻLIP",
+        "scene", "crex", "spp", "time (s)", "map (s)", "speed-up", "RMSE", "relMSE", "ꟻLIP",
     ];
     if masked {
         header.extend([
@@ -102,6 +104,7 @@ pub fn markdown(results: &Results) -> String {
             label.replace('|', "\\|"),
             r.spp.to_string(),
             format!("{:.3}", r.seconds),
+            format!("{:.3}", r.map_seconds),
             r.speedup.map_or("–".into(), |x| format!("{x:.2}×")),
             fmt_e(r.errors.overall.rmse),
             fmt_e(r.errors.overall.relmse),
@@ -120,4 +123,39 @@ pub fn markdown(results: &Results) -> String {
         let _ = writeln!(s, "| {} |", cells.join(" | "));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_says_selective_times_include_the_map_and_shows_its_part() {
+        let mut results = crate::bench::results::tests::results();
+        results.rows[1].seconds = 0.75;
+        results.rows[1].map_seconds = 0.25;
+        let md = markdown(&results);
+        assert!(
+            md.contains("a selective crex's time includes evaluating its importance map"),
+            "{md}"
+        );
+        let lines: Vec<&str> = md.lines().filter(|l| l.starts_with("| ")).collect();
+        let cells = |l: &str| -> Vec<String> {
+            l.trim_matches('|')
+                .split(" | ")
+                .map(|c| c.trim().to_string())
+                .collect()
+        };
+        let header = cells(lines[0]);
+        let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+        let (time, map) = (col("time (s)"), col("map (s)"));
+        assert_eq!(map, time + 1);
+        let selective = cells(lines[2]);
+        assert_eq!(
+            (selective[time].as_str(), selective[map].as_str()),
+            ("0.750", "0.250")
+        );
+        assert_eq!(cells(lines[1])[map], "0.000");
+        assert!(md.contains("at 0.71 pixels per degree: the image filling a 0.5 m wide screen"));
+    }
 }

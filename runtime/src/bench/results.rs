@@ -487,7 +487,8 @@ pub(crate) mod tests {
         }
     }
 
-    fn results() -> Results {
+    /// Results of four rows on cbox, one of them selective with its regions.
+    pub(crate) fn results() -> Results {
         let mut gold = row("cbox", "(DGSTRM)*", 4);
         gold.role = Role::Gold;
         gold.speedup = Some(1.0);

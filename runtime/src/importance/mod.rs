@@ -3,7 +3,7 @@
 //! Sources ([`source::Source`], as named by `crex render --importance`): a
 //! map read from a file ([`read_map`]: a grey PNG of 8 or 16 bits, or an
 //! EXR, resampled to the image and clamped to [0, 1]), the bottom-up
-//! [`saliency`](saliency()) of the [`snapshot`], the [`task`] map of tagged objects with
+//! [`saliency`](saliency()) of the [`snapshot`](mod@snapshot), the [`task`] map of tagged objects with
 //! its foveal fall-off, and their maximum or weighted mean.
 
 mod map;

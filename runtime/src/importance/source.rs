@@ -2,7 +2,7 @@
 //!
 //! | source | map |
 //! |---|---|
-//! | `saliency` | saliency of the snapshot ([`super::snapshot`]) |
+//! | `saliency` | saliency of the snapshot ([`super::snapshot`](mod@super::snapshot)) |
 //! | `task` / `task:TAG` | the task map of objects tagged `task` / `TAG` ([`super::task`]) |
 //! | `file:PATH` | a grey PNG (8/16 bit) or EXR, resampled to the image, clamped |
 //! | `max:A,B,…` | the per-pixel maximum of the sources |

@@ -124,7 +124,10 @@ fn two_crexes_on_cbox_give_falling_error_valid_flip_and_a_readable_plot() {
     assert_eq!(reference["kind"], "shipped");
     assert_eq!(reference["downsampled_from"], serde_json::json!([256, 256]));
     assert!(reference["noise_mse"].as_f64().unwrap() > 0.0);
-    assert_eq!(json["flip"]["pixels_per_degree"], 67.0);
+    // The image's 32 pixels fill a 0.5 m screen seen from 0.6 m (the default viewing).
+    let ppd = 32.0 / (2.0 * (0.5f64 / 1.2).atan()).to_degrees();
+    let got = json["flip"]["pixels_per_degree"].as_f64().unwrap();
+    assert!((got - ppd).abs() < 1e-5, "{got} ppd, not {ppd}");
     assert!(
         json["target_rmse"]["times"][0]["seconds"]
             .as_f64()
@@ -544,4 +547,94 @@ fn bad_input_is_refused_before_anything_is_written() {
     ]);
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("is not a folder"), "{}", r.stderr);
+}
+
+#[test]
+fn selective_rows_report_the_map_time_they_include() {
+    let out = tmp("map-time");
+    let table = out.join("table.md");
+    let o = crex(&[
+        "bench",
+        "--scene",
+        "cbox",
+        "--gold",
+        "TT(TTMRSGD)2",
+        "--crex",
+        "TT{TTMRSGD}2",
+        "--importance",
+        "saliency",
+        "--spp-list",
+        "1,2",
+        "--size",
+        "16x16",
+        "--repeat",
+        "2",
+        "--table",
+        s(&table),
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let (header, rows) = read_csv(&out.join("results.csv"));
+    assert_eq!(rows.len(), 4);
+    let md = std::fs::read_to_string(&table).unwrap();
+    assert!(md.contains("| time (s) | map (s) |"), "{md}");
+    for r in &rows {
+        let (seconds, map) = (num(&header, r, "seconds"), num(&header, r, "map_seconds"));
+        match cell(&header, r, "role") {
+            "gold" => assert_eq!(map, 0.0, "gold reads no map"),
+            _ => assert!(map > 0.0 && seconds > map, "{seconds} s, map {map} s"),
+        }
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert!(json["rows"][2]["map_seconds"].as_f64().unwrap() > 0.0);
+    assert!(o.stdout.contains("map s"), "{}", o.stdout);
+}
+
+#[test]
+fn the_results_record_the_command_line_as_given() {
+    let out = tmp("command");
+    let table = out.join("table.md");
+    let args = [
+        "bench",
+        "--crex",
+        "(DGSTRM)*",
+        "--spp-list",
+        "1",
+        "--size",
+        "16x16",
+        "--threads",
+        "1",
+        "--max-depth",
+        "4",
+        "--quiet",
+        "--repeat",
+        "1",
+        "--table",
+        s(&table),
+        "--out",
+        s(&out),
+    ];
+    let o = crex(&args);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let quoted: Vec<String> = std::iter::once("crex")
+        .chain(args)
+        .map(|a| {
+            if a.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_./=,:".contains(c))
+            {
+                a.to_string()
+            } else {
+                format!("'{a}'")
+            }
+        })
+        .collect();
+    let command = quoted.join(" ");
+    assert!(command.contains("--threads 1 --max-depth 4 --quiet"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(json["command"], command.as_str());
+    let md = std::fs::read_to_string(&table).unwrap();
+    assert!(md.contains(&format!("```sh\n{command}\n```")), "{md}");
 }

@@ -29,12 +29,15 @@
 //! * [`aov`]: the importance and component maps as layers and legends;
 //! * [`metrics`]: error against a reference (RMSE, relMSE, ꟻLIP, inside and outside an
 //!   importance mask);
-//! * [`mod@reference`]: comparison with the Mitsuba references of the built-in scenes.
+//! * [`mod@reference`]: comparison with the Mitsuba references of the built-in scenes;
+//! * [`mod@bench`]: run time against error, the engine of `crex bench` (a `BenchSpec` in,
+//!   `Results` out), and the ray-throughput benchmarks' ray sets.
 
 #![deny(unsafe_code)]
 
 pub mod aov;
 pub mod backend;
+pub mod bench;
 pub mod component;
 pub mod film;
 pub mod geometry;
@@ -51,7 +54,7 @@ pub mod wavefront;
 pub use component::{Component, PathString};
 pub use film::{Image, Splat};
 pub use importance::ImportanceMap;
-pub use render::{RenderError, RenderOptions, Rendered, SampleBudget, render};
+pub use render::{RENDERER_VERSION, RenderError, RenderOptions, Rendered, SampleBudget, render};
 pub use sampling::Sampler;
 pub use scene::{Scene, builtin};
 pub use scene_plan::ScenePlan;

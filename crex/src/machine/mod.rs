@@ -154,7 +154,7 @@ pub enum ErrorKind {
     DepthTooLarge {
         /// The depth asked for.
         depth: u32,
-        /// The largest depth they represent, [`MAX_DEPTH`].
+        /// The largest depth they represent, [`PathString::MAX_LEN`].
         max: u32,
     },
 }

@@ -5,10 +5,10 @@ use glam::Vec3;
 use obvhs::BvhBuildParams;
 
 use super::super::triangle::{RayPrecomp, intersect_triangle};
-use super::super::workload::{BenchRay, displaced_sphere, random_rays};
 use super::beam::BEAM;
 use super::stream::STREAM;
 use super::{Bvh, Hit};
+use crate::bench::workload::{BenchRay, displaced_sphere, random_rays};
 use crate::scene::shapes::cuboid;
 
 /// The triangles of axis-aligned cubes, each `(min, max, inward)` on all three axes.

@@ -3,7 +3,7 @@
 # gold against selective component-based rendering), one `crex bench` per scene and
 # importance source. Gold is the same crex with `{ }` as `( )` (importance 1 everywhere);
 # the reference is the gold crex converged at 1024 spp (cached under target/selective/cache).
-# Takes about 10 minutes on 2 cores. Run from the repository root.
+# Takes about 15 minutes on 2 cores. Run from the repository root.
 set -eu
 cargo build --release -p crex-cli
 crex=target/release/crex
@@ -17,7 +17,12 @@ run() { # name scene importance gold crex...
         --spp-list 4,16,64 --repeat 3 --reference-spp 1024 --cache "$out/cache" \
         --table "docs/selective-$name.md" --out "$out/$name" --quiet
 }
-# `sh docs/selective.sh [paper|two-tier|deep]` runs one group of tables (default: all).
+run512() { # name scene gold crex: saliency, 1 spp, 512×512
+    "$crex" bench --scene "$2" --size 512x512 --gold "$3" --crex "$4" --importance saliency \
+        --spp-list 1 --repeat 5 --reference-spp 1024 --cache "$out/cache" \
+        --table "docs/selective-$1.md" --out "$out/$1" --quiet
+}
+# `sh docs/selective.sh [paper|two-tier|deep|table4]` runs one group of tables (default: all).
 group=${1:-all}
 want() { [ "$group" = all ] || [ "$group" = "$1" ]; }
 want paper && {
@@ -37,5 +42,11 @@ want deep && {
 # the pre-selective part is a smaller share of gold's work.
 run corridor-task-two-tier-deep corridor task 'TT(M(TTMRSGD)6)' 'TT{M(TTMRSGD)6}'
 run corridor-saliency-two-tier-deep corridor saliency 'TT(M(TTMRSGD)6)' 'TT{M(TTMRSGD)6}'
+}
+want table4 && {
+# The paper's own Table 4 settings: saliency maps, one ray per pixel, 512×512; the corridor
+# with its crex, and cbox-spheres as the stand-in for the Desk with the Desk's crex.
+run512 corridor-saliency-table4 corridor 'TT(TTMRSGD)2' 'TT{TTMRSGD}2'
+run512 cbox-spheres-saliency-table4 cbox-spheres 'TTM(RSGDTTRSG)' 'TTM{RSGDTTRSG}'
 }
 true

@@ -15,18 +15,25 @@ use std::fmt;
 ///
 /// The order is the order the tools print in: shorter first, then by component (`D G S T R
 /// M`) from the first one.
+///
+/// The length is stored beside the digits, although the digits determine it: a tracer asks
+/// for it at every ray (its depth, its child), and a stored byte is cheaper than counting
+/// leading zeros each time (callgrind, in docs/perf.md).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub struct PathString(u64);
+pub struct PathString {
+    code: u64,
+    len: u8,
+}
 
 impl PathString {
     /// The longest path string: as many 3-bit digits as fit in 64 bits.
     pub const MAX_LEN: u32 = u64::BITS / 3;
     /// The camera ray's (empty) path.
-    pub const EMPTY: PathString = PathString(0);
+    pub const EMPTY: PathString = PathString { code: 0, len: 0 };
 
     /// Number of components.
     pub fn len(self) -> u32 {
-        (u64::BITS - self.0.leading_zeros()).div_ceil(3)
+        u32::from(self.len)
     }
 
     /// Whether it is the camera ray's path, with no component.
@@ -36,12 +43,12 @@ impl PathString {
 
     /// The packed bits (unique per path string): the tracer's random-number key.
     pub fn code(self) -> u64 {
-        self.0
+        self.code
     }
 
     /// Component `i` (0 = the first, spawned at the camera ray's hit).
     pub fn get(self, i: u32) -> Option<Component> {
-        (i < self.len()).then(|| Component::ALL[((self.0 >> (3 * i)) & 7) as usize - 1])
+        (i < self.len()).then(|| Component::ALL[((self.code >> (3 * i)) & 7) as usize - 1])
     }
 
     /// The last component: the queue the ray waits in. `None` for the camera ray.
@@ -52,14 +59,19 @@ impl PathString {
     /// `self` followed by `c`; `None` past [`PathString::MAX_LEN`].
     pub fn child(self, c: Component) -> Option<PathString> {
         let len = self.len();
-        (len < PathString::MAX_LEN)
-            .then(|| PathString(self.0 | (c.index() as u64 + 1) << (3 * len)))
+        (len < PathString::MAX_LEN).then(|| PathString {
+            code: self.code | (c.index() as u64 + 1) << (3 * len),
+            len: self.len + 1,
+        })
     }
 
     /// Without its last component.
     pub fn parent(self) -> Option<PathString> {
         let len = self.len();
-        (len > 0).then(|| PathString(self.0 & !(7 << (3 * (len - 1)))))
+        (len > 0).then(|| PathString {
+            code: self.code & !(7 << (3 * (len - 1))),
+            len: self.len - 1,
+        })
     }
 
     /// Components from first to last.
@@ -80,12 +92,12 @@ impl Ord for PathString {
         // Of two strings of one length, the first component where they differ decides: the
         // lowest differing digit, since the first component is the lowest.
         self.len().cmp(&other.len()).then_with(|| {
-            let diff = self.0 ^ other.0;
+            let diff = self.code ^ other.code;
             if diff == 0 {
                 return Ordering::Equal;
             }
             let shift = diff.trailing_zeros() / 3 * 3;
-            ((self.0 >> shift) & 7).cmp(&((other.0 >> shift) & 7))
+            ((self.code >> shift) & 7).cmp(&((other.code >> shift) & 7))
         })
     }
 }

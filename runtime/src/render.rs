@@ -345,15 +345,10 @@ fn render_tiles(
     let mut stats = TraceStats::default();
     let mut plan_stats = PlanStats::default();
     for (film, s, p) in results {
-        match budget {
-            SampleBudget::Uniform(_) => {
-                let count = budget.rendered(0, &samples).max(1);
-                film.resolve_into(&mut image, f64::from(count));
-            }
-            SampleBudget::PerPixel(_) => film.resolve_counted(&mut image, |pixel| {
-                f64::from(budget.rendered(pixel, &samples).max(1))
-            }),
-        }
+        // A uniform budget is the per-pixel rule with one count everywhere.
+        film.resolve_counted(&mut image, |pixel| {
+            f64::from(budget.rendered(pixel, &samples).max(1))
+        });
         stats.add(s);
         plan_stats.add(&p);
     }

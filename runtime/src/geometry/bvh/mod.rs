@@ -121,13 +121,22 @@ impl Bvh {
         if self.nodes.is_empty() {
             return None;
         }
-        with_stacks(|stacks| {
-            let stack = &mut stacks[0];
-            stack.clear();
-            let mut walk = Walk::new(origin, dir, tmax);
-            while walk.closest_step(self, stack) {}
-            walk.hit()
-        })
+        with_stacks(|stacks| self.closest_with(&mut stacks[0], origin, dir, tmax))
+    }
+
+    /// [`Bvh::intersect`] on a given traversal stack (non-empty hierarchy).
+    #[inline(always)]
+    fn closest_with(
+        &self,
+        stack: &mut Vec<u64>,
+        origin: Vec3,
+        dir: Vec3,
+        tmax: f32,
+    ) -> Option<Hit> {
+        stack.clear();
+        let mut walk = Walk::new(origin, dir, tmax);
+        while walk.closest_step(self, stack) {}
+        walk.hit()
     }
 
     /// The closest hits of many rays: `ray(i)` gives ray `i` of `0..count` as (origin,
@@ -148,8 +157,9 @@ impl Bvh {
     ) {
         self.stream(
             count,
+            None,
             ray,
-            |o, d, t| self.intersect(o, d, t),
+            |stack, o, d, t| self.closest_with(stack, o, d, t),
             |walk, stack| {
                 if walk.closest_step(self, stack) {
                     None
@@ -190,18 +200,21 @@ impl Bvh {
         if self.nodes.is_empty() {
             return false;
         }
-        with_stacks(|stacks| {
-            let stack = &mut stacks[0];
-            stack.clear();
-            let mut walk = Walk::new(origin, dir, tmax);
-            loop {
-                match walk.any_step(self, stack) {
-                    Step::More => {}
-                    Step::Hit => return true,
-                    Step::Done => return false,
-                }
+        with_stacks(|stacks| self.any_with(&mut stacks[0], origin, dir, tmax))
+    }
+
+    /// [`Bvh::occluded`] on a given traversal stack (non-empty hierarchy).
+    #[inline(always)]
+    fn any_with(&self, stack: &mut Vec<u64>, origin: Vec3, dir: Vec3, tmax: f32) -> bool {
+        stack.clear();
+        let mut walk = Walk::new(origin, dir, tmax);
+        loop {
+            match walk.any_step(self, stack) {
+                Step::More => {}
+                Step::Hit => return true,
+                Step::Done => return false,
             }
-        })
+        }
     }
 
     /// [`Bvh::occluded`] for many rays, interleaved as in [`Bvh::intersect_stream`]:
@@ -214,8 +227,9 @@ impl Bvh {
     ) {
         self.stream(
             count,
+            false,
             ray,
-            |o, d, t| self.occluded(o, d, t),
+            |stack, o, d, t| self.any_with(stack, o, d, t),
             |walk, stack| match walk.any_step(self, stack) {
                 Step::More => None,
                 Step::Hit => Some(true),

@@ -17,22 +17,33 @@ pub(super) const STREAM: usize = 16;
 
 impl Bvh {
     /// A stream of rays `0..count`: one at a time with `single` when the hierarchy is not
-    /// interleaved, else through [`Bvh::interleaved`] with `step`; `done` receives each result.
+    /// interleaved, else through [`Bvh::interleaved`] with `step`; `done` receives each result
+    /// (`miss` for every ray of an empty hierarchy).
     #[inline(always)]
-    pub(super) fn stream<R>(
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn stream<R: Copy>(
         &self,
         count: usize,
+        miss: R,
         ray: impl Fn(usize) -> (Vec3, Vec3, f32),
-        single: impl Fn(Vec3, Vec3, f32) -> R,
+        single: impl Fn(&mut Vec<u64>, Vec3, Vec3, f32) -> R,
         step: impl FnMut(&mut Walk, &mut Vec<u64>) -> Option<R>,
         done: &mut impl FnMut(usize, R),
     ) {
-        // An empty hierarchy never interleaves (see `set_interleave`).
+        // An empty hierarchy never interleaves (see `set_interleave`), and has no hits.
         if !self.interleave {
-            for i in 0..count {
-                let (o, d, t) = ray(i);
-                done(i, single(o, d, t));
+            if self.nodes.is_empty() {
+                (0..count).for_each(|i| done(i, miss));
+                return;
             }
+            // One look-up of the thread's stacks for the whole batch, not one per ray.
+            with_stacks(|stacks| {
+                let stack = &mut stacks[0];
+                for i in 0..count {
+                    let (o, d, t) = ray(i);
+                    done(i, single(stack, o, d, t));
+                }
+            });
             return;
         }
         with_stacks(|stacks| self.interleaved(stacks, count, &ray, step, done));

@@ -7,6 +7,8 @@ use crate::{EXIT_OK, Io, UsageError};
 use crex_runtime::ScenePlan;
 use crex_runtime::aov::{self, Aovs, OutputFormat};
 use crex_runtime::importance::{Context, Evaluated, Source, Viewing};
+use crex_runtime::osd::{OsdOptions, render_osd};
+use crex_runtime::rays::RaysPerPixel;
 use crex_runtime::render::{RenderOptions, SampleBudget, Tiles, render};
 use crex_runtime::scene::Scene;
 use crex_runtime::scene::camera::image_size;
@@ -33,6 +35,17 @@ pub struct Args {
     /// Samples (camera rays) per pixel.
     #[arg(long, default_value_t = 16)]
     pub spp: u32,
+    /// Rays per pixel from importance: each pixel gets MIN to MAX samples by its importance
+    /// (of `--importance`) instead of `--spp` everywhere; a pixel given q samples renders
+    /// exactly its first q samples of a uniform render.
+    #[arg(long, value_name = "MIN..MAX", conflicts_with = "spp")]
+    pub rpp: Option<String>,
+    /// How `--rpp` turns importance into rays: `linear` (MIN + round(I·(MAX−MIN))) or
+    /// `steps:N` (N equal levels of importance, each one count).
+    #[arg(long, value_name = "MAP", default_value = "linear", requires = "rpp")]
+    pub rpp_map: String,
+    #[command(flatten)]
+    pub osd: OsdArgs,
     /// Image size `WxH`; the field of view stays on the scene's axis.
     #[arg(long, value_name = "WxH")]
     pub size: Option<String>,
@@ -53,11 +66,13 @@ pub struct Args {
     /// components the scene cannot produce (for measuring what pruning saves).
     #[arg(long)]
     pub no_prune: bool,
-    /// Extra outputs, comma-separated: `importance` (the map) and
-    /// `components` (which `{ }` items each pixel received, colour-coded).
-    /// An EXR output gets them as layers (`importance.Y`,
-    /// `components.R/G/B`); either way PNGs are written beside the output:
-    /// `NAME.importance.png` and `NAME.components.png` (with a legend).
+    /// Extra outputs, comma-separated: `importance` (the map), `components`
+    /// (which `{ }` items each pixel received, colour-coded), `qbuffer` (rays
+    /// per pixel) and `osd` (the on-screen-distractor map, with `--osd`).
+    /// An EXR output gets them as layers (`importance.Y`, `components.R/G/B`,
+    /// `qbuffer.Y`, `osd.Y`); either way PNGs are written beside the output:
+    /// `NAME.importance.png`, `NAME.components.png`, `NAME.qbuffer.png` and
+    /// `NAME.osd.png` (with legends).
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub aov: Vec<String>,
     /// The output image: `.exr` (linear float RGB) or `.png` (sRGB, 8 bit).
@@ -65,6 +80,82 @@ pub struct Args {
     pub output: PathBuf,
     #[command(flatten)]
     pub limits: LimitArgs,
+}
+
+/// The on-screen-distractor renderer's settings.
+#[derive(clap::Args, Debug, Clone)]
+pub struct OsdArgs {
+    /// Render with on-screen distractors (the seed paper's §3.1): every pixel at
+    /// `--osd-base` rays, pixels that show a distractor (directly or through the
+    /// `--osd-detect` components) at `--osd-rpp`, falling off over `--osd-radius` around them,
+    /// refined until no pixel changes. `--importance`, if given, still drives `{ }`.
+    #[arg(long, conflicts_with_all = ["spp", "rpp"])]
+    pub osd: bool,
+    /// The tag that marks distractors in the scene file.
+    #[arg(
+        long,
+        value_name = "TAG",
+        default_value = "distractor",
+        requires = "osd"
+    )]
+    pub osd_tag: String,
+    /// Only these tagged objects distract (comma-separated object names; default all).
+    #[arg(long, value_name = "LIST", value_delimiter = ',', requires = "osd")]
+    pub osd_objects: Option<Vec<String>>,
+    /// Rays of every pixel in the base pass.
+    #[arg(long, value_name = "N", default_value_t = 1, requires = "osd")]
+    pub osd_base: u32,
+    /// Rays of a pixel that shows a distractor.
+    #[arg(long, value_name = "N", default_value_t = 16, requires = "osd")]
+    pub osd_rpp: u32,
+    /// The components whose purely specular paths detect distractors, besides camera rays
+    /// (`MSTR` by default; `none` for camera rays only; add `G` to count glossy reflections).
+    #[arg(
+        long,
+        value_name = "COMPONENTS",
+        default_value = "MSTR",
+        requires = "osd"
+    )]
+    pub osd_detect: String,
+    /// Degrees of visual angle over which quality falls from `--osd-rpp` at a distractor to
+    /// `--osd-base` (default: `--foveal-angle`).
+    #[arg(long, value_name = "DEG", requires = "osd")]
+    pub osd_radius: Option<f64>,
+}
+
+impl OsdArgs {
+    /// The renderer's options, checked, with the viewing conditions of `importance`.
+    pub fn options(&self, importance: &ImportanceArgs) -> Result<OsdOptions, UsageError> {
+        let mut detect = crex::plan::ComponentSet::default();
+        if self.osd_detect.trim() != "none" {
+            for ch in self.osd_detect.trim().chars() {
+                let c = crex::Component::from_char(ch).ok_or_else(|| {
+                    UsageError(format!(
+                        "--osd-detect `{}`: `{ch}` is not a component (D G S T R M, or `none`)",
+                        self.osd_detect
+                    ))
+                })?;
+                detect.insert(c);
+            }
+        }
+        let mut viewing = importance.viewing();
+        if let Some(r) = self.osd_radius {
+            viewing.foveal_angle = r;
+        }
+        let options = OsdOptions {
+            tag: self.osd_tag.clone(),
+            active: self.osd_objects.clone(),
+            base: self.osd_base,
+            distractor: self.osd_rpp,
+            detect,
+            viewing,
+            ..OsdOptions::default()
+        };
+        options
+            .validate(MAX_SPP)
+            .map_err(|e| UsageError(format!("--osd: {e}")))?;
+        Ok(options)
+    }
 }
 
 /// Where the `{ }` masks' per-pixel importance comes from (shared by
@@ -153,9 +244,11 @@ fn parse_aovs(list: &[String]) -> Result<Aovs, UsageError> {
         match name.trim() {
             "importance" => aovs.importance = true,
             "components" => aovs.components = true,
+            "qbuffer" => aovs.qbuffer = true,
+            "osd" => aovs.osd = true,
             other => {
                 return Err(UsageError(format!(
-                    "--aov `{other}`: the AOVs are `importance` and `components`"
+                    "--aov `{other}`: the AOVs are `importance`, `components`, `qbuffer` and `osd`"
                 )));
             }
         }
@@ -296,21 +389,65 @@ pub(crate) fn render_options(
     }
 }
 
+/// How many rays each pixel gets.
+enum Rays {
+    /// `--spp` everywhere.
+    Uniform(u32),
+    /// `--rpp` from the importance map.
+    ByImportance(RaysPerPixel),
+    /// `--osd`.
+    Osd(OsdOptions),
+}
+
+impl Rays {
+    fn of(args: &Args, source: Option<&Source>) -> Result<Rays, UsageError> {
+        if args.osd.osd {
+            return Ok(Rays::Osd(args.osd.options(&args.importance)?));
+        }
+        if let Some(range) = &args.rpp {
+            let rays = RaysPerPixel::parse(range, &args.rpp_map, MAX_SPP)
+                .map_err(|e| UsageError(format!("--rpp {e}")))?;
+            if source.is_none() {
+                return Err(UsageError(
+                    "--rpp needs an --importance source to turn into rays per pixel".into(),
+                ));
+            }
+            return Ok(Rays::ByImportance(rays));
+        }
+        if args.spp == 0 || args.spp > MAX_SPP {
+            return Err(UsageError(format!(
+                "--spp {}: must be 1 to {MAX_SPP}",
+                args.spp
+            )));
+        }
+        Ok(Rays::Uniform(args.spp))
+    }
+}
+
+/// A finished render of any of the three kinds.
+struct Done {
+    image: crex_runtime::Image,
+    stats: crex_runtime::wavefront::TraceStats,
+    plan_stats: crex_runtime::backend::PlanStats,
+    seconds: f64,
+    qbuffer: Vec<u32>,
+    osd: Option<(Vec<Option<u32>>, Vec<String>)>,
+    rays: String,
+}
+
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     // Everything that can be refused is refused before any ray is traced.
-    if args.spp == 0 || args.spp > MAX_SPP {
-        return Err(UsageError(format!(
-            "--spp {}: must be 1 to {MAX_SPP}",
-            args.spp
-        )));
-    }
     check_depth_and_threads(args.max_depth, args.threads)?;
     let size = args.size.as_deref().map(parse_size).transpose()?;
     let format = output_format(&args.output)?;
     let aovs = parse_aovs(&args.aov)?;
+    if aovs.osd && !args.osd.osd {
+        return Err(UsageError("--aov osd needs --osd".into()));
+    }
     check_writable(&args.output)?;
     let checked = check_crex(&args.crex, &args.limits, io.stderr)?;
     let source = args.importance.source()?;
+    let rays = Rays::of(&args, source.as_ref())?;
     // The user waits for everything from here on: loading, the map, the render, the files.
     let start = Instant::now();
     let (scene, tags) = load_scene(&args.scene)?;
@@ -334,33 +471,109 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
         args.importance
             .evaluate(source.as_ref(), &scene, &plan, &tags, &options, io.stderr)?;
     let map = importance.as_ref().map(|e| &e.map);
-    let out = render(
-        &scene,
-        &plan,
-        map,
-        &SampleBudget::Uniform(args.spp),
-        0..args.spp,
-        &options,
-    )
-    .map_err(|e| UsageError(format!("render: {e}")))?;
+    let (w, h) = options.image_size(&scene);
+    let pixels = w as usize * h as usize;
+    let render_error = |e: &dyn std::fmt::Display| UsageError(format!("render: {e}"));
+    let out = match &rays {
+        Rays::Uniform(spp) => {
+            let out = render(
+                &scene,
+                &plan,
+                map,
+                &SampleBudget::Uniform(*spp),
+                0..*spp,
+                &options,
+            )
+            .map_err(|e| render_error(&e))?;
+            Done {
+                image: out.image,
+                stats: out.stats,
+                plan_stats: out.plan_stats,
+                seconds: out.seconds,
+                qbuffer: vec![*spp; pixels],
+                osd: None,
+                rays: format!("{spp} spp"),
+            }
+        }
+        Rays::ByImportance(r) => {
+            let map = map.expect("--rpp is refused without a source");
+            let budget = r.budget(map);
+            let out = render(&scene, &plan, Some(map), &budget, 0..r.max, &options)
+                .map_err(|e| render_error(&e))?;
+            let SampleBudget::PerPixel(counts) = budget else {
+                unreachable!("a budget from importance is per pixel")
+            };
+            let mean = counts.iter().map(|&c| f64::from(c)).sum::<f64>() / pixels.max(1) as f64;
+            Done {
+                image: out.image,
+                stats: out.stats,
+                plan_stats: out.plan_stats,
+                seconds: out.seconds,
+                qbuffer: counts,
+                osd: None,
+                rays: format!(
+                    "{}..{} rays per pixel ({}), mean {mean:.2}",
+                    r.min, r.max, r.mapping
+                ),
+            }
+        }
+        Rays::Osd(o) => {
+            let out = render_osd(&scene, &plan, map, &tags, o, &options)
+                .map_err(|e| UsageError(format!("--osd: {e}")))?;
+            for w in &out.warnings {
+                writeln!(io.stderr, "warning: --osd: {w}")?;
+            }
+            let osd_pixels = out.osd.iter().filter(|&&b| b).count();
+            let mean =
+                out.qbuffer.iter().map(|&c| f64::from(c)).sum::<f64>() / pixels.max(1) as f64;
+            let distractors = out.distractor_map(&scene);
+            Done {
+                rays: format!(
+                    "on-screen distractors: {} to {} rays per pixel, mean {mean:.2}; {osd_pixels} OSD pixels ({:.1}%) after {} passes",
+                    o.base,
+                    o.distractor,
+                    100.0 * osd_pixels as f64 / pixels.max(1) as f64,
+                    out.passes.len()
+                ),
+                image: out.image,
+                stats: out.stats,
+                plan_stats: out.plan_stats,
+                seconds: out.seconds,
+                qbuffer: out.qbuffer,
+                osd: Some(distractors),
+            }
+        }
+    };
     bar.finish_and_clear();
     if !out.image.all_finite() {
         return Err(UsageError(
             "the render produced non-finite pixels; nothing was written".into(),
         ));
     }
-    let written = aov::write_outputs(&args.output, format, aovs, &out.image, map, plan.plan())
-        .map_err(|e| UsageError(e.to_string()))?;
+    let aov_rays = aov::RaysAov {
+        qbuffer: Some(&out.qbuffer),
+        osd: out.osd.as_ref().map(|(m, _)| m.as_slice()),
+        names: out.osd.as_ref().map_or(&[], |(_, n)| n.as_slice()),
+    };
+    let written = aov::write_outputs(
+        &args.output,
+        format,
+        aovs,
+        &out.image,
+        map,
+        plan.plan(),
+        aov_rays,
+    )
+    .map_err(|e| UsageError(e.to_string()))?;
     let total_seconds = start.elapsed().as_secs_f64();
     if !args.quiet {
-        let (w, h) = options.image_size(&scene);
-        let camera = u64::from(w) * u64::from(h) * u64::from(args.spp);
+        let camera: u64 = out.qbuffer.iter().map(|&q| u64::from(q)).sum();
         let total = out.stats.total();
         writeln!(
             io.stderr,
-            "rendered {} {w}x{h}, {} spp, crex {} in {total_seconds:.2} s (render {:.2} s, {:.2} Mrays/s{})",
+            "rendered {} {w}x{h}, {}, crex {} in {total_seconds:.2} s (render {:.2} s, {:.2} Mrays/s{})",
             scene.name,
-            args.spp,
+            out.rays,
             checked.canonical(),
             out.seconds,
             total as f64 / out.seconds.max(1e-9) / 1e6,

@@ -26,6 +26,23 @@ pub struct Aovs {
     pub importance: bool,
     /// The component map: layers `components.R/G/B`, and `NAME.components.png` with a legend.
     pub components: bool,
+    /// Samples (rays) per pixel, the q-buffer: layer `qbuffer.Y`, and `NAME.qbuffer.png` with
+    /// a legend (rays per pixel, share of pixels).
+    pub qbuffer: bool,
+    /// The on-screen-distractor map: layer `osd.Y` (1 on OSD pixels), and `NAME.osd.png` with
+    /// a legend (each distractor's colour, share of pixels).
+    pub osd: bool,
+}
+
+/// The per-pixel rays of a render, for the `qbuffer` and `osd` AOVs.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RaysAov<'a> {
+    /// Samples rendered per pixel, row-major.
+    pub qbuffer: Option<&'a [u32]>,
+    /// Per pixel, the distractor it shows (an index into `names`), if any.
+    pub osd: Option<&'a [Option<u32>]>,
+    /// Names of the distractors, for the legend.
+    pub names: &'a [String],
 }
 
 /// The format of an output image, by its file name.
@@ -83,7 +100,8 @@ pub fn beside(output: &Path, suffix: &str) -> PathBuf {
 }
 
 /// Writes a render's image to `output` and the AOVs asked for: as layers of the EXR, and
-/// as PNGs beside it. Without a map every pixel has importance 1. Returns the files written.
+/// as PNGs beside it. Without a map every pixel has importance 1; `rays` holds the q-buffer
+/// and OSD map when they are asked for. Returns the files written.
 pub fn write_outputs(
     output: &Path,
     format: OutputFormat,
@@ -91,6 +109,7 @@ pub fn write_outputs(
     image: &Image,
     importance: Option<&ImportanceMap>,
     plan: &Plan,
+    rays: RaysAov<'_>,
 ) -> Result<Vec<PathBuf>, OutputError> {
     let (w, h) = (image.width, image.height);
     let ones;
@@ -104,6 +123,8 @@ pub fn write_outputs(
     let groups = plan.brace_groups();
     let bands = plan.brace_bands();
     let per_pixel = component_bands(&bands, importance);
+    let qbuffer = rays.qbuffer.filter(|_| aovs.qbuffer);
+    let osd = rays.osd.filter(|_| aovs.osd);
     let mut layers = Vec::new();
     if aovs.importance {
         layers.push(("importance.Y".to_string(), importance.to_vec()));
@@ -116,6 +137,20 @@ pub fn write_outputs(
                 colours.iter().map(|p| p[c]).collect(),
             ));
         }
+    }
+    if let Some(q) = qbuffer {
+        layers.push((
+            "qbuffer.Y".to_string(),
+            q.iter().map(|&n| n as f32).collect(),
+        ));
+    }
+    if let Some(o) = osd {
+        layers.push((
+            "osd.Y".to_string(),
+            o.iter()
+                .map(|d| if d.is_some() { 1.0 } else { 0.0 })
+                .collect(),
+        ));
     }
     match format {
         OutputFormat::Exr if !layers.is_empty() => {
@@ -138,6 +173,16 @@ pub fn write_outputs(
     if aovs.components {
         let path = beside(output, "components");
         component_map_png(groups, &bands, &per_pixel, w, h, &path).map_err(OutputError::Film)?;
+        written.push(path);
+    }
+    if let Some(q) = qbuffer {
+        let path = beside(output, "qbuffer");
+        qbuffer_png(q, w, h, &path).map_err(OutputError::Film)?;
+        written.push(path);
+    }
+    if let Some(o) = osd {
+        let path = beside(output, "osd");
+        osd_png(o, rays.names, w, h, &path).map_err(OutputError::Film)?;
         written.push(path);
     }
     Ok(written)
@@ -269,9 +314,8 @@ pub fn read_exr_channel(path: &Path, name: &str) -> Result<Vec<f32>, FilmError> 
 const ROW: usize = 18;
 const TEXT: f32 = 13.0;
 
-/// The component map with its legend below: one row per band present in
+/// Writes the component map with its legend below to `path`: one row per band present in
 /// the image (colour, importance range, items received, share of pixels).
-/// Returns the canvas (sRGB, 8 bit) and its size.
 pub fn component_map_png(
     groups: &[BraceGroup],
     bands: &[Band],
@@ -280,7 +324,6 @@ pub fn component_map_png(
     height: usize,
     path: &Path,
 ) -> Result<(), FilmError> {
-    let font = FontRef::try_from_slice(FONT).expect("the bundled font parses");
     let mut counts = vec![0usize; bands.len()];
     for &b in per_pixel {
         counts[b] += 1;
@@ -299,6 +342,122 @@ pub fn component_map_png(
             )
         })
         .collect();
+    legend_png(
+        per_pixel,
+        &|b| band_colour(b, bands.len()),
+        &rows,
+        width,
+        height,
+        path,
+    )
+}
+
+/// The q-buffer as a PNG: one colour per sample count (dark for the fewest, viridis up to
+/// yellow for the most), with a legend giving each count's share of the pixels.
+pub fn qbuffer_png(
+    qbuffer: &[u32],
+    width: usize,
+    height: usize,
+    path: &Path,
+) -> Result<(), FilmError> {
+    let mut levels: Vec<u32> = qbuffer.to_vec();
+    levels.sort_unstable();
+    levels.dedup();
+    let class: Vec<usize> = qbuffer
+        .iter()
+        .map(|q| levels.binary_search(q).unwrap_or(0))
+        .collect();
+    let n = levels.len();
+    let colour = |i: usize| {
+        if n < 2 {
+            band_colour(1, 2)
+        } else {
+            band_colour(i, n)
+        }
+    };
+    let rows: Vec<(usize, String)> = levels
+        .iter()
+        .enumerate()
+        .map(|(i, &q)| {
+            let count = class.iter().filter(|&&c| c == i).count();
+            let share = 100.0 * count as f64 / class.len().max(1) as f64;
+            (
+                i,
+                format!(
+                    "{q} ray{} per pixel  ({share:.1}%)",
+                    if q == 1 { "" } else { "s" }
+                ),
+            )
+        })
+        .collect();
+    // A legend of many counts says little row by row: keep the first, last and every step
+    // that holds at least 1% of the pixels, at most 16 rows.
+    let rows: Vec<(usize, String)> = if rows.len() <= 16 {
+        rows
+    } else {
+        let total = class.len().max(1);
+        let mut kept: Vec<(usize, String)> = rows
+            .iter()
+            .filter(|(i, _)| {
+                *i == 0 || *i == n - 1 || class.iter().filter(|&&c| c == *i).count() * 100 >= total
+            })
+            .cloned()
+            .collect();
+        kept.truncate(16);
+        kept
+    };
+    legend_png(&class, &colour, &rows, width, height, path)
+}
+
+/// The OSD map as a PNG: black where no distractor shows, one colour per distractor, with a
+/// legend naming them and their share of the pixels.
+pub fn osd_png(
+    osd: &[Option<u32>],
+    names: &[String],
+    width: usize,
+    height: usize,
+    path: &Path,
+) -> Result<(), FilmError> {
+    let n = names.len() + 1;
+    let class: Vec<usize> = osd
+        .iter()
+        .map(|d| d.map_or(0, |o| o as usize + 1))
+        .collect();
+    let colour = |i: usize| {
+        if i == 0 {
+            [0.0, 0.0, 0.0]
+        } else {
+            band_colour(i, n)
+        }
+    };
+    let mut rows = Vec::new();
+    for i in 0..n {
+        let count = class.iter().filter(|&&c| c == i).count();
+        if count == 0 {
+            continue;
+        }
+        let share = 100.0 * count as f64 / class.len().max(1) as f64;
+        let name = if i == 0 {
+            "no distractor".to_string()
+        } else {
+            names[i - 1].clone()
+        };
+        rows.push((i, format!("{name}  ({share:.1}%)")));
+    }
+    legend_png(&class, &colour, &rows, width, height, path)
+}
+
+/// Writes a map of pixel classes (row-major, `width` × `height`) with a legend below to `path`
+/// as an 8-bit sRGB PNG: per row a swatch of the class's colour and a label.
+pub fn legend_png(
+    class: &[usize],
+    colour: &dyn Fn(usize) -> [f32; 3],
+    rows: &[(usize, String)],
+    width: usize,
+    height: usize,
+    path: &Path,
+) -> Result<(), FilmError> {
+    let font = FontRef::try_from_slice(FONT).expect("the bundled font parses");
     let scaled = font.as_scaled(PxScale::from(TEXT));
     let text_width =
         |s: &str| -> f32 { s.chars().map(|c| scaled.h_advance(font.glyph_id(c))).sum() };
@@ -312,14 +471,14 @@ pub fn component_map_png(
     let mut rgb = vec![[1.0f32; 3]; canvas_w * canvas_h];
     for y in 0..height {
         for x in 0..width {
-            rgb[y * canvas_w + x] = band_colour(per_pixel[y * width + x], bands.len());
+            rgb[y * canvas_w + x] = colour(class[y * width + x]);
         }
     }
     for (row, (b, text)) in rows.iter().enumerate() {
         let top = height + 6 + row * ROW;
         for y in top + 2..top + ROW - 2 {
             for x in 8..8 + ROW - 4 {
-                rgb[y * canvas_w + x] = band_colour(*b, bands.len());
+                rgb[y * canvas_w + x] = colour(*b);
             }
         }
         let mut pen = (8 + ROW + 2) as f32;

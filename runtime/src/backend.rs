@@ -26,7 +26,7 @@ use crate::importance::ImportanceMap;
 use crate::render::{RenderOptions, SampleBudget, render};
 use crate::scene::Scene;
 use crate::scene_plan::ScenePlan;
-use crate::wavefront::{PathRay, TraceStats, Tracer};
+use crate::wavefront::{HitObserver, PathRay, TraceStats, Tracer, Unobserved};
 
 /// The scene's component-transition graph: any ray may hit any surface, so
 /// the camera and every component can be followed by any lobe of any
@@ -41,8 +41,9 @@ pub fn transition_graph(scene: &Scene) -> Graph {
     Graph::new(all, [all; 6])
 }
 
-/// One tile and sample range of a render, as a ray backend.
-pub struct TileBackend<'a, 'f> {
+/// One tile and sample range of a render, as a ray backend; `observer` sees every closest
+/// hit of its rays.
+pub struct TileBackend<'a, 'f, O = Unobserved> {
     tracer: Tracer<'a>,
     film: &'f mut Film,
     rect: (u32, u32, u32, u32),
@@ -53,6 +54,7 @@ pub struct TileBackend<'a, 'f> {
     pub stats: TraceStats,
     /// Rays traced after the camera rays, per component of the batch (D G S T R M).
     pub per_component: [u64; 6],
+    observer: O,
 }
 
 impl<'a, 'f> TileBackend<'a, 'f> {
@@ -65,6 +67,20 @@ impl<'a, 'f> TileBackend<'a, 'f> {
         budget: &'a SampleBudget,
         importance: Option<&'a ImportanceMap>,
     ) -> TileBackend<'a, 'f> {
+        TileBackend::observed(tracer, film, samples, budget, importance, Unobserved)
+    }
+}
+
+impl<'a, 'f, O: HitObserver> TileBackend<'a, 'f, O> {
+    /// [`TileBackend::new`] with an observer of the hits.
+    pub fn observed(
+        tracer: Tracer<'a>,
+        film: &'f mut Film,
+        samples: Range<u32>,
+        budget: &'a SampleBudget,
+        importance: Option<&'a ImportanceMap>,
+        observer: O,
+    ) -> TileBackend<'a, 'f, O> {
         let rect = (film.x0, film.y0, film.width, film.height);
         TileBackend {
             tracer,
@@ -75,7 +91,13 @@ impl<'a, 'f> TileBackend<'a, 'f> {
             importance,
             stats: TraceStats::default(),
             per_component: [0; 6],
+            observer,
         }
+    }
+
+    /// The observer, with what it saw.
+    pub fn into_observer(self) -> O {
+        self.observer
     }
 
     /// What the pass cost, with `dropped` rays left pending when its plan ended.
@@ -87,7 +109,7 @@ impl<'a, 'f> TileBackend<'a, 'f> {
     }
 }
 
-impl RayBackend for TileBackend<'_, '_> {
+impl<O: HitObserver> RayBackend for TileBackend<'_, '_, O> {
     type Ray = PathRay;
 
     fn base(&mut self, sink: &mut PlanQueues<PathRay>) -> f64 {
@@ -98,10 +120,13 @@ impl RayBackend for TileBackend<'_, '_> {
         self.tracer.camera_rays_within(
             self.rect,
             self.samples.clone(),
-            |pixel| budget.of(pixel),
+            |pixel| budget.range(pixel),
             &mut camera,
         );
-        self.stats.add(self.tracer.trace(&camera, self.film, sink));
+        self.stats.add(
+            self.tracer
+                .trace_observed(&camera, self.film, sink, &mut self.observer),
+        );
         camera.len() as f64
     }
 
@@ -110,7 +135,12 @@ impl RayBackend for TileBackend<'_, '_> {
             let rays = batch.get(c);
             if !rays.is_empty() {
                 self.per_component[c.index()] += rays.len() as u64;
-                self.stats.add(self.tracer.trace(rays, self.film, children));
+                self.stats.add(self.tracer.trace_observed(
+                    rays,
+                    self.film,
+                    children,
+                    &mut self.observer,
+                ));
             }
         }
     }

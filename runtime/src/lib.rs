@@ -43,6 +43,8 @@ pub mod film;
 pub mod geometry;
 pub mod importance;
 pub mod metrics;
+pub mod osd;
+pub mod rays;
 pub mod reference;
 pub mod render;
 pub mod sampling;

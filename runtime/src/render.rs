@@ -34,7 +34,7 @@ use crate::sampling::Sampler;
 use crate::scene::camera::Camera;
 use crate::scene::{MAX_DEPTH, Scene};
 use crate::scene_plan::{SceneMismatch, ScenePlan};
-use crate::wavefront::{TraceStats, Tracer};
+use crate::wavefront::{HitObserver, TraceStats, Tracer, Unobserved};
 
 /// The version of the tracer's output: bump it whenever a change makes the tracer render a
 /// different image from the same inputs (sampling, a lobe, light transport, the film).
@@ -135,37 +135,58 @@ impl RenderOptions {
     }
 }
 
-/// Samples per pixel: the same count everywhere, or one count per pixel (a q-buffer).
+/// Which sample indices each pixel renders: the same count everywhere, one count per pixel
+/// (a q-buffer), or one range per pixel (an increment of a q-buffer: from the samples a pixel
+/// has to the samples it should have).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum SampleBudget {
-    /// `N` samples in every pixel.
+    /// Sample indices `0..N` in every pixel.
     Uniform(u32),
-    /// One count per pixel, row-major over the image.
+    /// Pixel `p` renders indices `0..counts[p]`, row-major over the image.
     PerPixel(Vec<u32>),
+    /// Pixel `p` renders indices `ranges[p]`, row-major over the image.
+    Ranges(Vec<Range<u32>>),
 }
 
 impl SampleBudget {
-    /// The budget of a row-major pixel index.
-    pub fn of(&self, pixel: u32) -> u32 {
+    /// The sample indices of a row-major pixel index.
+    pub fn range(&self, pixel: u32) -> Range<u32> {
         match self {
-            SampleBudget::Uniform(n) => *n,
-            SampleBudget::PerPixel(counts) => counts[pixel as usize],
+            SampleBudget::Uniform(n) => 0..*n,
+            SampleBudget::PerPixel(counts) => 0..counts[pixel as usize],
+            SampleBudget::Ranges(ranges) => ranges[pixel as usize].clone(),
         }
     }
 
-    /// The largest budget of any pixel.
+    /// The end of the sample indices of a row-major pixel index.
+    pub fn of(&self, pixel: u32) -> u32 {
+        self.range(pixel).end
+    }
+
+    /// The largest end of any pixel's sample indices.
     pub fn max(&self) -> u32 {
         match self {
             SampleBudget::Uniform(n) => *n,
             SampleBudget::PerPixel(counts) => counts.iter().copied().max().unwrap_or(0),
+            SampleBudget::Ranges(ranges) => ranges.iter().map(|r| r.end).max().unwrap_or(0),
         }
     }
 
     /// How many of the sample indices `samples` pixel `pixel` renders.
     pub fn rendered(&self, pixel: u32, samples: &Range<u32>) -> u32 {
-        self.of(pixel)
+        let r = self.range(pixel);
+        r.end
             .min(samples.end)
-            .saturating_sub(samples.start)
+            .saturating_sub(r.start.max(samples.start))
+    }
+
+    /// Counts of a per-pixel budget (`None` for a uniform one).
+    fn pixels(&self) -> Option<usize> {
+        match self {
+            SampleBudget::Uniform(_) => None,
+            SampleBudget::PerPixel(counts) => Some(counts.len()),
+            SampleBudget::Ranges(ranges) => Some(ranges.len()),
+        }
     }
 }
 
@@ -231,7 +252,7 @@ impl fmt::Display for RenderError {
 
 impl std::error::Error for RenderError {}
 
-/// Renders `plan` on `scene`: for every pixel, the sample indices of `samples` below its
+/// Renders `plan` on `scene`: for every pixel, the sample indices of `samples` within its
 /// budget. `importance`, if given, has the image's size; without it every pixel has
 /// importance 1.
 pub fn render(
@@ -242,17 +263,135 @@ pub fn render(
     samples: Range<u32>,
     options: &RenderOptions,
 ) -> Result<Rendered, RenderError> {
-    let start = Instant::now();
-    validate(scene, plan, importance, budget, options)?;
-    let (image, stats, plan_stats) = in_pool(options.threads, || {
-        render_tiles(scene, plan, importance, budget, samples, options)
-    });
+    let pass = render_pass(
+        scene,
+        plan,
+        importance,
+        budget,
+        samples.clone(),
+        options,
+        &|| Unobserved,
+    )?;
+    let (w, h) = options.image_size(scene);
+    let mut image = Image::new(w as usize, h as usize);
+    for film in &pass.films {
+        // A uniform budget is the per-pixel rule with one count everywhere.
+        film.resolve_counted(&mut image, |pixel| {
+            f64::from(budget.rendered(pixel, &samples).max(1))
+        });
+    }
     Ok(Rendered {
         image,
-        stats,
-        plan_stats,
-        seconds: start.elapsed().as_secs_f64(),
+        stats: pass.stats,
+        plan_stats: pass.plan_stats,
+        seconds: pass.seconds,
     })
+}
+
+/// One render call before its sums are divided by the sample counts, with what each tile's
+/// observer saw: the unit an incremental renderer (the q-buffer passes of
+/// [`crate::osd`]) adds up across calls, in an [`Accumulation`].
+#[derive(Debug)]
+pub struct Pass<O> {
+    /// Per tile, the sums of its pixels' samples, in [`tile_rects`] order.
+    pub films: Vec<Film>,
+    /// Per tile, in the same order, the observer that saw its rays' hits.
+    pub observers: Vec<O>,
+    /// Closest-hit and shadow rays traced.
+    pub stats: TraceStats,
+    /// Rays per component and rays dropped at the end of the plan.
+    pub plan_stats: PlanStats,
+    /// Wall-clock seconds of the call.
+    pub seconds: f64,
+}
+
+/// [`render`] with an observer of every closest hit: `observer()` makes one per tile, which
+/// sees the hits of that tile's rays in a fixed order (so what it gathers does not depend on
+/// the thread count). The films are returned unresolved.
+pub fn render_pass<O: HitObserver + Send>(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+    samples: Range<u32>,
+    options: &RenderOptions,
+    observer: &(dyn Fn() -> O + Sync),
+) -> Result<Pass<O>, RenderError> {
+    let start = Instant::now();
+    validate(scene, plan, importance, budget, options)?;
+    let tiles = in_pool(options.threads, || {
+        render_tiles(scene, plan, importance, budget, samples, options, observer)
+    });
+    let mut pass = Pass {
+        films: Vec::with_capacity(tiles.len()),
+        observers: Vec::with_capacity(tiles.len()),
+        stats: TraceStats::default(),
+        plan_stats: PlanStats::default(),
+        seconds: 0.0,
+    };
+    for (film, o, s, p) in tiles {
+        pass.films.push(film);
+        pass.observers.push(o);
+        pass.stats.add(s);
+        pass.plan_stats.add(&p);
+    }
+    pass.seconds = start.elapsed().as_secs_f64();
+    Ok(pass)
+}
+
+/// Per-pixel sums and sample counts over any number of render calls: the image of the union
+/// of their samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Accumulation {
+    width: u32,
+    height: u32,
+    sums: Vec<[f64; 3]>,
+    counts: Vec<u32>,
+}
+
+impl Accumulation {
+    /// No samples yet, for an image of `width` × `height`.
+    pub fn new(width: u32, height: u32) -> Accumulation {
+        let n = width as usize * height as usize;
+        Accumulation {
+            width,
+            height,
+            sums: vec![[0.0; 3]; n],
+            counts: vec![0; n],
+        }
+    }
+
+    /// Adds a render call of `budget` and `samples` on an image of this size.
+    pub fn add<O>(&mut self, pass: &Pass<O>, budget: &SampleBudget, samples: &Range<u32>) {
+        for film in &pass.films {
+            for y in 0..film.height {
+                for x in 0..film.width {
+                    let pixel = (film.y0 + y) * self.width + film.x0 + x;
+                    let s = film.sums[(y * film.width + x) as usize];
+                    let sum = &mut self.sums[pixel as usize];
+                    for c in 0..3 {
+                        sum[c] += s[c];
+                    }
+                    self.counts[pixel as usize] += budget.rendered(pixel, samples);
+                }
+            }
+        }
+    }
+
+    /// Samples per pixel so far, row-major.
+    pub fn counts(&self) -> &[u32] {
+        &self.counts
+    }
+
+    /// The mean of every pixel's samples (0 where it has none).
+    pub fn image(&self) -> Image {
+        let mut image = Image::new(self.width as usize, self.height as usize);
+        for ((p, s), &n) in image.pixels.iter_mut().zip(&self.sums).zip(&self.counts) {
+            let n = f64::from(n.max(1));
+            *p = s.map(|v| (v / n) as f32);
+        }
+        image
+    }
 }
 
 /// Every refusal of [`render`], before any ray is traced.
@@ -274,12 +413,9 @@ fn validate(
         }
     }
     let pixels = u64::from(w) * u64::from(h);
-    if let SampleBudget::PerPixel(counts) = budget {
-        if counts.len() as u64 != pixels {
-            return Err(RenderError::BudgetSize {
-                counts: counts.len(),
-                pixels,
-            });
+    if let Some(counts) = budget.pixels() {
+        if counts as u64 != pixels {
+            return Err(RenderError::BudgetSize { counts, pixels });
         }
     }
     let depth = options.max_depth(scene);
@@ -315,50 +451,49 @@ pub fn tile_rects(width: u32, height: u32, tile: u32) -> Vec<(u32, u32, u32, u32
         .collect()
 }
 
-type TileResult = (Film, TraceStats, PlanStats);
+type TileResult<O> = (Film, O, TraceStats, PlanStats);
 
-fn render_tiles(
+fn render_tiles<O: HitObserver + Send>(
     scene: &Scene,
     plan: &ScenePlan,
     importance: Option<&ImportanceMap>,
     budget: &SampleBudget,
     samples: Range<u32>,
     options: &RenderOptions,
-) -> (Image, TraceStats, PlanStats) {
+    observer: &(dyn Fn() -> O + Sync),
+) -> Vec<TileResult<O>> {
     let (w, h) = options.image_size(scene);
     let rects = tile_rects(w, h, options.tile);
     let tracer = options.tracer(scene);
     let done = AtomicU64::new(0);
     let total = rects.len() as u64;
-    let results: Vec<TileResult> = rects
+    rects
         .par_iter()
         .map(|&rect| {
-            let tile = render_tile(tracer, plan, importance, budget, &samples, rect, w, options);
+            let tile = render_tile(
+                tracer,
+                plan,
+                importance,
+                budget,
+                &samples,
+                rect,
+                w,
+                options,
+                observer(),
+            );
             if let Some(progress) = &options.progress {
                 let done = done.fetch_add(1, Ordering::Relaxed) + 1;
                 progress(Tiles { done, total });
             }
             tile
         })
-        .collect();
-    let mut image = Image::new(w as usize, h as usize);
-    let mut stats = TraceStats::default();
-    let mut plan_stats = PlanStats::default();
-    for (film, s, p) in results {
-        // A uniform budget is the per-pixel rule with one count everywhere.
-        film.resolve_counted(&mut image, |pixel| {
-            f64::from(budget.rendered(pixel, &samples).max(1))
-        });
-        stats.add(s);
-        plan_stats.add(&p);
-    }
-    (image, stats, plan_stats)
+        .collect()
 }
 
 /// One tile: its samples in passes of at most `max_rays_per_pass` camera rays, each pass
 /// under its own plan interpreter.
 #[allow(clippy::too_many_arguments)]
-fn render_tile(
+fn render_tile<O: HitObserver>(
     tracer: Tracer<'_>,
     plan: &ScenePlan,
     importance: Option<&ImportanceMap>,
@@ -367,33 +502,48 @@ fn render_tile(
     rect: (u32, u32, u32, u32),
     image_width: u32,
     options: &RenderOptions,
-) -> TileResult {
+    mut observer: O,
+) -> TileResult<O> {
     let (x0, y0, rw, rh) = rect;
     let mut film = Film::new(image_width, x0, y0, rw, rh);
     let mut stats = TraceStats::default();
     let mut plan_stats = PlanStats::default();
     let per_pass = (options.max_rays_per_pass / (rw * rh)).max(1);
-    let end = samples.end.min(tile_max(budget, rect, image_width));
-    let mut s = samples.start;
+    let within = tile_range(budget, rect, image_width);
+    let end = samples.end.min(within.end);
+    let mut s = samples.start.max(within.start);
     while s < end {
         let e = (s + per_pass).min(end);
-        let mut backend = TileBackend::new(tracer, &mut film, s..e, budget, importance);
+        let mut backend =
+            TileBackend::observed(tracer, &mut film, s..e, budget, importance, observer);
         // The maximum depth bounds every loop of the plan (`Plan::bound`).
         let run = crex::machine::run_to_end(plan.plan(), &mut backend);
         stats.add(backend.stats);
         plan_stats.add(&backend.plan_stats(run.dropped as u64));
+        observer = backend.into_observer();
         s = e;
     }
-    (film, stats, plan_stats)
+    (film, observer, stats, plan_stats)
 }
 
-/// The largest budget of the tile's pixels.
-fn tile_max(budget: &SampleBudget, (x0, y0, w, h): (u32, u32, u32, u32), image_width: u32) -> u32 {
-    match budget {
-        SampleBudget::Uniform(n) => *n,
-        SampleBudget::PerPixel(counts) => (y0..y0 + h)
-            .flat_map(|y| (x0..x0 + w).map(move |x| counts[(y * image_width + x) as usize]))
-            .max()
-            .unwrap_or(0),
+/// The smallest start and the largest end of the sample indices of the tile's pixels.
+fn tile_range(
+    budget: &SampleBudget,
+    (x0, y0, w, h): (u32, u32, u32, u32),
+    image_width: u32,
+) -> Range<u32> {
+    if let SampleBudget::Uniform(n) = budget {
+        return 0..*n;
     }
+    let (mut start, mut end) = (u32::MAX, 0);
+    for y in y0..y0 + h {
+        for x in x0..x0 + w {
+            let r = budget.range(y * image_width + x);
+            if r.start < r.end {
+                start = start.min(r.start);
+                end = end.max(r.end);
+            }
+        }
+    }
+    if start > end { 0..0 } else { start..end }
 }

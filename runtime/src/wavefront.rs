@@ -64,6 +64,22 @@ impl PathRay {
 /// children go straight to the interpreter without being copied.
 pub type Queues = crex::machine::Queues<PathRay>;
 
+/// Sees the closest hits of a render's rays (e.g. to find which pixels show an object, directly
+/// or through specular paths: the on-screen-distractor renderer's detection).
+pub trait HitObserver {
+    /// `ray` hit `hit`; called before the hit is shaded.
+    fn hit(&mut self, ray: &PathRay, hit: &Hit);
+}
+
+/// The observer of a plain render: sees nothing, costs nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Unobserved;
+
+impl HitObserver for Unobserved {
+    #[inline(always)]
+    fn hit(&mut self, _: &PathRay, _: &Hit) {}
+}
+
 /// Ray counts, for throughput figures.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TraceStats {
@@ -148,23 +164,24 @@ impl<'a> Tracer<'a> {
         samples: std::ops::Range<u32>,
         out: &mut Vec<PathRay>,
     ) {
-        self.camera_rays_within(rect, samples, |_| u32::MAX, out);
+        self.camera_rays_within(rect, samples, |_| 0..u32::MAX, out);
     }
 
-    /// [`Tracer::camera_rays`] of the sample indices below `budget(pixel)` only, pixel by
+    /// [`Tracer::camera_rays`] of the sample indices within `budget(pixel)` only, pixel by
     /// pixel along rows and a pixel's samples together, as for a uniform budget.
     pub fn camera_rays_within(
         &self,
         (x0, y0, w, h): (u32, u32, u32, u32),
         samples: std::ops::Range<u32>,
-        budget: impl Fn(u32) -> u32,
+        budget: impl Fn(u32) -> std::ops::Range<u32>,
         out: &mut Vec<PathRay>,
     ) {
         let cam = &self.camera;
         for y in y0..y0 + h {
             for x in x0..x0 + w {
                 let pixel = y * cam.width + x;
-                for sample in samples.start..samples.end.min(budget(pixel)) {
+                let within = budget(pixel);
+                for sample in samples.start.max(within.start)..samples.end.min(within.end) {
                     let key =
                         self.sampler
                             .key_hashed(self.seed_hash, pixel, sample, PathString::EMPTY);
@@ -194,7 +211,20 @@ impl<'a> Tracer<'a> {
     /// misses of several rays on a large scene ([`crate::geometry::Bvh::intersect_stream`]).
     /// Light samples reach the film in batch order, so the image does not depend on how the
     /// hierarchy schedules its rays.
+    #[inline]
     pub fn trace(&self, rays: &[PathRay], film: &mut impl Splat, out: &mut Queues) -> TraceStats {
+        self.trace_observed(rays, film, out, &mut Unobserved)
+    }
+
+    /// [`Tracer::trace`], showing `observer` every closest hit, in batch order, before it is
+    /// shaded.
+    pub fn trace_observed(
+        &self,
+        rays: &[PathRay],
+        film: &mut impl Splat,
+        out: &mut Queues,
+        observer: &mut impl HitObserver,
+    ) -> TraceStats {
         let mut stats = TraceStats {
             rays: rays.len() as u64,
             shadow_rays: 0,
@@ -216,6 +246,7 @@ impl<'a> Tracer<'a> {
         let mut shadows = Vec::with_capacity(rays.len());
         for (ray, hit) in rays.iter().zip(&hits) {
             if let Some(hit) = hit {
+                observer.hit(ray, hit);
                 self.shade(ray, hit, film, out, &mut shadows);
             }
         }
@@ -257,6 +288,10 @@ impl<'a> Tracer<'a> {
 
     /// Shades the hit of `ray`: emission to `film`, the light sample to `shadows` (added to
     /// the film if its shadow ray is not blocked), the continuation to `out`.
+    ///
+    /// Kept out of line: inlined into the batch loop, its many live values and the loop's
+    /// share one register allocation and spill more than the call costs (see docs/perf.md).
+    #[inline(never)]
     fn shade(
         &self,
         ray: &PathRay,

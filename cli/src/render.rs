@@ -24,15 +24,17 @@ pub const MAX_DEPTH: u32 = crex_runtime::scene::MAX_DEPTH;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A built-in scene (`cbox`, `cbox-spheres`) or a `.toml` scene file.
+    /// A built-in scene (`cbox`, `cbox-spheres`), a `.toml` scene file, a Mitsuba 3 `.xml`
+    /// scene, or a bare `.obj`/`.ply` model (framed by a default camera).
     #[arg(long, default_value = "cbox")]
     pub scene: String,
     /// The component regular expression to render.
     #[arg(long, default_value = "(DGSTRM)*", allow_hyphen_values = true)]
     pub crex: String,
-    /// Samples (camera rays) per pixel.
-    #[arg(long, default_value_t = 16)]
-    pub spp: u32,
+    /// Samples (camera rays) per pixel [default: the scene's (a Mitsuba sampler's
+    /// sample_count), else 16].
+    #[arg(long)]
+    pub spp: Option<u32>,
     /// Image size `WxH`; the field of view stays on the scene's axis.
     #[arg(long, value_name = "WxH")]
     pub size: Option<String>,
@@ -296,13 +298,18 @@ pub(crate) fn render_options(
     }
 }
 
+/// The limit on samples per pixel, from `--spp` or the scene.
+fn check_spp(spp: u32) -> Result<(), UsageError> {
+    if spp == 0 || spp > MAX_SPP {
+        return Err(UsageError(format!("spp {spp}: must be 1 to {MAX_SPP}")));
+    }
+    Ok(())
+}
+
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     // Everything that can be refused is refused before any ray is traced.
-    if args.spp == 0 || args.spp > MAX_SPP {
-        return Err(UsageError(format!(
-            "--spp {}: must be 1 to {MAX_SPP}",
-            args.spp
-        )));
+    if let Some(spp) = args.spp {
+        check_spp(spp)?;
     }
     check_depth_and_threads(args.max_depth, args.threads)?;
     let size = args.size.as_deref().map(parse_size).transpose()?;
@@ -317,6 +324,8 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     for w in &scene.warnings {
         writeln!(io.stderr, "warning: {}: {w}", args.scene)?;
     }
+    let spp = args.spp.or(scene.default_spp).unwrap_or(16);
+    check_spp(spp)?;
     let plan = if args.no_prune {
         ScenePlan::bind_unpruned(&scene, &checked)
     } else {
@@ -338,8 +347,8 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
         &scene,
         &plan,
         map,
-        &SampleBudget::Uniform(args.spp),
-        0..args.spp,
+        &SampleBudget::Uniform(spp),
+        0..spp,
         &options,
     )
     .map_err(|e| UsageError(format!("render: {e}")))?;
@@ -354,13 +363,13 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     let total_seconds = start.elapsed().as_secs_f64();
     if !args.quiet {
         let (w, h) = options.image_size(&scene);
-        let camera = u64::from(w) * u64::from(h) * u64::from(args.spp);
+        let camera = u64::from(w) * u64::from(h) * u64::from(spp);
         let total = out.stats.total();
         writeln!(
             io.stderr,
             "rendered {} {w}x{h}, {} spp, crex {} in {total_seconds:.2} s (render {:.2} s, {:.2} Mrays/s{})",
             scene.name,
-            args.spp,
+            spp,
             checked.canonical(),
             out.seconds,
             total as f64 / out.seconds.max(1e-9) / 1e6,

@@ -229,8 +229,8 @@ pub fn box_downsample_variance(variance: &Image, width: usize, height: usize) ->
 fn block_reduce(image: &Image, width: usize, height: usize, scale: f64) -> Option<Image> {
     if width == 0
         || height == 0
-        || image.width % width != 0
-        || image.height % height != 0
+        || !image.width.is_multiple_of(width)
+        || !image.height.is_multiple_of(height)
         || image.width < width
     {
         return None;

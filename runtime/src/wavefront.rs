@@ -21,6 +21,7 @@ use crate::geometry::Hit;
 use crate::sampling::{Dim, Pair, RayKey, Sampler, seed_hash};
 use crate::scene::camera::Camera;
 use crate::scene::{Material, Scene, Surface};
+use crate::shading::environment::Environment;
 use crate::shading::frame::Frame;
 use crate::shading::mis::power_heuristic;
 use crate::shading::{Bsdf, BsdfSample};
@@ -195,6 +196,22 @@ impl<'a> Tracer<'a> {
     /// Light samples reach the film in batch order, so the image does not depend on how the
     /// hierarchy schedules its rays.
     pub fn trace(&self, rays: &[PathRay], film: &mut impl Splat, out: &mut Queues) -> TraceStats {
+        // Textures, two-sided materials and the environment cost a scene without them
+        // nothing: its batches run a loop compiled without their lookups.
+        match self.scene.appearance() {
+            None => self.trace_batch::<false>(rays, film, out),
+            Some(_) => self.trace_batch::<true>(rays, film, out),
+        }
+    }
+
+    /// [`Tracer::trace`], with the scene's [`crate::scene::Appearance`] read when
+    /// `APPEARANCE` (the scene has one).
+    fn trace_batch<const APPEARANCE: bool>(
+        &self,
+        rays: &[PathRay],
+        film: &mut impl Splat,
+        out: &mut Queues,
+    ) -> TraceStats {
         let mut stats = TraceStats {
             rays: rays.len() as u64,
             shadow_rays: 0,
@@ -215,8 +232,10 @@ impl<'a> Tracer<'a> {
         // At most one light sample per ray; sized up front, as growing it copies it.
         let mut shadows = Vec::with_capacity(rays.len());
         for (ray, hit) in rays.iter().zip(&hits) {
-            if let Some(hit) = hit {
-                self.shade(ray, hit, film, out, &mut shadows);
+            match hit {
+                Some(hit) => self.shade::<APPEARANCE>(ray, hit, film, out, &mut shadows),
+                None if APPEARANCE => self.add_escaped(ray, film),
+                None => {}
             }
         }
         stats.shadow_rays = shadows.len() as u64;
@@ -257,7 +276,7 @@ impl<'a> Tracer<'a> {
 
     /// Shades the hit of `ray`: emission to `film`, the light sample to `shadows` (added to
     /// the film if its shadow ray is not blocked), the continuation to `out`.
-    fn shade(
+    fn shade<const APPEARANCE: bool>(
         &self,
         ray: &PathRay,
         hit: &Hit,
@@ -268,7 +287,7 @@ impl<'a> Tracer<'a> {
         let si = self.scene.surface(hit);
         let material = &self.scene.materials[si.material as usize];
         let wi_world = -ray.dir;
-        self.add_emitted(ray, hit, material, si.ns.dot(wi_world), film);
+        self.add_emitted::<APPEARANCE>(ray, hit, material, si.ns.dot(wi_world), film);
 
         let depth = ray.depth();
         if depth >= self.max_depth {
@@ -277,11 +296,27 @@ impl<'a> Tracer<'a> {
         let key = self
             .sampler
             .key_hashed(self.seed_hash, ray.pixel, ray.sample, ray.path);
-        let bsdf = material.bsdf;
-        let frame = si.frame.unwrap_or_else(|| Frame::from_normal(si.ns));
+        let mut bsdf = material.bsdf;
+        let mut frame = si.frame.unwrap_or_else(|| Frame::from_normal(si.ns));
+        if APPEARANCE {
+            if let Some(a) = self.scene.appearance() {
+                let m = si.material as usize;
+                if let Some(t) = a.textured[m] {
+                    let uv = a.uv(hit.triangle as usize, hit.b1, hit.b2);
+                    bsdf = bsdf.with_albedo(a.textures[t.texture as usize].eval(uv) * t.factor);
+                }
+                // Seen from its back, a two-sided material scatters as from its front: the
+                // frame's normal turns towards the viewer (local z flips; the lobes are
+                // isotropic, so the tangents may stay).
+                if a.two_sided[m] && frame.n.dot(wi_world) < 0.0 {
+                    frame.n = -frame.n;
+                }
+            }
+        }
         let wi = frame.to_local(wi_world);
         if bsdf.has_smooth() {
-            if let Some(shadow) = self.sample_light(ray, &si, &frame, &bsdf, wi, key) {
+            if let Some(shadow) = self.sample_light::<APPEARANCE>(ray, &si, &frame, &bsdf, wi, key)
+            {
                 shadows.push(shadow);
             }
         }
@@ -306,7 +341,7 @@ impl<'a> Tracer<'a> {
 
     /// Emission seen by `ray` at its hit (front side only, `cos_wi` > 0), MIS-weighted against
     /// the light sampling that could have produced the segment.
-    fn add_emitted(
+    fn add_emitted<const APPEARANCE: bool>(
         &self,
         ray: &PathRay,
         hit: &Hit,
@@ -318,16 +353,71 @@ impl<'a> Tracer<'a> {
             let weight = if ray.prev_delta {
                 1.0
             } else {
-                let pdf_light = self.scene.lights().pdf_area() * hit.t * hit.t / cos_wi;
+                let mut pdf_light = self.scene.lights().pdf_area() * hit.t * hit.t / cos_wi;
+                if APPEARANCE {
+                    if let Some((_, pick)) = self.scene.appearance().and_then(|a| a.environment()) {
+                        pdf_light *= 1.0 - pick;
+                    }
+                }
                 power_heuristic(ray.prev_pdf, pdf_light)
             };
             film.splat(ray.pixel, ray.throughput * material.emission * weight);
         }
     }
 
+    /// The environment seen by `ray`, which left the scene: MIS-weighted against the
+    /// environment sampling that could have produced it, weight 1 after a delta lobe or from
+    /// the camera.
+    fn add_escaped(&self, ray: &PathRay, film: &mut impl Splat) {
+        let Some((env, pick)) = self.scene.appearance().and_then(|a| a.environment()) else {
+            return;
+        };
+        let radiance = env.eval(ray.dir);
+        if radiance.max_element() <= 0.0 {
+            return;
+        }
+        let weight = if ray.prev_delta {
+            1.0
+        } else {
+            power_heuristic(ray.prev_pdf, pick * env.pdf(ray.dir))
+        };
+        film.splat(ray.pixel, ray.throughput * radiance * weight);
+    }
+
+    /// Next-event estimation towards the environment, chosen with probability `pick`: one
+    /// direction from its sampling, MIS against BSDF sampling, as an unbounded shadow ray.
+    #[allow(clippy::too_many_arguments)]
+    fn sample_environment(
+        &self,
+        ray: &PathRay,
+        si: &Surface,
+        frame: &Frame,
+        bsdf: &Bsdf,
+        wi: Vec3,
+        env: &Environment,
+        pick: f32,
+        u: Vec2,
+    ) -> Option<Shadow> {
+        let s = env.sample(u)?;
+        let wo = frame.to_local(s.dir);
+        let f = bsdf.eval(wi, wo);
+        let pdf_light = pick * s.pdf;
+        if !(f.max_element() > 0.0 && s.radiance.max_element() > 0.0 && pdf_light > 0.0) {
+            return None;
+        }
+        let w = power_heuristic(pdf_light, bsdf.pdf(wi, wo));
+        Some(Shadow {
+            from: si.offset.apply(si.p, si.ng.dot(s.dir) >= 0.0),
+            dir: s.dir,
+            len: f32::INFINITY,
+            pixel: ray.pixel,
+            light: ray.throughput * f * s.radiance * (w / pdf_light),
+        })
+    }
+
     /// Next-event estimation: one point on the lights, MIS against BSDF sampling, as the
     /// shadow ray that adds it unless blocked. `None` when the point cannot contribute.
-    fn sample_light(
+    fn sample_light<const APPEARANCE: bool>(
         &self,
         ray: &PathRay,
         si: &Surface,
@@ -337,7 +427,20 @@ impl<'a> Tracer<'a> {
         key: RayKey,
     ) -> Option<Shadow> {
         let u = Vec2::from(key.uniform2(Pair::Light));
-        let lp = self.scene.lights().sample(key.uniform(Dim::LightPick), u)?;
+        let mut pick = key.uniform(Dim::LightPick);
+        // With an environment, the choice between it and the triangles comes first and the
+        // rest of the same number picks the triangle.
+        let mut area_share = 1.0;
+        if APPEARANCE {
+            if let Some((env, p_env)) = self.scene.appearance().and_then(|a| a.environment()) {
+                if pick < p_env {
+                    return self.sample_environment(ray, si, frame, bsdf, wi, env, p_env, u);
+                }
+                pick = ((pick - p_env) / (1.0 - p_env)).min(1.0 - f32::EPSILON / 2.0);
+                area_share = 1.0 - p_env;
+            }
+        }
+        let lp = self.scene.lights().sample(pick, u)?;
         let to_light = lp.p - si.p;
         let dist2 = to_light.length_squared();
         let dist = dist2.sqrt();
@@ -364,7 +467,10 @@ impl<'a> Tracer<'a> {
         if !positive(len) {
             return None;
         }
-        let pdf_light = lp.pdf_area * dist2 / cos_light;
+        let mut pdf_light = lp.pdf_area * dist2 / cos_light;
+        if APPEARANCE {
+            pdf_light *= area_share;
+        }
         let w = power_heuristic(pdf_light, bsdf.pdf(wi, wo));
         Some(Shadow {
             from,
@@ -397,7 +503,10 @@ impl<'a> Tracer<'a> {
     }
 }
 
-/// BSDF sampling: the continuation's direction, weight and lobe.
+/// BSDF sampling: the continuation's direction, weight and lobe. Inlined into both
+/// shading loops of [`Tracer::trace`] (with and without an appearance): called out of line,
+/// as the compiler chooses for two loops, it costs 5 % more instructions on cbox.
+#[inline(always)]
 fn sample_bsdf(bsdf: &Bsdf, wi: Vec3, key: RayKey) -> Option<BsdfSample> {
     let u = Vec2::from(key.uniform2(Pair::Dir));
     // Drawing a number costs a hash and two scrambles; most lobes have no choice to make.

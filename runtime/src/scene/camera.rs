@@ -241,6 +241,21 @@ impl Camera {
         )
     }
 
+    /// The point the camera looks at.
+    pub fn target(&self) -> Vec3 {
+        self.target
+    }
+
+    /// The unit image axes: right, up, and the view direction.
+    pub fn axes(&self) -> (Vec3, Vec3, Vec3) {
+        (self.right, self.up, self.forward)
+    }
+
+    /// Tangents of the half fields of view along x and y.
+    pub fn tangents(&self) -> (f32, f32) {
+        (self.tan_x, self.tan_y)
+    }
+
     /// Unit direction through film position (px, py) ∈ [0, W] × [0, H].
     pub fn direction(&self, px: f32, py: f32) -> Vec3 {
         let x = (2.0 * px / self.width as f32 - 1.0) * self.tan_x;

@@ -400,6 +400,10 @@ impl SceneFile {
                 tags.by_group.insert(group.clone(), group_tags.clone());
             }
         }
+        // A file material replaces the MTL's, its `map_Kd` included.
+        data.diffuse_maps
+            .retain(|(name, _)| !self.materials.iter().any(|m| &m.name == name));
+        let appearance = data.appearance(self.files, &data.materials)?;
         let mut scene = Scene::new(
             &self.name,
             data.triangles,
@@ -407,6 +411,9 @@ impl SceneFile {
             self.camera,
             self.settings,
         )?;
+        if let Some(appearance) = appearance {
+            scene = scene.with_appearance(appearance)?;
+        }
         scene.groups = data.groups;
         scene.warnings.extend(data.warnings);
         Ok((scene, tags))

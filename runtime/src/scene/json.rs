@@ -444,8 +444,13 @@ pub fn resolve(name: &str) -> Result<(Scene, super::file::ObjectTags), SceneErro
     match path.extension().and_then(|e| e.to_str()) {
         Some("toml") => super::file::SceneFile::read(path)?.load(),
         Some("json") => Ok((load(path)?, Default::default())),
+        Some("xml") => Ok((super::mitsuba::load(Files::Disk, path)?, Default::default())),
+        Some("obj" | "ply") => Ok((
+            super::framing::load_bare(Files::Disk, path)?,
+            Default::default(),
+        )),
         _ => Err(SceneError::Invalid(format!(
-            "scene `{name}`: expected a built-in scene ({}), a .toml scene file, a .json scene description or a folder holding one",
+            "scene `{name}`: expected a built-in scene ({}), a .toml scene file, a .json scene description, a Mitsuba .xml scene, a bare .obj or .ply model, or a folder holding a scene",
             super::builtin::NAMES.join(", ")
         ))),
     }

@@ -3,15 +3,22 @@
 //! or assembled in code ([`Scene::new`], with meshes from [`shapes`]); files are read through
 //! [`Files`], from disk or from the built-in scenes compiled into the binary.
 
+pub mod appearance;
 pub mod builtin;
 pub mod camera;
 pub mod error;
 pub mod file;
 pub mod files;
+pub mod framing;
 pub mod json;
+pub mod mesh;
+pub mod mitsuba;
 pub mod obj;
+pub mod ply;
 pub mod shapes;
+pub mod texture;
 
+pub use appearance::Appearance;
 pub use camera::{Camera, FovAxis};
 pub use error::SceneError;
 pub use files::Files;
@@ -278,8 +285,14 @@ pub struct Scene {
     pub settings: Settings,
     /// Non-fatal problems met while building (skipped faces, replaced normals).
     pub warnings: Vec<String>,
+    /// Samples per pixel the scene asks for (a Mitsuba `<sampler>`'s `sample_count`), the
+    /// default of a render that names none.
+    pub default_spp: Option<u32>,
     bvh: Bvh,
     lights: LightSet,
+    /// Texture coordinates, textures, two-sided materials, environment: `None` for a scene
+    /// with none of them, which then shades without looking for them.
+    appearance: Option<Box<Appearance>>,
     /// A hash of the name, the triangles and the materials as built.
     fingerprint: u64,
 }
@@ -373,9 +386,75 @@ impl Scene {
             camera,
             settings,
             warnings,
+            default_spp: None,
             bvh,
             lights,
+            appearance: None,
         })
+    }
+
+    /// The scene with `appearance`, whose per-triangle texture coordinates follow the
+    /// triangles as given to [`Scene::new`] (which must have skipped none: loaders drop the
+    /// faces [`triangle_geometry`] refuses themselves) and whose per-material entries follow
+    /// [`Scene::materials`]. An appearance that changes nothing is dropped.
+    pub fn with_appearance(mut self, mut appearance: Appearance) -> Result<Scene, SceneError> {
+        let (nt, nm) = (self.triangles.len(), self.materials.len());
+        if !(appearance.uvs.is_empty() || appearance.uvs.len() == nt) {
+            return Err(SceneError::Invalid(format!(
+                "texture coordinates for {} triangles, the scene has {nt}",
+                appearance.uvs.len()
+            )));
+        }
+        if appearance.textured.len() != nm || appearance.two_sided.len() != nm {
+            return Err(SceneError::Invalid(format!(
+                "appearance for {} materials, the scene has {nm}",
+                appearance.textured.len()
+            )));
+        }
+        let textures = appearance.textures.len();
+        if let Some(t) = appearance
+            .textured
+            .iter()
+            .flatten()
+            .find(|t| t.texture as usize >= textures || !t.factor.is_finite())
+        {
+            return Err(SceneError::Invalid(format!(
+                "texture {} of {textures} (factor {})",
+                t.texture, t.factor
+            )));
+        }
+        if appearance
+            .uvs
+            .iter()
+            .flatten()
+            .any(|t| t.iter().any(|v| !v.is_finite()))
+        {
+            return Err(SceneError::Invalid(
+                "non-finite texture coordinates".to_string(),
+            ));
+        }
+        if appearance.is_empty() {
+            return Ok(self);
+        }
+        appearance.environment_pick = if self.lights.is_empty() { 1.0 } else { 0.5 };
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        std::hash::Hash::hash(&self.fingerprint, &mut h);
+        appearance.hash_into(&mut h);
+        self.fingerprint = std::hash::Hasher::finish(&h);
+        self.appearance = Some(Box::new(appearance));
+        Ok(self)
+    }
+
+    /// Texture coordinates, textures, two-sided materials and environment, if any.
+    #[inline]
+    pub fn appearance(&self) -> Option<&Appearance> {
+        self.appearance.as_deref()
+    }
+
+    /// Whether next-event estimation has anything to sample: emitting triangles or an
+    /// environment.
+    pub fn has_lights(&self) -> bool {
+        !self.lights.is_empty() || self.appearance().is_some_and(|a| a.environment.is_some())
     }
 
     /// What identifies the scene as built: a hash of its name, triangles (vertices and

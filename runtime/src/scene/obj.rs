@@ -14,9 +14,12 @@
 //! * anything else: Lambertian `Kd` (default 0);
 //! * `Ke`: emitted radiance (front side only), whatever the BSDF.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
+use super::appearance::{Appearance, Textured};
+use super::mesh::Mesh;
+use super::texture::{Texture, Wrap};
 use super::{Files, Group, Material, SceneError, TriangleInput, triangle_geometry};
 use crate::shading::Bsdf;
 
@@ -31,6 +34,56 @@ pub struct ObjData {
     pub groups: Vec<Group>,
     /// Non-fatal problems.
     pub warnings: Vec<String>,
+    /// Per triangle, its texture coordinates (the `vt` of its corners, v turned to point down
+    /// the image as [`super::texture`] expects), where every corner names one.
+    pub uvs: Vec<Option<[Vec2; 3]>>,
+    /// The `map_Kd` of each material that has one, by material name: the image file, relative
+    /// to the MTL's folder.
+    pub diffuse_maps: Vec<(String, PathBuf)>,
+}
+
+impl ObjData {
+    /// The textures the materials name, read, and the triangles' coordinates into them:
+    /// `None` when no material has a `map_Kd`. A texture that cannot be read is an error
+    /// naming it. Materials are looked up by name, so that a scene file's replacement of an
+    /// MTL material drops its texture.
+    pub fn appearance(
+        &self,
+        files: Files,
+        materials: &[Material],
+    ) -> Result<Option<Appearance>, SceneError> {
+        if self.diffuse_maps.is_empty() {
+            return Ok(None);
+        }
+        let mut appearance = Appearance::for_materials(materials.len());
+        for (name, path) in &self.diffuse_maps {
+            let Some(index) = materials.iter().position(|m| {
+                &m.name == name
+                    && matches!(
+                        m.bsdf,
+                        crate::shading::Bsdf::Diffuse { .. } | crate::shading::Bsdf::Coat { .. }
+                    )
+            }) else {
+                continue;
+            };
+            let texture = Texture::read(files, path, Wrap::Repeat, false).map_err(|e| match e {
+                SceneError::Io { path, source } => SceneError::Format {
+                    message: format!(
+                        "cannot read the map_Kd texture of material `{name}`: {source}"
+                    ),
+                    path,
+                },
+                other => other,
+            })?;
+            appearance.textured[index] = Some(Textured {
+                texture: appearance.textures.len() as u32,
+                factor: Vec3::ONE,
+            });
+            appearance.textures.push(texture);
+        }
+        appearance.uvs = self.uvs.clone();
+        Ok(Some(appearance))
+    }
 }
 
 fn parse_error(path: &Path, line: usize, message: impl Into<String>) -> SceneError {
@@ -254,6 +307,19 @@ pub fn load_obj_from(files: Files, path: &Path) -> Result<ObjData, SceneError> {
     let mtl_path = || dir.join(libs.first().map(String::as_str).unwrap_or(""));
     let tobj_materials = materials.map_err(|e| format_error(mtl_path(), e))?;
     let mut materials: Vec<Material> = tobj_materials.iter().map(material_from_mtl).collect();
+    let mtl_dir = libs
+        .first()
+        .and_then(|lib| dir.join(lib).parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| dir.clone());
+    let diffuse_maps: Vec<(String, PathBuf)> = tobj_materials
+        .iter()
+        .filter_map(|m| {
+            // The file is the last word: options such as `-s 1 1 1` come before it.
+            let map = m.diffuse_texture.as_ref()?;
+            let file = map.split_whitespace().last()?;
+            Some((m.name.clone(), mtl_dir.join(file)))
+        })
+        .collect();
     let default_material = materials.len() as u32;
     materials.push(Material {
         name: "(default)".to_string(),
@@ -265,6 +331,7 @@ pub fn load_obj_from(files: Files, path: &Path) -> Result<ObjData, SceneError> {
 
     let mut warnings = Vec::new();
     let mut triangles = Vec::new();
+    let mut uvs = Vec::new();
     let mut groups: Vec<Group> = Vec::new();
     // Triangle k of the file comes from face line `tri_lines[k]` (fan triangulation gives
     // n − 2 triangles per n-gon, in file order). Whether it has normals is read from the file
@@ -321,6 +388,12 @@ pub fn load_obj_from(files: Files, path: &Path) -> Result<ObjData, SceneError> {
                 ));
                 continue;
             }
+            let uv = |i: u32| {
+                let i = 2 * i as usize;
+                Vec2::new(mesh.texcoords[i], 1.0 - mesh.texcoords[i + 1])
+            };
+            let t = &mesh.texcoord_indices;
+            uvs.push((t.len() >= k + 3).then(|| [uv(t[k]), uv(t[k + 1]), uv(t[k + 2])]));
             triangles.push(TriangleInput { v, n, material });
         }
         let count = triangles.len() - first;
@@ -344,5 +417,34 @@ pub fn load_obj_from(files: Files, path: &Path) -> Result<ObjData, SceneError> {
         materials,
         groups,
         warnings,
+        uvs,
+        diffuse_maps,
     })
+}
+
+/// An OBJ file as one mesh, its materials ignored (the reference's `obj` shape): positions,
+/// the normals where every face has them, texture coordinates where every face has them.
+pub fn load_obj_mesh(files: Files, path: &Path) -> Result<Mesh, SceneError> {
+    let data = load_obj_from(files, path)?;
+    let mut mesh = Mesh::default();
+    let all_normals = data.triangles.iter().all(|t| t.n.is_some());
+    let all_uvs = data.uvs.iter().all(Option::is_some);
+    if all_normals {
+        mesh.normals = Some(Vec::with_capacity(3 * data.triangles.len()));
+    }
+    if all_uvs {
+        mesh.uvs = Some(Vec::with_capacity(3 * data.triangles.len()));
+    }
+    for (t, uv) in data.triangles.iter().zip(&data.uvs) {
+        let base = mesh.positions.len() as u32;
+        mesh.positions.extend(t.v);
+        if let (Some(n), Some(normals)) = (t.n, mesh.normals.as_mut()) {
+            normals.extend(n);
+        }
+        if let (Some(uv), Some(uvs)) = (uv, mesh.uvs.as_mut()) {
+            uvs.extend(uv);
+        }
+        mesh.triangles.push([base, base + 1, base + 2]);
+    }
+    Ok(mesh)
 }

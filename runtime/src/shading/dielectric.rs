@@ -86,3 +86,19 @@ pub fn sample(eta: f32, wi: Vec3, u_lobe: f32) -> DielectricSample {
         }
     }
 }
+
+/// A thin dielectric sheet of relative IOR `eta` (the reference's `thindielectric`): light
+/// bounces inside the sheet any number of times, so the total reflectance is
+/// R' = R + T²R / (1 − R²) = 2R / (1 + R) with R the Fresnel reflectance at the incident
+/// angle, and what is not reflected leaves on the other side undeviated. Reflection is
+/// chosen with probability R', so either weight is 1. Returns the direction and whether it
+/// was the reflection.
+pub fn thin_sample(eta: f32, wi: Vec3, u_lobe: f32) -> (Vec3, bool) {
+    let r = fresnel(wi.z.abs(), eta).r;
+    let r = if r < 1.0 { 2.0 * r / (1.0 + r) } else { 1.0 };
+    if u_lobe < r {
+        (Vec3::new(-wi.x, -wi.y, wi.z), true)
+    } else {
+        (-wi, false)
+    }
+}

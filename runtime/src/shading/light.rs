@@ -124,6 +124,8 @@ impl LightSet {
     }
 
     /// A point with density 1/area: `pick` chooses the triangle, `u` the point on it.
+    /// Inlined into the tracer's shading loops, for the reason of `wavefront::sample_bsdf`.
+    #[inline(always)]
     pub fn sample(&self, pick: f32, u: Vec2) -> Option<LightPoint> {
         let total = *self.cdf.last()?;
         let target = f64::from(pick) * total;

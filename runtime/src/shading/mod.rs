@@ -5,6 +5,7 @@
 pub mod coat;
 pub mod dielectric;
 pub mod diffuse;
+pub mod environment;
 pub mod frame;
 pub mod ggx;
 pub mod light;
@@ -48,6 +49,12 @@ pub enum Bsdf {
         /// Relative IOR of the coat.
         eta: f32,
     },
+    /// Thin dielectric sheet, two-sided (components R and T): the reference's
+    /// `thindielectric`, see [`dielectric::thin_sample`].
+    ThinDielectric {
+        /// Relative IOR of the sheet.
+        eta: f32,
+    },
 }
 
 /// A sampled continuation.
@@ -79,7 +86,21 @@ impl Bsdf {
     /// Whether [`Bsdf::sample`] reads its `u_lobe` (a choice between lobes); the others
     /// ignore it, and the tracer then skips drawing it.
     pub fn chooses_lobe(&self) -> bool {
-        matches!(self, Bsdf::Dielectric { .. } | Bsdf::Coat { .. })
+        matches!(
+            self,
+            Bsdf::Dielectric { .. } | Bsdf::Coat { .. } | Bsdf::ThinDielectric { .. }
+        )
+    }
+
+    /// The same model with its diffuse reflectance replaced (a texture's value at a hit);
+    /// models without one are returned as they are.
+    #[inline]
+    pub fn with_albedo(self, albedo: Vec3) -> Bsdf {
+        match self {
+            Bsdf::Diffuse { .. } => Bsdf::Diffuse { albedo },
+            Bsdf::Coat { eta, .. } => Bsdf::Coat { albedo, eta },
+            other => other,
+        }
     }
 
     /// f·cos θo of the non-delta part, local directions.
@@ -88,7 +109,9 @@ impl Bsdf {
             Bsdf::Diffuse { albedo } => diffuse::eval(albedo, wi, wo),
             Bsdf::RoughConductor { alpha, reflectance } => ggx::eval(alpha, reflectance, wi, wo),
             Bsdf::Coat { albedo, eta } => coat::eval(albedo, eta, wi, wo),
-            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Vec3::ZERO,
+            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => {
+                Vec3::ZERO
+            }
         }
     }
 
@@ -98,7 +121,7 @@ impl Bsdf {
             Bsdf::Diffuse { .. } => diffuse::pdf(wi, wo),
             Bsdf::RoughConductor { alpha, .. } => ggx::pdf(alpha, wi, wo),
             Bsdf::Coat { eta, .. } => coat::pdf(eta, wi, wo),
-            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => 0.0,
+            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => 0.0,
         }
     }
 
@@ -109,7 +132,7 @@ impl Bsdf {
         let cs: &[Component] = match self {
             Bsdf::Diffuse { .. } => &[Component::D],
             Bsdf::Mirror { .. } => &[Component::M],
-            Bsdf::Dielectric { .. } => &[Component::T, Component::R],
+            Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => &[Component::T, Component::R],
             Bsdf::RoughConductor { .. } => &[Component::G],
             Bsdf::Coat { .. } => &[Component::S, Component::D],
         };
@@ -161,6 +184,24 @@ impl Bsdf {
                     eta: s.eta,
                 })
             }
+            Bsdf::ThinDielectric { eta } => {
+                if wi.z == 0.0 {
+                    return None;
+                }
+                let (wo, reflected) = dielectric::thin_sample(eta, wi, u_lobe);
+                Some(BsdfSample {
+                    wo,
+                    weight: Vec3::ONE,
+                    pdf: 0.0,
+                    delta: true,
+                    component: if reflected {
+                        Component::R
+                    } else {
+                        Component::T
+                    },
+                    eta: 1.0,
+                })
+            }
             Bsdf::Coat { albedo, eta } => {
                 if wi.z <= 0.0 {
                     return None;
@@ -208,6 +249,7 @@ mod tests {
             },
             Bsdf::Coat { albedo, eta: 1.5 },
             Bsdf::Coat { albedo, eta: 4.0 },
+            Bsdf::ThinDielectric { eta: 1.5 },
         ]
     }
 

@@ -14,9 +14,19 @@ Usage:
     python3 bench/mitsuba_render.py --scene cbox --spp 1,4,16,64 --out target/mitsuba-cbox \
         [--size 64x64] [--max-depth 8] [--repeat 3] [--seed 7] [--name mitsuba]
 
---scene is a built-in scene name (cbox, cbox-spheres: runtime/scenes/NAME/NAME.json) or
-the path of a JSON scene description. --size overrides the film size; the field of view
-stays on its axis, as in `crex bench --size`.
+--scene is a built-in scene name (cbox, cbox-spheres: runtime/scenes/NAME/NAME.json), the
+path of a JSON scene description, or a Mitsuba 3 XML scene (read by Mitsuba itself, as
+`crex render --scene FILE.xml` reads it). --size overrides the film size of a JSON scene; the
+field of view stays on its axis, as in `crex bench --size`.
+
+A reference for a convergence test (the mean of CHUNKS renders of CHUNK_SPP samples with
+seeds SEED, SEED+1, ..., and the per-pixel variance of that mean):
+
+    python3 bench/mitsuba_render.py --scene runtime/tests/mitsuba/box.xml \
+        --reference 32 --chunk-spp 256 --out runtime/tests/mitsuba/box
+
+writes OUT/ref.exr, OUT/ref_var.exr and OUT/ref.json (spp, seeds, variant), the layout of
+the built-in scenes' references.
 
 Writes OUT/NAME_spp<N>.exr for each spp and OUT/NAME.json with wall and CPU seconds per
 spp (median of --repeat renders after one warm-up that compiles the kernels) and, where
@@ -148,6 +158,78 @@ def scene_dict(desc, scene_dir, tmp, spp, mi, size=None, max_depth=None):
     return d
 
 
+def find_llvm_optional(variant):
+    """The LLVM variants need libLLVM; the scalar ones do not."""
+    if variant.startswith("llvm"):
+        find_llvm()
+
+
+def write_atomic_bitmap(mi, path, img):
+    tmp_path = path + ".tmp.exr"
+    mi.util.write_bitmap(tmp_path, img, write_async=False)
+    os.replace(tmp_path, path)
+
+
+def render_xml(mi, args, spps):
+    """OUT/NAME_spp<N>.exr and OUT/NAME.json for an XML scene, as for a JSON one."""
+    import numpy as np
+    os.makedirs(args.out, exist_ok=True)
+    results = []
+    for spp in spps:
+        scene = mi.load_file(args.scene)
+        mi.render(scene, spp=spp, seed=args.seed)
+        walls, cpus, img = [], [], None
+        for r in range(args.repeat):
+            w0, c0 = time.perf_counter(), time.process_time()
+            img = mi.render(scene, spp=spp, seed=args.seed + 1 + r)
+            np.array(img)
+            walls.append(time.perf_counter() - w0)
+            cpus.append(time.process_time() - c0)
+        path = os.path.join(args.out, f"{args.name}_spp{spp}.exr")
+        write_atomic_bitmap(mi, path, img)
+        row = {"renderer": "mitsuba", "variant": args.variant, "spp": spp, "image": path,
+               "seconds": statistics.median(walls), "cpu_seconds": statistics.median(cpus)}
+        results.append(row)
+        print(json.dumps(row))
+    out_json = os.path.join(args.out, f"{args.name}.json")
+    with open(out_json + ".tmp", "w") as f:
+        json.dump({"scene": args.scene, "repeat": args.repeat, "seed": args.seed,
+                   "size": None, "results": results}, f, indent=1)
+    os.replace(out_json + ".tmp", out_json)
+
+
+def write_reference(mi, args):
+    """ref.exr (mean of the chunks), ref_var.exr (variance of that mean), ref.json."""
+    import numpy as np
+    if args.reference < 2 or args.chunk_spp <= 0:
+        sys.exit("mitsuba_render: --reference needs at least 2 chunks of positive --chunk-spp")
+    os.makedirs(args.out, exist_ok=True)
+    scene = mi.load_file(args.scene)
+    start = time.perf_counter()
+    total = total_sq = None
+    seeds = [args.seed * 100000 + i for i in range(args.reference)]
+    for seed in seeds:
+        img = np.array(mi.render(scene, spp=args.chunk_spp, seed=seed), dtype=np.float64)[..., :3]
+        total = img if total is None else total + img
+        total_sq = img * img if total_sq is None else total_sq + img * img
+    n = args.reference
+    mean = total / n
+    var_mean = np.maximum(total_sq / n - mean * mean, 0.0) * n / (n - 1) / n
+    write_atomic_bitmap(mi, os.path.join(args.out, "ref.exr"), mi.Bitmap(mean.astype(np.float32)))
+    write_atomic_bitmap(mi, os.path.join(args.out, "ref_var.exr"), mi.Bitmap(var_mean.astype(np.float32)))
+    meta = {"scene": os.path.basename(args.scene), "image": "ref.exr", "variance_image": "ref_var.exr",
+            "variance_meaning": "per-pixel, per-channel variance of the mean (sample variance of the chunk images / number of chunks)",
+            "made_by": " ".join(["bench/mitsuba_render.py"] + sys.argv[1:]),
+            "variant": args.variant, "mitsuba": mi.__version__, "spp": n * args.chunk_spp,
+            "chunks": n, "chunk_spp": args.chunk_spp, "seeds": [seeds[0], seeds[-1]],
+            "render_seconds": time.perf_counter() - start,
+            "mean_radiance_rgb": [float(mean[..., c].mean()) for c in range(3)]}
+    with open(os.path.join(args.out, "ref.json.tmp"), "w") as f:
+        json.dump(meta, f, indent=1)
+    os.replace(os.path.join(args.out, "ref.json.tmp"), os.path.join(args.out, "ref.json"))
+    print(json.dumps(meta))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scene", required=True,
@@ -160,6 +242,9 @@ def main():
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--variant", default="llvm_ad_rgb")
     ap.add_argument("--name", default="mitsuba", help="file prefix and the row label in crex bench")
+    ap.add_argument("--reference", type=int, metavar="CHUNKS",
+                    help="write a reference (ref.exr, ref_var.exr, ref.json) of CHUNKS renders")
+    ap.add_argument("--chunk-spp", type=int, default=256)
     args = ap.parse_args()
     # Everything is checked before Mitsuba is imported (slow) or anything is written.
     try:
@@ -180,6 +265,21 @@ def main():
         size = (w, h)
     if not all(c.isalnum() or c in "-_." for c in args.name):
         sys.exit("mitsuba_render: --name must be letters, digits, '-', '_' or '.'")
+    if args.scene.endswith(".xml"):
+        if args.size or args.max_depth:
+            sys.exit("mitsuba_render: --size and --max-depth do not apply to an XML scene (edit the file)")
+        if not os.path.isfile(args.scene):
+            sys.exit(f"mitsuba_render: no scene {args.scene}")
+        find_llvm_optional(args.variant)
+        import mitsuba as mi
+        mi.set_variant(args.variant)
+        if args.reference:
+            write_reference(mi, args)
+        else:
+            render_xml(mi, args, spps)
+        return
+    if args.reference:
+        sys.exit("mitsuba_render: --reference needs an XML scene")
     if not args.scene.endswith(".json"):
         here = os.path.dirname(os.path.abspath(__file__))
         args.scene = os.path.join(here, "..", "runtime", "scenes", args.scene, args.scene + ".json")

@@ -42,7 +42,10 @@ fn main() -> ExitCode {
         threads,
         ..RenderOptions::default()
     };
-    let parts = [16, 4].into_iter().find(|&p| spp.is_multiple_of(p)).unwrap_or(1);
+    let parts = [16, 4]
+        .into_iter()
+        .find(|&p| spp.is_multiple_of(p))
+        .unwrap_or(1);
     let step = spp / parts;
     let full = ScenePlan::full(&scene);
     let mut subs = Vec::new();

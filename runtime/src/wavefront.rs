@@ -196,22 +196,6 @@ impl<'a> Tracer<'a> {
     /// Light samples reach the film in batch order, so the image does not depend on how the
     /// hierarchy schedules its rays.
     pub fn trace(&self, rays: &[PathRay], film: &mut impl Splat, out: &mut Queues) -> TraceStats {
-        // Textures, two-sided materials and the environment cost a scene without them
-        // nothing: its batches run a loop compiled without their lookups.
-        match self.scene.appearance() {
-            None => self.trace_batch::<false>(rays, film, out),
-            Some(_) => self.trace_batch::<true>(rays, film, out),
-        }
-    }
-
-    /// [`Tracer::trace`], with the scene's [`crate::scene::Appearance`] read when
-    /// `APPEARANCE` (the scene has one).
-    fn trace_batch<const APPEARANCE: bool>(
-        &self,
-        rays: &[PathRay],
-        film: &mut impl Splat,
-        out: &mut Queues,
-    ) -> TraceStats {
         let mut stats = TraceStats {
             rays: rays.len() as u64,
             shadow_rays: 0,
@@ -231,11 +215,17 @@ impl<'a> Tracer<'a> {
         }
         // At most one light sample per ray; sized up front, as growing it copies it.
         let mut shadows = Vec::with_capacity(rays.len());
-        for (ray, hit) in rays.iter().zip(&hits) {
-            match hit {
-                Some(hit) => self.shade::<APPEARANCE>(ray, hit, film, out, &mut shadows),
-                None if APPEARANCE => self.add_escaped(ray, film),
-                None => {}
+        // Textures, two-sided materials and the environment cost a scene without them
+        // nothing: its hits are shaded by a loop compiled without their lookups, and the
+        // loop of a scene with them is a function of its own, which keeps the compiler
+        // inlining the same into this one as for a single loop.
+        if self.scene.appearance().is_some() {
+            self.shade_all_with_appearance(rays, &hits, film, out, &mut shadows);
+        } else {
+            for (ray, hit) in rays.iter().zip(&hits) {
+                if let Some(hit) = hit {
+                    self.shade::<false>(ray, hit, film, out, &mut shadows);
+                }
             }
         }
         stats.shadow_rays = shadows.len() as u64;
@@ -251,6 +241,25 @@ impl<'a> Tracer<'a> {
             }
         }
         stats
+    }
+
+    /// The shading loop of [`Tracer::trace`] for a scene with an appearance: escaped rays
+    /// see the environment, hits read textures and two-sidedness.
+    #[inline(never)]
+    fn shade_all_with_appearance(
+        &self,
+        rays: &[PathRay],
+        hits: &[Option<Hit>],
+        film: &mut impl Splat,
+        out: &mut Queues,
+        shadows: &mut Vec<Shadow>,
+    ) {
+        for (ray, hit) in rays.iter().zip(hits) {
+            match hit {
+                Some(hit) => self.shade::<true>(ray, hit, film, out, shadows),
+                None => self.add_escaped(ray, film),
+            }
+        }
     }
 
     /// Traces `camera` rays and then every continuation until all queues are empty — the
@@ -276,6 +285,9 @@ impl<'a> Tracer<'a> {
 
     /// Shades the hit of `ray`: emission to `film`, the light sample to `shadows` (added to
     /// the film if its shadow ray is not blocked), the continuation to `out`.
+    // Inlined into both shading loops of `Tracer::trace`: with two callers the compiler
+    // would call it out of line, at 5 % more instructions on cbox (callgrind).
+    #[inline(always)]
     fn shade<const APPEARANCE: bool>(
         &self,
         ray: &PathRay,
@@ -341,6 +353,9 @@ impl<'a> Tracer<'a> {
 
     /// Emission seen by `ray` at its hit (front side only, `cos_wi` > 0), MIS-weighted against
     /// the light sampling that could have produced the segment.
+    // Inlined into both shading loops of `Tracer::trace`: with two callers the compiler
+    // would call it out of line, at 5 % more instructions on cbox (callgrind).
+    #[inline(always)]
     fn add_emitted<const APPEARANCE: bool>(
         &self,
         ray: &PathRay,
@@ -417,6 +432,9 @@ impl<'a> Tracer<'a> {
 
     /// Next-event estimation: one point on the lights, MIS against BSDF sampling, as the
     /// shadow ray that adds it unless blocked. `None` when the point cannot contribute.
+    // Inlined into both shading loops of `Tracer::trace`: with two callers the compiler
+    // would call it out of line, at 5 % more instructions on cbox (callgrind).
+    #[inline(always)]
     fn sample_light<const APPEARANCE: bool>(
         &self,
         ray: &PathRay,
@@ -483,6 +501,9 @@ impl<'a> Tracer<'a> {
 
     /// Russian roulette from `rr_depth` on, with survival q = min(max(throughput)·η², 0.95):
     /// the continuation's throughput and η, or `None` when the path ends.
+    // Inlined into both shading loops of `Tracer::trace`: with two callers the compiler
+    // would call it out of line, at 5 % more instructions on cbox (callgrind).
+    #[inline(always)]
     fn russian_roulette(
         &self,
         ray: &PathRay,
@@ -503,9 +524,9 @@ impl<'a> Tracer<'a> {
     }
 }
 
-/// BSDF sampling: the continuation's direction, weight and lobe. Inlined into both
-/// shading loops of [`Tracer::trace`] (with and without an appearance): called out of line,
-/// as the compiler chooses for two loops, it costs 5 % more instructions on cbox.
+/// BSDF sampling: the continuation's direction, weight and lobe.
+// Inlined into both shading loops of `Tracer::trace`: with two callers the compiler
+// would call it out of line, at 5 % more instructions on cbox (callgrind).
 #[inline(always)]
 fn sample_bsdf(bsdf: &Bsdf, wi: Vec3, key: RayKey) -> Option<BsdfSample> {
     let u = Vec2::from(key.uniform2(Pair::Dir));

@@ -752,7 +752,12 @@ impl Loader {
         // The camera is a rigid frame: a scale or shear would distort the image, a mirror
         // flip it, and neither is what `Camera` models.
         let cols = [left, up, dir];
-        let rigid = cols.iter().all(|c| c.length() > 0.0) && {
+        // A uniform scale changes no direction through a pixel, so it is allowed.
+        let scale = left.length();
+        let uniform = cols
+            .iter()
+            .all(|c| c.length() > 0.0 && (c.length() - scale).abs() <= 1e-4 * scale);
+        let rigid = uniform && {
             let [l, u, d] = cols.map(|c| c.normalize());
             l.dot(u).abs() < 1e-3
                 && l.dot(d).abs() < 1e-3
@@ -762,7 +767,7 @@ impl Loader {
         if !rigid || to_world.determinant().abs() < 1e-12 {
             return Err(at.error(
                 node,
-                "<sensor>: to_world must be a rotation and translation (a singular, scaling, shearing or mirroring matrix is not supported)",
+                "<sensor>: to_world must be a rotation, translation and uniform scale (a singular, non-uniformly scaling, shearing or mirroring matrix is not supported)",
             ));
         }
         let fov = fov.ok_or_else(|| at.error(node, "<sensor type=\"perspective\"> needs `fov`"))?;
@@ -1595,17 +1600,36 @@ fn disk() -> Mesh {
     m
 }
 
-/// The unit sphere as an icosphere of [`SPHERE_SUBDIVISIONS`] levels with radial normals.
+/// The unit sphere as an icosphere of [`SPHERE_SUBDIVISIONS`] levels with radial normals
+/// and the reference's texture coordinates u = φ/2π (φ = atan2(y, x)), v = θ/π (θ from +z),
+/// per vertex; a triangle across the seam φ = 0 takes its corners' u on the same side, so
+/// the repeat wrap interpolates across it.
 fn sphere() -> Mesh {
     let tris = super::shapes::icosphere(Vec3::ZERO, 1.0, SPHERE_SUBDIVISIONS, true, 0);
     let mut m = Mesh {
         normals: Some(Vec::new()),
+        uvs: Some(Vec::new()),
         ..Mesh::default()
+    };
+    let uv = |p: Vec3| {
+        let u = p.y.atan2(p.x) / std::f32::consts::TAU;
+        Vec2::new(
+            u - u.floor(),
+            p.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI,
+        )
     };
     for t in tris {
         let base = m.positions.len() as u32;
+        let mut uvs = t.v.map(uv);
+        let max_u = uvs.iter().map(|t| t.x).fold(0.0, f32::max);
+        for t in &mut uvs {
+            if max_u - t.x > 0.5 {
+                t.x += 1.0;
+            }
+        }
         m.positions.extend(t.v);
         m.normals.as_mut().expect("set above").extend(t.v);
+        m.uvs.as_mut().expect("set above").extend(uvs);
         m.triangles.push([base, base + 1, base + 2]);
     }
     m

@@ -515,6 +515,9 @@ impl Scene {
     }
 
     /// Local geometry at `hit`.
+    // Inlined into both shading loops of `Tracer::trace`: with two callers the compiler
+    // would call it out of line, at 5 % more instructions on cbox (callgrind).
+    #[inline(always)]
     pub fn surface(&self, hit: &Hit) -> Surface {
         let i = hit.triangle as usize;
         let [v0, v1, v2] = self.triangles[i];

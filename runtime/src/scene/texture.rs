@@ -149,8 +149,10 @@ impl Texture {
     pub fn eval(&self, uv: Vec2) -> Vec3 {
         let x = uv.x * self.width as f32 - 0.5;
         let y = uv.y * self.height as f32 - 0.5;
-        // Coordinates far outside [0, 1] (or NaN) land on some texel: the repeat is exact for
-        // any integer offset, and f32 → i64 saturates.
+        // Coordinates far outside [0, 1] (or NaN, which casts to 0) land on some texel:
+        // clamped to ±2^40 texels, beyond which an f32 has no fractional part anyway.
+        let limit = (1u64 << 40) as f32;
+        let (x, y) = (x.clamp(-limit, limit), y.clamp(-limit, limit));
         let (fx, fy) = (x.floor(), y.floor());
         let (wx, wy) = (x - fx, y - fy);
         let (ix, iy) = (fx as i64, fy as i64);
@@ -294,6 +296,10 @@ mod tests {
         png.extend([8, 2, 0, 0, 0]);
         let crc = crc32(&png[12..]);
         png.extend(crc.to_be_bytes());
+        png.extend(b"\0\0\0\0IDAT");
+        png.extend(crc32(b"IDAT").to_be_bytes());
+        png.extend(b"\0\0\0\0IEND");
+        png.extend(crc32(b"IEND").to_be_bytes());
         let (_, _, _) = match decode_image(Path::new("huge.png"), &png, false) {
             Err(e) => {
                 let m = e.to_string();

@@ -7,12 +7,12 @@
 //!   u = atan2(d.x, −d.z) / 2π and v = acos(d.y) / π (+y up, u = 0 towards −z). The radiance
 //!   is the bilinear interpolation of the texels with texel x centred at u = (x + ½)/W
 //!   (periodic in u) and row y at v = y/(H − 1), so the first and last rows are the poles —
-//!   exactly the reference's lookup. Sampling picks a cell between four texel centres with
-//!   probability proportional to the mean of their luminances times sin θ at the cell's
-//!   centre, then a point uniformly in the cell; the solid-angle density is the (u, v) density
-//!   over 2π² sin θ. Any cell where the interpolated radiance is non-zero has a corner of
-//!   non-zero luminance (texels are non-negative, so zero luminance means black) and so a
-//!   positive probability: light sampling alone is unbiased, and MIS with BSDF sampling too.
+//!   exactly the reference's lookup. Sampling follows the reference's warp: the density in
+//!   (u, v) is proportional to the bilinear interpolation of each texel's luminance times
+//!   sin θ of its row, sampled exactly (a cell between four texel centres by its integral,
+//!   then v by the linear marginal, then u by the linear conditional); the solid-angle
+//!   density is the (u, v) density over 2π² sin θ. Where that density is zero (black texels,
+//!   the pole rows) BSDF sampling alone covers the radiance, with MIS weight 1.
 
 use glam::{Mat3, Vec2, Vec3};
 use std::f32::consts::{PI, TAU};
@@ -100,6 +100,8 @@ pub struct EnvironmentMap {
     to_local: Mat3,
     /// Map frame → world.
     to_world: Mat3,
+    /// Per texel, luminance × sin θ of its row: the sampling density at the texel centres.
+    weights: Vec<f64>,
     /// Inclusive prefix sums of the row weights over the `height − 1` rows of cells.
     row_cdf: Vec<f64>,
     /// Per cell row, inclusive prefix sums of the cell weights (`width` cells each).
@@ -166,19 +168,24 @@ impl EnvironmentMap {
         if !orthonormal {
             return Err(EnvironmentError::NotRotation);
         }
-        let lum = |x: usize, y: usize| {
-            f64::from(luminance(texels[y * width + x % width].to_array()).max(0.0))
-        };
+        let weights: Vec<f64> = (0..height)
+            .flat_map(|y| {
+                let sin = (y as f64 / (height - 1) as f64 * std::f64::consts::PI).sin();
+                let texels = &texels;
+                (0..width).map(move |x| {
+                    sin * f64::from(luminance(texels[y * width + x].to_array()).max(0.0))
+                })
+            })
+            .collect();
+        let w = |x: usize, y: usize| weights[y * width + x % width];
         let mut row_cdf = Vec::with_capacity(height - 1);
         let mut cell_cdf = Vec::with_capacity((height - 1) * width);
         let mut total = 0.0f64;
         for y in 0..height - 1 {
-            let theta = (y as f64 + 0.5) / (height - 1) as f64 * std::f64::consts::PI;
-            let sin = theta.sin();
             let mut acc = 0.0f64;
             for x in 0..width {
-                let mean = 0.25 * (lum(x, y) + lum(x + 1, y) + lum(x, y + 1) + lum(x + 1, y + 1));
-                acc += mean * sin;
+                // The integral of the bilinear interpolant over the unit cell.
+                acc += 0.25 * (w(x, y) + w(x + 1, y) + w(x, y + 1) + w(x + 1, y + 1));
                 cell_cdf.push(acc);
             }
             total += acc;
@@ -190,6 +197,7 @@ impl EnvironmentMap {
             texels,
             to_local: to_world.transpose(),
             to_world,
+            weights,
             row_cdf,
             cell_cdf,
             total,
@@ -224,10 +232,10 @@ impl EnvironmentMap {
         top * (1.0 - wy) + bottom * wy
     }
 
-    /// Weight of cell (x, y), from the prefix sums.
-    fn cell_weight(&self, x: usize, y: usize) -> f64 {
-        let row = &self.cell_cdf[y * self.width..(y + 1) * self.width];
-        row[x] - if x > 0 { row[x - 1] } else { 0.0 }
+    /// The four sampling weights of the cell whose top-left texel is (x, y).
+    fn corners(&self, x: usize, y: usize) -> [f64; 4] {
+        let w = |x: usize, y: usize| self.weights[y * self.width + x % self.width];
+        [w(x, y), w(x + 1, y), w(x, y + 1), w(x + 1, y + 1)]
     }
 
     fn pdf(&self, dir: Vec3) -> f32 {
@@ -238,13 +246,16 @@ impl EnvironmentMap {
         let (x, y) = self.cell_coords(Self::uv(d));
         let x0 = (x as usize).min(self.width - 1);
         let y0 = (y as usize).min(self.height - 2);
+        let (wx, wy) = (f64::from(x - x0 as f32), f64::from(y - y0 as f32));
+        let [a, b, c, e] = self.corners(x0, y0);
+        let f = (1.0 - wy) * ((1.0 - wx) * a + wx * b) + wy * ((1.0 - wx) * c + wx * e);
         let cells = (self.width * (self.height - 1)) as f64;
-        let pdf_uv = self.cell_weight(x0, y0) / self.total * cells;
-        let sin = (d.x * d.x + d.z * d.z).sqrt();
+        let pdf_uv = f / self.total * cells;
+        let sin = f64::from((d.x * d.x + d.z * d.z).sqrt());
         if sin <= 0.0 {
             return 0.0;
         }
-        (pdf_uv / (2.0 * std::f64::consts::PI * std::f64::consts::PI * f64::from(sin))) as f32
+        (pdf_uv / (2.0 * std::f64::consts::PI * std::f64::consts::PI * sin)) as f32
     }
 
     fn sample(&self, u: Vec2) -> Option<EnvironmentSample> {
@@ -256,20 +267,24 @@ impl EnvironmentMap {
         let target = f64::from(u.x) * self.total;
         let y = pick(&self.row_cdf, target);
         let row_start = if y > 0 { self.row_cdf[y - 1] } else { 0.0 };
-        let row_weight = self.row_cdf[y] - row_start;
-        // Reuse the remainder of u.x within the row to pick the cell, and u.y within it.
-        let within_row = ((target - row_start) / row_weight).clamp(0.0, 1.0);
         let row = &self.cell_cdf[y * self.width..(y + 1) * self.width];
-        let x = pick(row, within_row * row_weight);
-        let cell_start = if x > 0 { row[x - 1] } else { 0.0 };
-        let cell_weight = row[x] - cell_start;
+        let x = pick(row, target - row_start);
+        let cell_start = row_start + if x > 0 { row[x - 1] } else { 0.0 };
+        let cell_weight = row[x] - if x > 0 { row[x - 1] } else { 0.0 };
         if cell_weight <= 0.0 {
             return None;
         }
-        let fx = ((within_row * row_weight - cell_start) / cell_weight).clamp(0.0, 1.0) as f32;
-        let cu = (x as f32 + fx + 0.5) / self.width as f32;
-        let cv = (y as f32 + u.y) / (self.height - 1) as f32;
-        let (theta, phi) = (cv * PI, cu * TAU);
+        // What is left of u.x inside the cell, and u.y, place the point in it.
+        let ux = ((target - cell_start) / cell_weight).clamp(0.0, 1.0);
+        let [a, b, c, e] = self.corners(x, y);
+        let wy = sample_linear(0.5 * (a + b), 0.5 * (c + e), f64::from(u.y));
+        let wx = sample_linear((1.0 - wy) * a + wy * c, (1.0 - wy) * b + wy * e, ux);
+        let cu = (x as f64 + wx + 0.5) / self.width as f64;
+        let cv = (y as f64 + wy) / (self.height - 1) as f64;
+        let (theta, phi) = (
+            (cv * std::f64::consts::PI) as f32,
+            (cu * std::f64::consts::TAU) as f32,
+        );
         let (sin_t, cos_t) = theta.sin_cos();
         let local = Vec3::new(phi.sin() * sin_t, cos_t, -phi.cos() * sin_t);
         let dir = (self.to_world * local).normalize();
@@ -283,6 +298,17 @@ impl EnvironmentMap {
             pdf,
         })
     }
+}
+
+/// t in [0, 1] with density proportional to (1 − t)·p + t·q (p, q ≥ 0), from u in [0, 1]:
+/// the inverse of the cumulative p·t + (q − p)·t²/2, written without the cancellation of the
+/// textbook root near p = q.
+fn sample_linear(p: f64, q: f64, u: f64) -> f64 {
+    let r = ((1.0 - u) * p * p + u * q * q).sqrt();
+    if p + r <= 0.0 {
+        return u;
+    }
+    (u * (p + q) / (p + r)).clamp(0.0, 1.0)
 }
 
 #[cfg(test)]
@@ -356,6 +382,22 @@ mod tests {
             assert!((s.pdf - m.pdf(s.dir)).abs() <= 1e-4 * s.pdf);
             assert!((s.dir.length() - 1.0).abs() < 1e-5);
         }
+    }
+
+    #[test]
+    fn linear_sampling_inverts_its_cumulative() {
+        for (p, q) in [(1.0, 1.0), (0.0, 2.0), (3.0, 0.0), (0.2, 0.7)] {
+            for i in 0..=10 {
+                let u = f64::from(i) / 10.0;
+                let t = sample_linear(p, q, u);
+                let cdf = (p * t + (q - p) * t * t / 2.0) / ((p + q) / 2.0);
+                assert!(
+                    (cdf - u).abs() < 1e-12,
+                    "p {p} q {q} u {u}: t {t}, cdf {cdf}"
+                );
+            }
+        }
+        assert_eq!(sample_linear(0.0, 0.0, 0.3), 0.3);
     }
 
     #[test]

@@ -124,7 +124,8 @@ impl LightSet {
     }
 
     /// A point with density 1/area: `pick` chooses the triangle, `u` the point on it.
-    /// Inlined into the tracer's shading loops, for the reason of `wavefront::sample_bsdf`.
+    // Inlined into both shading loops of `Tracer::trace`: with two callers the compiler
+    // would call it out of line, at 5 % more instructions on cbox (callgrind).
     #[inline(always)]
     pub fn sample(&self, pick: f32, u: Vec2) -> Option<LightPoint> {
         let total = *self.cdf.last()?;

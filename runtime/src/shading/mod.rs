@@ -116,6 +116,9 @@ impl Bsdf {
     }
 
     /// Solid-angle density with which [`Bsdf::sample`] produces `wo` (non-delta part).
+    // Inlined into both shading loops of `Tracer::trace`: with two callers the compiler
+    // would call it out of line, at 5 % more instructions on cbox (callgrind).
+    #[inline(always)]
     pub fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
         match *self {
             Bsdf::Diffuse { .. } => diffuse::pdf(wi, wo),

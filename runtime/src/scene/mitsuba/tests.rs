@@ -1,1 +1,398 @@
+use super::*;
+use crate::scene::TriangleInput;
 
+/// The scenes of the convergence tests, on disk beside the runtime's tests.
+fn scenes() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mitsuba")
+}
+
+/// A folder of its own under the system's temporary folder, holding `files`.
+fn folder(name: &str, files: &[(&str, &str)]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("crex-mitsuba-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (file, text) in files {
+        std::fs::write(dir.join(file), text).unwrap();
+    }
+    dir
+}
+
+/// A scene of one `body` (elements inside `<scene>`), with a camera unless `body` has one.
+fn scene_text(body: &str) -> String {
+    let sensor = if body.contains("<sensor") {
+        ""
+    } else {
+        r#"<sensor type="perspective"><float name="fov" value="40"/><transform name="to_world"><lookat origin="0,0,5" target="0,0,0" up="0,1,0"/></transform><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/><rfilter type="box"/></film></sensor>"#
+    };
+    format!("<scene version=\"3.0.0\">\n{sensor}\n{body}\n</scene>\n")
+}
+
+fn load_text(name: &str, text: &str) -> Result<Scene, SceneError> {
+    let dir = folder(name, &[("scene.xml", text)]);
+    load(Files::Disk, &dir.join("scene.xml"))
+}
+
+fn load_body(name: &str, body: &str) -> Result<Scene, SceneError> {
+    load_text(name, &scene_text(body))
+}
+
+const LIGHT: &str = r#"<shape type="rectangle"><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>"#;
+
+fn bounds(t: &[TriangleInput]) -> (Vec3, Vec3) {
+    t.iter().flat_map(|t| t.v).fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), v| (lo.min(v), hi.max(v)),
+    )
+}
+
+#[test]
+fn the_box_scene_maps_every_element() {
+    let scene = load(Files::Disk, &scenes().join("box.xml")).expect("loads");
+    // `$depth` and `$spp` from <default>, the sampler's count as the default spp.
+    assert_eq!(
+        scene.settings,
+        Settings {
+            max_depth: 8,
+            rr_depth: 5
+        }
+    );
+    assert_eq!(scene.default_spp, Some(64));
+    assert_eq!((scene.camera.width, scene.camera.height), (48, 48));
+    let bsdfs: Vec<Bsdf> = scene.materials.iter().map(|m| m.bsdf).collect();
+    let kd = Vec3::new(0.2, 0.6, 0.3);
+    assert!(bsdfs.iter().any(|b| matches!(b, Bsdf::Coat { albedo, eta } if (*albedo - kd * plastic_albedo(1.5 / 1.000277)).length() < 1e-6 && (*eta - 1.5 / 1.000277).abs() < 1e-6)));
+    assert!(bsdfs.iter().any(|b| matches!(b, Bsdf::RoughConductor { alpha, reflectance } if *alpha == 0.2 && *reflectance == Vec3::new(0.9, 0.75, 0.5))));
+    assert!(bsdfs.contains(&Bsdf::Mirror {
+        reflectance: Vec3::ONE
+    }));
+    let a = scene
+        .appearance()
+        .expect("textures and a two-sided material");
+    assert_eq!(a.textures.len(), 1);
+    assert_eq!(a.two_sided.iter().filter(|&&b| b).count(), 1);
+    // The walls share the included, referenced materials: white, red, green, the floor's
+    // texture, the light's white+emitter, plastic, GGX, mirror, two-sided.
+    assert_eq!(scene.materials.len(), 9);
+    let emitters: Vec<&Material> = scene
+        .materials
+        .iter()
+        .filter(|m| m.emission != Vec3::ZERO)
+        .collect();
+    assert_eq!(emitters.len(), 1);
+    assert_eq!(emitters[0].emission, Vec3::new(14.0, 12.0, 9.0));
+    // 4 walls, light, mirror, panel (2 each), floor quad (2), cube (12), sphere.
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let per_material: Vec<usize> = (0..scene.materials.len())
+        .map(|m| {
+            scene
+                .triangle_inputs()
+                .iter()
+                .filter(|t| t.material as usize == m)
+                .count()
+        })
+        .collect();
+    assert_eq!(
+        scene.triangle_count(),
+        7 * 2 + 2 + 12 + 20 * 4usize.pow(SPHERE_SUBDIVISIONS),
+        "{per_material:?} {:?}",
+        scene.materials.iter().map(|m| &m.name).collect::<Vec<_>>()
+    );
+    // The box and filter need no warning.
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+}
+
+#[test]
+fn the_environment_scene_reads_the_map_ply_and_thin_glass() {
+    let scene = load(Files::Disk, &scenes().join("env.xml")).expect("loads");
+    let a = scene.appearance().expect("an environment");
+    assert!(matches!(a.environment, Some(Environment::Map(_))));
+    assert!(
+        scene
+            .materials
+            .iter()
+            .any(|m| matches!(m.bsdf, Bsdf::ThinDielectric { .. }))
+    );
+    assert_eq!(scene.settings.max_depth, 6);
+    assert!(scene.has_lights());
+}
+
+#[test]
+fn transforms_compose_in_document_order() {
+    // Scale first, then translate: [-1, 1] → [-2, 2] → [-1, 3].
+    let body = r#"<shape type="rectangle"><transform name="to_world"><scale value="2"/><translate x="1"/></transform><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>"#;
+    let scene = load_body("order", body).unwrap();
+    let (lo, hi) = bounds(&scene.triangle_inputs());
+    assert!(
+        (lo - Vec3::new(-1.0, -2.0, 0.0)).length() < 1e-6
+            && (hi - Vec3::new(3.0, 2.0, 0.0)).length() < 1e-6
+    );
+    // The same as a row-major matrix.
+    let body = r#"<shape type="rectangle"><transform name="to_world"><matrix value="2 0 0 1  0 2 0 0  0 0 2 0  0 0 0 1"/></transform><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>"#;
+    let (lo2, hi2) = bounds(&load_body("matrix", body).unwrap().triangle_inputs());
+    assert_eq!((lo, hi), (lo2, hi2));
+    // A rotation of 90° about y takes the rectangle's +z front to +x.
+    let body = r#"<shape type="rectangle"><transform name="to_world"><rotate y="1" angle="90"/></transform><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>"#;
+    let t = load_body("rotate", body).unwrap().triangle_inputs();
+    let n = (t[0].v[1] - t[0].v[0])
+        .cross(t[0].v[2] - t[0].v[0])
+        .normalize();
+    assert!((n - Vec3::X).length() < 1e-6, "{n}");
+}
+
+#[test]
+fn the_sensor_is_the_cameras_look_at() {
+    let body = format!(
+        r#"<sensor type="perspective"><float name="fov" value="30"/><string name="fov_axis" value="y"/><transform name="to_world"><lookat origin="1, 2, 6" target="0, 0.5, 0" up="0, 1, 0"/></transform><film type="hdrfilm"><integer name="width" value="40"/><integer name="height" value="20"/><rfilter type="box"/></film></sensor>{LIGHT}"#
+    );
+    let scene = load_body("sensor", &body).unwrap();
+    let reference = Camera::look_at(
+        Vec3::new(1.0, 2.0, 6.0),
+        Vec3::new(0.0, 0.5, 0.0),
+        Vec3::Y,
+        30.0,
+        FovAxis::Y,
+        40,
+        20,
+    );
+    for (x, y) in [(0.5, 0.5), (20.0, 10.0), (39.5, 3.25)] {
+        assert!((scene.camera.direction(x, y) - reference.direction(x, y)).length() < 1e-5);
+    }
+    assert_eq!(scene.default_spp, None);
+}
+
+#[test]
+fn the_defaults_and_filters_are_stated() {
+    let body = format!(
+        r#"<integrator type="path"/><sensor type="perspective"><float name="fov" value="30"/><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>{LIGHT}"#
+    );
+    let scene = load_body("warn", &body).unwrap();
+    let all = scene.warnings.join("\n");
+    assert!(
+        all.contains("max_depth -1 (unbounded) renders at most 22 segments"),
+        "{all}"
+    );
+    assert!(all.contains("rendered with a box filter"), "{all}");
+    assert_eq!(scene.settings.max_depth, MAX_DEPTH);
+}
+
+#[test]
+fn the_plastic_mapping_uses_the_references_diffuse_fresnel_fit() {
+    // Mitsuba 3.9.1: mi.fresnel_diffuse_reflectance(1 / 1.5) = 0.596811056.
+    assert!((fresnel_diffuse_reflectance(1.0 / 1.5) - 0.596_811).abs() < 1e-6);
+    assert!((fresnel_diffuse_reflectance(1.0 / 1.49) - 0.590_732_5).abs() < 1e-6);
+    let eta = 1.5f32;
+    assert!((plastic_albedo(eta) - 1.0 / ((1.0 - 0.596_811) * eta * eta)).abs() < 1e-5);
+}
+
+#[test]
+fn a_bare_sphere_without_a_sensor_gets_a_default_camera_and_says_so() {
+    let text = format!("<scene version=\"3.0.0\"><shape type=\"sphere\"/>{LIGHT}</scene>");
+    let scene = load_text("nosensor", &text).unwrap();
+    assert!(
+        scene
+            .warnings
+            .iter()
+            .any(|w| w.contains("default camera") && w.contains("origin = ["))
+    );
+}
+
+#[test]
+fn mistakes_name_the_element_type_and_line() {
+    let texture = |file: &str| {
+        format!(
+            r#"<shape type="rectangle"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="{file}"/></texture></bsdf></shape>"#
+        )
+    };
+    let cases: Vec<(String, usize, &str)> = vec![
+        (scene_text("<shape type=\"rectangle\">"), 4, "malformed XML"),
+        (
+            scene_text("\n<bsdf type=\"velvet\" id=\"v\"/>"),
+            4,
+            "<bsdf type=\"velvet\">: unsupported BSDF type",
+        ),
+        (
+            scene_text("<shape type=\"torus\"/>"),
+            3,
+            "<shape type=\"torus\">: unsupported shape type",
+        ),
+        (
+            scene_text("<shape type=\"sphere\"><float name=\"radiuss\" value=\"1\"/></shape>"),
+            3,
+            "unsupported parameter `radiuss`",
+        ),
+        (
+            scene_text("<shape type=\"sphere\"><string name=\"radius\" value=\"big\"/></shape>"),
+            3,
+            "`radius` must be a float, not string",
+        ),
+        (
+            scene_text("<bsdf type=\"roughplastic\" id=\"p\"/>"),
+            3,
+            "our coat is smooth",
+        ),
+        (
+            scene_text("<bsdf type=\"roughconductor\" id=\"p\"/>"),
+            3,
+            "beckmann",
+        ),
+        (
+            scene_text(
+                "<bsdf type=\"conductor\" id=\"p\"><string name=\"material\" value=\"Au\"/></bsdf>",
+            ),
+            3,
+            "complex Fresnel",
+        ),
+        (
+            scene_text("<emitter type=\"point\"/>"),
+            3,
+            "<emitter type=\"point\">: unsupported emitter",
+        ),
+        (
+            scene_text(
+                "<shape type=\"obj\"><string name=\"filename\" value=\"nowhere.obj\"/></shape>",
+            ),
+            3,
+            "nowhere.obj",
+        ),
+        (scene_text(&texture("nowhere.png")), 3, "nowhere.png"),
+        (
+            scene_text("<shape type=\"sphere\"><ref id=\"nothing\"/></shape>"),
+            3,
+            "no BSDF `nothing`",
+        ),
+        (
+            scene_text("<shape type=\"sphere\"><float name=\"radius\" value=\"$r\"/></shape>"),
+            3,
+            "`$r`",
+        ),
+        (
+            scene_text(
+                "<shape type=\"rectangle\"><transform name=\"to_world\"><matrix value=\"1 0 0 nan 0 1 0 0 0 0 1 0 0 0 0 1\"/></transform></shape>",
+            ),
+            3,
+            "not finite",
+        ),
+        (
+            scene_text(
+                "<shape type=\"rectangle\"><transform name=\"to_world\"><scale x=\"0\"/></transform></shape>",
+            ),
+            3,
+            "singular",
+        ),
+        (
+            scene_text(
+                "<shape type=\"rectangle\"><transform name=\"to_world\"><matrix value=\"1 2 3\"/></transform></shape>",
+            ),
+            3,
+            "a matrix has 16",
+        ),
+        (
+            scene_text(
+                "<shape type=\"rectangle\"><transform name=\"to_world\"><rotate angle=\"30\"/></transform></shape>",
+            ),
+            3,
+            "axis is zero",
+        ),
+        (
+            scene_text(
+                "<sensor type=\"perspective\"><float name=\"fov\" value=\"30\"/><transform name=\"to_world\"><scale x=\"2\"/></transform></sensor>",
+            ),
+            3,
+            "rotation, translation",
+        ),
+        (
+            scene_text("<sensor type=\"thinlens\"/>"),
+            3,
+            "<sensor type=\"thinlens\">",
+        ),
+        (
+            scene_text("<sensor type=\"perspective\"><float name=\"fov\" value=\"200\"/></sensor>"),
+            3,
+            "strictly between 0 and 180",
+        ),
+        (
+            scene_text("<integrator type=\"volpath\"/>"),
+            3,
+            "only the `path` integrator",
+        ),
+        (
+            scene_text(
+                "<integrator type=\"path\"><integer name=\"max_depth\" value=\"0\"/></integrator>",
+            ),
+            3,
+            "max_depth is 0",
+        ),
+        (
+            scene_text("<medium type=\"homogeneous\"/>"),
+            3,
+            "<medium type=\"homogeneous\">",
+        ),
+        ("<scene>\n</scene>".to_string(), 1, "version"),
+        ("<shape/>".to_string(), 1, "root element"),
+    ];
+    for (text, line, needle) in cases {
+        match load_text("mistakes", &text) {
+            Err(SceneError::Parse {
+                line: got,
+                message,
+                path,
+            }) => {
+                assert!(path.ends_with("scene.xml"), "{path:?}");
+                assert_eq!(got, line, "`{message}` in\n{text}");
+                assert!(
+                    message.contains(needle),
+                    "`{message}` lacks `{needle}`\n{text}"
+                );
+            }
+            other => panic!(
+                "expected a line error for\n{text}\ngot {:?}",
+                other.map(|s| s.name)
+            ),
+        }
+    }
+}
+
+#[test]
+fn a_cyclic_include_is_refused() {
+    let dir = folder(
+        "cycle",
+        &[
+            (
+                "a.xml",
+                "<scene version=\"3.0.0\">\n<include filename=\"b.xml\"/>\n</scene>",
+            ),
+            (
+                "b.xml",
+                "<scene version=\"3.0.0\">\n\n<include filename=\"a.xml\"/>\n</scene>",
+            ),
+        ],
+    );
+    match load(Files::Disk, &dir.join("a.xml")) {
+        Err(SceneError::Parse {
+            path,
+            line,
+            message,
+        }) => {
+            assert!(path.ends_with("b.xml") && line == 3, "{path:?}:{line}");
+            assert!(message.contains("cyclic include"), "{message}");
+        }
+        other => panic!("{:?}", other.map(|s| s.name)),
+    }
+}
+
+#[test]
+fn an_absurd_texture_is_refused_before_it_is_decoded() {
+    // A PNG header declaring 100000 × 100000 texels and nothing else.
+    let mut png = b"\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR".to_vec();
+    png.extend(100_000u32.to_be_bytes());
+    png.extend(100_000u32.to_be_bytes());
+    png.extend([8, 2, 0, 0, 0, 0, 0, 0, 0]);
+    let dir = folder("huge", &[]);
+    std::fs::write(dir.join("huge.png"), &png).unwrap();
+    let body = r#"<shape type="rectangle"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="huge.png"/></texture></bsdf></shape>"#;
+    std::fs::write(dir.join("scene.xml"), scene_text(body)).unwrap();
+    let e = load(Files::Disk, &dir.join("scene.xml"))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("huge.png"), "{e}");
+}

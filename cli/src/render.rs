@@ -298,10 +298,10 @@ pub(crate) fn render_options(
     }
 }
 
-/// The limit on samples per pixel, from `--spp` or the scene.
-fn check_spp(spp: u32) -> Result<(), UsageError> {
+/// The limit on samples per pixel, from `--spp` or the scene (`what` names which).
+fn check_spp(spp: u32, what: &str) -> Result<(), UsageError> {
     if spp == 0 || spp > MAX_SPP {
-        return Err(UsageError(format!("spp {spp}: must be 1 to {MAX_SPP}")));
+        return Err(UsageError(format!("{what} {spp}: must be 1 to {MAX_SPP}")));
     }
     Ok(())
 }
@@ -309,7 +309,7 @@ fn check_spp(spp: u32) -> Result<(), UsageError> {
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     // Everything that can be refused is refused before any ray is traced.
     if let Some(spp) = args.spp {
-        check_spp(spp)?;
+        check_spp(spp, "--spp")?;
     }
     check_depth_and_threads(args.max_depth, args.threads)?;
     let size = args.size.as_deref().map(parse_size).transpose()?;
@@ -325,7 +325,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
         writeln!(io.stderr, "warning: {}: {w}", args.scene)?;
     }
     let spp = args.spp.or(scene.default_spp).unwrap_or(16);
-    check_spp(spp)?;
+    check_spp(spp, "the scene's sample count")?;
     let plan = if args.no_prune {
         ScenePlan::bind_unpruned(&scene, &checked)
     } else {

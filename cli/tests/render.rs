@@ -361,3 +361,108 @@ fn saliency_importance_lies_between_the_prefix_and_the_gold_render() {
     );
     assert!(selective.mean() < gold.mean() && selective.mean() > prefix.mean());
 }
+
+/// The Mitsuba scenes of the runtime's convergence tests.
+fn mitsuba_scene(name: &str) -> String {
+    format!(
+        "{}/../runtime/tests/mitsuba/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+#[test]
+fn a_mitsuba_scene_renders_with_its_own_sample_count() {
+    let out = tmp("env.exr");
+    let scene = mitsuba_scene("env.xml");
+    let o = crex(&[
+        "render",
+        "--scene",
+        &scene,
+        "--size",
+        "12x10",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // env.xml's sampler asks for 64 samples per pixel.
+    assert!(stderr(&o).contains("12x10, 64 spp"), "{}", stderr(&o));
+    let image = crex_runtime::Image::read_exr(&out).unwrap();
+    assert!(image.mean() > 0.1, "the sky lights the scene");
+}
+
+#[test]
+fn a_bare_obj_renders_with_a_stated_camera_and_light() {
+    let obj = tmp("tetra.obj");
+    std::fs::write(
+        &obj,
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+    )
+    .unwrap();
+    let out = tmp("tetra.exr");
+    let o = crex(&[
+        "render",
+        "--scene",
+        obj.to_str().unwrap(),
+        "--spp",
+        "4",
+        "--size",
+        "16x16",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("default camera") && e.contains("origin = ["),
+        "{e}"
+    );
+    assert!(e.contains("default white environment"), "{e}");
+    let image = crex_runtime::Image::read_exr(&out).unwrap();
+    // The model is in view: the centre is the grey model, darker than the white sky.
+    let centre = image.get(8, 8);
+    let corner = image.get(0, 0);
+    assert!(corner.iter().all(|&c| (c - 1.0).abs() < 1e-6), "{corner:?}");
+    assert!(centre[0] < 0.9 && centre[0] > 0.0, "{centre:?}");
+}
+
+#[test]
+fn bad_mitsuba_and_ply_input_exits_2_naming_the_place() {
+    let out = tmp("never-mitsuba.exr");
+    let cases = [
+        (
+            "broken.xml",
+            "<scene version=\"3.0.0\">\n<shape type=\"sphere\">\n</scene>\n",
+            "broken.xml:3:",
+        ),
+        (
+            "velvet.xml",
+            "<scene version=\"3.0.0\">\n\n<bsdf type=\"velvet\" id=\"v\"/>\n</scene>\n",
+            "velvet.xml:3: <bsdf type=\"velvet\">",
+        ),
+        (
+            "lying.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n",
+            "lying.ply",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let path = tmp(name);
+        std::fs::write(&path, text).unwrap();
+        let r = crex(&[
+            "render",
+            "--scene",
+            path.to_str().unwrap(),
+            "--spp",
+            "1",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(r.status.code(), Some(2), "{name}: {}", stderr(&r));
+        assert!(
+            stderr(&r).contains(needle),
+            "{name}: `{}` lacks `{needle}`",
+            stderr(&r)
+        );
+        assert!(!out.exists(), "{name} wrote an image");
+    }
+}

@@ -190,4 +190,67 @@ mod tests {
         }
         assert!(default_camera(&[], 4, 4).is_err());
     }
+
+    /// An OBJ quad with texture coordinates and an MTL whose material has `map_Kd`, in a
+    /// folder of its own; `texture` is the file the MTL names.
+    fn textured_quad(name: &str, texture: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("crex-framing-{}-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let checker = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mitsuba/checker.png");
+        std::fs::copy(checker, dir.join("checker.png")).unwrap();
+        std::fs::write(
+            dir.join("quad.mtl"),
+            format!("newmtl paper\nKd 1 1 1\nmap_Kd {texture}\n"),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("quad.obj"),
+            "mtllib quad.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl paper\nf 1/1 2/2 3/3 4/4\n",
+        )
+        .unwrap();
+        dir.join("quad.obj")
+    }
+
+    #[test]
+    fn a_map_kd_texture_colours_the_diffuse_material() {
+        let scene = load_bare(Files::Disk, &textured_quad("ok", "checker.png")).unwrap();
+        let a = scene.appearance().expect("a texture and the default light");
+        let m = scene
+            .materials
+            .iter()
+            .position(|m| m.name == "paper")
+            .unwrap();
+        let t = a.textured[m].expect("paper is textured");
+        let texture = &a.textures[t.texture as usize];
+        assert_eq!(texture.size(), (8, 8));
+        // Corner 3 of the first triangle has vt (1, 1): the top-right corner of the image
+        // (an OBJ's v points up). Half a texel right and down of it the repeat wrap reaches
+        // the top-left texel, the white one of checker.png (250, 250, 250 in sRGB).
+        let uv = a.uv(0, 0.0, 1.0);
+        let top_left = texture.eval(uv + glam::Vec2::new(0.5 / 8.0, 0.5 / 8.0));
+        assert!(
+            (top_left - Vec3::splat(super::super::texture::srgb_to_linear(250.0 / 255.0))).length()
+                < 1e-4,
+            "{top_left}"
+        );
+        assert!(a.environment.is_some());
+        assert!(
+            scene
+                .warnings
+                .iter()
+                .any(|w| w.contains("default white environment"))
+        );
+    }
+
+    #[test]
+    fn a_missing_map_kd_texture_is_an_error_naming_it() {
+        let e = load_bare(Files::Disk, &textured_quad("missing", "nowhere.png"))
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(
+            e.contains("nowhere.png") && e.contains("map_Kd") && e.contains("paper"),
+            "{e}"
+        );
+    }
 }

@@ -26,15 +26,17 @@ pub const MAX_DEPTH: u32 = crex_runtime::scene::MAX_DEPTH;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A built-in scene (`cbox`, `cbox-spheres`) or a `.toml` scene file.
+    /// A built-in scene (`cbox`, `cbox-spheres`), a `.toml` scene file, a Mitsuba 3 `.xml`
+    /// scene, or a bare `.obj`/`.ply` model (framed by a default camera).
     #[arg(long, default_value = "cbox")]
     pub scene: String,
     /// The component regular expression to render.
     #[arg(long, default_value = "(DGSTRM)*", allow_hyphen_values = true)]
     pub crex: String,
-    /// Samples (camera rays) per pixel.
-    #[arg(long, default_value_t = 16)]
-    pub spp: u32,
+    /// Samples (camera rays) per pixel [default: the scene's (a Mitsuba sampler's
+    /// sample_count), else 16].
+    #[arg(long)]
+    pub spp: Option<u32>,
     /// Rays per pixel from importance: each pixel gets MIN to MAX samples by its importance
     /// (of `--importance`) instead of `--spp` everywhere; a pixel given q samples renders
     /// exactly its first q samples of a uniform render.
@@ -389,10 +391,18 @@ pub(crate) fn render_options(
     }
 }
 
+/// The limit on samples per pixel, from `--spp` or the scene (`what` names which).
+fn check_spp(spp: u32, what: &str) -> Result<(), UsageError> {
+    if spp == 0 || spp > MAX_SPP {
+        return Err(UsageError(format!("{what} {spp}: must be 1 to {MAX_SPP}")));
+    }
+    Ok(())
+}
+
 /// How many rays each pixel gets.
 enum Rays {
-    /// `--spp` everywhere.
-    Uniform(u32),
+    /// `--spp` everywhere (`None`: the scene's sample count, else 16).
+    Uniform(Option<u32>),
     /// `--rpp` from the importance map.
     ByImportance(RaysPerPixel),
     /// `--osd`.
@@ -414,11 +424,8 @@ impl Rays {
             }
             return Ok(Rays::ByImportance(rays));
         }
-        if args.spp == 0 || args.spp > MAX_SPP {
-            return Err(UsageError(format!(
-                "--spp {}: must be 1 to {MAX_SPP}",
-                args.spp
-            )));
+        if let Some(spp) = args.spp {
+            check_spp(spp, "--spp")?;
         }
         Ok(Rays::Uniform(args.spp))
     }
@@ -454,6 +461,14 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     for w in &scene.warnings {
         writeln!(io.stderr, "warning: {}: {w}", args.scene)?;
     }
+    let rays = match rays {
+        Rays::Uniform(given) => {
+            let spp = given.or(scene.default_spp).unwrap_or(16);
+            check_spp(spp, "the scene's sample count")?;
+            Rays::Uniform(Some(spp))
+        }
+        other => other,
+    };
     let plan = if args.no_prune {
         ScenePlan::bind_unpruned(&scene, &checked)
     } else {
@@ -476,6 +491,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     let render_error = |e: &dyn std::fmt::Display| UsageError(format!("render: {e}"));
     let out = match &rays {
         Rays::Uniform(spp) => {
+            let spp = &spp.expect("resolved against the scene above");
             let out = render(
                 &scene,
                 &plan,

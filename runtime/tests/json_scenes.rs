@@ -212,11 +212,18 @@ fn unsupported_or_broken_descriptions_name_the_problem() {
     let e = json::load(&broken).err().unwrap().to_string();
     assert!(e.contains("broken.json:3"), "{e}");
     assert!(json::resolve("/no/such/scene.json").is_err());
+    // A format crex does not read is named as such; a bare OBJ is read, so a missing one is
+    // an error about the file.
     assert!(
-        json::resolve("scene.obj")
+        json::resolve("scene.blend")
             .err()
             .unwrap()
             .to_string()
             .contains("expected a built-in scene")
     );
+    let missing = json::resolve("no-such-model.obj")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(missing.contains("no-such-model.obj"), "{missing}");
 }

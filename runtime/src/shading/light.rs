@@ -124,6 +124,9 @@ impl LightSet {
     }
 
     /// A point with density 1/area: `pick` chooses the triangle, `u` the point on it.
+    // Inlined into both shading loops of `Tracer::trace`: with two callers the compiler
+    // would call it out of line, at 5 % more instructions on cbox (callgrind).
+    #[inline(always)]
     pub fn sample(&self, pick: f32, u: Vec2) -> Option<LightPoint> {
         let total = *self.cdf.last()?;
         let target = f64::from(pick) * total;

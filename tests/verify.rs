@@ -142,8 +142,12 @@ fn equiv_exit_codes_and_witness() {
         "{out}"
     );
     assert_eq!(cli(&["equiv", "D2", "DD"]).0, 0);
-    assert_eq!(cli(&["equiv", "D2", "D("]).0, 2);
-    assert_eq!(cli(&["equiv", "{D*}", "D"]).0, 2);
+    // One contract for every subcommand: an invalid expression is 1, a usage error 2.
+    assert_eq!(cli(&["equiv", "D2", "D("]).0, 1);
+    assert_eq!(cli(&["equiv", "{D*}", "D"]).0, 1);
+    let (code, out, err) = cli(&["equiv", "D", "D", "--depth", "0"]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(!out.contains("1..=0"), "{out}");
 }
 
 #[test]

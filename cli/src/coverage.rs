@@ -4,7 +4,7 @@
 use crate::diagnostics::Color;
 use crate::lint::LimitArgs;
 use crate::plan::{GraphArg, OutFormat, check_arg, depth_parser, json_error};
-use crate::{EXIT_FAIL, EXIT_OK, Io, UsageError};
+use crate::{CliError, EXIT_FAIL, EXIT_OK, Io};
 use crex::plan::Ratio;
 use crex::verify;
 use std::ffi::OsString;
@@ -44,7 +44,7 @@ pub fn json_importance(i: Ratio) -> serde_json::Value {
     }
 }
 
-pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
+pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let Some(checked) = check_arg(&args.expr, 0, &args.limits, args.color, io)? else {
         return Ok(EXIT_FAIL);
     };

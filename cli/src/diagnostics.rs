@@ -38,7 +38,8 @@ fn displayable(bytes: &[u8]) -> String {
             match c {
                 '\n' | '\t' => out.push(c),
                 '\r' => out.push(' '),
-                c if c.is_ascii_control() => out.push('?'),
+                // C0 and C1 controls (ESC, CSI) would drive the terminal: one `?` a byte.
+                c if c.is_control() => out.extend(std::iter::repeat_n('?', c.len_utf8())),
                 c => out.push(c),
             }
         }
@@ -47,9 +48,26 @@ fn displayable(bytes: &[u8]) -> String {
     out
 }
 
+/// One-line text for a terminal: control characters (C0, DEL, C1 — ESC and CSI among them)
+/// written as `\u{..}` escapes, so that a file name or message cannot drive the terminal.
+pub fn escape_controls(text: &str) -> String {
+    if !text.chars().any(char::is_control) {
+        return text.to_string();
+    }
+    text.chars()
+        .map(|c| {
+            if c.is_control() {
+                format!("\\u{{{:x}}}", u32::from(c))
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 pub fn render_human(input: &Input, diags: &[Diagnostic], color: bool) -> String {
     let source = displayable(&input.bytes);
-    let name = input.name();
+    let name = escape_controls(&input.name());
     let renderer = if color {
         Renderer::styled()
     } else {
@@ -77,7 +95,7 @@ pub fn render_human(input: &Input, diags: &[Diagnostic], color: bool) -> String 
             );
         }
         let mut group = level
-            .primary_title(d.message.as_str())
+            .primary_title(escape_controls(&d.message))
             .id(d.code.as_str())
             .element(snippet);
         if let Some(help) = &d.help {

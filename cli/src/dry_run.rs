@@ -3,7 +3,7 @@
 use crate::diagnostics::Color;
 use crate::lint::LimitArgs;
 use crate::plan::{GraphArg, OutFormat, check_arg, depth_parser, json_error};
-use crate::{EXIT_FAIL, EXIT_OK, Io, UsageError};
+use crate::{CliError, EXIT_FAIL, EXIT_OK, Io};
 use crex::verify::{self, dry_run};
 use std::ffi::OsString;
 
@@ -47,7 +47,7 @@ fn parse_importance(s: &str) -> Result<dry_run::Importance, String> {
     crate::coverage::parse_importance(s).map(dry_run::Importance::Fixed)
 }
 
-pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
+pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let Some(checked) = check_arg(&args.expr, 0, &args.limits, args.color, io)? else {
         return Ok(EXIT_FAIL);
     };

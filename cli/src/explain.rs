@@ -1,6 +1,6 @@
 //! `crex explain CODE`: the long explanation of a diagnostic.
 
-use crate::{EXIT_OK, Io, UsageError};
+use crate::{CliError, EXIT_OK, Io};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -8,9 +8,9 @@ pub struct Args {
     pub code: String,
 }
 
-pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
+pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let code: crex::Code = args.code.parse().map_err(|()| {
-        UsageError(format!(
+        CliError::usage(format!(
             "unknown diagnostic code `{}`; codes are E0001…E{:04} and W0001…W{:04}",
             args.code,
             crex::Code::ALL

@@ -3,7 +3,7 @@
 use crate::diagnostics::{self, Color};
 use crate::input;
 use crate::lint::LimitArgs;
-use crate::{EXIT_FAIL, EXIT_OK, Io, UsageError};
+use crate::{CliError, EXIT_FAIL, EXIT_OK, Io};
 use std::ffi::OsString;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -28,9 +28,9 @@ pub struct Args {
     pub limits: LimitArgs,
 }
 
-pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
+pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     if args.exprs.is_empty() && args.file.is_empty() {
-        return Err(UsageError(
+        return Err(CliError::usage(
             "nothing to format: give expressions or `--file PATH`".into(),
         ));
     }
@@ -43,7 +43,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
             Ok(checked) => {
                 let canonical = if args.simplify {
                     crex::verify::simplify::simplify(&checked, limits)
-                        .map_err(|e| UsageError(e.to_string()))?
+                        .map_err(|e| CliError::usage(e.to_string()))?
                         .canonical()
                 } else {
                     checked.canonical()

@@ -1,6 +1,6 @@
 //! Where expressions come from: command-line arguments and `--file` lines.
 
-use crate::UsageError;
+use crate::CliError;
 use std::ffi::OsString;
 use std::io::{BufRead, BufReader, Read};
 use std::path::PathBuf;
@@ -68,8 +68,8 @@ pub fn for_each(
     args: Vec<OsString>,
     files: &[PathBuf],
     stdin: &mut dyn Read,
-    mut f: impl FnMut(Input) -> Result<(), UsageError>,
-) -> Result<usize, UsageError> {
+    mut f: impl FnMut(Input) -> Result<(), CliError>,
+) -> Result<usize, CliError> {
     let mut index = 0;
     for arg in args {
         f(Input {
@@ -85,7 +85,7 @@ pub fn for_each(
             Box::new(BufReader::new(&mut *stdin))
         } else {
             let file = std::fs::File::open(path)
-                .map_err(|e| UsageError(format!("cannot read `{display}`: {e}")))?;
+                .map_err(|e| CliError::usage(format!("cannot read `{display}`: {e}")))?;
             Box::new(BufReader::new(file))
         };
         let mut reader = reader;
@@ -95,7 +95,7 @@ pub fn for_each(
             buf.clear();
             let n = reader
                 .read_until(b'\n', &mut buf)
-                .map_err(|e| UsageError(format!("cannot read `{display}`: {e}")))?;
+                .map_err(|e| CliError::usage(format!("cannot read `{display}`: {e}")))?;
             if n == 0 {
                 break;
             }

@@ -1,9 +1,10 @@
 //! The `crex` command line: `main → run(args)`, one module per subcommand.
 //!
 //! [`run`] takes its streams as arguments so that tests drive the whole
-//! command in-process. Exit codes: 0 success, 1 the input has errors (or
-//! warnings under `--deny-warnings`, or `equiv` found a difference), 2 a
-//! usage or I/O error. Standard output closed by its reader (`crex plan X |
+//! command in-process. Exit codes, one contract for every subcommand (README,
+//! "Exit codes"): 0 success, 1 the input failed a check (an expression with
+//! errors, a limit hit, warnings under `--deny-warnings`, `equiv` found a
+//! difference, `fmt --check` found one not canonical), 2 a usage or I/O error. Standard output closed by its reader (`crex plan X |
 //! head -1`) is not an error: the command stops and exits 0 silently, as
 //! ripgrep does.
 
@@ -55,7 +56,7 @@ enum Command {
     /// Print the path strings an expression executes, and those it never does.
     Coverage(coverage::Args),
     /// Exit 0 when two expressions execute the same paths (1 with a witness
-    /// when not, 2 on invalid input).
+    /// when not, or for an invalid expression).
     Equiv(equiv::Args),
     /// Run the plan on expected ray counts and print each step's rays.
     DryRun(dry_run::Args),
@@ -114,15 +115,19 @@ pub fn run(
         Command::Bench(args) => bench::run(args, &argv, &mut io),
     };
     // Output still buffered must reach its reader before the exit code claims success.
-    let result = result.and_then(|code| io.stdout.flush().map(|()| code).map_err(UsageError::from));
+    let result = result.and_then(|code| io.stdout.flush().map(|()| code).map_err(CliError::from));
     match result {
         Ok(code) => code,
         // A write found the reader gone, and every write passes its error up, so this is
         // that error: nobody is left to read the rest of the output, or a message about it.
         Err(_) if stdout.closed => EXIT_OK,
         Err(e) => {
-            let _ = writeln!(stderr, "error: {e}");
-            EXIT_USAGE
+            let _ = writeln!(
+                stderr,
+                "error: {}",
+                diagnostics::escape_controls(&e.message)
+            );
+            e.exit
         }
     }
 }
@@ -162,19 +167,44 @@ impl Write for PipeWatch<'_> {
     }
 }
 
-/// A failure that is not about the expressions: a file that cannot be read,
-/// output that cannot be written, a bad option value.
+/// Why a command stopped, and the exit code that says so: [`EXIT_USAGE`] for a usage or
+/// I/O error (a file that cannot be read, output that cannot be written, a bad option
+/// value), [`EXIT_FAIL`] for input that was read but is invalid (an expression with errors,
+/// a limit of the checks hit).
 #[derive(Debug)]
-pub struct UsageError(pub String);
+pub struct CliError {
+    /// The message, printed after `error: `.
+    pub message: String,
+    /// The exit code.
+    pub exit: u8,
+}
 
-impl std::fmt::Display for UsageError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+impl CliError {
+    /// A usage or I/O error (exit 2).
+    pub fn usage(message: String) -> CliError {
+        CliError {
+            message,
+            exit: EXIT_USAGE,
+        }
+    }
+
+    /// Invalid input: an expression with errors, a failed check (exit 1).
+    pub fn invalid(message: String) -> CliError {
+        CliError {
+            message,
+            exit: EXIT_FAIL,
+        }
     }
 }
 
-impl From<std::io::Error> for UsageError {
-    fn from(e: std::io::Error) -> UsageError {
-        UsageError(format!("writing output: {e}"))
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl From<std::io::Error> for CliError {
+    fn from(e: std::io::Error) -> CliError {
+        CliError::usage(format!("writing output: {e}"))
     }
 }

@@ -2,7 +2,7 @@
 
 use crate::diagnostics::{self, Color, Format};
 use crate::input;
-use crate::{EXIT_FAIL, EXIT_OK, Io, UsageError};
+use crate::{CliError, EXIT_FAIL, EXIT_OK, Io};
 use std::ffi::OsString;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -10,8 +10,9 @@ use std::path::PathBuf;
 /// Limits shared by every subcommand that parses expressions.
 #[derive(clap::Args, Debug, Clone, Copy)]
 pub struct LimitArgs {
-    /// The largest integer multiplier accepted.
-    #[arg(long, default_value_t = crex::Limits::default().max_multiplier, value_name = "N")]
+    /// The largest integer multiplier accepted (at least 1: every count is at least 1).
+    #[arg(long, default_value_t = crex::Limits::default().max_multiplier, value_name = "N",
+          value_parser = clap::value_parser!(u32).range(1..))]
     pub max_multiplier: u32,
     /// The deepest bracket nesting accepted (at most 4096).
     #[arg(long, default_value_t = crex::Limits::default().max_nesting, value_name = "N",
@@ -53,7 +54,7 @@ pub struct Args {
 }
 
 /// Which components a scene's materials can produce.
-fn producible(scene: &str) -> Result<crex::plan::ComponentSet, UsageError> {
+fn producible(scene: &str) -> Result<crex::plan::ComponentSet, CliError> {
     let (scene, _) = crate::render::load_scene(scene)?;
     let graph = crex_runtime::backend::transition_graph(&scene);
     Ok(crex::Component::ALL
@@ -70,9 +71,9 @@ fn producible(scene: &str) -> Result<crex::plan::ComponentSet, UsageError> {
         }))
 }
 
-pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
+pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     if args.exprs.is_empty() && args.file.is_empty() {
-        return Err(UsageError(
+        return Err(CliError::usage(
             "nothing to lint: give expressions or `--file PATH`".into(),
         ));
     }
@@ -119,7 +120,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
                 }
                 first = false;
                 serde_json::to_writer(&mut *stdout, &diagnostics::to_json(&input, d))
-                    .map_err(|e| UsageError(format!("writing output: {e}")))?;
+                    .map_err(|e| CliError::usage(format!("writing output: {e}")))?;
             }
         } else if !diags.is_empty() {
             stderr.write_all(diagnostics::render_human(&input, &diags, color).as_bytes())?;

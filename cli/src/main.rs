@@ -1,6 +1,7 @@
 #![forbid(unsafe_code)]
 
 fn main() -> std::process::ExitCode {
+    crex_runtime::output::remove_temporaries_on_signal();
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
     let code = crex_cli::run(
         args,

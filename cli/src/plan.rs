@@ -4,7 +4,7 @@
 use crate::diagnostics::{self, Color};
 use crate::input::{Input, Origin};
 use crate::lint::LimitArgs;
-use crate::{EXIT_FAIL, EXIT_OK, Io, UsageError};
+use crate::{CliError, EXIT_FAIL, EXIT_OK, Io};
 use crex::machine::Graph;
 use crex::syntax::{Atom, GroupKind, MultKind, Seq};
 use crex::{Checked, verify};
@@ -41,6 +41,11 @@ pub fn depth_parser() -> clap::builder::RangedI64ValueParser<u32> {
     clap::value_parser!(u32).range(0..=i64::from(crex::machine::PathString::MAX_LEN))
 }
 
+/// Depths of a comparison over `1..=N`: at least 1, since at 0 nothing would be compared.
+pub fn positive_depth_parser() -> clap::builder::RangedI64ValueParser<u32> {
+    clap::value_parser!(u32).range(1..=i64::from(crex::machine::PathString::MAX_LEN))
+}
+
 #[derive(clap::Args, Debug)]
 pub struct Args {
     #[arg(value_name = "CREX")]
@@ -73,7 +78,7 @@ pub fn check_arg(
     limits: &LimitArgs,
     color: Color,
     io: &mut Io<'_>,
-) -> Result<Option<Checked>, UsageError> {
+) -> Result<Option<Checked>, CliError> {
     let input = Input {
         index,
         bytes: expr.as_encoded_bytes().to_vec(),
@@ -91,11 +96,11 @@ pub fn check_arg(
     }
 }
 
-pub fn json_error(e: serde_json::Error) -> UsageError {
-    UsageError(format!("writing output: {e}"))
+pub fn json_error(e: serde_json::Error) -> CliError {
+    CliError::usage(format!("writing output: {e}"))
 }
 
-pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
+pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let Some(checked) = check_arg(&args.expr, 0, &args.limits, args.color, io)? else {
         return Ok(EXIT_FAIL);
     };

@@ -3,7 +3,7 @@
 
 use crate::diagnostics;
 use crate::lint::LimitArgs;
-use crate::{EXIT_OK, Io, UsageError};
+use crate::{CliError, EXIT_OK, Io};
 use crex_runtime::ScenePlan;
 use crex_runtime::aov::{self, Aovs, OutputFormat};
 use crex_runtime::importance::{Context, Evaluated, Source, Viewing};
@@ -95,15 +95,15 @@ pub struct ImportanceArgs {
 impl ImportanceArgs {
     /// The source, parsed, and the viewing conditions checked — before any
     /// rendering.
-    pub fn source(&self) -> Result<Option<Source>, UsageError> {
+    pub fn source(&self) -> Result<Option<Source>, CliError> {
         self.viewing()
             .validate()
-            .map_err(|e| UsageError(format!("task maps: {e}")))?;
+            .map_err(|e| CliError::usage(format!("task maps: {e}")))?;
         self.importance
             .as_deref()
             .map(|s| {
                 s.parse::<Source>()
-                    .map_err(|e| UsageError(format!("--importance {e}")))
+                    .map_err(|e| CliError::usage(format!("--importance {e}")))
             })
             .transpose()
     }
@@ -126,7 +126,7 @@ impl ImportanceArgs {
         tags: &ObjectTags,
         options: &RenderOptions,
         stderr: &mut dyn std::io::Write,
-    ) -> Result<Option<Evaluated>, UsageError> {
+    ) -> Result<Option<Evaluated>, CliError> {
         let Some(source) = source else {
             return Ok(None);
         };
@@ -139,7 +139,7 @@ impl ImportanceArgs {
         };
         let out = source
             .evaluate(&cx)
-            .map_err(|e| UsageError(format!("--importance: {e}")))?;
+            .map_err(|e| CliError::usage(format!("--importance: {e}")))?;
         for w in &out.warnings {
             writeln!(stderr, "warning: --importance: {w}")?;
         }
@@ -147,14 +147,14 @@ impl ImportanceArgs {
     }
 }
 
-fn parse_aovs(list: &[String]) -> Result<Aovs, UsageError> {
+fn parse_aovs(list: &[String]) -> Result<Aovs, CliError> {
     let mut aovs = Aovs::default();
     for name in list {
         match name.trim() {
             "importance" => aovs.importance = true,
             "components" => aovs.components = true,
             other => {
-                return Err(UsageError(format!(
+                return Err(CliError::usage(format!(
                     "--aov `{other}`: the AOVs are `importance` and `components`"
                 )));
             }
@@ -163,45 +163,30 @@ fn parse_aovs(list: &[String]) -> Result<Aovs, UsageError> {
     Ok(aovs)
 }
 
-fn output_format(path: &Path) -> Result<OutputFormat, UsageError> {
+fn output_format(path: &Path) -> Result<OutputFormat, CliError> {
     OutputFormat::of(path).ok_or_else(|| {
-        UsageError(format!(
+        CliError::usage(format!(
             "output `{}`: the file name must end in .exr or .png",
             path.display()
         ))
     })
 }
 
-/// Fail before rendering if the output cannot be written: create and remove
-/// a file in its directory.
-pub(crate) fn check_writable(path: &Path) -> Result<(), UsageError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let probe = dir.join(format!(".crex-probe-{}", std::process::id()));
-    std::fs::write(&probe, b"").map_err(|e| {
-        UsageError(format!(
-            "output `{}` cannot be written: {e}",
-            path.display()
-        ))
-    })?;
-    let _ = std::fs::remove_file(&probe);
-    if path.is_dir() {
-        return Err(UsageError(format!(
-            "output `{}` is a directory",
-            path.display()
-        )));
+/// Fail before rendering if an output cannot be written: every file's name fits the file
+/// system, none is a folder, and a temporary can be created beside each.
+pub(crate) fn check_writable(files: &[PathBuf]) -> Result<(), CliError> {
+    for f in files {
+        crex_runtime::output::check_target(f).map_err(|e| CliError::usage(e.to_string()))?;
     }
     Ok(())
 }
 
-pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), UsageError> {
-    let bad = || UsageError(format!("--size `{s}`: expected WIDTHxHEIGHT, e.g. 512x384"));
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), CliError> {
+    let bad = || CliError::usage(format!("--size `{s}`: expected WIDTHxHEIGHT, e.g. 512x384"));
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
     let w: u64 = w.trim().parse().map_err(|_| bad())?;
     let h: u64 = h.trim().parse().map_err(|_| bad())?;
-    image_size(w, h).map_err(|e| UsageError(format!("--size {w}x{h}: {e}")))
+    image_size(w, h).map_err(|e| CliError::usage(format!("--size {w}x{h}: {e}")))
 }
 
 /// The crex checked, or its diagnostics written to `stderr` and an error: nothing is
@@ -210,7 +195,7 @@ pub(crate) fn check_crex(
     text: &str,
     limits: &LimitArgs,
     stderr: &mut dyn std::io::Write,
-) -> Result<crex::Checked, UsageError> {
+) -> Result<crex::Checked, CliError> {
     crex::check_bytes(text.as_bytes(), limits.limits()).map_err(|diags| {
         let input = crate::input::Input {
             index: 0,
@@ -223,34 +208,36 @@ pub(crate) fn check_crex(
             diagnostics::Color::Auto.enabled(std::io::stderr().is_terminal()),
         );
         match stderr.write_all(rendered.as_bytes()) {
-            Ok(()) => UsageError(format!(
+            Ok(()) => CliError::invalid(format!(
                 "the crex `{text}` has errors; nothing was rendered"
             )),
-            Err(e) => UsageError::from(e),
+            Err(e) => CliError::from(e),
         }
     })
 }
 
 /// A built-in scene by name, a `.toml` scene file, a `.json` scene
 /// description (the reference renderer's export), or a folder holding one.
-pub fn load_scene(name: &str) -> Result<(Scene, ObjectTags), UsageError> {
-    crex_runtime::scene::json::resolve(name).map_err(|e| UsageError(e.to_string()))
+pub fn load_scene(name: &str) -> Result<(Scene, ObjectTags), CliError> {
+    crex_runtime::scene::json::resolve(name).map_err(|e| CliError::usage(e.to_string()))
 }
 
 /// The limits on `--max-depth` and `--threads`.
 pub(crate) fn check_depth_and_threads(
     max_depth: Option<u32>,
     threads: Option<usize>,
-) -> Result<(), UsageError> {
+) -> Result<(), CliError> {
     if let Some(d) = max_depth {
         if d == 0 || d > MAX_DEPTH {
-            return Err(UsageError(format!(
+            return Err(CliError::usage(format!(
                 "--max-depth {d}: must be 1 to {MAX_DEPTH}"
             )));
         }
     }
     if threads == Some(0) {
-        return Err(UsageError("--threads 0: need at least one thread".into()));
+        return Err(CliError::usage(
+            "--threads 0: need at least one thread".into(),
+        ));
     }
     Ok(())
 }
@@ -296,10 +283,10 @@ pub(crate) fn render_options(
     }
 }
 
-pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
+pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     // Everything that can be refused is refused before any ray is traced.
     if args.spp == 0 || args.spp > MAX_SPP {
-        return Err(UsageError(format!(
+        return Err(CliError::usage(format!(
             "--spp {}: must be 1 to {MAX_SPP}",
             args.spp
         )));
@@ -308,7 +295,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
     let size = args.size.as_deref().map(parse_size).transpose()?;
     let format = output_format(&args.output)?;
     let aovs = parse_aovs(&args.aov)?;
-    check_writable(&args.output)?;
+    check_writable(&aov::output_files(&args.output, format, aovs))?;
     let checked = check_crex(&args.crex, &args.limits, io.stderr)?;
     let source = args.importance.source()?;
     // The user waits for everything from here on: loading, the map, the render, the files.
@@ -342,15 +329,15 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
         0..args.spp,
         &options,
     )
-    .map_err(|e| UsageError(format!("render: {e}")))?;
+    .map_err(|e| CliError::usage(format!("render: {e}")))?;
     bar.finish_and_clear();
     if !out.image.all_finite() {
-        return Err(UsageError(
+        return Err(CliError::usage(
             "the render produced non-finite pixels; nothing was written".into(),
         ));
     }
     let written = aov::write_outputs(&args.output, format, aovs, &out.image, map, plan.plan())
-        .map_err(|e| UsageError(e.to_string()))?;
+        .map_err(|e| CliError::usage(e.to_string()))?;
     let total_seconds = start.elapsed().as_secs_f64();
     if !args.quiet {
         let (w, h) = options.image_size(&scene);

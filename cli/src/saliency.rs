@@ -2,7 +2,7 @@
 //! (Itti, Koch & Niebur 1998), in [0, 1], written as a 16-bit grey PNG or an
 //! EXR.
 
-use crate::{EXIT_OK, Io, UsageError};
+use crate::{CliError, EXIT_OK, Io};
 use crex_runtime::importance;
 use std::path::PathBuf;
 
@@ -16,11 +16,11 @@ pub struct Args {
     pub output: PathBuf,
 }
 
-pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, UsageError> {
+pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let (rgb, w, h) =
-        importance::read_display_rgb(&args.image).map_err(|e| UsageError(e.to_string()))?;
+        importance::read_display_rgb(&args.image).map_err(|e| CliError::usage(e.to_string()))?;
     let map = importance::saliency(&rgb, w, h);
-    importance::write_map(&map, &args.output).map_err(|e| UsageError(e.to_string()))?;
+    importance::write_map(&map, &args.output).map_err(|e| CliError::usage(e.to_string()))?;
     let (x, y) = map.argmax();
     writeln!(
         io.stderr,

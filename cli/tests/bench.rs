@@ -515,7 +515,9 @@ fn bad_input_is_refused_before_anything_is_written() {
         args.extend(extra.clone());
         let argv: Vec<&str> = args.iter().map(String::as_str).collect();
         let r = crex(&argv);
-        assert_eq!(r.code, 2, "{extra:?}: {}", r.stderr);
+        // The one exit-code contract: an invalid crex is 1, every other refusal here 2.
+        let code = if needle == "E0012" { 1 } else { 2 };
+        assert_eq!(r.code, code, "{extra:?}: {}", r.stderr);
         assert!(
             r.stderr.contains(needle),
             "{extra:?}: `{}` lacks `{needle}`",

@@ -100,7 +100,9 @@ fn bad_input_is_refused_before_rendering() {
         args.extend(extra.clone());
         let argv: Vec<&str> = args.iter().map(String::as_str).collect();
         let r = crex(&argv);
-        assert_eq!(r.status.code(), Some(2), "{extra:?}: {}", stderr(&r));
+        // The one exit-code contract: an invalid crex is 1, every other refusal here 2.
+        let code = if needle == "E0012" { 1 } else { 2 };
+        assert_eq!(r.status.code(), Some(code), "{extra:?}: {}", stderr(&r));
         assert!(
             stderr(&r).contains(needle),
             "{extra:?}: `{}` lacks `{needle}`",

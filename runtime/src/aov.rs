@@ -13,8 +13,9 @@
 //! (`importance.Y`, `components.R/G/B` beside the image's `R`, `G`, `B`), read
 //! by compositing tools as layers; PNGs beside the output show the maps.
 
-use crate::film::{EXR_ENCODING, FilmError, Image, write_atomically, write_rgb8_png};
-use crate::importance::{ImportanceError, ImportanceMap, Map, write_map};
+use crate::film::{EXR_ENCODING, FilmError, Image, stage_rgb8_png};
+use crate::importance::{ImportanceError, ImportanceMap, Map, stage_map};
+use crate::output::Outputs;
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
 use crex::plan::{Band, BraceGroup, Plan};
 use std::path::{Path, PathBuf};
@@ -83,7 +84,8 @@ pub fn beside(output: &Path, suffix: &str) -> PathBuf {
 }
 
 /// Writes a render's image to `output` and the AOVs asked for: as layers of the EXR, and
-/// as PNGs beside it. Without a map every pixel has importance 1. Returns the files written.
+/// as PNGs beside it. Without a map every pixel has importance 1. Returns the files written:
+/// all of them, or on an error none (each is staged, and all are committed together).
 pub fn write_outputs(
     output: &Path,
     format: OutputFormat,
@@ -117,14 +119,18 @@ pub fn write_outputs(
             ));
         }
     }
+    let mut out = Outputs::new();
     match format {
         OutputFormat::Exr if !layers.is_empty() => {
-            write_exr_with_layers(image, &layers, output).map_err(OutputError::Film)?
+            stage_exr_with_layers(&mut out, image, &layers, output).map_err(OutputError::Film)?
         }
-        OutputFormat::Exr => image.write_exr(output).map_err(OutputError::Film)?,
-        OutputFormat::Png => image.write_png(output).map_err(OutputError::Film)?,
+        OutputFormat::Exr => image
+            .stage_exr(&mut out, output)
+            .map_err(OutputError::Film)?,
+        OutputFormat::Png => image
+            .stage_png(&mut out, output)
+            .map_err(OutputError::Film)?,
     }
-    let mut written = vec![output.to_path_buf()];
     if aovs.importance {
         let path = beside(output, "importance");
         let map = Map {
@@ -132,15 +138,27 @@ pub fn write_outputs(
             height: h,
             data: importance.to_vec(),
         };
-        write_map(&map, &path).map_err(OutputError::Importance)?;
-        written.push(path);
+        stage_map(&mut out, &map, &path).map_err(OutputError::Importance)?;
     }
     if aovs.components {
         let path = beside(output, "components");
-        component_map_png(groups, &bands, &per_pixel, w, h, &path).map_err(OutputError::Film)?;
-        written.push(path);
+        component_map_png(&mut out, groups, &bands, &per_pixel, w, h, &path)
+            .map_err(OutputError::Film)?;
     }
-    Ok(written)
+    out.commit().map_err(OutputError::Film)
+}
+
+/// Every file [`write_outputs`] writes for `output` and `aovs`, to check before rendering.
+pub fn output_files(output: &Path, format: OutputFormat, aovs: Aovs) -> Vec<PathBuf> {
+    let _ = format;
+    let mut files = vec![output.to_path_buf()];
+    if aovs.importance {
+        files.push(beside(output, "importance"));
+    }
+    if aovs.components {
+        files.push(beside(output, "components"));
+    }
+    files
 }
 
 /// The font of the legends (DejaVu Sans; its licence is beside it).
@@ -200,9 +218,9 @@ pub fn component_colours(bands: &[Band], per_pixel: &[usize]) -> Vec<[f32; 3]> {
         .collect()
 }
 
-/// Writes the image as an EXR with extra float channels (`name` →
-/// values, one per pixel), atomically.
-pub fn write_exr_with_layers(
+/// Stages the image as an EXR with extra float channels (`name` → values, one per pixel).
+pub fn stage_exr_with_layers(
+    out: &mut Outputs,
     image: &Image,
     layers: &[(String, Vec<f32>)],
     path: &Path,
@@ -232,10 +250,10 @@ pub fn write_exr_with_layers(
         EXR_ENCODING,
         AnyChannels::sort(channels.into()),
     );
-    write_atomically(path, |tmp| {
+    out.stage(path, |file| {
         exr::prelude::Image::from_layer(layer)
             .write()
-            .to_file(tmp)
+            .to_buffered(file)
             .map_err(|e| e.to_string())
     })
 }
@@ -273,6 +291,7 @@ const TEXT: f32 = 13.0;
 /// the image (colour, importance range, items received, share of pixels).
 /// Returns the canvas (sRGB, 8 bit) and its size.
 pub fn component_map_png(
+    out: &mut Outputs,
     groups: &[BraceGroup],
     bands: &[Band],
     per_pixel: &[usize],
@@ -348,7 +367,7 @@ pub fn component_map_png(
         .flatten()
         .map(|&v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
         .collect();
-    write_rgb8_png(path, canvas_w, canvas_h, bytes)
+    stage_rgb8_png(out, path, canvas_w, canvas_h, bytes)
 }
 
 #[cfg(test)]

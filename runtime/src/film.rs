@@ -2,6 +2,7 @@
 //! accumulation film the tracer splats into. Files are written to a temporary name beside the
 //! target and renamed, so a reader never sees a half-written image.
 
+use crate::output::Outputs;
 use glam::Vec3;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -57,38 +58,7 @@ impl fmt::Display for FilmError {
 
 impl std::error::Error for FilmError {}
 
-fn temp_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(format!(".tmp{}", std::process::id()));
-    path.with_file_name(name)
-}
-
-/// Writes `path` all or nothing: `write` fills a temporary file beside it,
-/// which is renamed over `path` only if writing succeeded and removed if not.
-pub fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&Path) -> Result<(), String>,
-) -> Result<(), FilmError> {
-    let tmp = temp_path(path);
-    write(&tmp).map_err(|message| {
-        let _ = std::fs::remove_file(&tmp);
-        FilmError::Codec {
-            path: path.to_path_buf(),
-            message,
-        }
-    })?;
-    commit(&tmp, path)
-}
-
-fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
-    std::fs::rename(tmp, path).map_err(|source| {
-        let _ = std::fs::remove_file(tmp);
-        FilmError::Io {
-            path: path.to_path_buf(),
-            source,
-        }
-    })
-}
+pub use crate::output::write_atomically;
 
 /// The Rec. 709 luminance weights of linear RGB.
 const REC709_LUMINANCE: [f64; 3] = [0.2126, 0.7152, 0.0722];
@@ -230,21 +200,28 @@ impl Image {
             .unwrap_or_default())
     }
 
-    /// Writes a float32 RGB EXR.
+    /// Writes a float32 RGB EXR, atomically.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
+        let mut out = Outputs::new();
+        self.stage_exr(&mut out, path)?;
+        out.commit().map(drop)
+    }
+
+    /// Stages a float32 RGB EXR in `out` (written when `out` is committed).
+    pub fn stage_exr(&self, out: &mut Outputs, path: &Path) -> Result<(), FilmError> {
         use exr::prelude::{SpecificChannels, Vec2, WritableImage};
         let channels = SpecificChannels::rgb(|Vec2(x, y)| {
             let p = self.get(x, y);
             (p[0], p[1], p[2])
         });
-        write_atomically(path, |tmp| {
+        out.stage(path, |file| {
             exr::prelude::Image::from_encoded_channels(
                 (self.width, self.height),
                 EXR_ENCODING,
                 channels,
             )
             .write()
-            .to_file(tmp)
+            .to_buffered(file)
             .map_err(|e| e.to_string())
         })
     }
@@ -263,10 +240,28 @@ impl Image {
     pub fn write_png(&self, path: &Path) -> Result<(), FilmError> {
         write_rgb8_png(path, self.width, self.height, self.to_srgb8())
     }
+
+    /// Stages an 8-bit sRGB PNG in `out`.
+    pub fn stage_png(&self, out: &mut Outputs, path: &Path) -> Result<(), FilmError> {
+        stage_rgb8_png(out, path, self.width, self.height, self.to_srgb8())
+    }
 }
 
 /// Writes 8-bit RGB bytes (row-major, 3 a pixel) as a PNG, atomically.
 pub fn write_rgb8_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    bytes: Vec<u8>,
+) -> Result<(), FilmError> {
+    let mut out = Outputs::new();
+    stage_rgb8_png(&mut out, path, width, height, bytes)?;
+    out.commit().map(drop)
+}
+
+/// Stages 8-bit RGB bytes (row-major, 3 a pixel) as a PNG in `out`.
+pub fn stage_rgb8_png(
+    out: &mut Outputs,
     path: &Path,
     width: usize,
     height: usize,
@@ -279,9 +274,9 @@ pub fn write_rgb8_png(
                 message: "image size overflow".to_string(),
             }
         })?;
-    write_atomically(path, |tmp| {
+    out.stage(path, |file| {
         buffer
-            .save_with_format(tmp, image::ImageFormat::Png)
+            .write_to(file, image::ImageFormat::Png)
             .map_err(|e| e.to_string())
     })
 }
@@ -458,7 +453,9 @@ mod tests {
         img.write_exr(&rgb).unwrap();
         let layered = dir.join("layers.exr");
         let extra = vec![("importance.Y".to_string(), vec![0.5; 300 * 200])];
-        crate::aov::write_exr_with_layers(&img, &extra, &layered).unwrap();
+        let mut out = Outputs::new();
+        crate::aov::stage_exr_with_layers(&mut out, &img, &extra, &layered).unwrap();
+        out.commit().unwrap();
         for path in [&rgb, &layered] {
             assert_eq!(
                 exr_blocks_in_increasing_order(path),

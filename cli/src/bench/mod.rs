@@ -5,7 +5,7 @@ mod table;
 
 use crate::lint::LimitArgs;
 use crate::render::{ImportanceArgs, check_crex, parse_size};
-use crate::{EXIT_OK, Io, UsageError};
+use crate::{CliError, EXIT_OK, Io};
 use crex_runtime::bench::ReferenceChoice;
 use crex_runtime::bench::levels::{MAX_BUDGET_SECONDS, MAX_SPP};
 use crex_runtime::bench::spec::shell_quote;
@@ -102,21 +102,22 @@ fn parse_list<T>(
     text: &str,
     parse: impl Fn(&str) -> Option<T>,
     expected: &str,
-) -> Result<Vec<T>, UsageError> {
+) -> Result<Vec<T>, CliError> {
     let items: Vec<&str> = text.split(',').map(str::trim).collect();
     if items.iter().all(|s| s.is_empty()) {
-        return Err(UsageError(format!("{flag} `{text}`: empty list")));
+        return Err(CliError::usage(format!("{flag} `{text}`: empty list")));
     }
     items
         .iter()
         .map(|s| {
-            parse(s).ok_or_else(|| UsageError(format!("{flag} `{text}`: `{s}` is not {expected}")))
+            parse(s)
+                .ok_or_else(|| CliError::usage(format!("{flag} `{text}`: `{s}` is not {expected}")))
         })
         .collect()
 }
 
 /// The levels of `--spp-list` or `--time-list`.
-fn levels(args: &Args) -> Result<Vec<Level>, UsageError> {
+fn levels(args: &Args) -> Result<Vec<Level>, CliError> {
     if let Some(text) = &args.time_list {
         let list = parse_list(
             "--time-list",
@@ -144,13 +145,13 @@ fn levels(args: &Args) -> Result<Vec<Level>, UsageError> {
 fn crexes(
     args: &Args,
     stderr: &mut dyn std::io::Write,
-) -> Result<(Option<crex::Checked>, Vec<crex::Checked>), UsageError> {
+) -> Result<(Option<crex::Checked>, Vec<crex::Checked>), CliError> {
     let mut labels: Vec<String> = Vec::new();
-    let mut check = |text: &String| -> Result<crex::Checked, UsageError> {
+    let mut check = |text: &String| -> Result<crex::Checked, CliError> {
         let checked = check_crex(text, &args.limits, stderr)?;
         let label = checked.canonical();
         if labels.contains(&label) {
-            return Err(UsageError(format!(
+            return Err(CliError::usage(format!(
                 "crex `{text}` is given twice (as `{label}`)"
             )));
         }
@@ -176,7 +177,7 @@ fn spec(
     args: &Args,
     argv: &[OsString],
     stderr: &mut dyn std::io::Write,
-) -> Result<BenchSpec, UsageError> {
+) -> Result<BenchSpec, CliError> {
     let levels = levels(args)?;
     let size = args.size.as_deref().map(parse_size).transpose()?;
     let (gold, crexes) = crexes(args, stderr)?;
@@ -229,16 +230,26 @@ fn progress_bar(quiet: bool) -> indicatif::ProgressBar {
     bar
 }
 
-fn usage(e: BenchError) -> UsageError {
-    UsageError(e.0)
+fn usage(e: BenchError) -> CliError {
+    CliError::usage(e.0)
 }
 
-pub fn run(args: Args, argv: &[OsString], io: &mut Io<'_>) -> Result<u8, UsageError> {
+pub fn run(args: Args, argv: &[OsString], io: &mut Io<'_>) -> Result<u8, CliError> {
     let spec = spec(&args, argv, io.stderr)?;
+    // A failed bench leaves no folder it created empty behind.
+    let created = bench::CreatedFolders::missing(&spec.out);
+    let result = run_spec(&args, &spec, io);
+    if result.is_err() {
+        created.remove_empty();
+    }
+    result
+}
+
+fn run_spec(args: &Args, spec: &BenchSpec, io: &mut Io<'_>) -> Result<u8, CliError> {
     let bar = progress_bar(args.quiet);
     let mut stderr_failed = None;
     let stderr = &mut *io.stderr;
-    let outcome = bench::run(&spec, &mut |event| match event {
+    let outcome = bench::run(spec, &mut |event| match event {
         Event::Start { renders } => bar.set_length(renders),
         Event::Working(what) => bar.set_message(what),
         Event::Rendered => bar.inc(1),

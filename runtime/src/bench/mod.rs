@@ -46,6 +46,7 @@ use crate::importance::{Context, Evaluated};
 use crate::render::RenderOptions;
 use crate::scene::Scene;
 use crate::scene::file::ObjectTags;
+use std::path::PathBuf;
 
 /// Why a bench cannot run, or its results cannot be written. Messages name each setting by
 /// the `crex bench` flag that sets it, which is how users meet them.
@@ -343,12 +344,54 @@ pub(crate) fn create_out(spec: &BenchSpec) -> Result<(), BenchError> {
     })
 }
 
-/// Writes `text` to `path` atomically.
-pub(crate) fn write_text(path: &std::path::Path, text: &str) -> Result<(), BenchError> {
-    crate::film::write_atomically(path, |tmp| {
-        std::fs::write(tmp, text.as_bytes()).map_err(|e| e.to_string())
+/// Stages `text` for `path` in `out` (written when `out` is committed).
+pub(crate) fn stage_text(
+    out: &mut crate::output::Outputs,
+    path: &std::path::Path,
+    text: &str,
+) -> Result<(), BenchError> {
+    use std::io::Write;
+    out.stage(path, |file| {
+        file.write_all(text.as_bytes()).map_err(|e| e.to_string())
     })
     .map_err(|e| BenchError(format!("writing {e}")))
+}
+
+/// Commits every staged file of a bench, or none.
+pub(crate) fn commit(out: crate::output::Outputs) -> Result<Vec<PathBuf>, BenchError> {
+    out.commit().map_err(|e| BenchError(format!("writing {e}")))
+}
+
+/// The folders `create_dir_all(dir)` would create: `dir` and its missing ancestors, deepest
+/// first. Taken before a bench, so that a failed one removes the folders it created, if
+/// they are still empty, instead of leaving an empty `--out` behind.
+#[derive(Debug, Default)]
+pub struct CreatedFolders(Vec<PathBuf>);
+
+impl CreatedFolders {
+    /// The folders missing now on the way to `dir`.
+    pub fn missing(dir: &std::path::Path) -> CreatedFolders {
+        let mut missing = Vec::new();
+        let mut at = Some(dir);
+        while let Some(d) = at.filter(|d| !d.as_os_str().is_empty()) {
+            if d.exists() {
+                break;
+            }
+            missing.push(d.to_path_buf());
+            at = d.parent();
+        }
+        CreatedFolders(missing)
+    }
+
+    /// Removes those of the folders that are empty, deepest first (a folder with a file in
+    /// it, such as a reference cache, stays).
+    pub fn remove_empty(self) {
+        for d in self.0 {
+            if std::fs::remove_dir(&d).is_err() {
+                break;
+            }
+        }
+    }
 }
 
 /// The machine, for the records: CPU model and cores the process may use.

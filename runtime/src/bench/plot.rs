@@ -9,8 +9,9 @@
 
 use super::BenchError;
 use super::results::Row;
-use crate::film::write_atomically;
+use crate::output::Outputs;
 use plotters::prelude::*;
+use std::io::Write;
 use std::path::Path;
 use std::sync::Once;
 
@@ -139,8 +140,8 @@ fn draw<DB: DrawingBackend>(
     root.present().map_err(err)
 }
 
-/// Writes `stem.svg` and `stem.png` (atomically) for `rows`.
-pub fn write(stem: &Path, title: &str, rows: &[&Row]) -> Result<(), BenchError> {
+/// Stages `stem.svg` and `stem.png` for `rows` in `out`.
+pub fn stage(out: &mut Outputs, stem: &Path, title: &str, rows: &[&Row]) -> Result<(), BenchError> {
     register_font();
     let lines = series(rows);
     let fail = |e: crate::film::FilmError| BenchError(format!("plot: {e}"));
@@ -151,8 +152,8 @@ pub fn write(stem: &Path, title: &str, rows: &[&Row]) -> Result<(), BenchError> 
         &lines,
     )
     .map_err(|e| BenchError(format!("plot: {e}")))?;
-    write_atomically(&stem.with_extension("svg"), |tmp| {
-        std::fs::write(tmp, svg.as_bytes()).map_err(|e| e.to_string())
+    out.stage(&stem.with_extension("svg"), |file| {
+        file.write_all(svg.as_bytes()).map_err(|e| e.to_string())
     })
     .map_err(fail)?;
     let mut rgb = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
@@ -164,8 +165,8 @@ pub fn write(stem: &Path, title: &str, rows: &[&Row]) -> Result<(), BenchError> 
     .map_err(|e| BenchError(format!("plot: {e}")))?;
     let img = image::RgbImage::from_raw(SIZE.0, SIZE.1, rgb)
         .ok_or_else(|| BenchError("plot: buffer size".into()))?;
-    write_atomically(&stem.with_extension("png"), |tmp| {
-        img.save_with_format(tmp, image::ImageFormat::Png)
+    out.stage(&stem.with_extension("png"), |file| {
+        img.write_to(file, image::ImageFormat::Png)
             .map_err(|e| e.to_string())
     })
     .map_err(fail)

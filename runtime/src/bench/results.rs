@@ -3,7 +3,7 @@
 //! Nothing in it needs the images, so a `results.json` read back ([`Results::from_json`])
 //! can be tabulated and plotted again.
 
-use super::{BenchError, plot, write_text};
+use super::{BenchError, plot, stage_text};
 use crate::metrics::{
     ATTENDED, Errors, REL_EPSILON, RegionErrors, finite_or_null, finite_or_null_opt,
 };
@@ -369,12 +369,13 @@ impl Results {
 
     /// Writes `out/results.csv`, `out/results.json`, the plots (`out/error_vs_time.svg` and
     /// `.png`, one pair per scene, suffixed with the scene when there are several) and the
-    /// Markdown table to `table`, each atomically.
+    /// Markdown table to `table`: all of them or, on an error, none.
     pub fn write(&self, out: &Path, table: Option<&Path>) -> Result<Written, BenchError> {
+        let mut files = crate::output::Outputs::new();
         let csv = out.join("results.csv");
-        write_text(&csv, &self.csv())?;
+        stage_text(&mut files, &csv, &self.csv())?;
         let json = out.join("results.json");
-        write_text(&json, &self.to_json())?;
+        stage_text(&mut files, &json, &self.to_json())?;
         let scenes = self.scenes();
         let mut plots = Vec::new();
         for (i, arg) in scenes.iter().enumerate() {
@@ -385,7 +386,12 @@ impl Results {
                 out.join(format!("error_vs_time-{}", slug(arg)))
             };
             let name = self.references.get(i).map_or(*arg, |r| r.scene.as_str());
-            plot::write(&stem, &format!("{name}: RMSE against time"), &rows)?;
+            plot::stage(
+                &mut files,
+                &stem,
+                &format!("{name}: RMSE against time"),
+                &rows,
+            )?;
             plots.push(stem);
         }
         if let Some(t) = table {
@@ -393,8 +399,9 @@ impl Results {
                 std::fs::create_dir_all(parent)
                     .map_err(|e| BenchError(format!("--table `{}`: {e}", t.display())))?;
             }
-            write_text(t, &super::markdown::markdown(self))?;
+            stage_text(&mut files, t, &super::markdown::markdown(self))?;
         }
+        super::commit(files)?;
         Ok(Written {
             csv,
             json,

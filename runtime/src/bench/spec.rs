@@ -261,10 +261,13 @@ pub fn check_out_dir(dir: &Path) -> Result<(), BenchError> {
             }
         }
     }
-    let probe = probe_in.join(format!(".crex-probe-{}", std::process::id()));
-    std::fs::write(&probe, b"")
+    // An exclusive temporary of unpredictable name, removed at once: a planted symlink is
+    // never followed.
+    tempfile::Builder::new()
+        .prefix(".crex-")
+        .tempfile_in(probe_in)
+        .map(drop)
         .map_err(|e| BenchError(format!("--out `{}` cannot be written: {e}", dir.display())))?;
-    let _ = std::fs::remove_file(&probe);
     Ok(())
 }
 

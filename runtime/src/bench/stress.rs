@@ -15,7 +15,7 @@
 //!   NaN, Inf and fireflies.
 
 use super::metrics::finite_mean;
-use super::{BenchError, BenchSpec, Event, configs, load_scene, render_options, write_text};
+use super::{BenchError, BenchSpec, Event, configs, load_scene, render_options, stage_text};
 use crate::ScenePlan;
 use crate::metrics::non_finite;
 use crate::reference::{FIREFLY_RATIO, fireflies};
@@ -286,11 +286,14 @@ impl StressResults {
         serde_json::to_string_pretty(self).expect("the stress results serialise") + "\n"
     }
 
-    /// Writes `out/stress.csv` and `out/stress.json` atomically; returns the CSV's path.
+    /// Writes `out/stress.csv` and `out/stress.json`, both or neither; returns the CSV's
+    /// path.
     pub fn write(&self, out: &Path) -> Result<PathBuf, BenchError> {
+        let mut files = crate::output::Outputs::new();
         let csv = out.join("stress.csv");
-        write_text(&csv, &self.csv())?;
-        write_text(&out.join("stress.json"), &self.to_json())?;
+        stage_text(&mut files, &csv, &self.csv())?;
+        stage_text(&mut files, &out.join("stress.json"), &self.to_json())?;
+        super::commit(files)?;
         Ok(csv)
     }
 }

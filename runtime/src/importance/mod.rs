@@ -19,7 +19,7 @@ pub use snapshot::{saliency_importance, snapshot};
 pub use source::{Context, Evaluated, Source};
 pub use task::Viewing;
 
-use crate::film::{FilmError, Image, write_atomically};
+use crate::film::{FilmError, Image};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -171,6 +171,17 @@ pub fn display(img: &Image) -> Vec<[f32; 3]> {
 
 /// Writes a map atomically: a 16-bit grey PNG or a grey float EXR.
 pub fn write_map(map: &Map, path: &Path) -> Result<(), ImportanceError> {
+    let mut out = crate::output::Outputs::new();
+    stage_map(&mut out, map, path)?;
+    out.commit().map(drop).map_err(ImportanceError::Write)
+}
+
+/// Stages a map in `out`: a 16-bit grey PNG or a grey float EXR.
+pub fn stage_map(
+    out: &mut crate::output::Outputs,
+    map: &Map,
+    path: &Path,
+) -> Result<(), ImportanceError> {
     match kind(path) {
         Some("png") => {
             let codes: Vec<u16> = map
@@ -184,9 +195,9 @@ pub fn write_map(map: &Map, path: &Path) -> Result<(), ImportanceError> {
                 codes,
             )
             .ok_or_else(|| read_err(path, "map size overflow"))?;
-            write_atomically(path, |tmp| {
+            out.stage(path, |file| {
                 buffer
-                    .save_with_format(tmp, image::ImageFormat::Png)
+                    .write_to(file, image::ImageFormat::Png)
                     .map_err(|e| e.to_string())
             })
             .map_err(ImportanceError::Write)
@@ -196,7 +207,7 @@ pub fn write_map(map: &Map, path: &Path) -> Result<(), ImportanceError> {
             for (p, &v) in img.pixels.iter_mut().zip(&map.data) {
                 *p = [v; 3];
             }
-            img.write_exr(path).map_err(ImportanceError::Write)
+            img.stage_exr(out, path).map_err(ImportanceError::Write)
         }
         None => Err(ImportanceError::Format {
             path: path.to_path_buf(),

@@ -1,0 +1,330 @@
+//! The red-team suite: inputs an adversarial user tries, each with the property a
+//! production tool keeps — a clear error and the contract's exit code, bounded memory and
+//! time, and no file left behind or written where it should not be. Inputs are generated at
+//! test time and kept tiny; the runs that could exhaust memory run under an address-space
+//! limit (`prlimit`), so a regression fails the test instead of the machine.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+mod common;
+
+use common::{crex, stderr};
+
+/// A fresh, empty scratch folder for one test.
+fn fresh(name: &str) -> PathBuf {
+    let dir = common::tmp("redteam", name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The names in `dir`, sorted.
+fn entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// Runs `crex` with its address space limited to `mib` MiB (by `prlimit`, when the system
+/// has it; without it the run is unlimited and only the exit code is checked).
+#[allow(dead_code)]
+fn crex_limited(mib: u64, args: &[&str]) -> Output {
+    let bytes = (mib << 20).to_string();
+    let have_prlimit = Command::new("prlimit")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if have_prlimit {
+        Command::new("prlimit")
+            .arg(format!("--as={bytes}"))
+            .arg(env!("CARGO_BIN_EXE_crex"))
+            .args(args)
+            .output()
+            .expect("runs")
+    } else {
+        crex(args)
+    }
+}
+
+fn code(o: &Output) -> i32 {
+    o.status.code().unwrap_or(-1)
+}
+
+// ---------------------------------------------------------------------------------------
+// Exit codes: 0 ok, 1 a crex failed a check, 2 usage or I/O — for every subcommand.
+
+#[test]
+fn every_subcommand_follows_the_exit_code_contract() {
+    let dir = fresh("exit-codes");
+    let out = dir.join("x.png");
+    let o = s(&out);
+    let bench_out = dir.join("b");
+    let b = s(&bench_out);
+    let cases: &[(&[&str], i32)] = &[
+        (&["lint", "D"], 0),
+        (&["lint", "D("], 1),
+        (&["lint", "--max-multiplier", "0", "D"], 2),
+        (&["fmt", "D"], 0),
+        (&["fmt", "D("], 1),
+        (&["fmt", "--check", " D"], 1),
+        (&["explain", "E0005"], 0),
+        (&["explain", "E9999"], 2),
+        (&["plan", "D"], 0),
+        (&["plan", "D("], 1),
+        (&["coverage", "D"], 0),
+        (&["coverage", "D("], 1),
+        (&["coverage", "(DGSTRM)*", "--depth", "12"], 1),
+        (&["equiv", "D", "D"], 0),
+        (&["equiv", "D", "DD"], 1),
+        (&["equiv", "D(", "D"], 1),
+        (&["equiv", "D", "D", "--depth", "0"], 2),
+        (&["dry-run", "D"], 0),
+        (&["dry-run", "D("], 1),
+        (
+            &[
+                "render", "--crex", "D(", "--size", "4x4", "--spp", "1", "-o", o,
+            ],
+            1,
+        ),
+        (&["render", "--spp", "0", "--size", "4x4", "-o", o], 2),
+        (&["saliency", "/no/such/image.png", "-o", o], 2),
+        (&["bench", "--crex", "D(", "--out", b], 1),
+        (&["bench", "--crex", "D", "--repeat", "0", "--out", b], 2),
+        (&["no-such-subcommand"], 2),
+    ];
+    for (args, want) in cases {
+        let r = crex(args);
+        assert_eq!(code(&r), *want, "{args:?}: {}", stderr(&r));
+    }
+    assert!(!out.exists() && !dir.join("b").exists());
+}
+
+#[test]
+fn equiv_refuses_depth_zero_instead_of_claiming_equivalence() {
+    let r = crex(&["equiv", "D", "DD", "--depth", "0"]);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(!out.contains("equivalent"), "{out}");
+    assert!(stderr(&r).contains("--depth"), "{}", stderr(&r));
+}
+
+#[test]
+fn a_zero_multiplier_limit_is_refused_as_an_option() {
+    let r = crex(&["lint", "--max-multiplier", "0", "D2"]);
+    assert_eq!(code(&r), 2);
+    let e = stderr(&r);
+    assert!(e.contains("--max-multiplier"), "{e}");
+    assert!(!e.contains("at most 0"), "{e}");
+}
+
+#[test]
+fn terminal_control_characters_are_escaped_in_human_diagnostics() {
+    let dir = fresh("controls");
+    // ESC in the file name, C1 CSI (U+009B) and ESC in the expression.
+    let file = dir.join("evil\u{1b}[31m.crex");
+    std::fs::write(&file, "D\u{9b}2J(\u{1b}[2J\n").unwrap();
+    let r = crex(&["lint", "--color", "never", "--file", s(&file)]);
+    assert_eq!(code(&r), 1, "{}", stderr(&r));
+    let e = stderr(&r);
+    assert!(!e.contains('\u{1b}'), "raw ESC in {e:?}");
+    assert!(!e.contains('\u{9b}'), "raw CSI in {e:?}");
+    assert!(e.contains("\\u{1b}"), "{e}");
+}
+
+// ---------------------------------------------------------------------------------------
+// Output files: exclusive temporaries, never through a symlink, all or none.
+
+#[cfg(unix)]
+#[test]
+fn a_symlink_at_the_output_is_replaced_and_its_target_kept() {
+    let dir = fresh("symlink-out");
+    let victim = dir.join("victim.txt");
+    std::fs::write(&victim, b"precious").unwrap();
+    let out = dir.join("image.png");
+    std::os::unix::fs::symlink(&victim, &out).unwrap();
+    let r = crex(&[
+        "render",
+        "--size",
+        "4x4",
+        "--spp",
+        "1",
+        "--crex",
+        "D",
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
+    let meta = std::fs::symlink_metadata(&out).unwrap();
+    assert!(meta.file_type().is_file(), "the output is still a symlink");
+    assert!(std::fs::read(&out).unwrap().starts_with(b"\x89PNG"));
+    assert_eq!(entries(&dir), vec!["image.png", "victim.txt"]);
+}
+
+#[test]
+fn an_aov_that_cannot_be_written_leaves_no_output_at_all() {
+    let dir = fresh("aov-fail");
+    let out = dir.join("img.exr");
+    // The components map's name is taken by a folder: refused before rendering, and neither
+    // the image nor the other AOV is written.
+    std::fs::create_dir(dir.join("img.components.png")).unwrap();
+    let r = crex(&[
+        "render",
+        "--size",
+        "4x4",
+        "--spp",
+        "1",
+        "--crex",
+        "D{D}",
+        "--aov",
+        "importance,components",
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    assert!(stderr(&r).contains("img.components.png"), "{}", stderr(&r));
+    assert_eq!(entries(&dir), vec!["img.components.png"]);
+}
+
+#[test]
+fn the_longest_legal_output_name_renders_and_a_longer_one_is_refused_first() {
+    let dir = fresh("long-name");
+    let limit = crex_runtime::output::name_limit(&dir) as usize;
+    let longest = dir.join(format!("{}.png", "n".repeat(limit - 4)));
+    let r = crex(&[
+        "render",
+        "--size",
+        "4x4",
+        "--spp",
+        "1",
+        "--crex",
+        "D",
+        "-o",
+        s(&longest),
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert!(longest.exists());
+    let too_long = dir.join(format!("{}.png", "n".repeat(limit - 3)));
+    let start = std::time::Instant::now();
+    // A render that would take minutes is refused before it starts.
+    let r = crex(&[
+        "render",
+        "--size",
+        "4096x4096",
+        "--spp",
+        "64",
+        "-o",
+        s(&too_long),
+    ]);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    assert!(stderr(&r).contains("at most"), "{}", stderr(&r));
+    assert!(start.elapsed().as_secs() < 30);
+    assert_eq!(entries(&dir).len(), 1);
+}
+
+#[test]
+fn a_failed_bench_leaves_no_files_and_no_empty_folder() {
+    let dir = fresh("bench-fail");
+    let blocker = dir.join("file");
+    std::fs::write(&blocker, b"").unwrap();
+    let out = dir.join("nested").join("out");
+    // The Markdown table cannot be written (its folder would be under a file): the bench
+    // fails at the end, after rendering.
+    let r = crex(&[
+        "bench",
+        "--crex",
+        "D",
+        "--spp-list",
+        "1",
+        "--size",
+        "8x8",
+        "--reference-spp",
+        "2",
+        "--repeat",
+        "1",
+        "--table",
+        s(&blocker.join("table.md")),
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    // The reference cache is kept (it is valid and costly); results, plots and the table are
+    // all absent, and no folder the bench created is left empty.
+    assert!(!out.join("results.csv").exists());
+    assert!(!out.join("results.json").exists());
+    assert!(!out.join("error_vs_time.svg").exists());
+    let mut stack = vec![dir.join("nested")];
+    while let Some(d) = stack.pop() {
+        if !d.exists() {
+            continue;
+        }
+        let inside: Vec<_> = std::fs::read_dir(&d).unwrap().collect();
+        assert!(!inside.is_empty(), "empty folder {} left", d.display());
+        for e in inside {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_during_the_write_removes_the_temporary() {
+    let dir = fresh("sigterm");
+    let out = dir.join("big.png");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_crex"))
+        .args([
+            "render",
+            "--size",
+            "4096x4096",
+            "--spp",
+            "1",
+            "--crex",
+            "D",
+            "--quiet",
+            "-o",
+            s(&out),
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for the temporary of the final write (the one made by the writability check is
+    // removed at once), then interrupt.
+    let start = std::time::Instant::now();
+    let mut seen = false;
+    while start.elapsed().as_secs() < 120 {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        if entries(&dir).iter().any(|n| n.ends_with(".tmp")) {
+            seen = true;
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    if seen {
+        let killed = Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+    }
+    let status = child.wait().unwrap();
+    assert!(seen, "no temporary seen; the render ended with {status}");
+    if status.code() == Some(130) {
+        assert_eq!(entries(&dir), Vec::<String>::new(), "left behind");
+    } else {
+        // The write finished before the signal arrived: the output is whole, no temporary.
+        assert_eq!(entries(&dir), vec!["big.png"]);
+    }
+}

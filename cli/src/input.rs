@@ -63,7 +63,9 @@ fn skipped(line: &[u8]) -> bool {
 }
 
 /// Feed every expression, arguments first, then each file's lines in order,
-/// to `f`. Files are streamed a line at a time.
+/// to `f`. Files are streamed a line at a time, each read within the input limit and each
+/// line within the line limit ([`crex_runtime::limits`]): standard input, a pipe or a
+/// device (`/dev/zero`) is cut off at the limit with an error instead of read forever.
 pub fn for_each(
     args: Vec<OsString>,
     files: &[PathBuf],
@@ -81,25 +83,39 @@ pub fn for_each(
     }
     for path in files {
         let display = path.display().to_string();
-        let reader: Box<dyn BufRead + '_> = if display == "-" {
-            Box::new(BufReader::new(&mut *stdin))
+        let limits = crex_runtime::limits::current();
+        let name = std::path::Path::new(if display == "-" { "<stdin>" } else { &display });
+        let reader: Box<dyn Read + '_> = if display == "-" {
+            Box::new(&mut *stdin)
         } else {
             let file = std::fs::File::open(path)
                 .map_err(|e| CliError::usage(format!("cannot read `{display}`: {e}")))?;
-            Box::new(BufReader::new(file))
+            Box::new(file)
         };
-        let mut reader = reader;
+        let mut reader = BufReader::new(crex_runtime::limits::Bounded::new(
+            reader,
+            limits.input_bytes,
+            name,
+        ));
         let mut line_no = 0;
         let mut buf = Vec::new();
         loop {
             buf.clear();
-            let n = reader
+            let n = (&mut reader)
+                .take(limits.line_bytes.saturating_add(1))
                 .read_until(b'\n', &mut buf)
                 .map_err(|e| CliError::usage(format!("cannot read `{display}`: {e}")))?;
             if n == 0 {
                 break;
             }
             line_no += 1;
+            if buf.len() as u64 > limits.line_bytes && buf.last() != Some(&b'\n') {
+                return Err(CliError::usage(format!(
+                    "`{display}` line {line_no} is longer than {} bytes, the limit \
+                     (raise it with --max-line-bytes)",
+                    limits.line_bytes
+                )));
+            }
             if buf.last() == Some(&b'\n') {
                 buf.pop();
             }

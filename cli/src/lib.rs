@@ -40,6 +40,30 @@ pub const EXIT_USAGE: u8 = 2;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    #[command(flatten)]
+    resources: ResourceArgs,
+}
+
+/// The resource limits of every input (README, "Limits"), given before or after the
+/// subcommand.
+#[derive(clap::Args, Debug)]
+struct ResourceArgs {
+    /// The most bytes of one input file: scene files, OBJ, MTL, JSON, images, `lint --file`.
+    #[arg(long, global = true, value_name = "BYTES",
+          default_value_t = crex_runtime::limits::Limits::default().input_bytes)]
+    max_input_bytes: u64,
+    /// The most pixels of one image read (importance maps, references, peers, saliency).
+    #[arg(long, global = true, value_name = "N",
+          default_value_t = crex_runtime::limits::Limits::default().image_pixels)]
+    max_image_pixels: u64,
+    /// The most triangles of a scene.
+    #[arg(long, global = true, value_name = "N",
+          default_value_t = crex_runtime::limits::Limits::default().triangles)]
+    max_triangles: u64,
+    /// The most bytes of one line of `lint --file`.
+    #[arg(long, global = true, value_name = "BYTES",
+          default_value_t = crex_runtime::limits::Limits::default().line_bytes)]
+    max_line_bytes: u64,
 }
 
 #[derive(Subcommand, Debug)]
@@ -93,6 +117,12 @@ pub fn run(
             return code;
         }
     };
+    crex_runtime::limits::set(crex_runtime::limits::Limits {
+        input_bytes: cli.resources.max_input_bytes,
+        image_pixels: cli.resources.max_image_pixels,
+        triangles: cli.resources.max_triangles,
+        line_bytes: cli.resources.max_line_bytes,
+    });
     let mut stdout = PipeWatch {
         inner: stdout,
         closed: false,

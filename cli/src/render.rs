@@ -239,6 +239,9 @@ pub(crate) fn check_depth_and_threads(
             "--threads 0: need at least one thread".into(),
         ));
     }
+    if let Some(n) = threads {
+        crex_runtime::limits::check_threads(n).map_err(|e| CliError::usage(e.to_string()))?;
+    }
     Ok(())
 }
 

@@ -35,7 +35,6 @@ fn entries(dir: &Path) -> Vec<String> {
 
 /// Runs `crex` with its address space limited to `mib` MiB (by `prlimit`, when the system
 /// has it; without it the run is unlimited and only the exit code is checked).
-#[allow(dead_code)]
 fn crex_limited(mib: u64, args: &[&str]) -> Output {
     let bytes = (mib << 20).to_string();
     let have_prlimit = Command::new("prlimit")
@@ -327,4 +326,246 @@ fn sigterm_during_the_write_removes_the_temporary() {
         // The write finished before the signal arrived: the output is whole, no temporary.
         assert_eq!(entries(&dir), vec!["big.png"]);
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// Resource limits, checked before allocating.
+
+/// A tiny valid EXR whose header then claims `side × side` pixels: the data and display
+/// windows patched in place (the offset table no longer fits, which a decoder that
+/// allocates from the header never gets to see).
+fn exr_bomb(path: &Path, side: i32) {
+    use exr::prelude::*;
+    let channels = SpecificChannels::rgb(|_: Vec2<usize>| (0.5f32, 0.5f32, 0.5f32));
+    Image::from_channels((1, 1), channels)
+        .write()
+        .to_file(path)
+        .unwrap();
+    let mut bytes = std::fs::read(path).unwrap();
+    for name in [&b"dataWindow\0box2i\0"[..], &b"displayWindow\0box2i\0"[..]] {
+        let at = bytes
+            .windows(name.len())
+            .position(|w| w == name)
+            .expect("the attribute is there")
+            + name.len()
+            + 4;
+        bytes[at + 8..at + 12].copy_from_slice(&(side - 1).to_le_bytes());
+        bytes[at + 12..at + 16].copy_from_slice(&(side - 1).to_le_bytes());
+    }
+    std::fs::write(path, bytes).unwrap();
+}
+
+/// The CRC-32 of PNG chunks (ISO 3309), bit by bit: the test's PNGs are a few bytes.
+fn crc32(data: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &b in data {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 {
+                (crc >> 1) ^ 0xedb8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+/// A PNG that declares `width × height` 8-bit grey pixels in its header and holds no pixel
+/// data.
+fn png_header_only(path: &Path, width: u32, height: u32) {
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut chunk = |kind: &[u8], data: &[u8]| {
+        png.extend((data.len() as u32).to_be_bytes());
+        let mut body = kind.to_vec();
+        body.extend(data);
+        png.extend(&body);
+        png.extend(crc32(&body).to_be_bytes());
+    };
+    let mut ihdr = Vec::new();
+    ihdr.extend(width.to_be_bytes());
+    ihdr.extend(height.to_be_bytes());
+    ihdr.extend([8, 0, 0, 0, 0]);
+    chunk(b"IHDR", &ihdr);
+    // The start of a zlib stream and nothing more: decoders read the header up to here.
+    chunk(b"IDAT", &[0x78, 0x9c]);
+    chunk(b"IEND", &[]);
+    std::fs::write(path, png).unwrap();
+}
+
+#[test]
+fn an_exr_header_declaring_ten_billion_pixels_is_refused_before_allocating() {
+    let dir = fresh("exr-bomb");
+    let bomb = dir.join("bomb.exr");
+    exr_bomb(&bomb, 100_000);
+    assert!(std::fs::metadata(&bomb).unwrap().len() < 1000);
+    let out = dir.join("o.png");
+    let map = format!("file:{}", s(&bomb));
+    let bench_out = dir.join("b");
+    let runs: [Vec<&str>; 3] = [
+        vec![
+            "render",
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "--crex",
+            "D{D}",
+            "--importance",
+            &map,
+            "-o",
+            s(&out),
+        ],
+        vec!["saliency", s(&bomb), "-o", s(&out)],
+        vec![
+            "bench",
+            "--crex",
+            "D",
+            "--size",
+            "8x8",
+            "--spp-list",
+            "1",
+            "--reference",
+            s(&bomb),
+            "--out",
+            s(&bench_out),
+        ],
+    ];
+    for args in runs {
+        let r = crex_limited(512, &args);
+        assert_eq!(code(&r), 2, "{args:?}: {}", stderr(&r));
+        let e = stderr(&r);
+        assert!(e.contains("100000x100000"), "{args:?}: {e}");
+        assert!(e.contains("16384"), "{args:?}: {e}");
+    }
+    assert_eq!(entries(&dir), vec!["bomb.exr"]);
+}
+
+#[test]
+fn a_png_declaring_sixteen_thousand_squared_is_refused_before_decoding() {
+    let dir = fresh("png-bomb");
+    let big = dir.join("big.png");
+    png_header_only(&big, 16000, 16000);
+    let out = dir.join("o.png");
+    let map = format!("file:{}", s(&big));
+    for args in [
+        vec!["saliency", s(&big), "-o", s(&out)],
+        vec![
+            "render",
+            "--size",
+            "32x32",
+            "--spp",
+            "1",
+            "--crex",
+            "D{D}",
+            "--importance",
+            &map,
+            "-o",
+            s(&out),
+        ],
+    ] {
+        let r = crex_limited(512, &args);
+        assert_eq!(code(&r), 2, "{args:?}: {}", stderr(&r));
+        assert!(
+            stderr(&r).contains("--max-image-pixels"),
+            "{args:?}: {}",
+            stderr(&r)
+        );
+    }
+    // The flag raises the limit: the same file then fails only for its missing data.
+    let r = crex_limited(
+        1024,
+        &[
+            "saliency",
+            "--max-image-pixels",
+            "300000000",
+            s(&big),
+            "-o",
+            s(&out),
+        ],
+    );
+    assert_eq!(code(&r), 2);
+    assert!(!stderr(&r).contains("--max-image-pixels"), "{}", stderr(&r));
+    assert!(!out.exists());
+}
+
+#[cfg(unix)]
+#[test]
+fn devices_and_endless_inputs_are_refused_or_read_within_the_limit() {
+    let dir = fresh("endless");
+    let scene = dir.join("zero.toml");
+    std::fs::write(
+        &scene,
+        "obj = \"/dev/zero\"\n[camera]\norigin = [0, 0, 1]\ntarget = [0, 0, 0]\nfov = 40\n",
+    )
+    .unwrap();
+    let out = dir.join("o.png");
+    let r = crex_limited(
+        512,
+        &[
+            "render",
+            "--scene",
+            s(&scene),
+            "--size",
+            "4x4",
+            "--spp",
+            "1",
+            "-o",
+            s(&out),
+        ],
+    );
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    assert!(stderr(&r).contains("not a regular file"), "{}", stderr(&r));
+    let r = crex_limited(512, &["lint", "--file", "/dev/zero"]);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    assert!(stderr(&r).contains("--max-line-bytes"), "{}", stderr(&r));
+    // Lines of newlines only: the total input limit stops it.
+    let r = crex_limited(
+        512,
+        &[
+            "lint",
+            "--max-input-bytes",
+            "100000",
+            "--file",
+            "/dev/zero",
+            "--max-line-bytes",
+            "200000",
+        ],
+    );
+    assert_eq!(code(&r), 2);
+    assert!(stderr(&r).contains("--max-input-bytes"), "{}", stderr(&r));
+    assert!(!out.exists());
+}
+
+#[test]
+fn thread_counts_are_capped_at_a_small_multiple_of_the_cores() {
+    let dir = fresh("threads");
+    let out = dir.join("o.png");
+    let start = std::time::Instant::now();
+    let r = crex(&[
+        "render",
+        "--threads",
+        "100000",
+        "--size",
+        "4x4",
+        "--spp",
+        "1",
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    assert!(stderr(&r).contains("per core"), "{}", stderr(&r));
+    let r = crex(&[
+        "bench",
+        "--threads",
+        "100000",
+        "--crex",
+        "D",
+        "--out",
+        s(&dir.join("b")),
+    ]);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    assert!(stderr(&r).contains("per core"), "{}", stderr(&r));
+    assert!(start.elapsed().as_secs() < 30);
+    assert_eq!(entries(&dir), Vec::<String>::new());
 }

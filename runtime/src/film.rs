@@ -38,6 +38,8 @@ pub enum FilmError {
         /// The operating system's error.
         source: std::io::Error,
     },
+    /// The image is beyond a resource limit ([`crate::limits`]), found before decoding.
+    Limit(crate::limits::Exceeded),
     /// The EXR or PNG codec failed.
     Codec {
         /// The file.
@@ -52,6 +54,7 @@ impl fmt::Display for FilmError {
         match self {
             FilmError::Io { path, source } => write!(f, "{}: {source}", path.display()),
             FilmError::Codec { path, message } => write!(f, "{}: {message}", path.display()),
+            FilmError::Limit(e) => e.fmt(f),
         }
     }
 }
@@ -59,6 +62,71 @@ impl fmt::Display for FilmError {
 impl std::error::Error for FilmError {}
 
 pub use crate::output::write_atomically;
+
+/// The bytes of an input image, read within the input limit (a FIFO or device refused).
+pub fn read_input(path: &Path) -> Result<Vec<u8>, FilmError> {
+    crate::limits::read_file(path).map_err(|e| match e {
+        crate::limits::ReadError::TooLarge(e) => FilmError::Limit(e),
+        e => FilmError::Io {
+            path: path.to_path_buf(),
+            source: e.into(),
+        },
+    })
+}
+
+/// Refuses an EXR whose headers declare an image beyond the limits: the headers alone are
+/// read, so a file of a few hundred bytes cannot make the decoder allocate gigabytes.
+pub fn check_exr_size(bytes: &[u8], path: &Path) -> Result<(), FilmError> {
+    let meta =
+        exr::meta::MetaData::read_from_buffered(bytes, false).map_err(|e| FilmError::Codec {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    let mut total: u64 = 0;
+    for header in &meta.headers {
+        let (w, h) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
+        crate::limits::check_image(path, w, h).map_err(FilmError::Limit)?;
+        total = total.saturating_add(w.saturating_mul(h));
+    }
+    // Several layers together are bounded like one image of their summed pixels.
+    let limit = crate::limits::current().image_pixels;
+    if total > limit {
+        return Err(FilmError::Limit(crate::limits::Exceeded {
+            what: format!(
+                "image `{}` has {} layers of {total} pixels in all",
+                path.display(),
+                meta.headers.len()
+            ),
+            limit: format!("{limit} pixels"),
+            flag: Some("--max-image-pixels"),
+        }));
+    }
+    Ok(())
+}
+
+/// Decodes a PNG (8 or 16 bits, any colour type) after checking its declared size against
+/// the image limits, and with the decoder's own allocation bounded by them.
+pub fn decode_png(bytes: &[u8], path: &Path) -> Result<image::DynamicImage, FilmError> {
+    let codec = |e: image::ImageError| FilmError::Codec {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let reader = || {
+        let mut r =
+            image::ImageReader::with_format(std::io::Cursor::new(bytes), image::ImageFormat::Png);
+        let mut limits = image::Limits::default();
+        let side = crate::limits::MAX_IMAGE_SIDE as u32;
+        limits.max_image_width = Some(side);
+        limits.max_image_height = Some(side);
+        // Four channels of 16 bits, and as much again for the conversion that follows.
+        limits.max_alloc = Some(crate::limits::current().image_pixels.saturating_mul(16));
+        r.limits(limits);
+        r
+    };
+    let (w, h) = reader().into_dimensions().map_err(codec)?;
+    crate::limits::check_image(path, u64::from(w), u64::from(h)).map_err(FilmError::Limit)?;
+    reader().decode().map_err(codec)
+}
 
 /// The Rec. 709 luminance weights of linear RGB.
 const REC709_LUMINANCE: [f64; 3] = [0.2126, 0.7152, 0.0722];
@@ -141,18 +209,18 @@ impl Image {
         self.pixels.iter().flatten().all(|v| v.is_finite())
     }
 
-    /// Reads the first RGB(A) layer of an EXR file (alpha is ignored).
+    /// Reads the first RGB(A) layer of an EXR file (alpha is ignored). The file is read
+    /// within the input limit and its headers checked against the image limits before any
+    /// pixel is allocated.
     pub fn read_exr(path: &Path) -> Result<Image, FilmError> {
-        let file = std::fs::File::open(path).map_err(|source| FilmError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Image::decode_exr_from(std::io::BufReader::new(file), path)
+        let bytes = read_input(path)?;
+        Image::decode_exr(&bytes, path)
     }
 
     /// Decodes the first RGB(A) layer of an EXR file's contents (alpha is ignored); `path`
-    /// names the file in errors.
+    /// names the file in errors. The headers are checked against the image limits first.
     pub fn decode_exr(bytes: &[u8], path: &Path) -> Result<Image, FilmError> {
+        check_exr_size(bytes, path)?;
         Image::decode_exr_from(std::io::Cursor::new(bytes), path)
     }
 
@@ -183,7 +251,11 @@ impl Image {
 
     /// The channel names of an EXR file's first layer, to check its layout before reading.
     pub fn exr_channels(path: &Path) -> Result<Vec<String>, FilmError> {
-        let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| match e {
+        let (file, _) = crate::limits::open_file(path).map_err(|e| FilmError::Io {
+            path: path.to_path_buf(),
+            source: e.into(),
+        })?;
+        let meta = exr::meta::MetaData::read_from_unbuffered(file, false).map_err(|e| match e {
             exr::error::Error::Io(source) => FilmError::Io {
                 path: path.to_path_buf(),
                 source,

@@ -26,6 +26,7 @@
 //! * [`mod@render`]: the one render entry point — tiles, sample passes, budgets;
 //! * [`importance`]: importance maps (files, saliency of the snapshot, task maps);
 //! * [`film`]: images, the f64 accumulation film, EXR/PNG;
+//! * [`limits`]: the resource limits of every input, and the bounded file reader;
 //! * [`output`]: output files written all of a command's or none, never through a symlink;
 //! * [`aov`]: the importance and component maps as layers and legends;
 //! * [`metrics`]: error against a reference (RMSE, relMSE, ꟻLIP, inside and outside an
@@ -43,6 +44,7 @@ pub mod component;
 pub mod film;
 pub mod geometry;
 pub mod importance;
+pub mod limits;
 pub mod metrics;
 pub mod output;
 pub mod reference;

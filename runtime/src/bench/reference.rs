@@ -81,7 +81,28 @@ pub fn read_rgb_exr(path: &Path, what: &str) -> Result<Image, BenchError> {
             channels.join(", ")
         )));
     }
-    Image::read_exr(path).map_err(|e| BenchError(format!("{what}: {e}")))
+    let image = Image::read_exr(path).map_err(|e| BenchError(format!("{what}: {e}")))?;
+    refuse_non_finite(&image, path, what)?;
+    Ok(image)
+}
+
+/// Refuses an image to compare against that holds a NaN or an infinity: every metric of it
+/// would be NaN, and a table of empty metrics says nothing.
+pub fn refuse_non_finite(image: &Image, path: &Path, what: &str) -> Result<(), BenchError> {
+    match image
+        .pixels
+        .iter()
+        .enumerate()
+        .find_map(|(i, p)| p.iter().find(|v| !v.is_finite()).map(|v| (i, *v)))
+    {
+        None => Ok(()),
+        Some((i, v)) => Err(BenchError(format!(
+            "{what} `{}`: pixel ({}, {}) is {v}; a reference or peer image must be finite",
+            path.display(),
+            i % image.width.max(1),
+            i / image.width.max(1)
+        ))),
+    }
 }
 
 /// `STEM_var.exr` beside `STEM.exr`.

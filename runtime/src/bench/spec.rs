@@ -133,6 +133,11 @@ impl BenchSpec {
                 return fail(format!("--max-depth {d}: must be 1 to {MAX_DEPTH}"));
             }
         }
+        if let Some(n) = self.threads {
+            if let Err(e) = crate::limits::check_threads(n) {
+                return fail(e.to_string());
+            }
+        }
         if self.threads == Some(0) {
             return fail("--threads 0: need at least one thread".into());
         }

@@ -27,8 +27,15 @@ use std::path::{Path, PathBuf};
 pub enum ImportanceError {
     /// The file could not be read or decoded.
     Read { path: PathBuf, message: String },
-    /// A NaN, which has no importance to clamp to.
-    NotANumber { path: PathBuf, x: usize, y: usize },
+    /// A NaN or an infinity (in any channel), which has no importance to clamp to.
+    NotFinite {
+        path: PathBuf,
+        x: usize,
+        y: usize,
+        value: f32,
+    },
+    /// The image could not be read or decoded, or is beyond a limit.
+    Decode(FilmError),
     /// The file could not be written.
     Write(FilmError),
     /// Neither `.png` nor `.exr`.
@@ -44,12 +51,13 @@ impl fmt::Display for ImportanceError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             ImportanceError::Read { path, message } => write!(f, "{}: {message}", path.display()),
-            ImportanceError::NotANumber { path, x, y } => write!(
+            ImportanceError::NotFinite { path, x, y, value } => write!(
                 f,
-                "{}: pixel ({x}, {y}) is NaN; an importance map needs numbers (values outside [0, 1] are clamped)",
+                "{}: pixel ({x}, {y}) has the value {value}; an importance map needs finite \
+                 numbers (finite values outside [0, 1] are clamped)",
                 path.display()
             ),
-            ImportanceError::Write(e) => write!(f, "{e}"),
+            ImportanceError::Write(e) | ImportanceError::Decode(e) => write!(f, "{e}"),
             ImportanceError::Invalid(message) => f.write_str(message),
             ImportanceError::Render(e) => write!(f, "the snapshot: {e}"),
             ImportanceError::Format { path } => {
@@ -87,32 +95,26 @@ fn read_err(path: &Path, e: impl fmt::Display) -> ImportanceError {
 pub fn read_map(path: &Path) -> Result<Map, ImportanceError> {
     let (width, height, values) = match kind(path) {
         Some("png") => {
-            let img = image::open(path)
-                .map_err(|e| read_err(path, e))?
+            let bytes = crate::film::read_input(path).map_err(ImportanceError::Decode)?;
+            let img = crate::film::decode_png(&bytes, path)
+                .map_err(ImportanceError::Decode)?
                 .to_luma32f();
             let (w, h) = img.dimensions();
             (w as usize, h as usize, img.into_raw())
         }
-        Some(_) => {
-            let img = Image::read_exr(path).map_err(|e| read_err(path, e))?;
-            let values = img
-                .pixels
-                .iter()
-                .map(|&p| crate::film::luminance(p))
-                .collect();
-            (img.width, img.height, values)
-        }
+        Some(_) => read_exr_map(path)?,
         None => {
             return Err(ImportanceError::Format {
                 path: path.to_path_buf(),
             });
         }
     };
-    if let Some(i) = values.iter().position(|v| v.is_nan()) {
-        return Err(ImportanceError::NotANumber {
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(ImportanceError::NotFinite {
             path: path.to_path_buf(),
             x: i % width.max(1),
             y: i / width.max(1),
+            value: values[i],
         });
     }
     Ok(Map {
@@ -120,6 +122,63 @@ pub fn read_map(path: &Path) -> Result<Map, ImportanceError> {
         height,
         data: values.into_iter().map(|v| v.clamp(0.0, 1.0)).collect(),
     })
+}
+
+/// An EXR map's values: the luminance of R, G, B when it has them (a channel that is not
+/// finite makes the value not finite, so it is refused rather than blended), else its `Y`
+/// channel, else its only channel.
+fn read_exr_map(path: &Path) -> Result<(usize, usize, Vec<f32>), ImportanceError> {
+    use exr::prelude::*;
+    let bytes = crate::film::read_input(path).map_err(ImportanceError::Decode)?;
+    crate::film::check_exr_size(&bytes, path).map_err(ImportanceError::Decode)?;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(&bytes[..]))
+        .map_err(|e| read_err(path, e))?;
+    let layer = image.layer_data;
+    let (w, h) = (layer.size.0, layer.size.1);
+    let channel = |name: &str| {
+        layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name == *name)
+            .map(|c| c.sample_data.values_as_f32().collect::<Vec<f32>>())
+    };
+    let list = &layer.channel_data.list;
+    let values = match (channel("R"), channel("G"), channel("B")) {
+        (Some(r), Some(g), Some(b)) => r
+            .iter()
+            .zip(&g)
+            .zip(&b)
+            .map(|((&r, &g), &b)| {
+                if r.is_finite() && g.is_finite() && b.is_finite() {
+                    crate::film::luminance([r, g, b])
+                } else {
+                    [r, g, b].into_iter().find(|v| !v.is_finite()).unwrap_or(r)
+                }
+            })
+            .collect(),
+        _ => match channel("Y") {
+            Some(y) => y,
+            None if list.len() == 1 => list[0].sample_data.values_as_f32().collect(),
+            None => {
+                let names: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
+                return Err(read_err(
+                    path,
+                    format!(
+                        "has channels [{}]; an importance map needs R, G, B, or Y, or one channel",
+                        names.join(", ")
+                    ),
+                ));
+            }
+        },
+    };
+    Ok((w, h, values))
 }
 
 /// The map at the image's size (bilinear, pixel centres aligned), clamped.
@@ -137,15 +196,16 @@ pub fn for_image(map: &Map, width: usize, height: usize) -> Vec<f32> {
 pub fn read_display_rgb(path: &Path) -> Result<(Vec<[f32; 3]>, usize, usize), ImportanceError> {
     match kind(path) {
         Some("png") => {
-            let img = image::open(path)
-                .map_err(|e| read_err(path, e))?
+            let bytes = crate::film::read_input(path).map_err(ImportanceError::Decode)?;
+            let img = crate::film::decode_png(&bytes, path)
+                .map_err(ImportanceError::Decode)?
                 .to_rgb32f();
             let (w, h) = img.dimensions();
             let px = img.pixels().map(|p| p.0).collect();
             Ok((px, w as usize, h as usize))
         }
         Some(_) => {
-            let img = Image::read_exr(path).map_err(|e| read_err(path, e))?;
+            let img = Image::read_exr(path).map_err(ImportanceError::Decode)?;
             Ok((display(&img), img.width, img.height))
         }
         None => Err(ImportanceError::Format {

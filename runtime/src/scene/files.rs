@@ -23,10 +23,11 @@ pub enum Files {
 }
 
 impl Files {
-    /// The contents of the file at `path`.
+    /// The contents of the file at `path`: from disk only a regular file, and at most the
+    /// input limit ([`crate::limits`]).
     pub fn read(self, path: &Path) -> io::Result<Cow<'static, [u8]>> {
         match self {
-            Files::Disk => std::fs::read(path).map(Cow::Owned),
+            Files::Disk => Ok(Cow::Owned(crate::limits::read_file(path)?)),
             Files::Builtin => builtin::embedded(path)
                 .map(Cow::Borrowed)
                 .ok_or_else(not_built_in),
@@ -37,7 +38,9 @@ impl Files {
     /// [`io::ErrorKind::InvalidData`] error, as for [`std::fs::read_to_string`].
     pub fn read_to_string(self, path: &Path) -> io::Result<Cow<'static, str>> {
         match self {
-            Files::Disk => std::fs::read_to_string(path).map(Cow::Owned),
+            Files::Disk => String::from_utf8(crate::limits::read_file(path)?)
+                .map(Cow::Owned)
+                .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e)),
             Files::Builtin => {
                 let bytes = builtin::embedded(path).ok_or_else(not_built_in)?;
                 std::str::from_utf8(bytes)

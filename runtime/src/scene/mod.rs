@@ -131,7 +131,9 @@ pub const MAX_COORDINATE: f32 = 1e12;
 
 /// A scene of `count` triangles is refused when it exceeds what the BVH can address
 /// ([`crate::geometry::MAX_TRIANGLES`]), before anything is allocated for it.
-fn check_triangle_count(count: usize) -> Result<(), SceneError> {
+fn check_triangle_count(count: usize, limits: crate::limits::Limits) -> Result<(), SceneError> {
+    crate::limits::check_triangles(count as u64, limits)
+        .map_err(|e| SceneError::Invalid(e.to_string()))?;
     let max = crate::geometry::MAX_TRIANGLES;
     if count > max {
         return Err(SceneError::Invalid(format!(
@@ -296,7 +298,7 @@ impl Scene {
         camera: Camera,
         settings: Settings,
     ) -> Result<Scene, SceneError> {
-        check_triangle_count(input.len())?;
+        check_triangle_count(input.len(), crate::limits::current())?;
         let mut warnings = Vec::new();
         let mut triangles = Vec::with_capacity(input.len());
         let mut geometric_normals = Vec::with_capacity(input.len());
@@ -473,10 +475,26 @@ mod tests {
     use super::*;
 
     #[test]
+    fn triangle_count_beyond_the_limit_names_the_flag() {
+        let limits = crate::limits::Limits::default();
+        assert!(check_triangle_count(limits.triangles as usize, limits).is_ok());
+        let err = check_triangle_count(limits.triangles as usize + 1, limits)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("--max-triangles"), "{err}");
+    }
+
+    #[test]
     fn triangle_count_beyond_the_bvh_limit_is_a_clear_error() {
         let max = crate::geometry::MAX_TRIANGLES;
-        assert!(check_triangle_count(max).is_ok());
-        let err = check_triangle_count(max + 1).unwrap_err().to_string();
+        let unlimited = crate::limits::Limits {
+            triangles: u64::MAX,
+            ..Default::default()
+        };
+        assert!(check_triangle_count(max, unlimited).is_ok());
+        let err = check_triangle_count(max + 1, unlimited)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains(&format!("{} triangles", max + 1)), "{err}");
         assert!(err.contains(&format!("at most {max}")), "{err}");
     }

@@ -64,6 +64,9 @@ struct ResourceArgs {
     #[arg(long, global = true, value_name = "BYTES",
           default_value_t = crex_runtime::limits::Limits::default().line_bytes)]
     max_line_bytes: u64,
+    /// Let scene files reference files outside their own folder (an OBJ, an MTL library).
+    #[arg(long, global = true)]
+    allow_outside_references: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -122,6 +125,7 @@ pub fn run(
         image_pixels: cli.resources.max_image_pixels,
         triangles: cli.resources.max_triangles,
         line_bytes: cli.resources.max_line_bytes,
+        outside_references: cli.resources.allow_outside_references,
     });
     let mut stdout = PipeWatch {
         inner: stdout,

@@ -34,6 +34,9 @@ pub struct Limits {
     pub triangles: u64,
     /// Bytes of one line of `lint --file`.
     pub line_bytes: u64,
+    /// Whether scene files may reference files outside their folder
+    /// (`--allow-outside-references`; see [`crate::scene::validate::reference`]).
+    pub outside_references: bool,
 }
 
 /// The largest side of an image read: the largest the tracer renders.
@@ -49,6 +52,7 @@ impl Default for Limits {
             image_pixels: 1 << 24,
             triangles: 1 << 21,
             line_bytes: 1 << 20,
+            outside_references: false,
         }
     }
 }

@@ -64,6 +64,15 @@ fn built_in_scenes_from_their_json_render_identically() {
     }
 }
 
+/// cbox's OBJ and MTL copied into `dir`: a scene file references only files inside its own
+/// folder.
+fn copy_cbox_mesh(dir: &std::path::Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    for f in ["cbox.obj", "cbox.mtl"] {
+        std::fs::copy(source_dir("cbox").join(f), dir.join(f)).unwrap();
+    }
+}
+
 /// A copy of cbox's description with the boxes made of GGX rough metal.
 fn glossy_cbox(dir: &std::path::Path, bsdf: serde_json::Value) -> PathBuf {
     let mut doc: serde_json::Value =
@@ -74,12 +83,8 @@ fn glossy_cbox(dir: &std::path::Path, bsdf: serde_json::Value) -> PathBuf {
             s["bsdf"] = "metal".into();
         }
     }
-    doc["obj"] = source_dir("cbox")
-        .join("cbox.obj")
-        .to_string_lossy()
-        .into_owned()
-        .into();
-    std::fs::create_dir_all(dir).unwrap();
+    doc["obj"] = "cbox.obj".into();
+    copy_cbox_mesh(dir);
     let path = dir.join("glossy.json");
     std::fs::write(&path, doc.to_string()).unwrap();
     path
@@ -113,19 +118,17 @@ fn a_rough_conductor_scene_loads_as_ggx_and_renders_finite() {
 }
 
 /// cbox's description as shipped, line for line, with `from` replaced by `to` and the OBJ
-/// named where it is; and the line of the replacement.
+/// copied beside it; and the line of the replacement.
 fn cbox_edited(dir: &std::path::Path, from: &str, to: &str) -> (PathBuf, usize) {
     let text = std::fs::read_to_string(json_of("cbox")).unwrap();
     let line = 1 + text
         .lines()
         .position(|l| l.contains(from))
         .expect("in cbox");
-    let obj = source_dir("cbox").join("cbox.obj");
-    let obj = serde_json::to_string(obj.to_str().unwrap()).unwrap();
     let text = text
-        .replacen('{', &format!("{{\"obj\": {obj},"), 1)
+        .replacen('{', "{\"obj\": \"cbox.obj\",", 1)
         .replace(from, to);
-    std::fs::create_dir_all(dir).unwrap();
+    copy_cbox_mesh(dir);
     let path = dir.join("edited.json");
     std::fs::write(&path, text).unwrap();
     (path, line)

@@ -38,6 +38,7 @@ use std::path::{Path, PathBuf};
 use toml::Spanned;
 
 use super::camera::CameraField;
+use super::validate;
 use super::{Camera, Files, FovAxis, MAX_DEPTH, Material, Scene, SceneError, Settings, obj};
 use crate::shading::Bsdf;
 
@@ -59,13 +60,26 @@ struct Raw {
     objects: BTreeMap<String, Spanned<RawObject>>,
 }
 
+/// Three numbers, exactly: an array of two or four is an error at its span, not truncated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Triple([f32; 3]);
+
+impl<'de> Deserialize<'de> for Triple {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Triple, D::Error> {
+        let v = Vec::<f32>::deserialize(d)?;
+        <[f32; 3]>::try_from(v.as_slice())
+            .map(Triple)
+            .map_err(|_| serde::de::Error::invalid_length(v.len(), &"exactly three numbers"))
+    }
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawCamera {
-    origin: Spanned<[f32; 3]>,
-    target: Spanned<[f32; 3]>,
+    origin: Spanned<Triple>,
+    target: Spanned<Triple>,
     #[serde(default = "default_up")]
-    up: Spanned<[f32; 3]>,
+    up: Spanned<Triple>,
     fov: Spanned<f32>,
     #[serde(default = "default_axis")]
     fov_axis: Spanned<RawFovAxis>,
@@ -75,8 +89,8 @@ fn default_axis() -> Spanned<RawFovAxis> {
     Spanned::new(0..0, RawFovAxis::X)
 }
 
-fn default_up() -> Spanned<[f32; 3]> {
-    Spanned::new(0..0, [0.0, 1.0, 0.0])
+fn default_up() -> Spanned<Triple> {
+    Spanned::new(0..0, Triple([0.0, 1.0, 0.0]))
 }
 
 #[derive(Deserialize, Clone, Copy)]
@@ -145,11 +159,11 @@ fn default_rr_depth() -> Spanned<u64> {
 struct RawMaterial {
     #[serde(rename = "type")]
     kind: Spanned<String>,
-    reflectance: Option<Spanned<[f32; 3]>>,
+    reflectance: Option<Spanned<Triple>>,
     alpha: Option<Spanned<f32>>,
     ior: Option<Spanned<f32>>,
     ext_ior: Option<Spanned<f32>>,
-    emission: Option<Spanned<[f32; 3]>>,
+    emission: Option<Spanned<Triple>>,
 }
 
 #[derive(Deserialize)]
@@ -222,16 +236,10 @@ impl Source<'_> {
 
 /// The `[camera]` and `[film]` tables.
 fn camera(raw: &RawCamera, film: &RawFilm, at: &Source) -> Result<Camera, SceneError> {
-    let vec3 = |v: &Spanned<[f32; 3]>, what: &str| -> Result<Vec3, SceneError> {
-        let [x, y, z] = *v.get_ref();
-        if [x, y, z].iter().all(|c| c.is_finite()) {
-            Ok(Vec3::new(x, y, z))
-        } else {
-            Err(at.error(
-                v.span().start,
-                format!("{what} must be three finite numbers"),
-            ))
-        }
+    let vec3 = |v: &Spanned<Triple>, what: &str| -> Result<Vec3, SceneError> {
+        let p = Vec3::from_array(v.get_ref().0);
+        validate::camera_point(what, p).map_err(|message| at.error(v.span().start, message))?;
+        Ok(p)
     };
     let origin = vec3(&raw.origin, "camera.origin")?;
     let target = vec3(&raw.target, "camera.target")?;
@@ -334,7 +342,6 @@ impl SceneFile {
             materials.push(material(name, m.get_ref()).map_err(|(o, msg)| at.error(o, msg))?);
         }
         let (objects, object_lines) = objects(&raw.objects, &at)?;
-        let dir = path.parent().unwrap_or(Path::new("."));
         let name = raw.name.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map_or("scene".into(), |s| s.to_string_lossy().into_owned())
@@ -343,7 +350,9 @@ impl SceneFile {
             path: path.to_path_buf(),
             files,
             name,
-            obj: dir.join(raw.obj.get_ref()),
+            obj: files
+                .reference(path, raw.obj.get_ref())
+                .map_err(|message| at.error(raw.obj.span().start, format!("obj: {message}")))?,
             camera,
             settings,
             materials,
@@ -373,7 +382,17 @@ impl SceneFile {
         for (group, (material, group_tags)) in &self.objects {
             let line = self.object_lines[group];
             let Some(g) = data.groups.iter().find(|g| &g.name == group) else {
-                let known: Vec<&str> = data.groups.iter().map(|g| g.name.as_str()).collect();
+                // At most a few names: the list is a hint, not a dump of the file.
+                const SHOWN: usize = 12;
+                let mut known: Vec<&str> = data
+                    .groups
+                    .iter()
+                    .take(SHOWN)
+                    .map(|g| g.name.as_str())
+                    .collect();
+                let more = data.groups.len().saturating_sub(SHOWN);
+                let more = (more > 0).then(|| format!("and {more} more"));
+                known.extend(more.as_deref());
                 return Err(at_line(
                     line,
                     format!(
@@ -423,12 +442,18 @@ fn material(name: &str, m: &RawMaterial) -> Result<Material, FieldError> {
         raw: m,
     };
     m.check_fields()?;
-    let emission = m.emission()?;
-    Ok(Material {
+    let material = Material {
         name: name.to_string(),
         bsdf: m.bsdf()?,
-        emission,
-    })
+        emission: m
+            .raw
+            .emission
+            .as_ref()
+            .map_or(Vec3::ZERO, |e| Vec3::from_array(e.get_ref().0)),
+    };
+    // The ranges are the validator's, as for every format; the error is at the field's line.
+    validate::material(&material).map_err(|p| (m.span_of(p.field), p.message))?;
+    Ok(material)
 }
 
 /// One `[materials.*]` table being validated: its name and type, for the messages.
@@ -489,60 +514,35 @@ impl MaterialTable<'_> {
         ))
     }
 
-    /// The reflectance, three numbers in [0, 1]; `default` where the type has one.
+    /// Where `field` stands in the table (the table's `type` when the field is absent).
+    fn span_of(&self, field: &str) -> usize {
+        let m = self.raw;
+        let at = match field {
+            "reflectance" => m.reflectance.as_ref().map(|v| v.span().start),
+            "alpha" => m.alpha.as_ref().map(|v| v.span().start),
+            "ior" => m.ior.as_ref().map(|v| v.span().start),
+            "emission" => m.emission.as_ref().map(|v| v.span().start),
+            _ => None,
+        };
+        at.unwrap_or(m.kind.span().start)
+    }
+
+    /// The reflectance; `default` where the type has one (its range is the validator's).
     fn reflectance(&self, default: Option<[f32; 3]>) -> Result<Vec3, FieldError> {
         let (name, kind) = (self.name, self.kind);
-        let (at, v) = match (&self.raw.reflectance, default) {
-            (Some(s), _) => (s.span().start, *s.get_ref()),
-            (None, Some(d)) => (0, d),
-            (None, None) => {
-                return Err((
-                    self.raw.kind.span().start,
-                    format!("material `{name}`: a {kind} material needs `reflectance`"),
-                ));
-            }
-        };
-        if v.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
-            Ok(Vec3::from_array(v))
-        } else {
-            Err((
-                at,
-                format!(
-                    "material `{name}`: reflectance must be three numbers in [0, 1], got {v:?}"
-                ),
-            ))
-        }
-    }
-
-    /// An index of refraction, in [1, 4].
-    fn ior(&self, (at, v): (usize, f32), field: &str) -> Result<f32, FieldError> {
-        if v.is_finite() && (1.0..=4.0).contains(&v) {
-            Ok(v)
-        } else {
-            let name = self.name;
-            Err((
-                at,
-                format!("material `{name}`: {field} is {v}; it must lie in [1, 4]"),
-            ))
-        }
-    }
-
-    /// The emitted radiance, zero by default.
-    fn emission(&self) -> Result<Vec3, FieldError> {
-        match &self.raw.emission {
-            None => Ok(Vec3::ZERO),
-            Some(e) if e.get_ref().iter().all(|c| c.is_finite() && *c >= 0.0) => {
-                Ok(Vec3::from_array(*e.get_ref()))
-            }
-            Some(e) => Err((
-                e.span().start,
-                format!(
-                    "material `{}`: emission must be three finite numbers >= 0, got {:?}",
-                    self.name,
-                    e.get_ref()
-                ),
+        match (&self.raw.reflectance, default) {
+            (Some(s), _) => Ok(Vec3::from_array(s.get_ref().0)),
+            (None, Some(d)) => Ok(Vec3::from_array(d)),
+            (None, None) => Err((
+                self.raw.kind.span().start,
+                format!("material `{name}`: a {kind} material needs `reflectance`"),
             )),
         }
+    }
+
+    /// An absolute index of refraction, in the validator's range.
+    fn ior(&self, (at, v): (usize, f32), field: &'static str) -> Result<f32, FieldError> {
+        validate::ior(self.name, field, v).map_err(|p| (at, p.message))
     }
 
     /// The scattering model of the (checked) type.
@@ -566,16 +566,7 @@ impl MaterialTable<'_> {
                 }
             }
             "ggx" => {
-                let (at, alpha) = self.required(m.alpha.as_ref(), "alpha")?;
-                if !(alpha.is_finite() && (1e-3..=1.0).contains(&alpha)) {
-                    return Err((
-                        at,
-                        format!(
-                            "material `{}`: alpha is {alpha}; it must lie in [0.001, 1] (use a mirror for a perfectly smooth conductor)",
-                            self.name
-                        ),
-                    ));
-                }
+                let (_, alpha) = self.required(m.alpha.as_ref(), "alpha")?;
                 Bsdf::RoughConductor {
                     alpha,
                     reflectance: self.reflectance(Some([1.0; 3]))?,

@@ -60,6 +60,21 @@ impl Files {
             })
     }
 
+    /// The file `name` that the scene file `from` references (an OBJ, an MTL library),
+    /// relative to `from`'s folder. On disk it must lie inside that folder unless the
+    /// process allows more ([`crate::limits::Limits::outside_references`]); the message
+    /// says why not.
+    pub fn reference(self, from: &Path, name: &str) -> Result<std::path::PathBuf, String> {
+        let policy = match self {
+            Files::Builtin => super::validate::References::Anywhere,
+            Files::Disk if crate::limits::current().outside_references => {
+                super::validate::References::Anywhere
+            }
+            Files::Disk => super::validate::References::InsideTheFolder,
+        };
+        super::validate::reference(from, name, policy)
+    }
+
     /// Whether `path` names a file of this source.
     pub fn is_file(self, path: &Path) -> bool {
         match self {

@@ -16,6 +16,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 use super::camera::CameraField;
+use super::validate;
 use super::{Camera, Files, FovAxis, MAX_DEPTH, Material, Scene, SceneError, Settings, obj};
 use crate::shading::Bsdf;
 
@@ -50,6 +51,52 @@ fn field_error(path: &Path, text: &str, object: &str, key: &str, message: String
             message,
         },
         None => invalid(path, message),
+    }
+}
+
+/// The field `key` of `object` (named `what` in errors) as a whole number of at least 0, or
+/// `default` when absent: a string, a fraction or a negative number is an error, never the
+/// default.
+fn whole(
+    object: &Value,
+    key: &str,
+    what: &str,
+    default: i64,
+    text: &str,
+    path: &Path,
+) -> Result<i64, SceneError> {
+    match object.get(key) {
+        None | Some(Value::Null) => Ok(default),
+        Some(v) => v.as_i64().filter(|n| *n >= 0).ok_or_else(|| {
+            field_error(
+                path,
+                text,
+                what,
+                key,
+                format!("must be a whole number >= 0, not {v}"),
+            )
+        }),
+    }
+}
+
+/// The field `key` of `object` as a string, or `None` when absent; another type is an error.
+fn string<'a>(
+    object: &'a Value,
+    key: &str,
+    what: &str,
+    text: &str,
+    path: &Path,
+) -> Result<Option<&'a str>, SceneError> {
+    match object.get(key) {
+        None | Some(Value::Null) => Ok(None),
+        Some(Value::String(s)) => Ok(Some(s)),
+        Some(v) => Err(field_error(
+            path,
+            text,
+            what,
+            key,
+            format!("must be a string, not {v}"),
+        )),
     }
 }
 
@@ -137,11 +184,8 @@ fn bsdf(name: &str, b: &Value, path: &Path) -> Result<Bsdf, SceneError> {
                     }
                 }
             }
-            if !(int > 0.0 && ext > 0.0) {
-                return Err(invalid(
-                    path,
-                    format!("bsdf `{name}`: indices of refraction must be positive"),
-                ));
+            for (k, v) in [("int_ior", int), ("ext_ior", ext)] {
+                validate::ior(name, k, v).map_err(|p| invalid(path, p.message))?;
             }
             Bsdf::Dielectric { eta: int / ext }
         }
@@ -166,12 +210,6 @@ fn bsdf(name: &str, b: &Value, path: &Path) -> Result<Bsdf, SceneError> {
                 }
                 _ => 0.1,
             };
-            if !(alpha > 0.0 && alpha <= 1.0) {
-                return Err(invalid(
-                    path,
-                    format!("bsdf `{name}`: alpha {alpha} must lie in (0, 1]"),
-                ));
-            }
             let reflectance = match b.get("specular_reflectance") {
                 Some(v) => rgb(v, &field("specular_reflectance"), path)?,
                 None => Vec3::ONE,
@@ -218,19 +256,34 @@ pub fn load_from(files: Files, path: &Path) -> Result<Scene, SceneError> {
         line: e.line(),
         message: e.to_string(),
     })?;
-    let dir = path.parent().unwrap_or(Path::new("."));
+    if !doc.is_object() {
+        return Err(invalid(
+            path,
+            format!(
+                "a scene description is a JSON object, not {}",
+                match doc {
+                    Value::Array(_) => "an array",
+                    Value::String(_) => "a string",
+                    Value::Number(_) => "a number",
+                    Value::Bool(_) => "a boolean",
+                    _ => "null",
+                }
+            ),
+        ));
+    }
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let obj_path: PathBuf = match doc.get("obj").and_then(Value::as_str) {
-        Some(o) => dir.join(o),
-        None => dir.join(format!("{stem}.obj")),
-    };
+    let own = format!("{stem}.obj");
+    let obj_name = string(&doc, "obj", "scene", &text, path)?.unwrap_or(&own);
+    let obj_path: PathBuf = files
+        .reference(path, obj_name)
+        .map_err(|message| field_error(path, &text, "scene", "obj", message))?;
     let mut data = obj::load_obj_from(files, &obj_path)?;
     let camera = camera(&doc["camera"], &text, path)?;
     let settings = settings(&doc["integrator"], &text, path)?;
-    assign_shapes(&doc, &mut data, path, &obj_path)?;
+    assign_shapes(&doc, &mut data, &text, path, &obj_path)?;
     let mut scene = Scene::new(&stem, data.triangles, data.materials, camera, settings)?;
     scene.groups = data.groups;
     scene.warnings.extend(data.warnings);
@@ -239,19 +292,26 @@ pub fn load_from(files: Files, path: &Path) -> Result<Scene, SceneError> {
 
 /// The description's `camera` object.
 fn camera(cam: &Value, text: &str, path: &Path) -> Result<Camera, SceneError> {
+    if !cam.is_object() {
+        return Err(invalid(path, "no `camera` object".into()));
+    }
     let size = (
-        cam["width"].as_u64().unwrap_or(256),
-        cam["height"].as_u64().unwrap_or(256),
+        whole(cam, "width", "camera", 256, text, path)? as u64,
+        whole(cam, "height", "camera", 256, text, path)? as u64,
     );
     let fov = number(&cam["fov_deg"], "camera fov_deg", path)?;
     let origin = vec3(&cam["origin"], "camera origin", path)?;
     let target = vec3(&cam["target"], "camera target", path)?;
+    for (key, p) in [("origin", origin), ("target", target)] {
+        validate::camera_point(&format!("camera {key}"), p)
+            .map_err(|m| field_error(path, text, "camera", key, m))?;
+    }
     let up = match cam.get("up") {
         Some(u) => vec3(u, "camera up", path)?,
         None => Vec3::Y,
     };
     let fov_axis = axis(
-        cam.get("fov_axis").and_then(Value::as_str).unwrap_or("x"),
+        string(cam, "fov_axis", "camera", text, path)?.unwrap_or("x"),
         path,
     )?;
     Camera::checked(origin, target, up, fov, fov_axis, size).map_err(|e| {
@@ -269,16 +329,36 @@ fn camera(cam: &Value, text: &str, path: &Path) -> Result<Camera, SceneError> {
 /// The description's `integrator` object: the reference's `path` integrator, whose depths
 /// are ours.
 fn settings(integrator: &Value, text: &str, path: &Path) -> Result<Settings, SceneError> {
-    if integrator.get("hide_emitters").and_then(Value::as_bool) == Some(true) {
-        return Err(invalid(
-            path,
-            "integrator hide_emitters = true is not supported".into(),
-        ));
+    match integrator.get("hide_emitters") {
+        None | Some(Value::Null) | Some(Value::Bool(false)) => {}
+        Some(Value::Bool(true)) => {
+            return Err(invalid(
+                path,
+                "integrator hide_emitters = true is not supported".into(),
+            ));
+        }
+        Some(v) => {
+            return Err(field_error(
+                path,
+                text,
+                "integrator",
+                "hide_emitters",
+                format!("must be true or false, not {v}"),
+            ));
+        }
     }
-    let max_depth = integrator
-        .get("max_depth")
-        .and_then(Value::as_i64)
-        .unwrap_or(8);
+    let max_depth = match integrator.get("max_depth") {
+        None | Some(Value::Null) => 8,
+        Some(v) => v.as_i64().ok_or_else(|| {
+            field_error(
+                path,
+                text,
+                "integrator",
+                "max_depth",
+                format!("must be a whole number, not {v}"),
+            )
+        })?,
+    };
     if !(1..=i64::from(MAX_DEPTH)).contains(&max_depth) {
         return Err(field_error(
             path,
@@ -290,10 +370,7 @@ fn settings(integrator: &Value, text: &str, path: &Path) -> Result<Settings, Sce
             ),
         ));
     }
-    let rr_depth = integrator
-        .get("rr_depth")
-        .and_then(Value::as_i64)
-        .unwrap_or(5)
+    let rr_depth = whole(integrator, "rr_depth", "integrator", 5, text, path)?
         .clamp(1, i64::from(u32::MAX)) as u32;
     Ok(Settings {
         max_depth: max_depth as u32,
@@ -328,6 +405,7 @@ fn emission(shape: &Value, name: &str, path: &Path) -> Result<Vec3, SceneError> 
 fn assign_shapes(
     doc: &Value,
     data: &mut obj::ObjData,
+    text: &str,
     path: &Path,
     obj_path: &Path,
 ) -> Result<(), SceneError> {
@@ -362,6 +440,15 @@ fn assign_shapes(
             bsdf: scattering,
             emission,
         };
+        // The validator's ranges, as for every format; a BSDF problem at its definition.
+        validate::material(&material).map_err(|p| {
+            let line = if p.field == "emission" {
+                key_line(text, "radiance_rgb").or_else(|| key_line(text, "radiance"))
+            } else {
+                key_line(text, bsdf_name)
+            };
+            validate::Location::new(path, line).error(format!("shape `{name}`: {}", p.message))
+        })?;
         let index = match data.materials.iter().position(|m| *m == material) {
             Some(i) => i,
             None => {

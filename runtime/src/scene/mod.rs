@@ -11,6 +11,7 @@ pub mod files;
 pub mod json;
 pub mod obj;
 pub mod shapes;
+pub mod validate;
 
 pub use camera::{Camera, FovAxis};
 pub use error::SceneError;
@@ -299,6 +300,11 @@ impl Scene {
         settings: Settings,
     ) -> Result<Scene, SceneError> {
         check_triangle_count(input.len(), crate::limits::current())?;
+        // Loaders report a bad value at its file and line; this is the backstop that holds
+        // for every loader (validate.rs).
+        for m in &materials {
+            validate::material(m).map_err(|p| SceneError::Invalid(p.message))?;
+        }
         let mut warnings = Vec::new();
         let mut triangles = Vec::with_capacity(input.len());
         let mut geometric_normals = Vec::with_capacity(input.len());
@@ -348,6 +354,11 @@ impl Scene {
                 "skipped {skipped} triangle(s) with zero area or a coordinate beyond ±{MAX_COORDINATE:e}"
             ));
         }
+        warnings.extend(validate::black_scene_warnings(
+            triangles.len(),
+            &materials,
+            &triangle_material,
+        ));
         let bvh = Bvh::build(&triangles);
         let lights = LightSet::new(&triangles, &geometric_normals, &vertex_normals, |i| {
             materials[triangle_material[i] as usize].emission

@@ -17,7 +17,7 @@
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 
-use super::{Files, Group, Material, SceneError, TriangleInput, triangle_geometry};
+use super::{Files, Group, Material, SceneError, TriangleInput, triangle_geometry, validate};
 use crate::shading::Bsdf;
 
 /// Triangles, materials and groups read from an OBJ file.
@@ -82,8 +82,9 @@ struct Prescan {
 /// Line-by-line validation of an OBJ file.
 fn prescan_obj(path: &Path, text: &str) -> Result<Prescan, SceneError> {
     let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
-    let mut libs = Vec::new();
+    let mut libs: Vec<String> = Vec::new();
     let mut faces = Vec::new();
+    let mut triangles = 0u64;
     for (i, line) in text.lines().enumerate() {
         let line_no = i + 1;
         let mut words = line.split_whitespace();
@@ -141,8 +142,19 @@ fn prescan_obj(path: &Path, text: &str) -> Result<Prescan, SceneError> {
                     ));
                 }
                 faces.push((line_no, count, with_normals));
+                // Counted before anything is built from the faces: the limit holds for the
+                // file, not only for the scene made of it.
+                triangles += count as u64 - 2;
+                crate::limits::check_triangles(triangles, crate::limits::current())
+                    .map_err(|e| parse_error(path, line_no, e.to_string()))?;
             }
-            Some("mtllib") => libs.extend(words.map(str::to_string)),
+            Some("mtllib") => {
+                for lib in words {
+                    if !libs.iter().any(|l| l == lib) {
+                        libs.push(lib.to_string());
+                    }
+                }
+            }
             _ => {}
         }
     }
@@ -226,11 +238,19 @@ pub fn load_obj_from(files: Files, path: &Path) -> Result<ObjData, SceneError> {
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     // Each library is read once, checked, and handed to tobj from memory.
     let mut mtl_texts = Vec::with_capacity(libs.len());
+    let mut mtl_paths = Vec::with_capacity(libs.len());
     for lib in &libs {
-        let mtl_path = dir.join(lib);
+        let mtl_path = files.reference(path, lib).map_err(|message| {
+            let line = text
+                .lines()
+                .position(|l| l.trim_start().starts_with("mtllib") && l.contains(lib.as_str()))
+                .map_or(1, |i| i + 1);
+            parse_error(path, line, format!("mtllib: {message}"))
+        })?;
         let mtl = files.read_scene_text(&mtl_path)?;
         prescan_mtl(&mtl_path, &mtl)?;
         mtl_texts.push(mtl);
+        mtl_paths.push(mtl_path);
     }
     let options = tobj::LoadOptions {
         triangulate: true,
@@ -243,17 +263,51 @@ pub fn load_obj_from(files: Files, path: &Path) -> Result<ObjData, SceneError> {
         message: e.to_string(),
     };
     let (models, materials) = tobj::load_obj_buf(&mut text.as_bytes(), &options, |p| {
-        // tobj takes the rest of an `mtllib` line as one file name, so a line naming
-        // several libraries fails here, as a missing library does.
-        match libs.iter().position(|lib| Path::new(lib) == p) {
-            Some(i) => tobj::load_mtl_buf(&mut mtl_texts[i].as_bytes()),
-            None => Err(tobj::LoadError::OpenFileFailed),
+        // tobj takes the rest of an `mtllib` line as one file name: the line's libraries
+        // (each once, all read and checked above) are handed over as one text.
+        let line = p.to_string_lossy();
+        let mut joined = String::new();
+        let mut seen: Vec<&str> = Vec::new();
+        for lib in line.split_whitespace() {
+            if seen.contains(&lib) {
+                continue;
+            }
+            seen.push(lib);
+            match libs.iter().position(|l| l == lib) {
+                Some(i) => {
+                    joined.push_str(&mtl_texts[i]);
+                    joined.push('\n');
+                }
+                None => return Err(tobj::LoadError::OpenFileFailed),
+            }
         }
+        tobj::load_mtl_buf(&mut joined.as_bytes())
     })
     .map_err(|e| format_error(path.to_path_buf(), e))?;
     let mtl_path = || dir.join(libs.first().map(String::as_str).unwrap_or(""));
     let tobj_materials = materials.map_err(|e| format_error(mtl_path(), e))?;
     let mut materials: Vec<Material> = tobj_materials.iter().map(material_from_mtl).collect();
+    // The validator's ranges, as for every format, at the material's `newmtl` line.
+    for (m, t) in materials.iter().zip(&tobj_materials) {
+        let at = || {
+            mtl_paths
+                .iter()
+                .zip(&mtl_texts)
+                .find_map(|(p, text)| {
+                    text.lines()
+                        .position(|l| {
+                            let mut w = l.split_whitespace();
+                            w.next() == Some("newmtl") && w.next() == Some(m.name.as_str())
+                        })
+                        .map(|i| validate::Location::new(p, Some(i + 1)))
+                })
+                .unwrap_or_else(|| validate::Location::new(&mtl_path(), None))
+        };
+        validate::material_at(m, &at())?;
+        if let (Bsdf::Dielectric { .. }, Some(ni)) = (m.bsdf, t.optical_density) {
+            validate::ior(&m.name, "Ni", ni).map_err(|p| at().error(p.message))?;
+        }
+    }
     let default_material = materials.len() as u32;
     materials.push(Material {
         name: "(default)".to_string(),

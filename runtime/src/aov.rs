@@ -13,8 +13,9 @@
 //! (`importance.Y`, `components.R/G/B` beside the image's `R`, `G`, `B`), read
 //! by compositing tools as layers; PNGs beside the output show the maps.
 
-use crate::film::{EXR_ENCODING, FilmError, Image, write_atomically, write_rgb8_png};
-use crate::importance::{ImportanceError, ImportanceMap, Map, write_map};
+use crate::film::{EXR_ENCODING, FilmError, Image, stage_rgb8_png};
+use crate::importance::{ImportanceError, ImportanceMap, Map, stage_map};
+use crate::output::Outputs;
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
 use crex::plan::{Band, BraceGroup, Plan};
 use std::path::{Path, PathBuf};
@@ -101,7 +102,8 @@ pub fn beside(output: &Path, suffix: &str) -> PathBuf {
 
 /// Writes a render's image to `output` and the AOVs asked for: as layers of the EXR, and
 /// as PNGs beside it. Without a map every pixel has importance 1; `rays` holds the q-buffer
-/// and OSD map when they are asked for. Returns the files written.
+/// and OSD map when they are asked for. Returns the files written: all of them, or on an
+/// error none (each is staged, and all are committed together).
 pub fn write_outputs(
     output: &Path,
     format: OutputFormat,
@@ -152,14 +154,18 @@ pub fn write_outputs(
                 .collect(),
         ));
     }
+    let mut out = Outputs::new();
     match format {
         OutputFormat::Exr if !layers.is_empty() => {
-            write_exr_with_layers(image, &layers, output).map_err(OutputError::Film)?
+            stage_exr_with_layers(&mut out, image, &layers, output).map_err(OutputError::Film)?
         }
-        OutputFormat::Exr => image.write_exr(output).map_err(OutputError::Film)?,
-        OutputFormat::Png => image.write_png(output).map_err(OutputError::Film)?,
+        OutputFormat::Exr => image
+            .stage_exr(&mut out, output)
+            .map_err(OutputError::Film)?,
+        OutputFormat::Png => image
+            .stage_png(&mut out, output)
+            .map_err(OutputError::Film)?,
     }
-    let mut written = vec![output.to_path_buf()];
     if aovs.importance {
         let path = beside(output, "importance");
         let map = Map {
@@ -167,25 +173,38 @@ pub fn write_outputs(
             height: h,
             data: importance.to_vec(),
         };
-        write_map(&map, &path).map_err(OutputError::Importance)?;
-        written.push(path);
+        stage_map(&mut out, &map, &path).map_err(OutputError::Importance)?;
     }
     if aovs.components {
         let path = beside(output, "components");
-        component_map_png(groups, &bands, &per_pixel, w, h, &path).map_err(OutputError::Film)?;
-        written.push(path);
+        component_map_png(&mut out, groups, &bands, &per_pixel, w, h, &path)
+            .map_err(OutputError::Film)?;
     }
     if let Some(q) = qbuffer {
         let path = beside(output, "qbuffer");
-        qbuffer_png(q, w, h, &path).map_err(OutputError::Film)?;
-        written.push(path);
+        qbuffer_png(&mut out, q, w, h, &path).map_err(OutputError::Film)?;
     }
     if let Some(o) = osd {
         let path = beside(output, "osd");
-        osd_png(o, rays.names, w, h, &path).map_err(OutputError::Film)?;
-        written.push(path);
+        osd_png(&mut out, o, rays.names, w, h, &path).map_err(OutputError::Film)?;
     }
-    Ok(written)
+    out.commit().map_err(OutputError::Film)
+}
+
+/// Every file [`write_outputs`] writes for `output` and `aovs`, to check before rendering.
+pub fn output_files(output: &Path, aovs: Aovs) -> Vec<PathBuf> {
+    let mut files = vec![output.to_path_buf()];
+    for (wanted, suffix) in [
+        (aovs.importance, "importance"),
+        (aovs.components, "components"),
+        (aovs.qbuffer, "qbuffer"),
+        (aovs.osd, "osd"),
+    ] {
+        if wanted {
+            files.push(beside(output, suffix));
+        }
+    }
+    files
 }
 
 /// The font of the legends (DejaVu Sans; its licence is beside it).
@@ -245,9 +264,9 @@ pub fn component_colours(bands: &[Band], per_pixel: &[usize]) -> Vec<[f32; 3]> {
         .collect()
 }
 
-/// Writes the image as an EXR with extra float channels (`name` →
-/// values, one per pixel), atomically.
-pub fn write_exr_with_layers(
+/// Stages the image as an EXR with extra float channels (`name` → values, one per pixel).
+pub fn stage_exr_with_layers(
+    out: &mut Outputs,
     image: &Image,
     layers: &[(String, Vec<f32>)],
     path: &Path,
@@ -277,10 +296,10 @@ pub fn write_exr_with_layers(
         EXR_ENCODING,
         AnyChannels::sort(channels.into()),
     );
-    write_atomically(path, |tmp| {
+    out.stage(path, |file| {
         exr::prelude::Image::from_layer(layer)
             .write()
-            .to_file(tmp)
+            .to_buffered(file)
             .map_err(|e| e.to_string())
     })
 }
@@ -314,9 +333,10 @@ pub fn read_exr_channel(path: &Path, name: &str) -> Result<Vec<f32>, FilmError> 
 const ROW: usize = 18;
 const TEXT: f32 = 13.0;
 
-/// Writes the component map with its legend below to `path`: one row per band present in
+/// Stages the component map with its legend below as `path`: one row per band present in
 /// the image (colour, importance range, items received, share of pixels).
 pub fn component_map_png(
+    out: &mut Outputs,
     groups: &[BraceGroup],
     bands: &[Band],
     per_pixel: &[usize],
@@ -343,6 +363,7 @@ pub fn component_map_png(
         })
         .collect();
     legend_png(
+        out,
         per_pixel,
         &|b| band_colour(b, bands.len()),
         &rows,
@@ -355,6 +376,7 @@ pub fn component_map_png(
 /// The q-buffer as a PNG: one colour per sample count (dark for the fewest, viridis up to
 /// yellow for the most), with a legend giving each count's share of the pixels.
 pub fn qbuffer_png(
+    out: &mut Outputs,
     qbuffer: &[u32],
     width: usize,
     height: usize,
@@ -406,12 +428,13 @@ pub fn qbuffer_png(
         kept.truncate(16);
         kept
     };
-    legend_png(&class, &colour, &rows, width, height, path)
+    legend_png(out, &class, &colour, &rows, width, height, path)
 }
 
 /// The OSD map as a PNG: black where no distractor shows, one colour per distractor, with a
 /// legend naming them and their share of the pixels.
 pub fn osd_png(
+    out: &mut Outputs,
     osd: &[Option<u32>],
     names: &[String],
     width: usize,
@@ -444,12 +467,13 @@ pub fn osd_png(
         };
         rows.push((i, format!("{name}  ({share:.1}%)")));
     }
-    legend_png(&class, &colour, &rows, width, height, path)
+    legend_png(out, &class, &colour, &rows, width, height, path)
 }
 
-/// Writes a map of pixel classes (row-major, `width` × `height`) with a legend below to `path`
-/// as an 8-bit sRGB PNG: per row a swatch of the class's colour and a label.
+/// Stages a map of pixel classes (row-major, `width` × `height`) with a legend below as `path`,
+/// an 8-bit sRGB PNG: per row a swatch of the class's colour and a label.
 pub fn legend_png(
+    out: &mut Outputs,
     class: &[usize],
     colour: &dyn Fn(usize) -> [f32; 3],
     rows: &[(usize, String)],
@@ -507,7 +531,7 @@ pub fn legend_png(
         .flatten()
         .map(|&v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
         .collect();
-    write_rgb8_png(path, canvas_w, canvas_h, bytes)
+    stage_rgb8_png(out, path, canvas_w, canvas_h, bytes)
 }
 
 #[cfg(test)]

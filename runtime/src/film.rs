@@ -2,6 +2,7 @@
 //! accumulation film the tracer splats into. Files are written to a temporary name beside the
 //! target and renamed, so a reader never sees a half-written image.
 
+use crate::output::Outputs;
 use glam::Vec3;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -37,6 +38,8 @@ pub enum FilmError {
         /// The operating system's error.
         source: std::io::Error,
     },
+    /// The image is beyond a resource limit ([`crate::limits`]), found before decoding.
+    Limit(crate::limits::Exceeded),
     /// The EXR or PNG codec failed.
     Codec {
         /// The file.
@@ -51,43 +54,78 @@ impl fmt::Display for FilmError {
         match self {
             FilmError::Io { path, source } => write!(f, "{}: {source}", path.display()),
             FilmError::Codec { path, message } => write!(f, "{}: {message}", path.display()),
+            FilmError::Limit(e) => e.fmt(f),
         }
     }
 }
 
 impl std::error::Error for FilmError {}
 
-fn temp_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(format!(".tmp{}", std::process::id()));
-    path.with_file_name(name)
-}
+pub use crate::output::write_atomically;
 
-/// Writes `path` all or nothing: `write` fills a temporary file beside it,
-/// which is renamed over `path` only if writing succeeded and removed if not.
-pub fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&Path) -> Result<(), String>,
-) -> Result<(), FilmError> {
-    let tmp = temp_path(path);
-    write(&tmp).map_err(|message| {
-        let _ = std::fs::remove_file(&tmp);
-        FilmError::Codec {
+/// The bytes of an input image, read within the input limit (a FIFO or device refused).
+pub fn read_input(path: &Path) -> Result<Vec<u8>, FilmError> {
+    crate::limits::read_file(path).map_err(|e| match e {
+        crate::limits::ReadError::TooLarge(e) => FilmError::Limit(e),
+        e => FilmError::Io {
             path: path.to_path_buf(),
-            message,
-        }
-    })?;
-    commit(&tmp, path)
-}
-
-fn commit(tmp: &Path, path: &Path) -> Result<(), FilmError> {
-    std::fs::rename(tmp, path).map_err(|source| {
-        let _ = std::fs::remove_file(tmp);
-        FilmError::Io {
-            path: path.to_path_buf(),
-            source,
-        }
+            source: e.into(),
+        },
     })
+}
+
+/// Refuses an EXR whose headers declare an image beyond the limits: the headers alone are
+/// read, so a file of a few hundred bytes cannot make the decoder allocate gigabytes.
+pub fn check_exr_size(bytes: &[u8], path: &Path) -> Result<(), FilmError> {
+    let meta =
+        exr::meta::MetaData::read_from_buffered(bytes, false).map_err(|e| FilmError::Codec {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    let mut total: u64 = 0;
+    for header in &meta.headers {
+        let (w, h) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
+        crate::limits::check_image(path, w, h).map_err(FilmError::Limit)?;
+        total = total.saturating_add(w.saturating_mul(h));
+    }
+    // Several layers together are bounded like one image of their summed pixels.
+    let limit = crate::limits::current().image_pixels;
+    if total > limit {
+        return Err(FilmError::Limit(crate::limits::Exceeded {
+            what: format!(
+                "image `{}` has {} layers of {total} pixels in all",
+                path.display(),
+                meta.headers.len()
+            ),
+            limit: format!("{limit} pixels"),
+            flag: Some("--max-image-pixels"),
+        }));
+    }
+    Ok(())
+}
+
+/// Decodes a PNG (8 or 16 bits, any colour type) after checking its declared size against
+/// the image limits, and with the decoder's own allocation bounded by them.
+pub fn decode_png(bytes: &[u8], path: &Path) -> Result<image::DynamicImage, FilmError> {
+    let codec = |e: image::ImageError| FilmError::Codec {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let reader = || {
+        let mut r =
+            image::ImageReader::with_format(std::io::Cursor::new(bytes), image::ImageFormat::Png);
+        let mut limits = image::Limits::default();
+        let side = crate::limits::MAX_IMAGE_SIDE as u32;
+        limits.max_image_width = Some(side);
+        limits.max_image_height = Some(side);
+        // Four channels of 16 bits, and as much again for the conversion that follows.
+        limits.max_alloc = Some(crate::limits::current().image_pixels.saturating_mul(16));
+        r.limits(limits);
+        r
+    };
+    let (w, h) = reader().into_dimensions().map_err(codec)?;
+    crate::limits::check_image(path, u64::from(w), u64::from(h)).map_err(FilmError::Limit)?;
+    reader().decode().map_err(codec)
 }
 
 /// The Rec. 709 luminance weights of linear RGB.
@@ -171,18 +209,18 @@ impl Image {
         self.pixels.iter().flatten().all(|v| v.is_finite())
     }
 
-    /// Reads the first RGB(A) layer of an EXR file (alpha is ignored).
+    /// Reads the first RGB(A) layer of an EXR file (alpha is ignored). The file is read
+    /// within the input limit and its headers checked against the image limits before any
+    /// pixel is allocated.
     pub fn read_exr(path: &Path) -> Result<Image, FilmError> {
-        let file = std::fs::File::open(path).map_err(|source| FilmError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Image::decode_exr_from(std::io::BufReader::new(file), path)
+        let bytes = read_input(path)?;
+        Image::decode_exr(&bytes, path)
     }
 
     /// Decodes the first RGB(A) layer of an EXR file's contents (alpha is ignored); `path`
-    /// names the file in errors.
+    /// names the file in errors. The headers are checked against the image limits first.
     pub fn decode_exr(bytes: &[u8], path: &Path) -> Result<Image, FilmError> {
+        check_exr_size(bytes, path)?;
         Image::decode_exr_from(std::io::Cursor::new(bytes), path)
     }
 
@@ -213,7 +251,11 @@ impl Image {
 
     /// The channel names of an EXR file's first layer, to check its layout before reading.
     pub fn exr_channels(path: &Path) -> Result<Vec<String>, FilmError> {
-        let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| match e {
+        let (file, _) = crate::limits::open_file(path).map_err(|e| FilmError::Io {
+            path: path.to_path_buf(),
+            source: e.into(),
+        })?;
+        let meta = exr::meta::MetaData::read_from_unbuffered(file, false).map_err(|e| match e {
             exr::error::Error::Io(source) => FilmError::Io {
                 path: path.to_path_buf(),
                 source,
@@ -230,21 +272,28 @@ impl Image {
             .unwrap_or_default())
     }
 
-    /// Writes a float32 RGB EXR.
+    /// Writes a float32 RGB EXR, atomically.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
+        let mut out = Outputs::new();
+        self.stage_exr(&mut out, path)?;
+        out.commit().map(drop)
+    }
+
+    /// Stages a float32 RGB EXR in `out` (written when `out` is committed).
+    pub fn stage_exr(&self, out: &mut Outputs, path: &Path) -> Result<(), FilmError> {
         use exr::prelude::{SpecificChannels, Vec2, WritableImage};
         let channels = SpecificChannels::rgb(|Vec2(x, y)| {
             let p = self.get(x, y);
             (p[0], p[1], p[2])
         });
-        write_atomically(path, |tmp| {
+        out.stage(path, |file| {
             exr::prelude::Image::from_encoded_channels(
                 (self.width, self.height),
                 EXR_ENCODING,
                 channels,
             )
             .write()
-            .to_file(tmp)
+            .to_buffered(file)
             .map_err(|e| e.to_string())
         })
     }
@@ -263,10 +312,28 @@ impl Image {
     pub fn write_png(&self, path: &Path) -> Result<(), FilmError> {
         write_rgb8_png(path, self.width, self.height, self.to_srgb8())
     }
+
+    /// Stages an 8-bit sRGB PNG in `out`.
+    pub fn stage_png(&self, out: &mut Outputs, path: &Path) -> Result<(), FilmError> {
+        stage_rgb8_png(out, path, self.width, self.height, self.to_srgb8())
+    }
 }
 
 /// Writes 8-bit RGB bytes (row-major, 3 a pixel) as a PNG, atomically.
 pub fn write_rgb8_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    bytes: Vec<u8>,
+) -> Result<(), FilmError> {
+    let mut out = Outputs::new();
+    stage_rgb8_png(&mut out, path, width, height, bytes)?;
+    out.commit().map(drop)
+}
+
+/// Stages 8-bit RGB bytes (row-major, 3 a pixel) as a PNG in `out`.
+pub fn stage_rgb8_png(
+    out: &mut Outputs,
     path: &Path,
     width: usize,
     height: usize,
@@ -279,9 +346,9 @@ pub fn write_rgb8_png(
                 message: "image size overflow".to_string(),
             }
         })?;
-    write_atomically(path, |tmp| {
+    out.stage(path, |file| {
         buffer
-            .save_with_format(tmp, image::ImageFormat::Png)
+            .write_to(file, image::ImageFormat::Png)
             .map_err(|e| e.to_string())
     })
 }
@@ -458,7 +525,9 @@ mod tests {
         img.write_exr(&rgb).unwrap();
         let layered = dir.join("layers.exr");
         let extra = vec![("importance.Y".to_string(), vec![0.5; 300 * 200])];
-        crate::aov::write_exr_with_layers(&img, &extra, &layered).unwrap();
+        let mut out = Outputs::new();
+        crate::aov::stage_exr_with_layers(&mut out, &img, &extra, &layered).unwrap();
+        out.commit().unwrap();
         for path in [&rgb, &layered] {
             assert_eq!(
                 exr_blocks_in_increasing_order(path),

@@ -133,6 +133,11 @@ impl BenchSpec {
                 return fail(format!("--max-depth {d}: must be 1 to {MAX_DEPTH}"));
             }
         }
+        if let Some(n) = self.threads {
+            if let Err(e) = crate::limits::check_threads(n) {
+                return fail(e.to_string());
+            }
+        }
         if self.threads == Some(0) {
             return fail("--threads 0: need at least one thread".into());
         }
@@ -261,10 +266,13 @@ pub fn check_out_dir(dir: &Path) -> Result<(), BenchError> {
             }
         }
     }
-    let probe = probe_in.join(format!(".crex-probe-{}", std::process::id()));
-    std::fs::write(&probe, b"")
+    // An exclusive temporary of unpredictable name, removed at once: a planted symlink is
+    // never followed.
+    tempfile::Builder::new()
+        .prefix(".crex-")
+        .tempfile_in(probe_in)
+        .map(drop)
         .map_err(|e| BenchError(format!("--out `{}` cannot be written: {e}", dir.display())))?;
-    let _ = std::fs::remove_file(&probe);
     Ok(())
 }
 

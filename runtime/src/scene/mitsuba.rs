@@ -365,8 +365,7 @@ impl Loader {
             }
             "include" => {
                 let file = self.required(at, node, "filename")?;
-                let dir = at.path.parent().unwrap_or(Path::new(""));
-                let path = dir.join(&file);
+                let path = self.resolve_path(at, node, &file)?;
                 if self.stack.contains(&path) {
                     return Err(at.error(
                         node,
@@ -860,8 +859,17 @@ impl Loader {
         Ok(())
     }
 
-    fn resolve_path(&self, at: &Source, file: &str) -> PathBuf {
-        at.path.parent().unwrap_or(Path::new("")).join(file)
+    /// The file `file` named by `node`, relative to the XML file's folder, and refused
+    /// outside the scene's folder like every format's references.
+    fn resolve_path(
+        &self,
+        at: &Source,
+        node: roxmltree::Node,
+        file: &str,
+    ) -> Result<PathBuf, SceneError> {
+        self.files
+            .reference(at.path, file)
+            .map_err(|message| at.error(node, message))
     }
 
     /// A `<texture type="bitmap">`: its index.
@@ -899,7 +907,7 @@ impl Loader {
             return Err(p.error(at, "to_uv", "to_uv is not supported"));
         }
         p.finish(at)?;
-        let path = self.resolve_path(at, &file);
+        let path = self.resolve_path(at, node, &file)?;
         let texture = Texture::read(self.files, &path, wrap, raw)
             .map_err(|e| at.error(node, format!("<texture type=\"bitmap\">: {e}")))?;
         self.textures.push(texture);
@@ -1201,7 +1209,7 @@ impl Loader {
                 let scale = p.float(at, "scale", Some(1.0))?.unwrap_or(1.0) as f32;
                 let to_world = p.transform(at, "to_world")?.unwrap_or(Mat4::IDENTITY);
                 p.finish(at)?;
-                let path = self.resolve_path(at, &file);
+                let path = self.resolve_path(at, node, &file)?;
                 let texture = Texture::read(self.files, &path, Wrap::Repeat, true)
                     .map_err(|e| at.error(node, format!("<emitter type=\"envmap\">: {e}")))?;
                 let (w, h) = texture.size();
@@ -1250,7 +1258,7 @@ impl Loader {
                     at.error(node, format!("{} needs `filename`", describe(node)))
                 })?;
                 face_normals = p.boolean(at, "face_normals", false)?;
-                let path = self.resolve_path(at, &file);
+                let path = self.resolve_path(at, node, &file)?;
                 let mesh = if kind == "obj" {
                     super::obj::load_obj_mesh(self.files, &path)
                 } else {
@@ -1340,7 +1348,10 @@ impl Loader {
                 describe(node)
             ));
         }
-        super::check_triangle_count(self.triangles.len() + triangles.len())?;
+        super::check_triangle_count(
+            self.triangles.len() + triangles.len(),
+            crate::limits::current(),
+        )?;
         self.any_uv |= uvs.iter().any(Option::is_some);
         self.triangles.extend(triangles);
         self.uvs.extend(uvs);

@@ -77,7 +77,8 @@ pub fn check_size(path: &Path, width: u64, height: u64) -> Result<(), SceneError
             ),
         ));
     }
-    Ok(())
+    // The process-wide limit on every image read (`--max-image-pixels`) holds for textures.
+    crate::limits::check_image(path, width, height).map_err(|e| SceneError::Invalid(e.to_string()))
 }
 
 impl Texture {
@@ -284,7 +285,10 @@ mod tests {
         assert!(check_size(p, 0, 5).unwrap_err().to_string().contains("0x5"));
         assert!(check_size(p, 40_000, 1).is_err());
         assert!(check_size(p, 32_768, 32_768).is_err());
-        assert!(check_size(p, 16_384, 16_384).is_ok());
+        assert!(check_size(p, 4096, 4096).is_ok());
+        // Beyond the process-wide image limit, the error names the flag that raises it.
+        let e = check_size(p, 8192, 8192).unwrap_err().to_string();
+        assert!(e.contains("--max-image-pixels"), "{e}");
     }
 
     #[test]

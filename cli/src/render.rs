@@ -35,12 +35,12 @@ pub struct Args {
     pub crex: String,
     /// Samples (camera rays) per pixel [default: the scene's (a Mitsuba sampler's
     /// sample_count), else 16].
-    #[arg(long)]
+    #[arg(long, conflicts_with = "osd")]
     pub spp: Option<u32>,
     /// Rays per pixel from importance: each pixel gets MIN to MAX samples by its importance
     /// (of `--importance`) instead of `--spp` everywhere; a pixel given q samples renders
     /// exactly its first q samples of a uniform render.
-    #[arg(long, value_name = "MIN..MAX", conflicts_with = "spp")]
+    #[arg(long, value_name = "MIN..MAX", conflicts_with_all = ["spp", "osd"])]
     pub rpp: Option<String>,
     /// How `--rpp` turns importance into rays: `linear` (MIN + round(I·(MAX−MIN))) or
     /// `steps:N` (N equal levels of importance, each one count).
@@ -91,7 +91,7 @@ pub struct OsdArgs {
     /// `--osd-base` rays, pixels that show a distractor (directly or through the
     /// `--osd-detect` components) at `--osd-rpp`, falling off over `--osd-radius` around them,
     /// refined until no pixel changes. `--importance`, if given, still drives `{ }`.
-    #[arg(long, conflicts_with_all = ["spp", "rpp"])]
+    #[arg(long)]
     pub osd: bool,
     /// The tag that marks distractors in the scene file.
     #[arg(

@@ -4,7 +4,7 @@
 mod table;
 
 use crate::lint::LimitArgs;
-use crate::render::{ImportanceArgs, check_crex, parse_size};
+use crate::render::{ImportanceArgs, OsdArgs, check_crex, parse_size};
 use crate::{CliError, EXIT_OK, Io};
 use crex_runtime::bench::ReferenceChoice;
 use crex_runtime::bench::levels::{MAX_BUDGET_SECONDS, MAX_SPP};
@@ -84,8 +84,26 @@ pub struct Args {
     /// Stress mode: render the scene scaled by 1e-4 and 1e4, with a tiny very bright emitter
     /// and with grazing light, and report NaN/Inf, fireflies and energy against the unscaled
     /// render (at the largest --spp-list level).
-    #[arg(long, conflicts_with_all = ["time_list", "peer", "table", "reference", "reference_spp", "target_rmse"])]
+    #[arg(long, conflicts_with_all = ["time_list", "peer", "table", "reference", "reference_spp", "target_rmse", "osd"])]
     pub stress: bool,
+    #[command(flatten)]
+    pub osd: OsdArgs,
+    /// With `--osd`: also a row with rays per pixel from `--importance`, MIN to MAX (the gold
+    /// crex; see `crex render --rpp`).
+    #[arg(long, value_name = "MIN..MAX", requires = "osd")]
+    pub rpp: Option<String>,
+    /// How `--rpp` turns importance into rays: `linear` or `steps:N`.
+    #[arg(long, value_name = "MAP", default_value = "linear", requires = "rpp")]
+    pub rpp_map: String,
+    /// With `--osd` and `--rpp`: a selective crex whose `{ }` and rays per pixel both follow
+    /// `--importance` (the combined renderer), and the same crex at `--osd-rpp` everywhere.
+    #[arg(
+        long,
+        value_name = "CREX",
+        allow_hyphen_values = true,
+        requires = "rpp"
+    )]
+    pub combined: Option<String>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -212,9 +230,50 @@ fn spec(
         peers: args.peer.clone(),
         table: args.table.clone(),
         stress: args.stress,
+        rays: rays_spec(args, stderr)?,
         out: args.out.clone(),
         command: command_line(argv),
     })
+}
+
+/// The rays-per-pixel bench of `--osd`, `--rpp` and `--combined`, if asked.
+fn rays_spec(
+    args: &Args,
+    stderr: &mut dyn std::io::Write,
+) -> Result<Option<bench::rays::RaysSpec>, CliError> {
+    if !args.osd.osd {
+        return Ok(None);
+    }
+    if args.spp_list.is_some() || args.time_list.is_some() {
+        return Err(CliError::usage(
+            "--osd measures at --osd-rpp (gold) and its own rays per pixel: --spp-list and \
+             --time-list do not apply"
+                .into(),
+        ));
+    }
+    if !args.peer.is_empty() || args.target_rmse.is_some() {
+        return Err(CliError::usage(
+            "--osd does not take --peer or --target-rmse".into(),
+        ));
+    }
+    let osd = args.osd.options(&args.importance)?;
+    let rpp = args
+        .rpp
+        .as_deref()
+        .map(|r| {
+            crex_runtime::rays::RaysPerPixel::parse(r, &args.rpp_map, MAX_SPP)
+                .map_err(|e| CliError::usage(format!("--rpp {e}")))
+        })
+        .transpose()?;
+    let combined = args
+        .combined
+        .as_ref()
+        .map(|c| check_crex(c, &args.limits, stderr))
+        .transpose()?;
+    let spec = bench::rays::RaysSpec { osd, rpp, combined };
+    spec.validate(args.importance.importance.is_some())
+        .map_err(usage)?;
+    Ok(Some(spec))
 }
 
 /// A progress bar over all renders, hidden when stderr is not a terminal or with --quiet.
@@ -284,6 +343,25 @@ fn run_spec(args: &Args, spec: &BenchSpec, io: &mut Io<'_>) -> Result<u8, CliErr
                         .iter()
                         .map(|p| format!(", {}.svg/.png", p.display()))
                         .collect::<String>(),
+                    written
+                        .table
+                        .as_ref()
+                        .map(|t| format!(", {}", t.display()))
+                        .unwrap_or_default()
+                )?;
+            }
+        }
+        Outcome::Rays(results) => {
+            let written = results
+                .write(&spec.out, spec.table.as_deref())
+                .map_err(usage)?;
+            io.stdout.write_all(results.markdown().as_bytes())?;
+            if !args.quiet {
+                writeln!(
+                    io.stderr,
+                    "wrote {}, {}{}",
+                    written.csv.display(),
+                    written.json.display(),
                     written
                         .table
                         .as_ref()

@@ -28,6 +28,7 @@ pub mod markdown;
 pub mod metrics;
 pub mod peer;
 pub mod plot;
+pub mod rays;
 pub mod reference;
 pub mod results;
 pub mod spec;
@@ -85,6 +86,8 @@ pub enum Outcome {
     Levels(Results),
     /// Stress mode's variants.
     Stress(StressResults),
+    /// The rays-per-pixel renderers against gold.
+    Rays(rays::RaysResults),
 }
 
 /// One measured crex.
@@ -133,6 +136,9 @@ pub fn run(spec: &BenchSpec, progress: &mut dyn FnMut(Event)) -> Result<Outcome,
     spec.validate()?;
     if spec.stress {
         return stress::run(spec, progress).map(Outcome::Stress);
+    }
+    if spec.rays.is_some() {
+        return rays::run(spec, progress).map(Outcome::Rays);
     }
     run_levels(spec, progress).map(Outcome::Levels)
 }

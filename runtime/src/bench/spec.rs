@@ -78,6 +78,8 @@ pub struct BenchSpec {
     pub table: Option<PathBuf>,
     /// Render the stress variants instead (see [`super::stress`]).
     pub stress: bool,
+    /// Measure the rays-per-pixel renderers instead of levels (see [`super::rays`]).
+    pub rays: Option<super::rays::RaysSpec>,
     /// The output folder (created if missing).
     pub out: PathBuf,
     /// The command that ran, shell-quoted, for the records.
@@ -107,6 +109,7 @@ impl BenchSpec {
             peers: Vec::new(),
             table: None,
             stress: false,
+            rays: None,
             out: out.into(),
             command: String::new(),
         }

@@ -20,7 +20,8 @@ path of a JSON scene description, or a Mitsuba 3 XML scene (read by Mitsuba itse
 field of view stays on its axis, as in `crex bench --size`.
 
 A reference for a convergence test (the mean of CHUNKS renders of CHUNK_SPP samples with
-seeds SEED, SEED+1, ..., and the per-pixel variance of that mean):
+seeds SEED·100000, SEED·100000+1, ..., and the per-pixel variance of that mean), of an XML
+scene or a JSON description:
 
     python3 bench/mitsuba_render.py --scene runtime/tests/mitsuba/box.xml \
         --reference 32 --chunk-spp 256 --out runtime/tests/mitsuba/box
@@ -198,13 +199,15 @@ def render_xml(mi, args, spps):
     os.replace(out_json + ".tmp", out_json)
 
 
-def write_reference(mi, args):
-    """ref.exr (mean of the chunks), ref_var.exr (variance of that mean), ref.json."""
+def write_reference(mi, args, scene=None):
+    """ref.exr (mean of the chunks), ref_var.exr (variance of that mean), ref.json; of the
+    XML scene args.scene, or of `scene` (a JSON description's, loaded)."""
     import numpy as np
     if args.reference < 2 or args.chunk_spp <= 0:
         sys.exit("mitsuba_render: --reference needs at least 2 chunks of positive --chunk-spp")
     os.makedirs(args.out, exist_ok=True)
-    scene = mi.load_file(args.scene)
+    if scene is None:
+        scene = mi.load_file(args.scene)
     start = time.perf_counter()
     total = total_sq = None
     seeds = [args.seed * 100000 + i for i in range(args.reference)]
@@ -278,8 +281,6 @@ def main():
         else:
             render_xml(mi, args, spps)
         return
-    if args.reference:
-        sys.exit("mitsuba_render: --reference needs an XML scene")
     if not args.scene.endswith(".json"):
         here = os.path.dirname(os.path.abspath(__file__))
         args.scene = os.path.join(here, "..", "runtime", "scenes", args.scene, args.scene + ".json")
@@ -294,6 +295,12 @@ def main():
     desc = json.load(open(args.scene))
     scene_dir = os.path.dirname(os.path.abspath(args.scene))
     os.makedirs(args.out, exist_ok=True)
+    if args.reference:
+        with tempfile.TemporaryDirectory() as tmp:
+            scene = mi.load_dict(scene_dict(desc, scene_dir, tmp, args.chunk_spp, mi, size,
+                                            args.max_depth))
+            write_reference(mi, args, scene)
+        return
     ref = var = None
     if os.path.exists(os.path.join(scene_dir, "ref.exr")):
         ref = np.array(mi.Bitmap(os.path.join(scene_dir, "ref.exr")))[..., :3]

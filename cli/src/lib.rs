@@ -10,6 +10,7 @@
 
 #![forbid(unsafe_code)]
 
+mod animate;
 mod bench;
 mod coverage;
 mod diagnostics;
@@ -93,6 +94,8 @@ enum Command {
     Saliency(saliency::Args),
     /// Measure run time against error: references, metrics, tables, plots, peers, stress.
     Bench(bench::Args),
+    /// Render the frames of an animation file with on-screen distractors.
+    Animate(animate::Args),
 }
 
 /// Everything the subcommands write to and read from.
@@ -147,6 +150,7 @@ pub fn run(
         Command::Render(args) => render::run(args, &mut io),
         Command::Saliency(args) => saliency::run(args, &mut io),
         Command::Bench(args) => bench::run(args, &argv, &mut io),
+        Command::Animate(args) => animate::run(args, &mut io),
     };
     // Output still buffered must reach its reader before the exit code claims success.
     let result = result.and_then(|code| io.stdout.flush().map(|()| code).map_err(CliError::from));

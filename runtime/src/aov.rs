@@ -113,6 +113,26 @@ pub fn write_outputs(
     plan: &Plan,
     rays: RaysAov<'_>,
 ) -> Result<Vec<PathBuf>, OutputError> {
+    let mut out = Outputs::new();
+    stage_outputs(
+        &mut out, output, format, aovs, image, importance, plan, rays,
+    )?;
+    out.commit().map_err(OutputError::Film)
+}
+
+/// [`write_outputs`] staged in `out`, for a command that commits several renders' files
+/// together.
+#[allow(clippy::too_many_arguments)]
+pub fn stage_outputs(
+    out: &mut Outputs,
+    output: &Path,
+    format: OutputFormat,
+    aovs: Aovs,
+    image: &Image,
+    importance: Option<&ImportanceMap>,
+    plan: &Plan,
+    rays: RaysAov<'_>,
+) -> Result<(), OutputError> {
     let (w, h) = (image.width, image.height);
     let ones;
     let importance = match importance {
@@ -154,17 +174,12 @@ pub fn write_outputs(
                 .collect(),
         ));
     }
-    let mut out = Outputs::new();
     match format {
         OutputFormat::Exr if !layers.is_empty() => {
-            stage_exr_with_layers(&mut out, image, &layers, output).map_err(OutputError::Film)?
+            stage_exr_with_layers(out, image, &layers, output).map_err(OutputError::Film)?
         }
-        OutputFormat::Exr => image
-            .stage_exr(&mut out, output)
-            .map_err(OutputError::Film)?,
-        OutputFormat::Png => image
-            .stage_png(&mut out, output)
-            .map_err(OutputError::Film)?,
+        OutputFormat::Exr => image.stage_exr(out, output).map_err(OutputError::Film)?,
+        OutputFormat::Png => image.stage_png(out, output).map_err(OutputError::Film)?,
     }
     if aovs.importance {
         let path = beside(output, "importance");
@@ -173,22 +188,22 @@ pub fn write_outputs(
             height: h,
             data: importance.to_vec(),
         };
-        stage_map(&mut out, &map, &path).map_err(OutputError::Importance)?;
+        stage_map(out, &map, &path).map_err(OutputError::Importance)?;
     }
     if aovs.components {
         let path = beside(output, "components");
-        component_map_png(&mut out, groups, &bands, &per_pixel, w, h, &path)
+        component_map_png(out, groups, &bands, &per_pixel, w, h, &path)
             .map_err(OutputError::Film)?;
     }
     if let Some(q) = qbuffer {
         let path = beside(output, "qbuffer");
-        qbuffer_png(&mut out, q, w, h, &path).map_err(OutputError::Film)?;
+        qbuffer_png(out, q, w, h, &path).map_err(OutputError::Film)?;
     }
     if let Some(o) = osd {
         let path = beside(output, "osd");
-        osd_png(&mut out, o, rays.names, w, h, &path).map_err(OutputError::Film)?;
+        osd_png(out, o, rays.names, w, h, &path).map_err(OutputError::Film)?;
     }
-    out.commit().map_err(OutputError::Film)
+    Ok(())
 }
 
 /// Every file [`write_outputs`] writes for `output` and `aovs`, to check before rendering.

@@ -37,6 +37,7 @@
 
 #![deny(unsafe_code)]
 
+pub mod animate;
 pub mod aov;
 pub mod backend;
 pub mod bench;

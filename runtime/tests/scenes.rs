@@ -100,6 +100,18 @@ fn builtin_scenes_match_their_json() {
                     assert_eq!(bsdf["specular_reflectance"].as_f64(), Some(1.0));
                     assert_eq!(bsdf["specular_transmittance"].as_f64(), Some(1.0));
                 }
+                "roughconductor" => {
+                    assert_eq!(bsdf["material"], "none");
+                    assert_eq!(bsdf["distribution"], "ggx");
+                    assert_eq!(
+                        material.bsdf,
+                        Bsdf::RoughConductor {
+                            alpha: bsdf["alpha"].as_f64().unwrap() as f32,
+                            reflectance: Vec3::ONE
+                        },
+                        "{group_name}"
+                    );
+                }
                 other => panic!("{group_name}: unexpected bsdf type {other}"),
             }
             match shape["emitter"].as_object() {

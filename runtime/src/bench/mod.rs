@@ -507,7 +507,7 @@ mod tests {
             f(&mut spec);
             match run(&spec, &mut |_| {}).unwrap() {
                 Outcome::Levels(r) => r,
-                Outcome::Stress(_) => panic!("not a levels run"),
+                Outcome::Stress(_) | Outcome::Rays(_) => panic!("not a levels run"),
             }
         };
         let near = run_with(&|_| {});

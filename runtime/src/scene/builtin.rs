@@ -11,6 +11,10 @@
 //!   (`conductor`, `material: none`) and a smooth-shaded glass sphere (`dielectric`,
 //!   int_ior 1.5, ext_ior 1.0).
 //!
+//! `cbox-glossy` is a scene file over `cbox-spheres`' OBJ: its mirror sphere made a glossy
+//! GGX metal and tagged `distractor` (the seed paper's Cornell box of on-screen distractors);
+//! its JSON description is the one its reference was rendered from.
+//!
 //! `corridor` is our own scene file (no external reference): a closed corridor with ceiling
 //! lights, three emissive exit signs tagged `task`, a mirror, a glossy cabinet, a glass sphere
 //! and a specular-coated floor, so that task maps and every component have something to do.
@@ -22,13 +26,13 @@ use super::file::{ObjectTags, SceneFile};
 use super::{Camera, Files, FovAxis, Scene, SceneError, Settings, obj};
 
 /// Names of the built-in scenes.
-pub const NAMES: [&str; 3] = ["cbox", "cbox-spheres", "corridor"];
+pub const NAMES: [&str; 4] = ["cbox", "cbox-spheres", "cbox-glossy", "corridor"];
 
 /// The built-in scenes that ship the reference renderer's JSON description and images.
 pub const WITH_REFERENCE: [&str; 2] = ["cbox", "cbox-spheres"];
 
 /// The built-in scenes described by a scene file (with tags) rather than by OBJ/MTL alone.
-const SCENE_FILES: [&str; 1] = ["corridor"];
+const SCENE_FILES: [&str; 2] = ["cbox-glossy", "corridor"];
 
 /// The built-in scenes' files: scene, file name, contents. Everything a scene's loading reads
 /// (OBJ, MTL, scene file) and its reference (images, `ref.json`) and JSON description; not the
@@ -49,6 +53,7 @@ static FILES: &[(&str, &str, &[u8])] = embed! {
         "ref_var.exr",
         "ref.json",
     ];
+    "cbox-glossy": ["cbox-glossy.toml", "cbox-glossy.json"];
     "corridor": ["corridor.toml", "corridor.obj", "corridor.mtl"];
 };
 
@@ -63,11 +68,27 @@ pub fn path(name: &str, file: &str) -> PathBuf {
     dir(name).join(file)
 }
 
-/// The contents of a built-in scene's file, by its [`path`].
+/// The contents of a built-in scene's file, by its [`path`]. A scene may name another's files
+/// (`cbox-glossy` reads `../cbox-spheres/cbox-spheres.obj`): `..` is resolved lexically.
 pub fn embedded(path: &Path) -> Option<&'static [u8]> {
+    // `built-in:NAME/FILE`: the part after the prefix is a relative path under every scene.
+    let rest = path.to_str()?.strip_prefix("built-in:")?;
+    let mut parts: Vec<&str> = Vec::new();
+    for c in Path::new(rest).components() {
+        match c {
+            std::path::Component::ParentDir => {
+                parts.pop()?;
+            }
+            std::path::Component::Normal(p) => parts.push(p.to_str()?),
+            _ => {}
+        }
+    }
+    let [scene, file] = parts.as_slice() else {
+        return None;
+    };
     FILES
         .iter()
-        .find(|(scene, file, _)| self::path(scene, file) == path)
+        .find(|(s, f, _)| s == scene && f == file)
         .map(|&(_, _, bytes)| bytes)
 }
 

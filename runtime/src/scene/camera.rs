@@ -246,6 +246,16 @@ impl Camera {
         self.target
     }
 
+    /// The `up` it was built with (not orthogonalised).
+    pub fn up_hint(&self) -> Vec3 {
+        self.up_hint
+    }
+
+    /// The full-angle field of view in degrees, and the image axis it applies to.
+    pub fn fov(&self) -> (f32, FovAxis) {
+        (self.fov_deg, self.axis)
+    }
+
     /// The unit image axes: right, up, and the view direction.
     pub fn axes(&self) -> (Vec3, Vec3, Vec3) {
         (self.right, self.up, self.forward)

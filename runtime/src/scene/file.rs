@@ -209,7 +209,7 @@ pub struct SceneFile {
 }
 
 /// Turns a byte offset of the file into a 1-based line number.
-pub(super) fn line_of(text: &str, offset: usize) -> usize {
+pub(crate) fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())]
         .bytes()
         .filter(|b| *b == b'\n')

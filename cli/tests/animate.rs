@@ -1,0 +1,215 @@
+//! `crex animate` on the corridor walk-through: high-quality frames are the uniform render,
+//! selective frames shoot fewer rays, frames without a distractor on screen follow their
+//! mode, the CSV says what each frame was, and mistakes in the file are refused with their
+//! line before anything is written.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+
+fn crex(args: &[&str]) -> (u8, String) {
+    let mut argv: Vec<OsString> = vec!["crex".into()];
+    argv.extend(args.iter().map(OsString::from));
+    let (mut stdout, mut stderr) = (Vec::new(), Vec::new());
+    let code = crex_cli::run(argv, &mut std::io::empty(), &mut stdout, &mut stderr);
+    (code, String::from_utf8_lossy(&stderr).into_owned())
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("crex-animate-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    let _ = std::fs::remove_dir_all(&p);
+    p
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn walk() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../runtime/scenes/corridor/walk.toml")
+}
+
+/// The CSV's rows as maps from column to cell.
+fn csv(dir: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(dir.join("frames.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .zip(l.split(','))
+                .map(|(h, c)| (h.to_string(), c.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+fn exr(path: &Path) -> Vec<[f32; 3]> {
+    crex_runtime::Image::read_exr(path).unwrap().pixels
+}
+
+const PIXELS: u64 = 40 * 30;
+
+#[test]
+fn high_quality_frames_are_the_uniform_render_and_selective_ones_cost_less() {
+    let out = tmp("walk");
+    let (code, err) = crex(&[
+        "animate",
+        s(&walk()),
+        "--out",
+        s(&out),
+        "--frames",
+        "0..3",
+        "--size",
+        "40x30",
+        "--format",
+        "exr",
+        "--aov",
+        "qbuffer,osd",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let rows = csv(&out);
+    assert_eq!(rows.len(), 4);
+    let camera = |r: &std::collections::BTreeMap<String, String>| -> u64 {
+        r["camera_rays"].parse().unwrap()
+    };
+    for r in &rows[..2] {
+        assert_eq!(r["rendered"], "high-quality");
+        assert_eq!(camera(r), 16 * PIXELS);
+    }
+    for r in &rows[2..] {
+        assert_eq!(r["rendered"], "selective", "{r:?}");
+        assert!(camera(r) < 4 * PIXELS, "{r:?}");
+        assert!(r["osd_pixels"].parse::<u64>().unwrap() > 0);
+    }
+    // Frame 0's camera is the scene's: the frame is `crex render --spp 16`, bit for bit.
+    let uniform = out.join("uniform.exr");
+    let (code, err) = crex(&[
+        "render",
+        "--scene",
+        "corridor",
+        "--spp",
+        "16",
+        "--size",
+        "40x30",
+        "--quiet",
+        "-o",
+        s(&uniform),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(exr(&out.join("frame-00000.exr")), exr(&uniform));
+    assert_ne!(exr(&out.join("frame-00002.exr")), exr(&uniform));
+    for f in 0..4 {
+        for aov in ["qbuffer", "osd"] {
+            assert!(out.join(format!("frame-{f:05}.{aov}.png")).is_file());
+        }
+    }
+}
+
+#[test]
+fn frames_without_distractors_on_screen_follow_their_mode() {
+    // Turned round at the end of the walk: no sign on screen, so `auto` renders at high
+    // quality.
+    let out = tmp("turned");
+    let (code, err) = crex(&[
+        "animate",
+        s(&walk()),
+        "--out",
+        s(&out),
+        "--frames",
+        "23..23",
+        "--size",
+        "40x30",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let rows = csv(&out);
+    assert_eq!(rows[0]["rendered"], "high-quality");
+    assert_eq!(rows[0]["osd_pixels"], "0");
+    // A selective frame whose only active distractor is behind the camera stays at the base
+    // quality (attention is off the screen), with a warning.
+    let dir = tmp("offscreen");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("a.toml");
+    std::fs::write(
+        &file,
+        "scene = \"corridor\"\nframes = 1\n[osd]\nbase = 2\n[[keyframe]]\nframe = 0\n\
+         origin = [0, 1.6, -11]\ntarget = [0, 1.5, 2]\n[[frame]]\nfirst = 0\nmode = \"selective\"\n\
+         distractors = [\"exit-sign-right\"]\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, err) = crex(&[
+        "animate",
+        s(&file),
+        "--out",
+        s(&out),
+        "--size",
+        "40x30",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("not on screen"), "{err}");
+    let rows = csv(&out);
+    assert_eq!(rows[0]["rendered"], "base");
+    assert_eq!(rows[0]["camera_rays"], (2 * PIXELS).to_string());
+    assert_eq!(rows[0]["quality_shares"], "2:1.0000");
+}
+
+#[test]
+fn mistakes_in_the_file_are_refused_with_their_line_and_nothing_is_written() {
+    let head = "scene = \"corridor\"\nframes = 4\n";
+    let key = |f: u32| {
+        format!("[[keyframe]]\nframe = {f}\norigin = [0, 1.6, 1]\ntarget = [0, 1.5, -10]\n")
+    };
+    let cases: Vec<(String, &str)> = vec![
+        (head.to_string(), "no [[keyframe]]"),
+        (
+            format!("{head}{}{}", key(2), key(1)),
+            ":7: keyframe at frame 1 after one at frame 2",
+        ),
+        (
+            format!("{head}{}{}", key(1), key(1)),
+            "increasing frame order",
+        ),
+        (format!("{head}{}", key(4)), "the frames are 0 to 3"),
+        (format!("{head}colour = 3\n{}", key(0)), ":3:"),
+        (
+            format!("{head}{}[[frame]]\nfirst = 3\nlast = 1\n", key(0)),
+            ":7: frames 3..=1: an empty range",
+        ),
+        (
+            format!(
+                "{head}{}[[frame]]\nfirst = 0\nmode = \"sometimes\"\n",
+                key(0)
+            ),
+            ":9:",
+        ),
+        (
+            format!(
+                "{head}{}[[frame]]\nfirst = 0\ndistractors = [\"door-far\"]\n",
+                key(0)
+            ),
+            "`door-far` is not an object tagged `distractor`",
+        ),
+        (format!("{head}[osd]\nradius = 0\n{}", key(0)), "radius"),
+        (
+            "scene = \"corridor\"\nframes = 0\n".to_string(),
+            ":2: frames = 0",
+        ),
+    ];
+    for (i, (text, needle)) in cases.iter().enumerate() {
+        let dir = tmp(&format!("bad-{i}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("anim.toml");
+        std::fs::write(&file, text).unwrap();
+        let out = dir.join("out");
+        let (code, err) = crex(&["animate", s(&file), "--out", s(&out), "--size", "8x6"]);
+        assert_eq!(code, 2, "case {i}: {err}");
+        assert!(err.contains(needle), "case {i}: `{err}` lacks `{needle}`");
+        assert!(!out.exists(), "case {i}: {} was created", out.display());
+    }
+}

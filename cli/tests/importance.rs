@@ -168,7 +168,7 @@ fn bad_sources_aovs_and_viewing_conditions_are_refused_before_rendering() {
         (&["--importance", "max:task,max:task"][..], "plain sources"),
         (&["--aov", "normals"][..], "the AOVs are"),
         (
-            &["--importance", "task", "--foveal-angle", "0"][..],
+            &["--importance", "task", "--foveal-angle=-1"][..],
             "foveal angle",
         ),
         (&["--viewing-distance=-1"][..], "viewing distance"),
@@ -191,6 +191,49 @@ fn bad_sources_aovs_and_viewing_conditions_are_refused_before_rendering() {
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
         assert!(!out.exists(), "nothing written for {args:?}");
     }
+}
+
+/// The seed paper's Figure 3 pair: with a foveal angle of 0 the task map is binary, 1 on the
+/// tagged objects and 0 elsewhere; with the default 2° the same objects are 1 and importance
+/// falls off around them.
+#[test]
+fn a_foveal_angle_of_zero_gives_the_binary_task_map() {
+    let maps: Vec<Vec<f32>> = ["0", "2"]
+        .iter()
+        .map(|angle| {
+            let out = tmp(&format!("binary-{angle}.exr"));
+            let o = crex(&[
+                "render",
+                "--scene",
+                "corridor",
+                "--size",
+                "64x48",
+                "--spp",
+                "1",
+                "--crex",
+                "{D}",
+                "--importance",
+                "task",
+                "--foveal-angle",
+                angle,
+                "--aov",
+                "importance",
+                "-o",
+                out.to_str().unwrap(),
+            ]);
+            assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+            aov::read_exr_channel(&out, "importance.Y").unwrap()
+        })
+        .collect();
+    let (binary, graded) = (&maps[0], &maps[1]);
+    assert!(binary.iter().all(|&v| v == 0.0 || v == 1.0));
+    assert!(binary.iter().any(|&v| v == 1.0));
+    for (b, g) in binary.iter().zip(graded) {
+        if *b == 1.0 {
+            assert_eq!(*g, 1.0);
+        }
+    }
+    assert!(graded.iter().any(|&v| v > 0.0 && v < 1.0));
 }
 
 fn read_png(path: &Path) -> image::RgbImage {

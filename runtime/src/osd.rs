@@ -170,6 +170,12 @@ impl OsdOptions {
         if self.max_passes == 0 {
             return fail("at least one pass is needed".into());
         }
+        let r = self.viewing.foveal_angle;
+        if !(r.is_finite() && r > 0.0) {
+            return fail(format!(
+                "the OSD radius {r}: must be a positive number of degrees"
+            ));
+        }
         self.viewing
             .validate()
             .map_err(|e| OsdError::Options(format!("the OSD radius: {e}")))

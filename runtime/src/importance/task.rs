@@ -66,8 +66,9 @@ impl Viewing {
         f64::from(width) / field.to_degrees()
     }
 
-    /// Refuses what has no meaning: non-finite, zero or negative values, or a
-    /// foveal angle of 90° or more.
+    /// Refuses what has no meaning: non-finite or negative values, a distance or width of
+    /// zero, or a foveal angle of 90° or more. A foveal angle of 0 gives binary task maps
+    /// (1 on the tagged objects, 0 elsewhere: the seed paper's Figure 3, left).
     pub fn validate(&self) -> Result<(), String> {
         let positive = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
@@ -76,7 +77,12 @@ impl Viewing {
                 Err(format!("{name} {v}: must be a positive number"))
             }
         };
-        positive("foveal angle", self.foveal_angle)?;
+        if !(self.foveal_angle.is_finite() && self.foveal_angle >= 0.0) {
+            return Err(format!(
+                "foveal angle {}: must be 0 (a binary map) or a positive number",
+                self.foveal_angle
+            ));
+        }
         positive("viewing distance", self.viewing_distance)?;
         positive("screen width", self.screen_width)?;
         if self.foveal_angle >= 90.0 {
@@ -199,7 +205,12 @@ pub fn foveal_falloff(inside: &[bool], width: usize, height: usize, viewing: &Vi
                 }
                 let (qx, qy) = nearest[i];
                 let theta = angle(at(x, y), at(qx as usize, qy as usize));
-                *v = (1.0 - theta / fovea).max(0.0) as f32;
+                // A foveal angle of 0 is the binary map: nothing outside the objects.
+                *v = if fovea > 0.0 {
+                    (1.0 - theta / fovea).max(0.0) as f32
+                } else {
+                    0.0
+                };
             }
         });
     map
@@ -379,6 +390,21 @@ mod tests {
     }
 
     #[test]
+    fn a_foveal_angle_of_zero_gives_the_binary_map() {
+        let (w, h) = (32, 16);
+        let inside: Vec<bool> = (0..w * h).map(|i| i % 7 == 0 || i % 11 == 3).collect();
+        let viewing = Viewing {
+            foveal_angle: 0.0,
+            ..Viewing::default()
+        };
+        assert_eq!(viewing.validate(), Ok(()));
+        let map = foveal_falloff(&inside, w, h, &viewing);
+        for (v, &b) in map.data.iter().zip(&inside) {
+            assert_eq!(*v, if b { 1.0 } else { 0.0 });
+        }
+    }
+
+    #[test]
     fn a_wider_fovea_or_a_nearer_viewer_spreads_importance_further() {
         let (w, h) = (64, 64);
         let mut inside = vec![false; w * h];
@@ -426,7 +452,11 @@ mod tests {
     fn nonsense_viewing_conditions_are_refused() {
         for bad in [
             Viewing {
-                foveal_angle: 0.0,
+                foveal_angle: -1.0,
+                ..Viewing::default()
+            },
+            Viewing {
+                foveal_angle: f64::NAN,
                 ..Viewing::default()
             },
             Viewing {

@@ -131,3 +131,8 @@ fn cbox_matches_mitsuba_reference_with_independent_samples() {
 fn cbox_spheres_matches_mitsuba_reference_with_independent_samples() {
     check("cbox-spheres", 1, Sampler::Independent, 0);
 }
+
+#[test]
+fn cbox_glossy_matches_mitsuba_reference_with_independent_samples() {
+    check("cbox-glossy", 1, Sampler::Independent, 0);
+}

@@ -29,7 +29,7 @@ use super::{Camera, Files, FovAxis, Scene, SceneError, Settings, obj};
 pub const NAMES: [&str; 4] = ["cbox", "cbox-spheres", "cbox-glossy", "corridor"];
 
 /// The built-in scenes that ship the reference renderer's JSON description and images.
-pub const WITH_REFERENCE: [&str; 2] = ["cbox", "cbox-spheres"];
+pub const WITH_REFERENCE: [&str; 3] = ["cbox", "cbox-spheres", "cbox-glossy"];
 
 /// The built-in scenes described by a scene file (with tags) rather than by OBJ/MTL alone.
 const SCENE_FILES: [&str; 2] = ["cbox-glossy", "corridor"];
@@ -53,7 +53,7 @@ static FILES: &[(&str, &str, &[u8])] = embed! {
         "ref_var.exr",
         "ref.json",
     ];
-    "cbox-glossy": ["cbox-glossy.toml", "cbox-glossy.json"];
+    "cbox-glossy": ["cbox-glossy.toml", "cbox-glossy.json", "ref.exr", "ref_var.exr", "ref.json"];
     "corridor": ["corridor.toml", "corridor.obj", "corridor.mtl"];
 };
 

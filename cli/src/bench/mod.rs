@@ -182,9 +182,22 @@ fn crexes(
 }
 
 /// The command line as given (program name first), shell-quoted.
+/// The program is named by its file name: the records go into tables in `docs/`, which name
+/// no folder of the machine that measured them.
 fn command_line(argv: &[OsString]) -> String {
     argv.iter()
-        .map(|a| shell_quote(&a.to_string_lossy()))
+        .enumerate()
+        .map(|(i, a)| {
+            let text = a.to_string_lossy();
+            let text = if i == 0 {
+                std::path::Path::new(&*text)
+                    .file_name()
+                    .map_or(text.to_string(), |n| n.to_string_lossy().into_owned())
+            } else {
+                text.into_owned()
+            };
+            shell_quote(&text)
+        })
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -379,4 +392,18 @@ fn run_spec(args: &Args, spec: &BenchSpec, io: &mut Io<'_>) -> Result<u8, CliErr
         }
     }
     Ok(EXIT_OK)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_recorded_command_names_the_program_without_its_folder() {
+        let argv: Vec<OsString> = ["/opt/build/release/crex", "bench", "--out", "a b"]
+            .iter()
+            .map(OsString::from)
+            .collect();
+        assert_eq!(command_line(&argv), "crex bench --out 'a b'");
+    }
 }

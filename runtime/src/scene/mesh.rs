@@ -31,6 +31,79 @@ pub struct Placed {
 }
 
 impl Mesh {
+    /// Vertices with equal positions and texture coordinates merged into one: the sharing
+    /// of an OBJ's indexed vertices (the reference keys vertices by their `v`/`vt` indices),
+    /// recovered from a mesh that gives each triangle corners of its own.
+    pub fn welded(&self) -> Mesh {
+        let mut index = std::collections::HashMap::new();
+        let mut out = Mesh {
+            normals: self.normals.as_ref().map(|_| Vec::new()),
+            uvs: self.uvs.as_ref().map(|_| Vec::new()),
+            ..Mesh::default()
+        };
+        let mut map = Vec::with_capacity(self.positions.len());
+        for (i, p) in self.positions.iter().enumerate() {
+            let uv = self.uvs.as_ref().map(|u| u[i]);
+            let n = self.normals.as_ref().map(|n| n[i]);
+            let key = (
+                p.to_array().map(f32::to_bits),
+                uv.map(|u| u.to_array().map(f32::to_bits)),
+                n.map(|n| n.to_array().map(f32::to_bits)),
+            );
+            let k = *index.entry(key).or_insert_with(|| {
+                out.positions.push(*p);
+                if let (Some(all), Some(uv)) = (out.uvs.as_mut(), uv) {
+                    all.push(uv);
+                }
+                if let (Some(all), Some(n)) = (out.normals.as_mut(), n) {
+                    all.push(n);
+                }
+                out.positions.len() as u32 - 1
+            });
+            map.push(k);
+        }
+        out.triangles = self
+            .triangles
+            .iter()
+            .map(|t| t.map(|k| map[k as usize]))
+            .collect();
+        out
+    }
+
+    /// Per-vertex normals as the reference computes them for a mesh that has none (unless
+    /// `face_normals`): each face's unit normal weighted by the face's angle at the vertex
+    /// (Thürmer and Wüthrich), summed and normalised. Faces of zero area add nothing; a
+    /// vertex whose sum vanishes takes the normal of the first face that touches it.
+    pub fn with_vertex_normals(mut self) -> Mesh {
+        let mut sums = vec![Vec3::ZERO; self.positions.len()];
+        let mut first = vec![None; self.positions.len()];
+        for t in &self.triangles {
+            let v = t.map(|k| self.positions[k as usize]);
+            let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero();
+            if n == Vec3::ZERO {
+                continue;
+            }
+            for j in 0..3 {
+                let a = (v[(j + 1) % 3] - v[j]).normalize_or_zero();
+                let b = (v[(j + 2) % 3] - v[j]).normalize_or_zero();
+                let angle = a.dot(b).clamp(-1.0, 1.0).acos();
+                let k = t[j] as usize;
+                sums[k] += n * angle;
+                first[k].get_or_insert(n);
+            }
+        }
+        self.normals = Some(
+            sums.iter()
+                .zip(&first)
+                .map(|(s, f)| match s.try_normalize() {
+                    Some(n) => n,
+                    None => f.unwrap_or(Vec3::Z),
+                })
+                .collect(),
+        );
+        self
+    }
+
     /// The mesh moved by `to_world`, as triangles of `material`: vertex normals by the inverse
     /// transpose (dropped with `face_normals`), every winding and normal reversed with `flip`
     /// (the reference's `flip_normals`), so that the front stays where the normals point.
@@ -135,6 +208,55 @@ mod tests {
                 .all(|t| t.n.is_none() && t.material == 3)
         );
         assert_eq!(faces.uvs[1], Some([Vec2::ZERO, Vec2::ONE, Vec2::Y]));
+    }
+
+    #[test]
+    fn vertex_normals_weight_faces_by_their_angle_as_the_reference_does() {
+        // Two faces meeting at vertices 0 and 2 at different angles; the reference
+        // (Mitsuba 3.9.1, a PLY of these faces without normals) gives these normals.
+        let m = Mesh {
+            positions: vec![
+                Vec3::ZERO,
+                Vec3::new(4.0, 0.0, 0.0),
+                Vec3::new(0.0, 1.0, 1.0),
+                Vec3::new(-1.0, 0.0, 2.0),
+            ],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            ..Mesh::default()
+        }
+        .with_vertex_normals();
+        let expected = [
+            Vec3::new(0.328_187, -0.667_942, 0.667_942),
+            Vec3::new(0.0, -0.707_107, 0.707_107),
+            Vec3::new(0.514_447, -0.606_360, 0.606_360),
+            Vec3::new(0.816_497, -0.408_248, 0.408_248),
+        ];
+        for (n, e) in m.normals.unwrap().iter().zip(expected) {
+            assert!((*n - e).length() < 1e-5, "{n} vs {e}");
+        }
+    }
+
+    #[test]
+    fn welding_shares_corners_with_equal_position_and_uv() {
+        // The quad as two triangles with corners of their own; the diagonal's corners merge.
+        let q = quad();
+        let mut split = Mesh::default();
+        let mut uvs = Vec::new();
+        for t in &q.triangles {
+            for &k in t {
+                split.positions.push(q.positions[k as usize]);
+                uvs.push(q.uvs.as_ref().unwrap()[k as usize]);
+            }
+        }
+        split.triangles = vec![[0, 1, 2], [3, 4, 5]];
+        split.uvs = Some(uvs.clone());
+        let w = split.welded();
+        assert_eq!(w.positions.len(), 4);
+        assert_eq!(w.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        // A seam: the same position with another uv stays a vertex of its own.
+        uvs[3] = Vec2::new(0.5, 0.5);
+        split.uvs = Some(uvs);
+        assert_eq!(split.welded().positions.len(), 5);
     }
 
     #[test]

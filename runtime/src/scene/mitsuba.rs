@@ -15,7 +15,9 @@
 //!   (each pixel the mean of the samples inside it); a `gaussian` filter — the reference's
 //!   default — gives a warning saying so, other filters too; `<sampler>` `sample_count` is
 //!   the default number of samples per pixel ([`Scene::default_spp`]);
-//! * shapes `obj`, `ply` (`filename`, `face_normals`), `rectangle`, `cube`, `disk` (64
+//! * shapes `obj`, `ply` (`filename`, `face_normals`; a mesh without normals gets the
+//!   reference's angle-weighted vertex normals unless `face_normals`, see
+//!   [`Mesh::with_vertex_normals`]), `rectangle`, `cube`, `disk` (64
 //!   segments around the rim), `sphere` (`center`, `radius`; an icosphere subdivided 5 times:
 //!   20 480 triangles with radial vertex normals), all with `to_world` and `flip_normals`;
 //!   a shape without a BSDF gets the reference's default, diffuse 0.5;
@@ -43,13 +45,21 @@ use glam::{Mat3, Mat4, Vec2, Vec3};
 
 use super::appearance::{Appearance, Textured};
 use super::mesh::{Mesh, Placed};
-use super::texture::{Texture, Wrap};
+use super::texture::{MAX_TEXTURE_TEXELS, Texture, Wrap};
 use super::{Camera, Files, FovAxis, MAX_DEPTH, Material, Scene, SceneError, Settings};
 use crate::shading::Bsdf;
 use crate::shading::environment::{Environment, EnvironmentMap};
 
 /// How deep `<include>` may nest.
 const MAX_INCLUDE_DEPTH: usize = 32;
+
+/// How many `<include>`s a scene may read in all: a file included many times by a file
+/// included many times would otherwise multiply without bound.
+pub const MAX_INCLUDES: usize = 1024;
+
+/// The most XML nodes (elements, text, comments) of one file: far more than scenes have
+/// (meshes and images live in files of their own), and a bound on the parsed tree.
+pub const MAX_XML_NODES: u32 = 1 << 22;
 
 /// Subdivisions of the icosahedron a `sphere` is tessellated with.
 pub const SPHERE_SUBDIVISIONS: u32 = 5;
@@ -230,10 +240,24 @@ struct Loader {
     settings: Settings,
     spp: Option<u32>,
     has_integrator: bool,
+    /// `<include>`s read so far.
+    includes: usize,
+    /// The textures read, by file and how they are read: a file named again is not read
+    /// again.
+    texture_files: HashMap<(PathBuf, bool, Wrap), u32>,
+    /// Texels of every image read, held to [`MAX_TEXTURE_TEXELS`] in all.
+    texels: u64,
 }
 
 /// Reads the Mitsuba 3 XML scene at `path` of `files`.
 pub fn load(files: Files, path: &Path) -> Result<Scene, SceneError> {
+    let text = files.read_scene_text(path)?;
+    load_text(files, path, &text)
+}
+
+/// Reads the Mitsuba 3 XML scene `text`, named `path`: the files it includes and names
+/// (meshes, textures) are read from `files` relative to `path`'s folder.
+pub fn load_text(files: Files, path: &Path, text: &str) -> Result<Scene, SceneError> {
     let mut loader = Loader {
         files,
         warnings: Vec::new(),
@@ -255,8 +279,11 @@ pub fn load(files: Files, path: &Path) -> Result<Scene, SceneError> {
         },
         spp: None,
         has_integrator: false,
+        includes: 0,
+        texture_files: HashMap::new(),
+        texels: 0,
     };
-    loader.file(path, true)?;
+    loader.document(path, text, true)?;
     loader.finish(path)
 }
 
@@ -326,7 +353,16 @@ impl Loader {
     /// Reads one file: the root must be `<scene>`.
     fn file(&mut self, path: &Path, top: bool) -> Result<(), SceneError> {
         let text = self.files.read_scene_text(path)?;
-        let doc = roxmltree::Document::parse(&text).map_err(|e| {
+        self.document(path, &text, top)
+    }
+
+    /// Reads the `text` of the file `path`.
+    fn document(&mut self, path: &Path, text: &str, top: bool) -> Result<(), SceneError> {
+        let options = roxmltree::ParsingOptions {
+            nodes_limit: MAX_XML_NODES,
+            ..roxmltree::ParsingOptions::default()
+        };
+        let doc = roxmltree::Document::parse_with_options(text, options).map_err(|e| {
             let pos = e.pos();
             SceneError::Parse {
                 path: path.to_path_buf(),
@@ -379,6 +415,13 @@ impl Loader {
                     return Err(at.error(
                         node,
                         format!("<include>: nested more than {MAX_INCLUDE_DEPTH} deep"),
+                    ));
+                }
+                self.includes += 1;
+                if self.includes > MAX_INCLUDES {
+                    return Err(at.error(
+                        node,
+                        format!("<include>: more than {MAX_INCLUDES} includes in one scene"),
                     ));
                 }
                 self.file(&path, false)?;
@@ -908,10 +951,40 @@ impl Loader {
         }
         p.finish(at)?;
         let path = self.resolve_path(at, node, &file)?;
-        let texture = Texture::read(self.files, &path, wrap, raw)
-            .map_err(|e| at.error(node, format!("<texture type=\"bitmap\">: {e}")))?;
+        let key = (path, raw, wrap);
+        if let Some(&index) = self.texture_files.get(&key) {
+            return Ok(index);
+        }
+        let texture = self.read_image(at, node, &key.0, wrap, raw)?;
         self.textures.push(texture);
-        Ok(self.textures.len() as u32 - 1)
+        let index = self.textures.len() as u32 - 1;
+        self.texture_files.insert(key, index);
+        Ok(index)
+    }
+
+    /// The image file `path` as a texture, its texels counted towards the scene's total.
+    fn read_image(
+        &mut self,
+        at: &Source,
+        node: roxmltree::Node,
+        path: &Path,
+        wrap: Wrap,
+        raw: bool,
+    ) -> Result<Texture, SceneError> {
+        let texture = Texture::read(self.files, path, wrap, raw)
+            .map_err(|e| at.error(node, format!("{}: {e}", describe(node))))?;
+        let (w, h) = texture.size();
+        self.texels += (w * h) as u64;
+        if self.texels > MAX_TEXTURE_TEXELS {
+            return Err(at.error(
+                node,
+                format!(
+                    "{}: the scene's images hold more than {MAX_TEXTURE_TEXELS} texels in all",
+                    describe(node)
+                ),
+            ));
+        }
+        Ok(texture)
     }
 
     /// A reflectance property: a colour, or a nested or referenced texture of that name.
@@ -1003,7 +1076,20 @@ impl Loader {
                         "needs exactly one nested BSDF (two different sides are not supported)",
                     ));
                 };
+                // Checked before the nested element is read, so that nesting stays shallow.
+                if one.attribute("type") == Some("twosided") {
+                    return Err(at.error(
+                        *one,
+                        "<bsdf type=\"twosided\">: a two-sided BSDF inside another",
+                    ));
+                }
                 let mut def = self.nested_bsdf(at, *one)?;
+                if def.two_sided {
+                    return Err(at.error(
+                        *one,
+                        "<bsdf type=\"twosided\">: a two-sided BSDF inside another",
+                    ));
+                }
                 def.two_sided = true;
                 def.name = name;
                 return Ok(def);
@@ -1210,8 +1296,8 @@ impl Loader {
                 let to_world = p.transform(at, "to_world")?.unwrap_or(Mat4::IDENTITY);
                 p.finish(at)?;
                 let path = self.resolve_path(at, node, &file)?;
-                let texture = Texture::read(self.files, &path, Wrap::Repeat, true)
-                    .map_err(|e| at.error(node, format!("<emitter type=\"envmap\">: {e}")))?;
+                // The reference decodes an 8-bit map from sRGB as it does a bitmap's.
+                let texture = self.read_image(at, node, &path, Wrap::Repeat, false)?;
                 let (w, h) = texture.size();
                 let texels: Vec<Vec3> = (0..h)
                     .flat_map(|y| (0..w).map(move |x| (x, y)))
@@ -1264,7 +1350,13 @@ impl Loader {
                 } else {
                     super::ply::load_ply(self.files, &path)
                 };
-                mesh.map_err(|e| at.error(node, format!("{}: {e}", describe(node))))?
+                let mesh = mesh.map_err(|e| at.error(node, format!("{}: {e}", describe(node))))?;
+                match (&mesh.normals, face_normals, kind.as_str()) {
+                    // The reference smooths a mesh that has no normals of its own.
+                    (None, false, "obj") => mesh.welded().with_vertex_normals(),
+                    (None, false, _) => mesh.with_vertex_normals(),
+                    _ => mesh,
+                }
             }
             "rectangle" => rectangle(),
             "cube" => cube(),

@@ -326,6 +326,39 @@ fn mistakes_name_the_element_type_and_line() {
             3,
             "<medium type=\"homogeneous\">",
         ),
+        (
+            scene_text(
+                "<bsdf type=\"twosided\" id=\"t\"><bsdf type=\"twosided\"><bsdf type=\"diffuse\"/></bsdf></bsdf>",
+            ),
+            3,
+            "a two-sided BSDF inside another",
+        ),
+        (
+            scene_text(
+                "<bsdf type=\"diffuse\" id=\"d\"><rgb name=\"reflectance\" value=\"0.5 0.5\"/></bsdf>",
+            ),
+            3,
+            "one or three numbers",
+        ),
+        (
+            scene_text(
+                "<shape type=\"rectangle\"><emitter type=\"area\"><rgb name=\"radiance\" value=\"-1\"/></emitter></shape>",
+            ),
+            3,
+            "negative radiance",
+        ),
+        (
+            scene_text(
+                "<shape type=\"sphere\"><bsdf type=\"dielectric\"><string name=\"int_ior\" value=\"unobtainium\"/></bsdf></shape>",
+            ),
+            3,
+            "not a known index of refraction",
+        ),
+        (
+            scene_text("<!DOCTYPE scene [<!ENTITY a \"aaaa\">]><shape type=\"sphere\"/>"),
+            3,
+            "malformed XML",
+        ),
         ("<scene>\n</scene>".to_string(), 1, "version"),
         ("<shape/>".to_string(), 1, "root element"),
     ];
@@ -395,4 +428,66 @@ fn an_absurd_texture_is_refused_before_it_is_decoded() {
         .expect("refused")
         .to_string();
     assert!(e.contains("huge.png"), "{e}");
+}
+
+#[test]
+fn includes_are_counted_so_that_repeated_includes_cannot_multiply() {
+    // b.xml includes c.xml 40 times, a.xml includes b.xml 40 times: 1640 includes.
+    let many = |file: &str| {
+        let mut t = String::from("<scene version=\"3.0.0\">\n");
+        for _ in 0..40 {
+            t.push_str(&format!("<include filename=\"{file}\"/>\n"));
+        }
+        t + "</scene>\n"
+    };
+    let dir = folder(
+        "includes",
+        &[
+            ("a.xml", &many("b.xml")),
+            ("b.xml", &many("c.xml")),
+            ("c.xml", "<scene version=\"3.0.0\"/>"),
+        ],
+    );
+    let e = load(Files::Disk, &dir.join("a.xml"))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains(&format!("more than {MAX_INCLUDES} includes")),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_texture_named_twice_is_read_once_and_an_8_bit_environment_map_is_decoded() {
+    let dir = folder("twice", &[]);
+    std::fs::copy(scenes().join("checker.png"), dir.join("checker.png")).unwrap();
+    let material = r#"<bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="checker.png"/></texture></bsdf>"#;
+    let body = format!(
+        r#"<shape type="rectangle">{material}</shape><shape type="cube">{material}</shape><emitter type="envmap"><string name="filename" value="checker.png"/></emitter>"#
+    );
+    std::fs::write(dir.join("scene.xml"), scene_text(&body)).unwrap();
+    let scene = load(Files::Disk, &dir.join("scene.xml")).unwrap();
+    let a = scene.appearance().unwrap();
+    assert_eq!(a.textures.len(), 1);
+    // The map holds the texels decoded from sRGB, as the bitmap's, not the raw values.
+    let Some(Environment::Map(map)) = &a.environment else {
+        panic!("an environment map");
+    };
+    let as_map = |raw: bool| {
+        let t = Texture::read(Files::Disk, &dir.join("checker.png"), Wrap::Repeat, raw).unwrap();
+        let (w, h) = t.size();
+        let texels: Vec<Vec3> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                t.eval(Vec2::new(
+                    (x as f32 + 0.5) / w as f32,
+                    (y as f32 + 0.5) / h as f32,
+                ))
+            })
+            .collect();
+        EnvironmentMap::new(w, h, &texels, 1.0, Mat3::IDENTITY).unwrap()
+    };
+    assert_eq!(*map, as_map(false));
+    assert_ne!(*map, as_map(true));
 }

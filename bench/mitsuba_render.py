@@ -15,12 +15,17 @@ Usage:
         [--size 64x64] [--max-depth 8] [--repeat 3] [--seed 7] [--name mitsuba]
 
 --scene is a built-in scene name (cbox, cbox-spheres: runtime/scenes/NAME/NAME.json), the
-path of a JSON scene description, or a Mitsuba 3 XML scene (read by Mitsuba itself, as
-`crex render --scene FILE.xml` reads it). --size overrides the film size of a JSON scene; the
-field of view stays on its axis, as in `crex bench --size`.
+path of a JSON scene description, a Mitsuba 3 XML scene (read by Mitsuba itself, as
+`crex render --scene FILE.xml` reads it), or a crex TOML scene file whose OBJ/MTL uses only
+diffuse materials (`Kd`, `map_Kd`, `Ke`; no [materials] or [objects] tables): the OBJ is split
+into one mesh per `usemtl` material, each a `diffuse` BSDF with an `rgb` or `bitmap`
+reflectance (map_Kd replaces Kd, as crex reads it) and an `area` emitter where Ke is not
+zero. --size overrides the film size of a JSON scene; the field of view stays on its axis,
+as in `crex bench --size`.
 
 A reference for a convergence test (the mean of CHUNKS renders of CHUNK_SPP samples with
-seeds SEED, SEED+1, ..., and the per-pixel variance of that mean):
+seeds SEED*100000, SEED*100000+1, ..., and the per-pixel variance of that mean), of an XML or
+a TOML scene:
 
     python3 bench/mitsuba_render.py --scene runtime/tests/mitsuba/box.xml \
         --reference 32 --chunk-spp 256 --out runtime/tests/mitsuba/box
@@ -158,6 +163,122 @@ def scene_dict(desc, scene_dir, tmp, spp, mi, size=None, max_depth=None):
     return d
 
 
+def obj_statements(path):
+    """The statements of an OBJ or MTL file: (keyword, rest of the line) pairs."""
+    with open(path) as f:
+        for line in f:
+            line = line.split("#", 1)[0].strip()
+            if line:
+                word, _, rest = line.partition(" ")
+                yield word, rest.strip()
+
+
+def read_mtl(path):
+    """Diffuse materials by name: {"kd": [r, g, b], "ke": [r, g, b], "map_kd": file or None}."""
+    materials, current = {}, None
+    for word, rest in obj_statements(path):
+        if word == "newmtl":
+            current = materials.setdefault(rest, {"kd": [0.0] * 3, "ke": [0.0] * 3, "map_kd": None})
+        elif current is None:
+            sys.exit(f"mitsuba_render: {path}: `{word}` before any newmtl")
+        elif word in ("Kd", "Ke"):
+            current[word.lower()] = [float(x) for x in rest.split()]
+        elif word == "map_Kd":
+            current["map_kd"] = rest.split()[-1]
+        elif word == "illum" and rest in ("0", "1"):
+            pass
+        else:
+            sys.exit(f"mitsuba_render: {path}: `{word} {rest}` is not supported (diffuse materials only)")
+    return materials
+
+
+def toml_scene_dict(path, tmp, spp, mi):
+    """A Mitsuba scene of a crex TOML scene file (diffuse OBJ/MTL materials only)."""
+    import tomllib
+    with open(path, "rb") as f:
+        desc = tomllib.load(f)
+    extra = set(desc) - {"obj", "name", "camera", "film", "render"}
+    if extra:
+        sys.exit(f"mitsuba_render: {path}: {sorted(extra)} are not supported by this script")
+    here = os.path.dirname(os.path.abspath(path))
+    obj = os.path.join(here, desc["obj"])
+    v, vt, vn, faces, libs, material = [], [], [], {}, [], None
+    for word, rest in obj_statements(obj):
+        if word == "v":
+            v.append(rest.split()[:3])
+        elif word == "vt":
+            vt.append(rest.split()[:2])
+        elif word == "vn":
+            vn.append(rest.split()[:3])
+        elif word == "f":
+            faces.setdefault(material, []).append(rest.split())
+        elif word == "usemtl":
+            material = rest
+        elif word == "mtllib":
+            libs += rest.split()
+        elif word not in ("o", "g", "s"):
+            sys.exit(f"mitsuba_render: {obj}: `{word}` is not supported by this script")
+    materials = {}
+    for lib in libs:
+        materials.update(read_mtl(os.path.join(os.path.dirname(obj), lib)))
+    cam, film, render = desc["camera"], desc.get("film", {}), desc.get("render", {})
+    d = {
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": render.get("max_depth", 8),
+                       "rr_depth": render.get("rr_depth", 5)},
+        "sensor": {
+            "type": "perspective", "fov": cam["fov"], "fov_axis": cam.get("fov_axis", "x"),
+            "to_world": mi.ScalarTransform4f().look_at(
+                origin=cam["origin"], target=cam["target"], up=cam.get("up", [0, 1, 0])),
+            "film": {"type": "hdrfilm", "width": film.get("width", 256),
+                     "height": film.get("height", 256), "rfilter": {"type": "box"},
+                     "pixel_format": "rgb"},
+            "sampler": {"type": "independent", "sample_count": spp},
+        },
+    }
+    for i, (name, group) in enumerate(faces.items()):
+        if name not in materials:
+            sys.exit(f"mitsuba_render: {obj}: faces without a known material ({name!r})")
+        m = materials[name]
+        # One OBJ per material, its v/vt/vn renumbered; Mitsuba flips vt as crex reads it.
+        maps = ({}, {}, {})
+        out = ([], [], [])
+        lines = []
+        for face in group:
+            refs = []
+            for corner in face:
+                fields = (corner.split("/") + ["", ""])[:3]
+                ref = []
+                for k, (field, table) in enumerate(zip(fields, (v, vt, vn))):
+                    if not field:
+                        ref.append("")
+                        continue
+                    j = int(field)
+                    j = j - 1 if j > 0 else len(table) + j
+                    if j not in maps[k]:
+                        maps[k][j] = len(out[k]) + 1
+                        out[k].append(table[j])
+                    ref.append(str(maps[k][j]))
+                refs.append("/".join(ref).rstrip("/"))
+            lines.append("f " + " ".join(refs))
+        mesh = os.path.join(tmp, f"{i}.obj")
+        with open(mesh, "w") as f:
+            for word, table in zip(("v", "vt", "vn"), out):
+                for row in table:
+                    f.write(word + " " + " ".join(row) + "\n")
+            f.write("\n".join(lines) + "\n")
+        if m["map_kd"]:
+            reflectance = {"type": "bitmap", "filename": os.path.join(os.path.dirname(obj), m["map_kd"])}
+        else:
+            reflectance = {"type": "rgb", "value": m["kd"]}
+        shape = {"type": "obj", "filename": mesh, "face_normals": not out[2],
+                 "bsdf": {"type": "diffuse", "reflectance": reflectance}}
+        if any(m["ke"]):
+            shape["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": m["ke"]}}
+        d[f"shape_{i}"] = shape
+    return d
+
+
 def find_llvm_optional(variant):
     """The LLVM variants need libLLVM; the scalar ones do not."""
     if variant.startswith("llvm"):
@@ -170,13 +291,21 @@ def write_atomic_bitmap(mi, path, img):
     os.replace(tmp_path, path)
 
 
+def load_scene(mi, path, spp):
+    """An XML scene as Mitsuba reads it, or a TOML scene file rebuilt as a dict."""
+    if path.endswith(".toml"):
+        with tempfile.TemporaryDirectory() as tmp:
+            return mi.load_dict(toml_scene_dict(path, tmp, spp, mi))
+    return mi.load_file(path)
+
+
 def render_xml(mi, args, spps):
     """OUT/NAME_spp<N>.exr and OUT/NAME.json for an XML scene, as for a JSON one."""
     import numpy as np
     os.makedirs(args.out, exist_ok=True)
     results = []
     for spp in spps:
-        scene = mi.load_file(args.scene)
+        scene = load_scene(mi, args.scene, spp)
         mi.render(scene, spp=spp, seed=args.seed)
         walls, cpus, img = [], [], None
         for r in range(args.repeat):
@@ -204,7 +333,7 @@ def write_reference(mi, args):
     if args.reference < 2 or args.chunk_spp <= 0:
         sys.exit("mitsuba_render: --reference needs at least 2 chunks of positive --chunk-spp")
     os.makedirs(args.out, exist_ok=True)
-    scene = mi.load_file(args.scene)
+    scene = load_scene(mi, args.scene, args.chunk_spp)
     start = time.perf_counter()
     total = total_sq = None
     seeds = [args.seed * 100000 + i for i in range(args.reference)]
@@ -233,7 +362,7 @@ def write_reference(mi, args):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scene", required=True,
-                    help="a built-in scene name (cbox, cbox-spheres) or a JSON scene description")
+                    help="a built-in scene name (cbox, cbox-spheres), a JSON scene description, a Mitsuba XML scene or a crex TOML scene file")
     ap.add_argument("--spp", default="1,4,16,64")
     ap.add_argument("--out", required=True)
     ap.add_argument("--size", help="film size WxH (default: the scene's)")
@@ -265,9 +394,9 @@ def main():
         size = (w, h)
     if not all(c.isalnum() or c in "-_." for c in args.name):
         sys.exit("mitsuba_render: --name must be letters, digits, '-', '_' or '.'")
-    if args.scene.endswith(".xml"):
+    if args.scene.endswith((".xml", ".toml")):
         if args.size or args.max_depth:
-            sys.exit("mitsuba_render: --size and --max-depth do not apply to an XML scene (edit the file)")
+            sys.exit("mitsuba_render: --size and --max-depth do not apply to an XML or TOML scene (edit the file)")
         if not os.path.isfile(args.scene):
             sys.exit(f"mitsuba_render: no scene {args.scene}")
         find_llvm_optional(args.variant)
@@ -279,7 +408,7 @@ def main():
             render_xml(mi, args, spps)
         return
     if args.reference:
-        sys.exit("mitsuba_render: --reference needs an XML scene")
+        sys.exit("mitsuba_render: --reference needs an XML or TOML scene")
     if not args.scene.endswith(".json"):
         here = os.path.dirname(os.path.abspath(__file__))
         args.scene = os.path.join(here, "..", "runtime", "scenes", args.scene, args.scene + ".json")

@@ -17,7 +17,8 @@ pub struct Args {
     pub depth: Option<u32>,
     /// Take the transition graph, the depth, the camera rays (one per pixel)
     /// and the branching (measured by a small probe render) from a scene:
-    /// a built-in name or a `.toml` scene file.
+    /// a built-in name, a `.toml` scene file, a Mitsuba 3 `.xml` scene, a
+    /// `.json` scene description or a bare `.obj`/`.ply` model.
     #[arg(long, value_name = "SCENE", conflicts_with = "graph")]
     pub scene: Option<String>,
     /// Expected children per executed ray, per component: `D=1,G=0.5`

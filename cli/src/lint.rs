@@ -46,7 +46,8 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Color::Auto)]
     pub color: Color,
     /// Also warn about components this scene cannot produce (W0006): a
-    /// built-in scene name or a `.toml` scene file.
+    /// built-in scene name, a `.toml` scene file, a Mitsuba 3 `.xml` scene, a
+    /// `.json` scene description or a bare `.obj`/`.ply` model.
     #[arg(long, value_name = "SCENE")]
     pub scene: Option<String>,
     #[command(flatten)]

@@ -312,7 +312,8 @@ pub(crate) fn check_crex(
 }
 
 /// A built-in scene by name, a `.toml` scene file, a `.json` scene
-/// description (the reference renderer's export), or a folder holding one.
+/// description (the reference renderer's export), a Mitsuba 3 `.xml` scene, a
+/// bare `.obj`/`.ply` model, or a folder holding a scene file.
 pub fn load_scene(name: &str) -> Result<(Scene, ObjectTags), CliError> {
     crex_runtime::scene::json::resolve(name).map_err(|e| CliError::usage(e.to_string()))
 }

@@ -1,9 +1,22 @@
-//! Accuracy against Mitsuba 3.9.1 on the Mitsuba XML scenes of `tests/mitsuba/`, read by our
-//! loader and by Mitsuba itself: a textured Cornell-like box (bitmap texture on an OBJ with
-//! texture coordinates, plastic, GGX, mirror, two-sided, `<include>`, `<default>`, `<ref>`,
-//! matrix and composed transforms), an environment-lit scene (an EXR map rotated and scaled,
-//! a binary PLY with face normals, thin glass, disk, sphere) and a constant sky (a textured
-//! sphere with the mirror wrap, a flipped two-sided rectangle).
+//! Accuracy against Mitsuba 3.9.1 on the scenes of `tests/mitsuba/`, read by our loader and
+//! by Mitsuba itself. Between them the XML scenes use every element of the subset
+//! [`mitsuba`] reads:
+//!
+//! * `box.xml`: a Cornell-like box (a bitmap texture on an OBJ with texture coordinates,
+//!   plastic, GGX, mirror, two-sided, `<include>`, `<default>`, `<ref>`, matrix and composed
+//!   transforms, a cube, `rr_depth`);
+//! * `env.xml`: an environment-lit scene (an EXR map rotated and scaled, a binary PLY with
+//!   face normals, thin glass, disk, sphere, the `smaller` field-of-view axis);
+//! * `constant.xml`: a constant sky (a textured sphere with the mirror wrap, a flipped
+//!   two-sided rectangle, a sensor placed by composed transforms);
+//! * `glass.xml`: an 8-bit environment map, a sensor given as a matrix with the `diagonal`
+//!   axis, a smooth dielectric with named indices, an OBJ and a PLY without normals (the
+//!   reference's vertex normals), an ASCII PLY with normals and texture coordinates (a JPEG
+//!   with the clamp wrap), an EXR texture on plastic, raw 8-bit texels, `nonlinear` plastic,
+//!   equal `alpha_u`/`alpha_v`, a uniform spectrum, a float reflectance.
+//!
+//! And `cbox-textured.toml`, a Cornell box textured through its MTL (`map_Kd`), which the
+//! reference renders from the same OBJ and MTL (`bench/mitsuba_render.py` reads the file).
 //!
 //! The references (`ref-NAME/`) are the mean of 48 Mitsuba renders of 256 spp with box
 //! filters, made by `bench/mitsuba_render.py --reference` (their `ref.json` says how). The
@@ -16,15 +29,24 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use crex_runtime::reference::{Reference, compare_with_noise, mean_and_variance};
-use crex_runtime::scene::{Files, mitsuba};
+use crex_runtime::scene::json;
 use crex_runtime::{Sampler, Scene};
 
 fn dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mitsuba")
 }
 
+/// `name`.xml, or `name`.toml where there is no XML scene of that name.
 fn scene(name: &str) -> Scene {
-    mitsuba::load(Files::Disk, &dir().join(format!("{name}.xml"))).expect("loads")
+    let xml = dir().join(format!("{name}.xml"));
+    let file = if xml.is_file() {
+        xml
+    } else {
+        dir().join(format!("{name}.toml"))
+    };
+    let (scene, _) = json::resolve(&file.to_string_lossy()).expect("loads");
+    assert!(scene.warnings.is_empty(), "{name}: {:?}", scene.warnings);
+    scene
 }
 
 /// `calibration_seeds`: sub-renders of the Sobol sampler's calibration (unused with the
@@ -114,4 +136,24 @@ fn environment_map_scene_matches_mitsuba_with_stratified_samples() {
 #[test]
 fn constant_sky_scene_matches_mitsuba() {
     check("constant", 1, Sampler::Independent, 0);
+}
+
+#[test]
+fn glass_and_textures_under_an_8_bit_sky_match_mitsuba() {
+    check("glass", 1, Sampler::Independent, 0);
+}
+
+#[test]
+fn glass_and_textures_under_an_8_bit_sky_match_mitsuba_with_stratified_samples() {
+    check("glass", 1, Sampler::Sobol, 64);
+}
+
+#[test]
+fn the_cornell_box_textured_through_its_mtl_matches_mitsuba() {
+    check("cbox-textured", 1, Sampler::Independent, 0);
+}
+
+#[test]
+fn the_cornell_box_textured_through_its_mtl_matches_mitsuba_with_stratified_samples() {
+    check("cbox-textured", 1, Sampler::Sobol, 64);
 }

@@ -16,7 +16,8 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Scenes: built-in names, `.toml` or `.json` scene files or folders (repeatable).
+    /// Scenes: built-in names, `.toml`, Mitsuba 3 `.xml` or `.json` scene files, bare
+    /// `.obj`/`.ply` models, or folders holding one (repeatable).
     #[arg(long, default_value = "cbox")]
     pub scene: Vec<String>,
     /// Crexes to measure (repeatable).
@@ -53,7 +54,8 @@ pub struct Args {
     pub repeat: usize,
     /// Reference EXR (linear RGB of the render's size); its variance is read from
     /// `STEM_var.exr` beside it when that exists. Default for scenes that ship one (the
-    /// built-ins): their Mitsuba `ref.exr`.
+    /// built-ins; a scene file with `ref.exr` in its folder or in `ref-STEM/` beside it):
+    /// their Mitsuba `ref.exr`.
     #[arg(long, value_name = "REF.exr", conflicts_with = "reference_spp")]
     pub reference: Option<PathBuf>,
     /// Use a render of our own with N spp (gold crex, or `(DGSTRM)*`) as the reference,

@@ -112,19 +112,27 @@ fn variance_path(path: &Path) -> PathBuf {
 }
 
 /// The folder with a shipped `ref.exr` for a scene argument: a built-in's folder, the folder
-/// itself, or the folder of a scene file.
+/// itself, the folder of a scene file, or `ref-STEM/` beside a scene file `STEM.xml` (the
+/// layout `bench/mitsuba_render.py --reference` writes).
 fn shipped_dir(name: &str) -> Option<(Files, PathBuf)> {
-    let (files, dir) = if crate::scene::builtin::NAMES.contains(&name) {
-        (Files::Builtin, crate::scene::builtin::dir(name))
+    if crate::scene::builtin::NAMES.contains(&name) {
+        let dir = crate::scene::builtin::dir(name);
+        return Files::Builtin
+            .is_file(&dir.join("ref.exr"))
+            .then_some((Files::Builtin, dir));
+    }
+    let p = Path::new(name);
+    let candidates = if p.is_dir() {
+        vec![p.to_path_buf()]
     } else {
-        let p = Path::new(name);
-        if p.is_dir() {
-            (Files::Disk, p.to_path_buf())
-        } else {
-            (Files::Disk, p.parent()?.to_path_buf())
-        }
+        let parent = p.parent()?;
+        let stem = p.file_stem()?.to_string_lossy();
+        vec![parent.to_path_buf(), parent.join(format!("ref-{stem}"))]
     };
-    files.is_file(&dir.join("ref.exr")).then_some((files, dir))
+    candidates
+        .into_iter()
+        .find(|dir| Files::Disk.is_file(&dir.join("ref.exr")))
+        .map(|dir| (Files::Disk, dir))
 }
 
 impl Plan {

@@ -511,13 +511,16 @@ pub fn resolve(name: &str) -> Result<(Scene, super::file::ObjectTags), SceneErro
                 source,
             })?
             .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|e| e == "json" || e == "toml"))
+            .filter(|p| {
+                p.extension()
+                    .is_some_and(|e| e == "json" || e == "toml" || e == "xml")
+            })
             .filter(|p| p.file_name().is_none_or(|n| n != "ref.json"))
             .collect();
         return match entries.as_slice() {
             [one] => resolve(&one.to_string_lossy()),
             [] => Err(SceneError::Invalid(format!(
-                "folder `{name}` holds no scene (.json or .toml)"
+                "folder `{name}` holds no scene (.json, .toml or .xml)"
             ))),
             many => Err(SceneError::Invalid(format!(
                 "folder `{name}` holds several scenes ({}); name one",

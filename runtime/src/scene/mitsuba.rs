@@ -1511,14 +1511,9 @@ impl Loader {
             environment: self.environment,
             ..Appearance::default()
         };
+        // A scene without any light is warned of by `Scene::new`.
         let mut scene = Scene::new(&name, self.triangles, materials, camera, self.settings)?
             .with_appearance(appearance)?;
-        if !scene.has_lights() {
-            warnings.push(format!(
-                "{}: the scene has no emitter: the image is black",
-                path.display()
-            ));
-        }
         scene.default_spp = self.spp;
         scene.warnings.extend(warnings);
         Ok(scene)

@@ -449,6 +449,11 @@ impl Scene {
         if appearance.is_empty() {
             return Ok(self);
         }
+        if appearance.environment.is_some() {
+            // The environment lights the scene and shows where no triangle is.
+            self.warnings
+                .retain(|w| w != validate::NO_TRIANGLES && w != validate::NO_EMITTER);
+        }
         appearance.environment_pick = if self.lights.is_empty() { 1.0 } else { 0.5 };
         let mut h = std::collections::hash_map::DefaultHasher::new();
         std::hash::Hash::hash(&self.fingerprint, &mut h);

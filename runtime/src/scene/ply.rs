@@ -178,13 +178,17 @@ fn check_counts(path: &Path, header: &Header, rest: &[u8]) -> Result<(), SceneEr
                 // the file's size all the same, so that no count runs unbounded.
                 needed = needed.saturating_add((e.count as u64).saturating_mul(each.max(1)));
                 if needed > rest.len() as u64 {
+                    let size = match each {
+                        0 => "without properties".to_string(),
+                        1 => "of at least 1 byte each".to_string(),
+                        n => format!("of at least {n} bytes each"),
+                    };
                     return Err(error(
                         path,
                         format!(
-                            "the header declares {} `{}` elements of at least {} bytes each, more than the {} bytes that follow it hold",
+                            "the header declares {} `{}` elements {size}, more than the {} bytes that follow it hold",
                             e.count,
                             e.name,
-                            each,
                             rest.len()
                         ),
                     ));

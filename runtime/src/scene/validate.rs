@@ -256,11 +256,20 @@ pub fn reference(from: &Path, name: &str, policy: References) -> Result<PathBuf,
     }
 }
 
-/// The warnings a scene that renders black deserves: no triangles, or no emitter.
+/// The warning of a scene without triangles (an environment light still shows).
+pub const NO_TRIANGLES: &str = "the scene has no triangles: the image will be black";
+
+/// The warning of a scene whose triangles emit nothing (an environment light may still
+/// light it).
+pub const NO_EMITTER: &str =
+    "no triangle of the scene emits light (no material has emission > 0): the image will be black";
+
+/// The warnings a scene that renders black deserves: no triangles, or no emitter. A scene
+/// with an environment light drops them ([`super::Scene::with_appearance`]).
 pub fn black_scene_warnings(triangles: usize, materials: &[Material], used: &[u32]) -> Vec<String> {
     let mut warnings = Vec::new();
     if triangles == 0 {
-        warnings.push("the scene has no triangles: the image will be black".to_string());
+        warnings.push(NO_TRIANGLES.to_string());
         return warnings;
     }
     let emits = used.iter().any(|&m| {
@@ -269,11 +278,7 @@ pub fn black_scene_warnings(triangles: usize, materials: &[Material], used: &[u3
             .is_some_and(|m| m.emission.max_element() > 0.0)
     });
     if !emits {
-        warnings.push(
-            "no triangle of the scene emits light (no material has emission > 0): the image \
-             will be black"
-                .to_string(),
-        );
+        warnings.push(NO_EMITTER.to_string());
     }
     warnings
 }

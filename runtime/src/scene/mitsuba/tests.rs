@@ -491,3 +491,84 @@ fn a_texture_named_twice_is_read_once_and_an_8_bit_environment_map_is_decoded() 
     assert_eq!(*map, as_map(false));
     assert_ne!(*map, as_map(true));
 }
+
+#[test]
+fn a_scene_lit_only_by_its_sky_is_not_warned_black_and_one_without_light_is_warned_once() {
+    let sky = r#"<emitter type="constant"/><shape type="sphere"/>"#;
+    let scene = load_body("sky-only", sky).unwrap();
+    assert!(scene.has_lights());
+    assert!(
+        scene.warnings.iter().all(|w| !w.contains("black")),
+        "{:?}",
+        scene.warnings
+    );
+    let dark = load_body("dark", r#"<shape type="sphere"/>"#).unwrap();
+    assert_eq!(
+        dark.warnings.iter().filter(|w| w.contains("black")).count(),
+        1,
+        "{:?}",
+        dark.warnings
+    );
+}
+
+#[test]
+fn the_glass_scene_maps_every_element() {
+    let scene = load(Files::Disk, &scenes().join("glass.xml")).expect("loads");
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    assert_eq!(
+        scene.settings,
+        Settings {
+            max_depth: 10,
+            rr_depth: 3
+        }
+    );
+    // The matrix is the reference's look_at of (0.2, 0.9, 3.3) → (0, −0.15, 0).
+    let reference = Camera::look_at(
+        Vec3::new(0.2, 0.9, 3.3),
+        Vec3::new(0.0, -0.15, 0.0),
+        Vec3::Y,
+        55.0,
+        FovAxis::Diagonal,
+        48,
+        36,
+    );
+    for (x, y) in [(0.5, 0.5), (24.0, 18.0), (47.5, 30.25)] {
+        let d = scene.camera.direction(x, y) - reference.direction(x, y);
+        assert!(d.length() < 1e-5, "{d}");
+    }
+    let bsdfs: Vec<Bsdf> = scene.materials.iter().map(|m| m.bsdf).collect();
+    let eta = 1.5046 / 1.000277;
+    assert!(
+        bsdfs
+            .iter()
+            .any(|b| matches!(b, Bsdf::Dielectric { eta: e } if (e - eta).abs() < 1e-6))
+    );
+    // Nonlinear plastic: Kd / (1 − Kd·F_dr) / η².
+    let (kd, eta) = (Vec3::new(0.2, 0.35, 0.8), 1.49 / 1.000277);
+    let fdr = fresnel_diffuse_reflectance(1.0 / eta);
+    let nonlinear = kd / ((Vec3::ONE - kd * fdr) * eta * eta);
+    assert!(
+        bsdfs.iter().any(
+            |b| matches!(b, Bsdf::Coat { albedo, .. } if (*albedo - nonlinear).length() < 1e-6)
+        )
+    );
+    assert!(bsdfs.contains(&Bsdf::RoughConductor {
+        alpha: 0.25,
+        reflectance: Vec3::splat(0.85)
+    }));
+    assert!(bsdfs.contains(&Bsdf::Diffuse {
+        albedo: Vec3::splat(0.4)
+    }));
+    let a = scene.appearance().expect("textures and a sky");
+    // wood.jpg (clamp), marble.exr on plastic, checker.png raw.
+    assert_eq!(a.textures.len(), 3);
+    assert!(matches!(a.environment, Some(Environment::Map(_))));
+    // The icosahedron (20 faces) and the pyramid have no normals: they get vertex normals,
+    // smooth across their edges (as the glass sphere's radial ones are).
+    let smooth = scene
+        .triangle_inputs()
+        .iter()
+        .filter(|t| t.n.is_some_and(|n| (n[0] - n[1]).length() > 1e-3))
+        .count();
+    assert_eq!(smooth, 20 + 6 + 20 * 4usize.pow(SPHERE_SUBDIVISIONS));
+}

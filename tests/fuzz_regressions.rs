@@ -29,3 +29,19 @@ fn parse_regressions_hold() {
 fn lint_regressions_hold() {
     assert!(replay("lint", crex_tests::fuzz::lint) > 0, "no kept inputs");
 }
+
+#[test]
+fn scene_xml_regressions_hold() {
+    assert!(
+        replay("scene_xml", crex_tests::fuzz_scenes::scene_xml) > 0,
+        "no kept inputs"
+    );
+}
+
+#[test]
+fn scene_ply_regressions_hold() {
+    assert!(
+        replay("scene_ply", crex_tests::fuzz_scenes::scene_ply) > 0,
+        "no kept inputs"
+    );
+}

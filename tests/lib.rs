@@ -240,6 +240,8 @@ pub mod fuzz {
     }
 }
 
+pub mod fuzz_scenes;
+
 pub mod arb {
     //! Random expressions for property tests, built from the grammar:
     //! syntactically valid by construction (they may break the `{ }` rules,

@@ -15,7 +15,8 @@
 //!   (each pixel the mean of the samples inside it); a `gaussian` filter — the reference's
 //!   default — gives a warning saying so, other filters too; `<sampler>` `sample_count` is
 //!   the default number of samples per pixel ([`Scene::default_spp`]);
-//! * shapes `obj`, `ply` (`filename`, `face_normals`; a mesh without normals gets the
+//! * shapes `obj`, `ply` (`filename`, `face_normals`, `flip_tex_coords` with the reference's
+//!   defaults, true for an OBJ and false for a PLY; a mesh without normals gets the
 //!   reference's angle-weighted vertex normals unless `face_normals`, see
 //!   [`Mesh::with_vertex_normals`]), `rectangle`, `cube`, `disk` (64
 //!   segments around the rim), `sphere` (`center`, `radius`; an icosphere subdivided 5 times:
@@ -1344,13 +1345,22 @@ impl Loader {
                     at.error(node, format!("{} needs `filename`", describe(node)))
                 })?;
                 face_normals = p.boolean(at, "face_normals", false)?;
+                // The reference flips an OBJ's v by default and a PLY's only when asked; our
+                // OBJ reader flips, our PLY reader keeps v as stored.
+                let flip_v = p.boolean(at, "flip_tex_coords", kind == "obj")?;
                 let path = self.resolve_path(at, node, &file)?;
                 let mesh = if kind == "obj" {
                     super::obj::load_obj_mesh(self.files, &path)
                 } else {
                     super::ply::load_ply(self.files, &path)
                 };
-                let mesh = mesh.map_err(|e| at.error(node, format!("{}: {e}", describe(node))))?;
+                let mut mesh =
+                    mesh.map_err(|e| at.error(node, format!("{}: {e}", describe(node))))?;
+                if flip_v != (kind == "obj") {
+                    for uv in mesh.uvs.iter_mut().flatten() {
+                        uv.y = 1.0 - uv.y;
+                    }
+                }
                 match (&mesh.normals, face_normals, kind.as_str()) {
                     // The reference smooths a mesh that has no normals of its own.
                     (None, false, "obj") => mesh.welded().with_vertex_normals(),

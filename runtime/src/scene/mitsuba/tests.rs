@@ -572,3 +572,38 @@ fn the_glass_scene_maps_every_element() {
         .count();
     assert_eq!(smooth, 20 + 6 + 20 * 4usize.pow(SPHERE_SUBDIVISIONS));
 }
+
+#[test]
+fn texture_coordinates_flip_as_the_references_do() {
+    // The reference (3.9.1) reads vertex 0's (u, v) = (0.1, 0.2) of these files as
+    // (0.1, 0.8) for the OBJ and as (0.1, 0.2) for the PLY, and the other way round with
+    // flip_tex_coords = false and true.
+    let ply = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float u\nproperty float v\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0 0.1 0.2\n1 0 0 0.9 0.2\n0 1 0 0.1 0.8\n3 0 1 2\n";
+    let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0.1 0.2\nvt 0.9 0.2\nvt 0.1 0.8\nf 1/1 2/2 3/3\n";
+    let dir = folder("flip", &[("m.ply", ply), ("m.obj", obj)]);
+    std::fs::copy(scenes().join("checker.png"), dir.join("checker.png")).unwrap();
+    // A texture, without which the coordinates are not kept.
+    let textured = r#"<bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="checker.png"/></texture></bsdf>"#;
+    for (file, flip, v) in [
+        ("m.obj", None, 0.8),
+        ("m.obj", Some(false), 0.2),
+        ("m.ply", None, 0.2),
+        ("m.ply", Some(true), 0.8),
+    ] {
+        let option = flip.map_or(String::new(), |f| {
+            format!(r#"<boolean name="flip_tex_coords" value="{f}"/>"#)
+        });
+        let kind = &file[2..];
+        let body = format!(
+            r#"<shape type="{kind}"><string name="filename" value="{file}"/>{option}{textured}</shape>{LIGHT}"#
+        );
+        std::fs::write(dir.join("scene.xml"), scene_text(&body)).unwrap();
+        let scene = load(Files::Disk, &dir.join("scene.xml")).unwrap();
+        let uvs = &scene.appearance().expect("uvs").uvs;
+        let first = uvs[0].expect("the mesh's uvs")[0];
+        assert!(
+            (first - Vec2::new(0.1, v)).length() < 1e-6,
+            "{file} {flip:?}: {first}"
+        );
+    }
+}

@@ -326,6 +326,39 @@ fn mistakes_name_the_element_type_and_line() {
             3,
             "<medium type=\"homogeneous\">",
         ),
+        (
+            scene_text(
+                "<bsdf type=\"twosided\" id=\"t\"><bsdf type=\"twosided\"><bsdf type=\"diffuse\"/></bsdf></bsdf>",
+            ),
+            3,
+            "a two-sided BSDF inside another",
+        ),
+        (
+            scene_text(
+                "<bsdf type=\"diffuse\" id=\"d\"><rgb name=\"reflectance\" value=\"0.5 0.5\"/></bsdf>",
+            ),
+            3,
+            "one or three numbers",
+        ),
+        (
+            scene_text(
+                "<shape type=\"rectangle\"><emitter type=\"area\"><rgb name=\"radiance\" value=\"-1\"/></emitter></shape>",
+            ),
+            3,
+            "negative radiance",
+        ),
+        (
+            scene_text(
+                "<shape type=\"sphere\"><bsdf type=\"dielectric\"><string name=\"int_ior\" value=\"unobtainium\"/></bsdf></shape>",
+            ),
+            3,
+            "not a known index of refraction",
+        ),
+        (
+            scene_text("<!DOCTYPE scene [<!ENTITY a \"aaaa\">]><shape type=\"sphere\"/>"),
+            3,
+            "malformed XML",
+        ),
         ("<scene>\n</scene>".to_string(), 1, "version"),
         ("<shape/>".to_string(), 1, "root element"),
     ];
@@ -395,4 +428,182 @@ fn an_absurd_texture_is_refused_before_it_is_decoded() {
         .expect("refused")
         .to_string();
     assert!(e.contains("huge.png"), "{e}");
+}
+
+#[test]
+fn includes_are_counted_so_that_repeated_includes_cannot_multiply() {
+    // b.xml includes c.xml 40 times, a.xml includes b.xml 40 times: 1640 includes.
+    let many = |file: &str| {
+        let mut t = String::from("<scene version=\"3.0.0\">\n");
+        for _ in 0..40 {
+            t.push_str(&format!("<include filename=\"{file}\"/>\n"));
+        }
+        t + "</scene>\n"
+    };
+    let dir = folder(
+        "includes",
+        &[
+            ("a.xml", &many("b.xml")),
+            ("b.xml", &many("c.xml")),
+            ("c.xml", "<scene version=\"3.0.0\"/>"),
+        ],
+    );
+    let e = load(Files::Disk, &dir.join("a.xml"))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains(&format!("more than {MAX_INCLUDES} includes")),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_texture_named_twice_is_read_once_and_an_8_bit_environment_map_is_decoded() {
+    let dir = folder("twice", &[]);
+    std::fs::copy(scenes().join("checker.png"), dir.join("checker.png")).unwrap();
+    let material = r#"<bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="checker.png"/></texture></bsdf>"#;
+    let body = format!(
+        r#"<shape type="rectangle">{material}</shape><shape type="cube">{material}</shape><emitter type="envmap"><string name="filename" value="checker.png"/></emitter>"#
+    );
+    std::fs::write(dir.join("scene.xml"), scene_text(&body)).unwrap();
+    let scene = load(Files::Disk, &dir.join("scene.xml")).unwrap();
+    let a = scene.appearance().unwrap();
+    assert_eq!(a.textures.len(), 1);
+    // The map holds the texels decoded from sRGB, as the bitmap's, not the raw values.
+    let Some(Environment::Map(map)) = &a.environment else {
+        panic!("an environment map");
+    };
+    let as_map = |raw: bool| {
+        let t = Texture::read(Files::Disk, &dir.join("checker.png"), Wrap::Repeat, raw).unwrap();
+        let (w, h) = t.size();
+        let texels: Vec<Vec3> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                t.eval(Vec2::new(
+                    (x as f32 + 0.5) / w as f32,
+                    (y as f32 + 0.5) / h as f32,
+                ))
+            })
+            .collect();
+        EnvironmentMap::new(w, h, &texels, 1.0, Mat3::IDENTITY).unwrap()
+    };
+    assert_eq!(*map, as_map(false));
+    assert_ne!(*map, as_map(true));
+}
+
+#[test]
+fn a_scene_lit_only_by_its_sky_is_not_warned_black_and_one_without_light_is_warned_once() {
+    let sky = r#"<emitter type="constant"/><shape type="sphere"/>"#;
+    let scene = load_body("sky-only", sky).unwrap();
+    assert!(scene.has_lights());
+    assert!(
+        scene.warnings.iter().all(|w| !w.contains("black")),
+        "{:?}",
+        scene.warnings
+    );
+    let dark = load_body("dark", r#"<shape type="sphere"/>"#).unwrap();
+    assert_eq!(
+        dark.warnings.iter().filter(|w| w.contains("black")).count(),
+        1,
+        "{:?}",
+        dark.warnings
+    );
+}
+
+#[test]
+fn the_glass_scene_maps_every_element() {
+    let scene = load(Files::Disk, &scenes().join("glass.xml")).expect("loads");
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    assert_eq!(
+        scene.settings,
+        Settings {
+            max_depth: 10,
+            rr_depth: 3
+        }
+    );
+    // The matrix is the reference's look_at of (0.2, 0.9, 3.3) → (0, −0.15, 0).
+    let reference = Camera::look_at(
+        Vec3::new(0.2, 0.9, 3.3),
+        Vec3::new(0.0, -0.15, 0.0),
+        Vec3::Y,
+        55.0,
+        FovAxis::Diagonal,
+        48,
+        36,
+    );
+    for (x, y) in [(0.5, 0.5), (24.0, 18.0), (47.5, 30.25)] {
+        let d = scene.camera.direction(x, y) - reference.direction(x, y);
+        assert!(d.length() < 1e-5, "{d}");
+    }
+    let bsdfs: Vec<Bsdf> = scene.materials.iter().map(|m| m.bsdf).collect();
+    let eta = 1.5046 / 1.000277;
+    assert!(
+        bsdfs
+            .iter()
+            .any(|b| matches!(b, Bsdf::Dielectric { eta: e } if (e - eta).abs() < 1e-6))
+    );
+    // Nonlinear plastic: Kd / (1 − Kd·F_dr) / η².
+    let (kd, eta) = (Vec3::new(0.2, 0.35, 0.8), 1.49 / 1.000277);
+    let fdr = fresnel_diffuse_reflectance(1.0 / eta);
+    let nonlinear = kd / ((Vec3::ONE - kd * fdr) * eta * eta);
+    assert!(
+        bsdfs.iter().any(
+            |b| matches!(b, Bsdf::Coat { albedo, .. } if (*albedo - nonlinear).length() < 1e-6)
+        )
+    );
+    assert!(bsdfs.contains(&Bsdf::RoughConductor {
+        alpha: 0.25,
+        reflectance: Vec3::splat(0.85)
+    }));
+    assert!(bsdfs.contains(&Bsdf::Diffuse {
+        albedo: Vec3::splat(0.4)
+    }));
+    let a = scene.appearance().expect("textures and a sky");
+    // wood.jpg (clamp), marble.exr on plastic, checker.png raw.
+    assert_eq!(a.textures.len(), 3);
+    assert!(matches!(a.environment, Some(Environment::Map(_))));
+    // The icosahedron (20 faces) and the pyramid have no normals: they get vertex normals,
+    // smooth across their edges (as the glass sphere's radial ones are).
+    let smooth = scene
+        .triangle_inputs()
+        .iter()
+        .filter(|t| t.n.is_some_and(|n| (n[0] - n[1]).length() > 1e-3))
+        .count();
+    assert_eq!(smooth, 20 + 6 + 20 * 4usize.pow(SPHERE_SUBDIVISIONS));
+}
+
+#[test]
+fn texture_coordinates_flip_as_the_references_do() {
+    // The reference (3.9.1) reads vertex 0's (u, v) = (0.1, 0.2) of these files as
+    // (0.1, 0.8) for the OBJ and as (0.1, 0.2) for the PLY, and the other way round with
+    // flip_tex_coords = false and true.
+    let ply = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float u\nproperty float v\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0 0.1 0.2\n1 0 0 0.9 0.2\n0 1 0 0.1 0.8\n3 0 1 2\n";
+    let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0.1 0.2\nvt 0.9 0.2\nvt 0.1 0.8\nf 1/1 2/2 3/3\n";
+    let dir = folder("flip", &[("m.ply", ply), ("m.obj", obj)]);
+    std::fs::copy(scenes().join("checker.png"), dir.join("checker.png")).unwrap();
+    // A texture, without which the coordinates are not kept.
+    let textured = r#"<bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="checker.png"/></texture></bsdf>"#;
+    for (file, flip, v) in [
+        ("m.obj", None, 0.8),
+        ("m.obj", Some(false), 0.2),
+        ("m.ply", None, 0.2),
+        ("m.ply", Some(true), 0.8),
+    ] {
+        let option = flip.map_or(String::new(), |f| {
+            format!(r#"<boolean name="flip_tex_coords" value="{f}"/>"#)
+        });
+        let kind = &file[2..];
+        let body = format!(
+            r#"<shape type="{kind}"><string name="filename" value="{file}"/>{option}{textured}</shape>{LIGHT}"#
+        );
+        std::fs::write(dir.join("scene.xml"), scene_text(&body)).unwrap();
+        let scene = load(Files::Disk, &dir.join("scene.xml")).unwrap();
+        let uvs = &scene.appearance().expect("uvs").uvs;
+        let first = uvs[0].expect("the mesh's uvs")[0];
+        assert!(
+            (first - Vec2::new(0.1, v)).length() < 1e-6,
+            "{file} {flip:?}: {first}"
+        );
+    }
 }

@@ -3,9 +3,9 @@
 //! work (rays per pixel and `{ }` components from one importance map), side by side in one
 //! run.
 //!
-//! Per scene, in this order, each rendered `repeat` times (the median wall time is reported,
-//! counting everything the user waits for: the importance map, OSD detection and every
-//! refinement pass):
+//! Per scene, in this order, each rendered `repeat` times, the repeats going round the rows
+//! (the median wall time is reported, counting everything the user waits for: the importance
+//! map, OSD detection and every refinement pass):
 //!
 //! | row | crex | rays per pixel |
 //! |---|---|---|
@@ -220,30 +220,38 @@ pub fn run(spec: &BenchSpec, progress: &mut dyn FnMut(Event)) -> Result<RaysResu
         let reference = plan.resolve(spec, &scene, &tags, &options, progress)?;
         let mut measured: Vec<(RaysRow, Image)> = Vec::new();
         let mut mask: Option<Vec<f32>> = None;
-        for &kind in &kinds {
-            let crex = match kind {
-                Renderer::Gold | Renderer::Osd | Renderer::Rays => &gold,
-                Renderer::Components | Renderer::Combined => {
-                    combined.as_ref().expect("a combined crex has these rows")
-                }
-            };
-            let plan = ScenePlan::bind(&scene, &crex.checked);
-            progress(Event::Working(format!(
-                "{name} {} {}",
-                kind.name(),
-                crex.label
-            )));
-            let mut runs = Vec::new();
-            for k in 0..spec.repeat.max(1) {
-                let run = render_row(spec, rays, kind, &scene, &plan, &tags, &options)?;
-                if k == 0 {
+        // Repeats go round the rows (gold, OSD, …, gold, OSD, …), so that a burst of load on
+        // the machine falls on every row alike rather than on one row's repeats.
+        let crex_of = |kind: Renderer| match kind {
+            Renderer::Gold | Renderer::Osd | Renderer::Rays => &gold,
+            Renderer::Components | Renderer::Combined => {
+                combined.as_ref().expect("a combined crex has these rows")
+            }
+        };
+        let plans: Vec<ScenePlan> = kinds
+            .iter()
+            .map(|&k| ScenePlan::bind(&scene, &crex_of(k).checked))
+            .collect();
+        let mut all_runs: Vec<Vec<Timed>> = kinds.iter().map(|_| Vec::new()).collect();
+        for _ in 0..spec.repeat.max(1) {
+            for (i, &kind) in kinds.iter().enumerate() {
+                progress(Event::Working(format!(
+                    "{name} {} {}",
+                    kind.name(),
+                    crex_of(kind).label
+                )));
+                let run = render_row(spec, rays, kind, &scene, &plans[i], &tags, &options)?;
+                if mask.is_none() {
                     if let Some(m) = &run.osd {
                         mask = Some(m.iter().map(|&b| if b { 1.0 } else { 0.0 }).collect());
                     }
                 }
-                runs.push(run);
+                all_runs[i].push(run);
                 progress(Event::Rendered);
             }
+        }
+        for (&kind, mut runs) in kinds.iter().zip(all_runs) {
+            let crex = crex_of(kind);
             let seconds = median(&mut runs.iter().map(|r| r.seconds).collect::<Vec<_>>());
             let map_seconds = median(&mut runs.iter().map(|r| r.map_seconds).collect::<Vec<_>>());
             let run = runs.pop().expect("at least one repeat");

@@ -58,8 +58,16 @@ fn built_in_scenes_from_their_json_render_identically() {
             image(&small(builtin::load(name).unwrap())),
         );
         assert_eq!(a.pixels, b.pixels, "{name}: JSON and built-in differ");
-        // A folder resolves to the JSON named after it.
-        let (by_dir, _) = json::resolve(source_dir(name).to_str().unwrap()).expect("folder");
+        // A folder resolves to the JSON named after it. cbox-glossy reads cbox-spheres' OBJ
+        // from the folder beside its own: on disk that is outside its folder, refused unless
+        // the user allows it (built in, by name, it loads).
+        let by_dir = json::resolve(source_dir(name).to_str().unwrap());
+        if name == "cbox-glossy" {
+            let e = by_dir.err().expect("outside its folder").to_string();
+            assert!(e.contains("--allow-outside-references"), "{e}");
+            continue;
+        }
+        let (by_dir, _) = by_dir.expect("folder");
         assert_eq!(image(&small(by_dir)).pixels, a.pixels, "{name} by folder");
     }
 }

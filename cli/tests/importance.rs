@@ -227,7 +227,7 @@ fn a_foveal_angle_of_zero_gives_the_binary_task_map() {
         .collect();
     let (binary, graded) = (&maps[0], &maps[1]);
     assert!(binary.iter().all(|&v| v == 0.0 || v == 1.0));
-    assert!(binary.iter().any(|&v| v == 1.0));
+    assert!(binary.contains(&1.0));
     for (b, g) in binary.iter().zip(graded) {
         if *b == 1.0 {
             assert_eq!(*g, 1.0);

@@ -227,7 +227,11 @@ mod tests {
         .with_vertex_normals();
         let expected = [
             Vec3::new(0.328_187, -0.667_942, 0.667_942),
-            Vec3::new(0.0, -0.707_107, 0.707_107),
+            Vec3::new(
+                0.0,
+                -std::f32::consts::FRAC_1_SQRT_2,
+                std::f32::consts::FRAC_1_SQRT_2,
+            ),
             Vec3::new(0.514_447, -0.606_360, 0.606_360),
             Vec3::new(0.816_497, -0.408_248, 0.408_248),
         ];

@@ -1,7 +1,7 @@
 //! An indexed triangle mesh as the shape loaders produce it (PLY, OBJ, the Mitsuba shapes),
 //! and its conversion to the scene's triangles under a transform.
 
-use glam::{Mat4, Vec2, Vec3};
+use glam::{DVec3, Mat4, Vec2, Vec3};
 
 use super::{Defect, TriangleInput, triangle_geometry};
 
@@ -73,16 +73,16 @@ impl Mesh {
     /// Per-vertex normals as the reference computes them for a mesh that has none (unless
     /// `face_normals`): each face's unit normal weighted by the face's angle at the vertex
     /// (Thürmer and Wüthrich), summed and normalised. Faces of zero area add nothing; a
-    /// vertex whose sum vanishes takes the normal of the first face that touches it.
+    /// vertex whose sum vanishes takes the normal of the first face that touches it. Computed
+    /// in f64, so that faces of tiny (even subnormal) extent still give unit normals.
     pub fn with_vertex_normals(mut self) -> Mesh {
-        let mut sums = vec![Vec3::ZERO; self.positions.len()];
+        let mut sums = vec![DVec3::ZERO; self.positions.len()];
         let mut first = vec![None; self.positions.len()];
         for t in &self.triangles {
-            let v = t.map(|k| self.positions[k as usize]);
-            let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero();
-            if n == Vec3::ZERO {
+            let v = t.map(|k| self.positions[k as usize].as_dvec3());
+            let Some(n) = (v[1] - v[0]).cross(v[2] - v[0]).try_normalize() else {
                 continue;
-            }
+            };
             for j in 0..3 {
                 let a = (v[(j + 1) % 3] - v[j]).normalize_or_zero();
                 let b = (v[(j + 2) % 3] - v[j]).normalize_or_zero();
@@ -95,9 +95,10 @@ impl Mesh {
         self.normals = Some(
             sums.iter()
                 .zip(&first)
-                .map(|(s, f)| match s.try_normalize() {
-                    Some(n) => n,
-                    None => f.unwrap_or(Vec3::Z),
+                .map(|(s, f)| {
+                    s.try_normalize()
+                        .or(*f)
+                        .map_or(Vec3::Z, |n| n.as_vec3().normalize_or(Vec3::Z))
                 })
                 .collect(),
         );

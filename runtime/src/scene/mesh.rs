@@ -213,6 +213,7 @@ mod tests {
 
     #[test]
     fn vertex_normals_weight_faces_by_their_angle_as_the_reference_does() {
+        use std::f32::consts::FRAC_1_SQRT_2;
         // Two faces meeting at vertices 0 and 2 at different angles; the reference
         // (Mitsuba 3.9.1, a PLY of these faces without normals) gives these normals.
         let m = Mesh {
@@ -228,7 +229,7 @@ mod tests {
         .with_vertex_normals();
         let expected = [
             Vec3::new(0.328_187, -0.667_942, 0.667_942),
-            Vec3::new(0.0, -0.707_107, 0.707_107),
+            Vec3::new(0.0, -FRAC_1_SQRT_2, FRAC_1_SQRT_2),
             Vec3::new(0.514_447, -0.606_360, 0.606_360),
             Vec3::new(0.816_497, -0.408_248, 0.408_248),
         ];

@@ -77,6 +77,7 @@ fn codes_in_diffuse_scene(expr: &str) -> (bool, Vec<Code>) {
             let mut codes: Vec<Code> = c.warnings().iter().map(|d| d.code).collect();
             codes.extend(
                 crex::check::scene_lints(&c, |k| k == crex::Component::D, "diffuse")
+                    .0
                     .iter()
                     .map(|d| d.code),
             );

@@ -16,9 +16,9 @@ pub struct Args {
     /// Maximum depth (path length).
     #[arg(long, default_value_t = 4, value_name = "N", value_parser = depth_parser())]
     pub depth: u32,
-    /// The pixel's importance, exactly: `1`, `0.25`, `1/3`.
-    #[arg(long, default_value = "1", value_name = "X", value_parser = parse_importance)]
-    pub importance: Ratio,
+    /// The pixel's importance, exactly: `1`, `0.25`, `1/3`, with any number of digits.
+    #[arg(long, default_value = "1", value_name = "X", value_parser = parse_importance_arg)]
+    pub importance: ImportanceArg,
     #[arg(long, value_enum, default_value_t = OutFormat::Text)]
     pub format: OutFormat,
     #[command(flatten)]
@@ -32,6 +32,34 @@ pub struct Args {
 pub fn parse_importance(s: &str) -> Result<Ratio, String> {
     Ratio::parse(s).ok_or_else(|| {
         format!("`{s}` is not an importance in [0, 1]: write a decimal such as 0.5 or a fraction such as 1/3")
+    })
+}
+
+/// An importance as given on the command line.
+#[derive(Clone, Debug)]
+pub struct ImportanceArg {
+    /// Its value, or (for a value of more digits than a ratio of `u64` holds) the ratio
+    /// in the same place among every threshold.
+    pub ratio: Ratio,
+    /// As written.
+    pub written: String,
+}
+
+impl std::fmt::Display for ImportanceArg {
+    /// The ratio when it is a threshold's kind of fraction, else the value as written.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.ratio.den() <= Ratio::MAX_THRESHOLD_DEN {
+            self.ratio.fmt(f)
+        } else {
+            f.write_str(self.written.trim())
+        }
+    }
+}
+
+fn parse_importance_arg(s: &str) -> Result<ImportanceArg, String> {
+    parse_importance(s).map(|ratio| ImportanceArg {
+        ratio,
+        written: s.to_string(),
     })
 }
 
@@ -49,7 +77,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         return Ok(EXIT_FAIL);
     };
     let graph = args.graph.graph;
-    let cov = match verify::coverage(&checked, &graph, args.depth, args.importance) {
+    let cov = match verify::coverage(&checked, &graph, args.depth, args.importance.ratio) {
         Ok(c) => c,
         Err(e) => {
             writeln!(io.stderr, "error: {e}")?;
@@ -60,7 +88,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         OutFormat::Json => {
             let doc = serde_json::json!({
                 "depth": args.depth,
-                "importance": json_importance(args.importance),
+                "importance": json_importance(args.importance.ratio),
                 "paths": cov.paths,
             });
             serde_json::to_writer(&mut *io.stdout, &doc).map_err(json_error)?;
@@ -74,7 +102,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 checked.canonical(),
                 args.depth,
                 args.importance,
-                verify::Band::of(&thresholds, args.importance),
+                verify::Band::of(&thresholds, args.importance.ratio),
                 graph,
                 cov.paths.len(),
                 if cov.paths.len() == 1 { "" } else { "s" }

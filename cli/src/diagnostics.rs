@@ -65,7 +65,14 @@ pub fn escape_controls(text: &str) -> String {
         .collect()
 }
 
-pub fn render_human(input: &Input, diags: &[Diagnostic], color: bool) -> String {
+/// The most diagnostics drawn for one expression: each draws the expression's line, so
+/// drawing them all would make the output of one line quadratic in its length. The rest
+/// are counted in a note (and listed by `crex lint --format json`).
+pub const MAX_SHOWN: usize = 20;
+
+/// The diagnostics of one expression for a terminal, at most [`MAX_SHOWN`] of them, then a
+/// count of the rest and of the `omitted` warnings the checker did not keep.
+pub fn render_human(input: &Input, diags: &[Diagnostic], omitted: usize, color: bool) -> String {
     let source = displayable(&input.bytes);
     let name = escape_controls(&input.name());
     let renderer = if color {
@@ -74,7 +81,7 @@ pub fn render_human(input: &Input, diags: &[Diagnostic], color: bool) -> String 
         Renderer::plain()
     };
     let mut out = String::new();
-    for d in diags {
+    for d in diags.iter().take(MAX_SHOWN) {
         let level = match d.severity() {
             Severity::Error => Level::ERROR,
             Severity::Warning => Level::WARNING,
@@ -103,6 +110,22 @@ pub fn render_human(input: &Input, diags: &[Diagnostic], color: bool) -> String 
         }
         out.push_str(&renderer.render(&[group]));
         out.push_str("\n\n");
+    }
+    let hidden = &diags[diags.len().min(MAX_SHOWN)..];
+    let rest = hidden.len() + omitted;
+    if rest > 0 {
+        let (errors, warnings) = hidden.iter().fold((0, omitted), |(e, w), d| {
+            if d.is_error() { (e + 1, w) } else { (e, w + 1) }
+        });
+        out.push_str(&format!(
+            "note: {name}: {rest} more diagnostic{} not shown ({errors} error{}, {warnings} \
+             warning{}); `crex lint --format json` lists them (the first {} warnings of an \
+             expression)\n\n",
+            if rest == 1 { " is" } else { "s are" },
+            if errors == 1 { "" } else { "s" },
+            if warnings == 1 { "" } else { "s" },
+            crex::check::MAX_LINTS,
+        ));
     }
     out
 }

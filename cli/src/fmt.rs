@@ -18,8 +18,8 @@ pub struct Args {
     /// Print nothing; exit 1 unless every expression is already canonical.
     #[arg(long)]
     pub check: bool,
-    /// Print a shorter equivalent expression, found by rewrites that are
-    /// each re-checked by `crex equiv`.
+    /// Print a shorter equivalent expression, found by sound rewrites and
+    /// re-checked against the input by `crex equiv`.
     #[arg(long)]
     pub simplify: bool,
     #[arg(long, value_enum, default_value_t = Color::Auto)]
@@ -43,7 +43,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             Ok(checked) => {
                 let canonical = if args.simplify {
                     crex::verify::simplify::simplify(&checked, limits)
-                        .map_err(|e| CliError::usage(e.to_string()))?
+                        .map_err(|e| CliError::invalid(e.to_string()))?
                         .canonical()
                 } else {
                     checked.canonical()
@@ -57,7 +57,8 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             Err(diags) => {
                 failed = true;
                 let errors: Vec<_> = diags.into_iter().filter(|d| d.is_error()).collect();
-                stderr.write_all(diagnostics::render_human(&input, &errors, color).as_bytes())?;
+                stderr
+                    .write_all(diagnostics::render_human(&input, &errors, 0, color).as_bytes())?;
             }
         }
         Ok(())

@@ -90,23 +90,27 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         write!(stdout, "{{\"diagnostics\":[")?;
     }
     let mut first = true;
+    let mut omitted_total = 0usize;
     let count = input::for_each(args.exprs, &args.file, io.stdin, |input| {
-        let diags = match crex::check_bytes(&input.bytes, limits) {
-            Ok(checked) => {
-                let mut diags = checked.warnings().to_vec();
-                if let Some((name, set)) = &scene {
-                    diags.extend(crex::check::scene_lints(
-                        &checked,
-                        |c| set.contains(c),
-                        name,
-                    ));
+        let result = crex::check_bytes(&input.bytes, limits);
+        // Borrowed unless the scene adds lints: a line can hold a million diagnostics.
+        let (diags, omitted): (std::borrow::Cow<'_, [crex::Diagnostic]>, usize) = match &result {
+            Ok(checked) => match &scene {
+                Some((name, set)) => {
+                    let mut diags = checked.warnings().to_vec();
+                    let (more, more_omitted) =
+                        crex::check::scene_lints(checked, |c| set.contains(c), name);
+                    diags.extend(more);
                     diags.sort_by_key(|d| (d.span.start, d.span.end, d.code));
+                    (diags.into(), checked.omitted() + more_omitted)
                 }
-                diags
-            }
-            Err(diags) => diags,
+                None => (checked.warnings().into(), checked.omitted()),
+            },
+            Err(diags) => (diags.as_slice().into(), 0),
         };
-        for d in &diags {
+        warnings += omitted;
+        omitted_total += omitted;
+        for d in diags.iter() {
             if d.is_error() {
                 errors += 1;
             } else {
@@ -114,7 +118,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             }
         }
         if json {
-            for d in &diags {
+            for d in diags.iter() {
                 if !first {
                     stdout.write_all(b",")?;
                 }
@@ -122,13 +126,17 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 serde_json::to_writer(&mut *stdout, &diagnostics::to_json(&input, d))
                     .map_err(|e| CliError::usage(format!("writing output: {e}")))?;
             }
-        } else if !diags.is_empty() {
-            stderr.write_all(diagnostics::render_human(&input, &diags, color).as_bytes())?;
+        } else if !diags.is_empty() || omitted > 0 {
+            stderr
+                .write_all(diagnostics::render_human(&input, &diags, omitted, color).as_bytes())?;
         }
         Ok(())
     })?;
     if json {
-        writeln!(stdout, "],\"errors\":{errors},\"warnings\":{warnings}}}")?;
+        writeln!(
+            stdout,
+            "],\"errors\":{errors},\"warnings\":{warnings},\"omitted\":{omitted_total}}}"
+        )?;
     } else if errors + warnings > 0 {
         writeln!(
             stderr,

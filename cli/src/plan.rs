@@ -90,7 +90,7 @@ pub fn check_arg(
             let errors: Vec<_> = diags.into_iter().filter(|d| d.is_error()).collect();
             let color = color.enabled(std::io::stderr().is_terminal());
             io.stderr
-                .write_all(diagnostics::render_human(&input, &errors, color).as_bytes())?;
+                .write_all(diagnostics::render_human(&input, &errors, 0, color).as_bytes())?;
             Ok(None)
         }
     }

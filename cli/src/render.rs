@@ -300,6 +300,7 @@ pub(crate) fn check_crex(
         let rendered = diagnostics::render_human(
             &input,
             &diags,
+            0,
             diagnostics::Color::Auto.enabled(std::io::stderr().is_terminal()),
         );
         match stderr.write_all(rendered.as_bytes()) {

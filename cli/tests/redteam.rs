@@ -33,8 +33,13 @@ fn entries(dir: &Path) -> Vec<String> {
     v
 }
 
-/// Runs `crex` with its address space limited to `mib` MiB (by `prlimit`, when the system
-/// has it; without it the run is unlimited and only the exit code is checked).
+/// The CPU seconds a limited run may take: a hang guard (the run is killed past it), far
+/// above what any of these runs needs, not a speed target.
+const CPU_SECONDS: u32 = 120;
+
+/// Runs `crex` with its address space limited to `mib` MiB and its CPU time to
+/// [`CPU_SECONDS`] (by `prlimit`, when the system has it; without it the run is unlimited
+/// and only the exit code is checked).
 fn crex_limited(mib: u64, args: &[&str]) -> Output {
     let bytes = (mib << 20).to_string();
     let have_prlimit = Command::new("prlimit")
@@ -44,6 +49,7 @@ fn crex_limited(mib: u64, args: &[&str]) -> Output {
     if have_prlimit {
         Command::new("prlimit")
             .arg(format!("--as={bytes}"))
+            .arg(format!("--cpu={CPU_SECONDS}"))
             .arg(env!("CARGO_BIN_EXE_crex"))
             .args(args)
             .output()
@@ -568,5 +574,352 @@ fn thread_counts_are_capped_at_a_small_multiple_of_the_cores() {
     assert_eq!(code(&r), 2, "{}", stderr(&r));
     assert!(stderr(&r).contains("per core"), "{}", stderr(&r));
     assert!(start.elapsed().as_secs() < 30);
+    assert_eq!(entries(&dir), Vec::<String>::new());
+}
+
+// ---------------------------------------------------------------------------------------
+// Time and output linear in the input: `fmt --simplify`, human and JSON `lint`.
+
+#[test]
+fn fmt_simplify_is_bounded_on_deep_nesting_and_long_repetition() {
+    let nested = |n: usize| format!("{}D{}", "(".repeat(n), ")".repeat(n));
+    for (args, want) in [
+        (
+            vec!["fmt", "--simplify", &nested(256)][..].to_vec(),
+            "D".to_string(),
+        ),
+        (
+            vec!["fmt", "--simplify", "--max-nesting", "4096", &nested(4096)],
+            "D".to_string(),
+        ),
+        // Runs longer than the multiplier limit merge as far as it allows.
+        (
+            vec!["fmt", "--simplify", &"D".repeat(10_000)],
+            "D4096D4096D1808".to_string(),
+        ),
+        (
+            vec!["fmt", "--simplify", &"{DS}".repeat(5000)],
+            "{DS}4096{DS}904".to_string(),
+        ),
+    ] {
+        let r = crex_limited(512, &args);
+        assert_eq!(code(&r), 0, "{}", stderr(&r));
+        assert_eq!(String::from_utf8_lossy(&r.stdout).trim(), want);
+    }
+}
+
+#[test]
+fn human_lint_output_of_one_line_is_capped_with_a_count_of_the_rest() {
+    let dir = fresh("lint-cap");
+    // 20 000 items in one `< >`: each after the first is starved (W0004).
+    let file = dir.join("starved.crex");
+    std::fs::write(&file, format!("<{}>\n", "D".repeat(20_000))).unwrap();
+    let r = crex_limited(512, &["lint", "--color", "never", "--file", s(&file)]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let e = stderr(&r);
+    // Drawing every diagnostic under the 20 KB line would write hundreds of megabytes.
+    assert!(e.len() < 1 << 20, "{} bytes of diagnostics", e.len());
+    assert!(
+        e.contains("19979 more diagnostics are not shown"),
+        "{}",
+        &e[e.len() - 400..]
+    );
+    assert!(
+        e.contains("19999 warnings in 1 expression"),
+        "{}",
+        &e[e.len() - 400..]
+    );
+    // Deep nesting: one W0002 per level, each quoting at most a short excerpt.
+    let deep = format!("{}D{}", "(".repeat(4096), ")".repeat(4096));
+    let r = crex_limited(
+        512,
+        &["lint", "--color", "never", "--max-nesting", "4096", &deep],
+    );
+    assert_eq!(code(&r), 0);
+    assert!(r.stderr.len() < 1 << 20, "{} bytes", r.stderr.len());
+    let r = crex_limited(
+        512,
+        &["lint", "--format", "json", "--max-nesting", "4096", &deep],
+    );
+    // JSON lists every one (4096 lints), each a few hundred bytes, not a copy of the input.
+    assert!(r.stdout.len() < 4 << 20, "{} bytes", r.stdout.len());
+    let doc: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(doc["warnings"], 4096);
+}
+
+#[test]
+fn lint_json_of_a_line_with_a_million_warnings_stays_in_bounded_memory() {
+    let dir = fresh("lint-json");
+    let file = dir.join("million.crex");
+    std::fs::write(&file, format!("<{}>\n", "D".repeat(1_000_000))).unwrap();
+    let r = crex_limited(512, &["lint", "--format", "json", "--file", s(&file)]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let doc: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(doc["warnings"], 999_999);
+    let kept = doc["diagnostics"].as_array().unwrap().len();
+    assert_eq!(kept, crex::check::MAX_LINTS);
+    assert_eq!(doc["omitted"], 999_999 - kept);
+    let r = crex_limited(512, &["lint", "--color", "never", "--file", s(&file)]);
+    assert_eq!(code(&r), 0);
+    assert!(stderr(&r).contains("999999 warnings in 1 expression"));
+}
+
+// ---------------------------------------------------------------------------------------
+// Values: exact importances, escaped control characters, graphs.
+
+#[test]
+fn importances_of_any_length_are_parsed_exactly() {
+    // `D{DS}` runs `S` for an importance above 1/2 only.
+    let cases = [
+        (format!("0.5{}1", "0".repeat(40)), true),
+        (format!("0.4{}", "9".repeat(60)), false),
+        (format!("0.5{}", "0".repeat(60)), false),
+        (format!("0.{}", "9".repeat(80)), true),
+        (format!("{}1/{}2", "0".repeat(30), "0".repeat(30)), false),
+    ];
+    for (importance, runs_s) in cases {
+        let r = crex(&[
+            "coverage",
+            "D{DS}",
+            "--depth",
+            "1",
+            "--importance",
+            &importance,
+        ]);
+        assert_eq!(code(&r), 0, "{importance}: {}", stderr(&r));
+        let out = String::from_utf8_lossy(&r.stdout);
+        let paths = out
+            .lines()
+            .find(|l| l.starts_with("length 1"))
+            .unwrap_or("");
+        assert_eq!(
+            paths.split_whitespace().any(|w| w == "S"),
+            runs_s,
+            "{importance}: {out}"
+        );
+        // The band is stated, and the value as written when no short ratio is it.
+        let band = if runs_s {
+            "(1/2 < I <= 1)"
+        } else {
+            "(0 < I <= 1/2)"
+        };
+        assert!(out.contains(band), "{importance}: {out}");
+    }
+    for bad in [
+        format!("1.{}1", "0".repeat(40)),
+        "2/3/4".to_string(),
+        "1e-3".into(),
+    ] {
+        let r = crex(&["coverage", "D{DS}", "--importance", &bad]);
+        assert_eq!(code(&r), 2, "{bad}");
+        assert!(
+            stderr(&r).contains("not an importance in [0, 1]"),
+            "{}",
+            stderr(&r)
+        );
+    }
+}
+
+#[test]
+fn control_characters_in_file_names_are_escaped_in_every_error() {
+    let dir = fresh("controls-everywhere");
+    let evil = dir.join("a\u{1b}]0;owned\u{7}\u{9b}31m");
+    let out = dir.join("o.png");
+    let runs: [Vec<String>; 4] = [
+        vec![
+            "render".into(),
+            "--scene".into(),
+            format!("{}.toml", s(&evil)),
+            "-o".into(),
+            s(&out).into(),
+        ],
+        vec![
+            "saliency".into(),
+            format!("{}.png", s(&evil)),
+            "-o".into(),
+            s(&out).into(),
+        ],
+        vec![
+            "render".into(),
+            "--size".into(),
+            "4x4".into(),
+            "--crex".into(),
+            "D{D}".into(),
+            "--importance".into(),
+            format!("file:{}.exr", s(&evil)),
+            "-o".into(),
+            s(&out).into(),
+        ],
+        vec!["lint".into(), "--file".into(), s(&evil).into()],
+    ];
+    for args in runs {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let r = crex(&args);
+        assert_eq!(code(&r), 2, "{args:?}: {}", stderr(&r));
+        let e = stderr(&r);
+        for c in ['\u{1b}', '\u{7}', '\u{9b}'] {
+            assert!(!e.contains(c), "{args:?}: raw {c:?} in {e:?}");
+        }
+        assert!(e.contains("\\u{1b}"), "{args:?}: {e}");
+    }
+}
+
+#[test]
+fn an_empty_graph_is_refused_by_every_subcommand_that_takes_one() {
+    for sub in ["plan", "coverage", "dry-run"] {
+        let r = crex(&[sub, "D", "--graph", ""]);
+        assert_eq!(code(&r), 2, "{sub}: {}", stderr(&r));
+        assert!(stderr(&r).contains("the graph is empty"), "{}", stderr(&r));
+    }
+    let r = crex(&["equiv", "D", "DD", "--graph", " , "]);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    // A graph with edges that spawn nothing is a graph, and says so.
+    let r = crex(&["coverage", "D2", "--graph", ">D,D>"]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+}
+
+// ---------------------------------------------------------------------------------------
+// Bench inputs.
+
+/// Writes an RGB EXR of `w × h` pixels of 0.5 with `value` at pixel (1, 0).
+fn exr_with(path: &Path, w: usize, h: usize, value: f32) {
+    let mut img = crex_runtime::Image::new(w, h);
+    for p in &mut img.pixels {
+        *p = [0.5; 3];
+    }
+    img.pixels[1] = [0.5, value, 0.5];
+    img.write_exr(path).unwrap();
+}
+
+fn bench_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![
+        "bench",
+        "--crex",
+        "D",
+        "--size",
+        "8x8",
+        "--spp-list",
+        "1",
+        "--repeat",
+        "1",
+        "--out",
+        out,
+    ];
+    v.extend(extra);
+    if !extra.contains(&"--reference") {
+        v.extend(["--reference-spp", "2"]);
+    }
+    v
+}
+
+#[test]
+fn bench_refuses_references_and_peers_with_nan_or_infinity() {
+    let dir = fresh("bench-nan");
+    let out = dir.join("out");
+    for value in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let reference = dir.join("ref.exr");
+        exr_with(&reference, 8, 8, value);
+        let r = crex(&bench_args(s(&out), &["--reference", s(&reference)]));
+        assert_eq!(code(&r), 2, "{value}: {}", stderr(&r));
+        assert!(
+            stderr(&r).contains(&format!("pixel (1, 0) is {value}")),
+            "{}",
+            stderr(&r)
+        );
+        assert!(stderr(&r).contains("must be finite"), "{}", stderr(&r));
+
+        let peer = dir.join("peer");
+        std::fs::create_dir_all(&peer).unwrap();
+        exr_with(&peer.join("p_spp1.exr"), 8, 8, value);
+        std::fs::write(
+            peer.join("p.json"),
+            r#"{"results": [{"spp": 1, "seconds": 0.5, "cpu_seconds": 0.5}], "repeat": 1}"#,
+        )
+        .unwrap();
+        let spec = format!("p={}", s(&peer));
+        let r = crex(&bench_args(s(&out), &["--peer", &spec]));
+        assert_eq!(code(&r), 2, "{value}: {}", stderr(&r));
+        assert!(stderr(&r).contains("must be finite"), "{}", stderr(&r));
+    }
+    assert!(!out.join("results.csv").exists());
+}
+
+#[test]
+fn peer_timings_beyond_reason_are_refused_and_large_ones_still_plot() {
+    let dir = fresh("bench-peer-time");
+    let peer = dir.join("peer");
+    std::fs::create_dir_all(&peer).unwrap();
+    exr_with(&peer.join("p_spp1.exr"), 8, 8, 0.5);
+    let spec = format!("p={}", s(&peer));
+    let timing = |seconds: &str| {
+        std::fs::write(
+            peer.join("p.json"),
+            format!(
+                r#"{{"results": [{{"spp": 1, "seconds": {seconds}, "cpu_seconds": 1}}], "repeat": 1}}"#
+            ),
+        )
+        .unwrap();
+    };
+    let out = dir.join("out");
+    for bad in ["1e308", "-1", "1e8"] {
+        timing(bad);
+        let r = crex_limited(1024, &bench_args(s(&out), &["--peer", &spec]));
+        assert_eq!(code(&r), 2, "{bad}: {}", stderr(&r));
+        assert!(stderr(&r).contains("no valid `seconds`"), "{}", stderr(&r));
+    }
+    // The largest accepted timing spans ten decades of the plot's axis: it is drawn.
+    timing("1e7");
+    let r = crex_limited(1024, &bench_args(s(&out), &["--peer", &spec]));
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert!(out.join("error_vs_time.svg").exists());
+}
+
+#[test]
+fn bench_refuses_unsorted_or_repeated_levels() {
+    let dir = fresh("bench-levels");
+    let out = dir.join("out");
+    for (flag, list, needle) in [
+        ("--spp-list", "4,1", "1 comes after 4"),
+        ("--spp-list", "1,4,4", "4 comes after 4"),
+        ("--time-list", "0.5,0.5", "0.5 comes after 0.5"),
+    ] {
+        let r = crex(&["bench", "--crex", "D", flag, list, "--out", s(&out)]);
+        assert_eq!(code(&r), 2, "{list}: {}", stderr(&r));
+        assert!(stderr(&r).contains(needle), "{}", stderr(&r));
+        assert!(stderr(&r).contains("increasing order"), "{}", stderr(&r));
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn mix_weights_that_sum_to_infinity_are_refused() {
+    let dir = fresh("mix-inf");
+    let out = dir.join("o.png");
+    let r = crex(&[
+        "render",
+        "--size",
+        "4x4",
+        "--spp",
+        "1",
+        "--crex",
+        "D{D}",
+        "--importance",
+        "mix:task=1e308,saliency=1e308",
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    assert!(stderr(&r).contains("use smaller weights"), "{}", stderr(&r));
+    let r = crex(&[
+        "bench",
+        "--crex",
+        "D{D}",
+        "--importance",
+        "mix:task=1e308,saliency=1e308",
+        "--out",
+        s(&dir.join("b")),
+    ]);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    assert!(stderr(&r).contains("use smaller weights"), "{}", stderr(&r));
     assert_eq!(entries(&dir), Vec::<String>::new());
 }

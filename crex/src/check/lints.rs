@@ -1,17 +1,40 @@
 //! Lints: valid expressions that are probably not what was meant.
 
 use super::{Code, Diagnostic};
-use crate::syntax::{Ast, Atom, Component, Group, GroupKind, Item, MultKind, Span, print::print};
+use crate::syntax::{
+    Ast, Atom, Component, Group, GroupKind, Item, MultKind, Span, print::print_items_within,
+};
 
-pub(super) fn lints(ast: &Ast) -> Vec<Diagnostic> {
-    let mut out = Vec::new();
+/// The longest text a help message quotes from the expression.
+const QUOTE_MAX: usize = 60;
+
+/// Lints found, the first [`super::MAX_LINTS`] kept.
+#[derive(Default)]
+pub(super) struct Sink {
+    pub(super) kept: Vec<Diagnostic>,
+    pub(super) omitted: usize,
+}
+
+impl Sink {
+    pub(super) fn push(&mut self, d: Diagnostic) {
+        if self.kept.len() < super::MAX_LINTS {
+            self.kept.push(d);
+        } else {
+            self.omitted += 1;
+        }
+    }
+}
+
+pub(super) fn lints(ast: &Ast, out: &mut Sink) {
+    // Built at the first `< >`: most expressions have none.
+    let mut unmasked: Option<Unmasked<'_>> = None;
     ast.walk(|item, groups| {
         let parent = groups.last().map(|g| g.kind);
-        multiplier(item, &mut out);
+        multiplier(item, out);
         if let Atom::Group(g) = &item.atom {
-            redundant_brackets(item, g, parent, &mut out);
+            redundant_brackets(item, g, parent, out);
             if g.kind == GroupKind::Angle {
-                starved(g, &mut out);
+                starved(g, unmasked.get_or_insert_with(|| Unmasked::new(ast)), out);
             }
         }
         if item.is_star() && parent == Some(GroupKind::Angle) {
@@ -31,10 +54,9 @@ pub(super) fn lints(ast: &Ast) -> Vec<Diagnostic> {
             );
         }
     });
-    out
 }
 
-fn multiplier(item: &Item, out: &mut Vec<Diagnostic>) {
+fn multiplier(item: &Item, out: &mut Sink) {
     let Some(m) = item.mult else { return };
     let MultKind::Count {
         value,
@@ -70,12 +92,7 @@ fn multiplier(item: &Item, out: &mut Vec<Diagnostic>) {
 /// `(X)` and `<X>` around one item without a multiplier are `X`; a `( )`
 /// without a multiplier directly in a `( )` or at the top level can be
 /// flattened into it.
-fn redundant_brackets(
-    item: &Item,
-    g: &Group,
-    parent: Option<GroupKind>,
-    out: &mut Vec<Diagnostic>,
-) {
+fn redundant_brackets(item: &Item, g: &Group, parent: Option<GroupKind>, out: &mut Sink) {
     let single =
         g.kind != GroupKind::Brace && g.seq.items.len() == 1 && g.seq.items[0].mult.is_none();
     let flattens = g.kind == GroupKind::Paren
@@ -84,19 +101,9 @@ fn redundant_brackets(
     if !(single || flattens) {
         return;
     }
-    let inner: String = g
-        .seq
-        .items
-        .iter()
-        .map(|i| {
-            print(&Ast {
-                seq: crate::syntax::Seq {
-                    items: vec![i.clone()],
-                    span: i.span,
-                },
-            })
-        })
-        .collect();
+    // The help quotes the items when they are short: quoting every level of a deep
+    // nesting would make the diagnostics quadratic in the input.
+    let inner = print_items_within(&g.seq.items, QUOTE_MAX);
     let why = if single {
         format!("`{}` around one item is that item", g.kind.pair())
     } else {
@@ -106,14 +113,17 @@ fn redundant_brackets(
         Diagnostic::new(Code::BracketsRedundant, g.open, "redundant brackets")
             .label(why)
             .secondary(Span::new(g.span.end - 1, g.span.end), "closed here")
-            .help(format!("write `{inner}` without the brackets")),
+            .help(match inner {
+                Some(inner) => format!("write `{inner}` without the brackets"),
+                None => "write the items without these brackets".to_string(),
+            }),
     );
 }
 
 /// In `< >` every item reads the queues of the enclosing scope, so once one
 /// item has run component `c` without a `{ }` mask, a later direct `c`
 /// finds nothing: `<DD>`, `<D2>`, `<(SD)D>`.
-fn starved(g: &Group, out: &mut Vec<Diagnostic>) {
+fn starved(g: &Group, unmasked: &Unmasked<'_>, out: &mut Sink) {
     let mut taken: [Option<Span>; 6] = [None; 6];
     for item in &g.seq.items {
         match &item.atom {
@@ -129,7 +139,11 @@ fn starved(g: &Group, out: &mut Vec<Diagnostic>) {
                 }
                 taken[c].get_or_insert(*span);
             }
-            Atom::Group(inner) => unmasked_components(inner, &mut taken),
+            Atom::Group(inner) => {
+                for (t, first) in taken.iter_mut().zip(unmasked.of(inner)) {
+                    *t = t.or(first);
+                }
+            }
         }
     }
 }
@@ -152,17 +166,69 @@ fn starved_diag(c: Component, span: Span, first: Span) -> Diagnostic {
     ))
 }
 
-/// Components a group executes outside any `{ }` (which would mask them).
-fn unmasked_components(g: &Group, taken: &mut [Option<Span>; 6]) {
-    if g.kind == GroupKind::Brace {
-        return;
-    }
-    for item in &g.seq.items {
-        match &item.atom {
-            Atom::Component { component, span } => {
-                taken[component.index()].get_or_insert(*span);
+/// Where each component first runs outside any `{ }` (which would mask it), for every
+/// group: computed once for the whole tree, bottom up with an explicit stack, so that
+/// nested `< >` groups cost time linear in the expression at any depth.
+struct Unmasked<'a> {
+    memo: std::collections::HashMap<*const Group, [Option<Span>; 6]>,
+    _tree: std::marker::PhantomData<&'a Ast>,
+}
+
+impl<'a> Unmasked<'a> {
+    fn new(ast: &'a Ast) -> Unmasked<'a> {
+        let mut memo = std::collections::HashMap::new();
+        // Each frame: a group, its next item, and what its items so far run first.
+        let mut stack: Vec<(&'a Group, usize, [Option<Span>; 6])> = Vec::new();
+        let mut top = ast.seq.items.iter();
+        loop {
+            let next = match stack.last_mut() {
+                Some((g, i, first)) => match g.seq.items.get(*i) {
+                    Some(item) => {
+                        *i += 1;
+                        if let Atom::Component { component, span } = &item.atom {
+                            first[component.index()].get_or_insert(*span);
+                        }
+                        Some(item)
+                    }
+                    None => {
+                        let (g, _, first) = stack.pop().expect("a frame");
+                        let first = if g.kind == GroupKind::Brace {
+                            [None; 6]
+                        } else {
+                            first
+                        };
+                        memo.insert(g as *const Group, first);
+                        if let Some((_, _, outer)) = stack.last_mut() {
+                            for (o, f) in outer.iter_mut().zip(first) {
+                                *o = o.or(f);
+                            }
+                        }
+                        continue;
+                    }
+                },
+                None => match top.next() {
+                    Some(item) => Some(item),
+                    None => break,
+                },
+            };
+            if let Some(Item {
+                atom: Atom::Group(g),
+                ..
+            }) = next
+            {
+                stack.push((g, 0, [None; 6]));
             }
-            Atom::Group(inner) => unmasked_components(inner, taken),
         }
+        Unmasked {
+            memo,
+            _tree: std::marker::PhantomData,
+        }
+    }
+
+    fn of(&self, g: &Group) -> [Option<Span>; 6] {
+        self.memo
+            .get(&(g as *const Group))
+            .copied()
+            .unwrap_or([None; 6])
     }
 }

@@ -11,13 +11,19 @@ mod lints;
 pub use diagnostic::{Code, Diagnostic, Label, Severity};
 pub use explain::explain;
 
-use crate::syntax::{Ast, Atom, Component, GroupKind, Limits, Parser, Seq};
+use crate::syntax::{Ast, Atom, Component, Group, GroupKind, Limits, Parser, Seq};
+
+/// The most lints kept for one expression: a line of a million items can raise a million,
+/// which nobody reads and which would take a kilobyte of memory each. The rest are counted
+/// ([`Checked::omitted`]); errors are all kept.
+pub const MAX_LINTS: usize = 1000;
 
 /// A crex that passed every static rule. It may carry warnings.
 #[derive(Clone, Debug)]
 pub struct Checked {
     ast: Ast,
     warnings: Vec<Diagnostic>,
+    omitted: usize,
 }
 
 impl Checked {
@@ -26,9 +32,14 @@ impl Checked {
         &self.ast
     }
 
-    /// The lints it raised, ordered by position.
+    /// The lints it raised, ordered by position: the first [`MAX_LINTS`] found.
     pub fn warnings(&self) -> &[Diagnostic] {
         &self.warnings
+    }
+
+    /// How many lints it raised beyond [`MAX_LINTS`], not kept.
+    pub fn omitted(&self) -> usize {
+        self.omitted
     }
 
     /// The canonical spelling.
@@ -75,7 +86,9 @@ fn holds_brace(atom: &Atom) -> bool {
 pub fn check(ast: Ast) -> Result<Checked, Vec<Diagnostic>> {
     let mut diagnostics = rules(&ast);
     let has_errors = !diagnostics.is_empty();
-    diagnostics.extend(lints::lints(&ast));
+    let mut lints = lints::Sink::default();
+    lints::lints(&ast, &mut lints);
+    diagnostics.extend(lints.kept);
     diagnostics.sort_by_key(|d| (d.span.start, d.span.end, d.code));
     if has_errors {
         Err(diagnostics)
@@ -83,6 +96,7 @@ pub fn check(ast: Ast) -> Result<Checked, Vec<Diagnostic>> {
         Ok(Checked {
             ast,
             warnings: diagnostics,
+            omitted: lints.omitted,
         })
     }
 }
@@ -102,13 +116,14 @@ pub fn check_str(src: &str) -> Result<Checked, Vec<Diagnostic>> {
 
 /// Lints that need a scene: every component of the crex that no material
 /// of `scene` can produce (`producible` says which can). Such a step never
-/// receives a ray there; the planner removes it for that scene.
+/// receives a ray there; the planner removes it for that scene. The first
+/// [`MAX_LINTS`], and how many more there are.
 pub fn scene_lints(
     checked: &Checked,
     producible: impl Fn(Component) -> bool,
     scene: &str,
-) -> Vec<Diagnostic> {
-    let mut out = Vec::new();
+) -> (Vec<Diagnostic>, usize) {
+    let mut out = lints::Sink::default();
     checked.ast.walk(|item, _| {
         if let Atom::Component { component, span } = &item.atom {
             if !producible(*component) {
@@ -129,15 +144,28 @@ pub fn scene_lints(
             }
         }
     });
-    out
+    (out.kept, out.omitted)
 }
 
 /// The rules about `{ }`: no `*` and no `{ }` anywhere inside one.
 fn rules(ast: &Ast) -> Vec<Diagnostic> {
     let mut out = Vec::new();
-    ast.walk(|item, groups| {
-        let Some(brace) = groups.iter().find(|g| g.kind == GroupKind::Brace) else {
-            return;
+    // Each item with the outermost `{ }` around it, if any: kept per level of an explicit
+    // stack, so that the check is linear in the expression at any depth.
+    let mut stack: Vec<(std::slice::Iter<'_, crate::syntax::Item>, Option<&Group>)> =
+        vec![(ast.seq.items.iter(), None)];
+    while let Some((items, outer)) = stack.last_mut() {
+        let outer = *outer;
+        let Some(item) = items.next() else {
+            stack.pop();
+            continue;
+        };
+        if let Atom::Group(g) = &item.atom {
+            let inner = outer.or((g.kind == GroupKind::Brace).then_some(&**g));
+            stack.push((g.seq.items.iter(), inner));
+        }
+        let Some(brace) = outer else {
+            continue;
         };
         if let Some(star) = item.mult.filter(|_| item.is_star()) {
             out.push(
@@ -163,6 +191,6 @@ fn rules(ast: &Ast) -> Vec<Diagnostic> {
                 );
             }
         }
-    });
+    }
     out
 }

@@ -77,7 +77,15 @@ impl Graph {
         };
         let mut first = None;
         let mut next = [ComponentSet::EMPTY; 6];
-        for entry in spec.split([',', ' ']).filter(|e| !e.is_empty()) {
+        let entries: Vec<&str> = spec.split([',', ' ']).filter(|e| !e.is_empty()).collect();
+        // No edge at all is a mistake (an empty shell variable), not a graph in which
+        // nothing follows anything: that one is written with its edges, `D>,G>`.
+        if entries.is_empty() {
+            return Err(GraphError(
+                "the graph is empty: give `universal`, or edges such as `>DT,D>DG`".into(),
+            ));
+        }
+        for entry in entries {
             let Some((from, to)) = entry.split_once('>') else {
                 return Err(GraphError(format!(
                     "`{entry}` is not an edge: write `D>DG` (D may be followed by D or G) \

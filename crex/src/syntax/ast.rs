@@ -255,6 +255,15 @@ impl Atom {
             Atom::Group(g) => g.span,
         }
     }
+
+    /// Structural equality of atoms, as [`Ast::same_shape`] for trees.
+    pub fn same_shape(&self, other: &Atom) -> bool {
+        match (self, other) {
+            (Atom::Component { component: c, .. }, Atom::Component { component: d, .. }) => c == d,
+            (Atom::Group(g), Atom::Group(h)) => g.kind == h.kind && seq_shape_eq(&g.seq, &h.seq),
+            _ => false,
+        }
+    }
 }
 
 /// A bracketed sequence and the kind of its brackets.
@@ -336,16 +345,6 @@ fn seq_shape_eq(a: &Seq, b: &Seq) -> bool {
                 },
                 _ => false,
             };
-            mult_eq
-                && match (&x.atom, &y.atom) {
-                    (
-                        Atom::Component { component: c, .. },
-                        Atom::Component { component: d, .. },
-                    ) => c == d,
-                    (Atom::Group(g), Atom::Group(h)) => {
-                        g.kind == h.kind && seq_shape_eq(&g.seq, &h.seq)
-                    }
-                    _ => false,
-                }
+            mult_eq && x.atom.same_shape(&y.atom)
         })
 }

@@ -19,6 +19,43 @@ pub fn print_item(item: &Item) -> String {
     out
 }
 
+/// The canonical text of `items` one after another when it has at most `max` characters;
+/// `None` when it is longer. It stops at `max`, so it takes time O(`max`) on any tree.
+pub fn print_items_within(items: &[Item], max: usize) -> Option<String> {
+    let mut out = String::new();
+    items
+        .iter()
+        .all(|item| write_item_within(item, &mut out, max))
+        .then_some(out)
+}
+
+fn write_item_within(item: &Item, out: &mut String, max: usize) -> bool {
+    match &item.atom {
+        Atom::Component { component, .. } => out.push(component.as_char()),
+        Atom::Group(g) => {
+            out.push(g.kind.open());
+            if out.len() > max
+                || !g
+                    .seq
+                    .items
+                    .iter()
+                    .all(|item| write_item_within(item, out, max))
+            {
+                return false;
+            }
+            out.push(g.kind.close());
+        }
+    }
+    match item.mult.map(|m| m.kind) {
+        None => {}
+        Some(MultKind::Star) => out.push('*'),
+        Some(MultKind::Count { value, .. }) => {
+            write!(out, "{value}").expect("writing to a String cannot fail");
+        }
+    }
+    out.len() <= max
+}
+
 fn print_seq(seq: &Seq, out: &mut String) {
     for item in &seq.items {
         write_item(item, out);

@@ -41,6 +41,16 @@ pub enum ErrorKind {
         /// A path executed before the pass and not after it, or the reverse.
         witness: Witness,
     },
+    /// The rewrites of `fmt --simplify` made an invalid or a different expression: a bug in
+    /// a rewrite.
+    SimplifyChangedLanguage {
+        /// The canonical input.
+        from: String,
+        /// What the rewrites made of it.
+        to: String,
+        /// What is wrong with it: the checker's message or the witness of a difference.
+        what: String,
+    },
 }
 
 impl From<machine::Error> for Error {
@@ -64,6 +74,11 @@ impl fmt::Display for Error {
                 f,
                 "internal error: optimisation pass `{}` changed the language: {witness}",
                 pass.name()
+            ),
+            ErrorKind::SimplifyChangedLanguage { from, to, what } => write!(
+                f,
+                "internal error: the rewrites of `fmt --simplify` turned `{from}` into `{to}`: \
+                 {what}"
             ),
         }
     }

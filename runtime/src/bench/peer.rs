@@ -15,6 +15,10 @@ use super::BenchError;
 use crate::film::Image;
 use std::path::Path;
 
+/// The longest peer timing accepted, in seconds (about four months): a larger one is a
+/// broken timings file, not a measurement.
+pub const MAX_PEER_SECONDS: f64 = 1e7;
+
 /// A peer's images and timings.
 pub struct Peer {
     /// The name its rows are labelled with.
@@ -46,7 +50,8 @@ impl Peer {
         let json_path = dir.join(format!("{name}.json"));
         let bad =
             |why: String| BenchError(format!("--peer {name}: `{}`: {why}", json_path.display()));
-        let text = std::fs::read_to_string(&json_path).map_err(|e| bad(e.to_string()))?;
+        let bytes = crate::limits::read_file(&json_path).map_err(|e| bad(e.to_string()))?;
+        let text = String::from_utf8(bytes).map_err(|_| bad("not UTF-8 text".into()))?;
         let json: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
         let results = json
@@ -65,8 +70,13 @@ impl Peer {
             let num = |key: &str| {
                 r.get(key)
                     .and_then(serde_json::Value::as_f64)
-                    .filter(|v| v.is_finite() && *v >= 0.0)
-                    .ok_or_else(|| bad(format!("results[{i}] has no valid `{key}`")))
+                    .filter(|v| (0.0..=MAX_PEER_SECONDS).contains(v))
+                    .ok_or_else(|| {
+                        bad(format!(
+                            "results[{i}] has no valid `{key}`: a number of seconds from 0 to \
+                             {MAX_PEER_SECONDS:e}"
+                        ))
+                    })
             };
             let spp = r
                 .get("spp")

@@ -81,7 +81,8 @@ fn log_range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     } else {
         (lo, hi)
     };
-    lo / 1.25..hi * 1.25
+    // A margin that stays finite: an infinite end would never finish the axis's ticks.
+    lo / 1.25..(hi * 1.25).min(f64::MAX)
 }
 
 fn draw<DB: DrawingBackend>(

@@ -231,6 +231,24 @@ impl BenchSpec {
                 ));
             }
         }
+        // Each level once, cheapest first: a repeated level is the same render twice, and
+        // the speed-ups and plots read the levels in order.
+        for pair in self.levels.windows(2) {
+            let (flag, a, b, increasing) = match (pair[0], pair[1]) {
+                (Level::Spp(a), Level::Spp(b)) => {
+                    ("--spp-list", a.to_string(), b.to_string(), a < b)
+                }
+                (Level::Seconds(a), Level::Seconds(b)) => {
+                    ("--time-list", a.to_string(), b.to_string(), a < b)
+                }
+                _ => unreachable!("the levels are of one kind, checked above"),
+            };
+            if !increasing {
+                return Err(BenchError(format!(
+                    "{flag}: {b} comes after {a}; give each level once, in increasing order"
+                )));
+            }
+        }
         Ok(())
     }
 
@@ -335,6 +353,27 @@ mod tests {
                     ..ok.clone()
                 },
                 "--time-list",
+            ),
+            (
+                BenchSpec {
+                    levels: vec![Level::Spp(4), Level::Spp(1)],
+                    ..ok.clone()
+                },
+                "--spp-list: 1 comes after 4",
+            ),
+            (
+                BenchSpec {
+                    levels: vec![Level::Spp(1), Level::Spp(4), Level::Spp(4)],
+                    ..ok.clone()
+                },
+                "--spp-list: 4 comes after 4",
+            ),
+            (
+                BenchSpec {
+                    levels: vec![Level::Seconds(2.0), Level::Seconds(0.5)],
+                    ..ok.clone()
+                },
+                "--time-list: 0.5 comes after 2",
             ),
             (
                 BenchSpec {

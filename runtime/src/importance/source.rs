@@ -111,9 +111,18 @@ impl std::str::FromStr for Source {
                 }
                 out.push((plain(name)?, w));
             }
-            if out.iter().map(|(_, w)| w).sum::<f64>() <= 0.0 {
+            let total = out.iter().map(|(_, w)| w).sum::<f64>();
+            if total <= 0.0 {
                 return Err(SourceError(format!(
                     "`{s}`: the weights sum to 0; give one a positive weight"
+                )));
+            }
+            // Each weight is divided by the sum: a sum beyond f64 would make every one 0.
+            if !total.is_finite() {
+                return Err(SourceError(format!(
+                    "`{s}`: the weights sum to more than {:e}; use smaller weights (only \
+                     their ratios matter)",
+                    f64::MAX
                 )));
             }
             return Ok(Source::Mix(out));
@@ -276,6 +285,7 @@ mod tests {
             ("mix:saliency=-1", "not negative"),
             ("mix:saliency=inf", "finite"),
             ("mix:saliency=0,task=0", "sum to 0"),
+            ("mix:saliency=1e308,task=1e308", "smaller weights"),
         ] {
             let e = p(bad).expect_err(bad).0;
             assert!(e.contains(says), "{bad}: {e}");

@@ -923,3 +923,450 @@ fn mix_weights_that_sum_to_infinity_are_refused() {
     assert!(stderr(&r).contains("use smaller weights"), "{}", stderr(&r));
     assert_eq!(entries(&dir), Vec::<String>::new());
 }
+
+// ---------------------------------------------------------------------------------------
+// Scenes: one validator for every format, references inside the scene's folder.
+
+/// The shipped Cornell box's files.
+fn cbox_source() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../runtime/scenes/cbox")
+}
+
+/// A copy of the Cornell box in `dir`: its OBJ, its MTL with `edit` applied, and its JSON
+/// description naming the OBJ with `json` applied. Returns the JSON's and the OBJ's paths.
+fn cbox_copy(
+    dir: &Path,
+    edit_mtl: impl Fn(String) -> String,
+    json: impl Fn(&mut serde_json::Value),
+) -> (PathBuf, PathBuf) {
+    let src = cbox_source();
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::copy(src.join("cbox.obj"), dir.join("cbox.obj")).unwrap();
+    let mtl = std::fs::read_to_string(src.join("cbox.mtl")).unwrap();
+    std::fs::write(dir.join("cbox.mtl"), edit_mtl(mtl)).unwrap();
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(src.join("cbox.json")).unwrap()).unwrap();
+    doc["obj"] = "cbox.obj".into();
+    json(&mut doc);
+    let path = dir.join("scene.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&doc).unwrap()).unwrap();
+    (path, dir.join("cbox.obj"))
+}
+
+/// The MTL's `white` material replaced by `statements`.
+fn white_is(statements: &'static str) -> impl Fn(String) -> String {
+    move |mtl: String| {
+        let old = "newmtl white\nKd 0.885809 0.698859 0.666422\nKs 0 0 0\nKe 0 0 0\nillum 1";
+        assert!(mtl.contains(old), "the shipped MTL changed");
+        mtl.replace(old, &format!("newmtl white\n{statements}"))
+    }
+}
+
+fn render_scene(scene: &Path, out: &Path) -> Output {
+    crex(&[
+        "render",
+        "--scene",
+        s(scene),
+        "--size",
+        "8x8",
+        "--spp",
+        "1",
+        "-o",
+        s(out),
+    ])
+}
+
+/// A render of `scene` fails with exit 2, naming `file` (and `line` when given) and saying
+/// `needle`, and writes nothing.
+fn refused(scene: &Path, file: &str, line: Option<usize>, needle: &str) {
+    let out = scene.with_file_name("out.png");
+    let r = render_scene(scene, &out);
+    assert_eq!(code(&r), 2, "{needle}: {}", stderr(&r));
+    let e = stderr(&r);
+    let at = match line {
+        Some(l) => format!("{file}:{l}:"),
+        None => file.to_string(),
+    };
+    assert!(e.contains(&at), "`{e}` lacks `{at}`");
+    assert!(e.contains(needle), "`{e}` lacks `{needle}`");
+    assert!(!out.exists());
+}
+
+#[test]
+fn mtl_values_that_gain_or_lose_energy_are_refused_at_their_line() {
+    let dir = fresh("mtl-ranges");
+    for (i, (statements, needle)) in [
+        ("Kd 10 10 10", "reflectance must be three numbers in [0, 1]"),
+        (
+            "Kd -5 0.5 0.5",
+            "reflectance must be three numbers in [0, 1]",
+        ),
+        (
+            "Kd 0.5 0.5 0.5\nKs 0.04 0.04 0.04\nNi -2\nillum 2",
+            "ior is -2",
+        ),
+        (
+            "Kd 0.5 0.5 0.5\nNi 0\nillum 7",
+            "relative index of refraction is 0",
+        ),
+        (
+            "Kd 0.5 0.5 0.5\nNi -1.5\nillum 7",
+            "relative index of refraction is -1.5",
+        ),
+        ("Kd 0.5 0.5 0.5\nNi 1e30\nillum 7", "it must lie in"),
+        ("Ks 1 1 1\nPr 1e-30\nillum 3", "alpha is"),
+        (
+            "Kd 0.5 0.5 0.5\nKe -1 -1 -1",
+            "emission must be three finite numbers",
+        ),
+        (
+            "Kd 0.5 0.5 0.5\nKe 3e38 3e38 3e38",
+            "emission must be three finite numbers",
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let (json, obj) = cbox_copy(&dir.join(i.to_string()), white_is(statements), |_| {});
+        // `newmtl white` is the file's second line.
+        refused(&json, "cbox.mtl", Some(2), needle);
+        refused(&obj, "cbox.mtl", Some(2), needle);
+    }
+}
+
+#[test]
+fn json_values_out_of_range_or_of_the_wrong_type_are_refused() {
+    let dir = fresh("json-ranges");
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let bsdf =
+        |v: serde_json::Value| -> Edit { Box::new(move |d| d["bsdfs"]["white"] = v.clone()) };
+    let camera = |k: &'static str, v: serde_json::Value| -> Edit {
+        Box::new(move |d| d["camera"][k] = v.clone())
+    };
+    let cases: Vec<(Edit, &str)> = vec![
+        (
+            bsdf(serde_json::json!({"type": "diffuse", "reflectance_rgb": [10, 10, 10]})),
+            "reflectance",
+        ),
+        (
+            bsdf(serde_json::json!({"type": "diffuse", "reflectance_rgb": [-5, 0.5, 0.5]})),
+            "reflectance",
+        ),
+        (
+            bsdf(serde_json::json!({"type": "dielectric", "int_ior": 0})),
+            "int_ior is 0",
+        ),
+        (
+            bsdf(serde_json::json!({"type": "dielectric", "int_ior": -1.5})),
+            "int_ior is -1.5",
+        ),
+        (
+            bsdf(serde_json::json!({"type": "dielectric", "int_ior": 1e30})),
+            "int_ior is",
+        ),
+        (
+            bsdf(serde_json::json!({"type": "roughconductor", "alpha": 1e-30})),
+            "alpha is",
+        ),
+        (
+            Box::new(|d| {
+                d["shapes"][0]["emitter"]["radiance_rgb"] = serde_json::json!([-1, -1, -1])
+            }),
+            "negative radiance",
+        ),
+        (
+            Box::new(|d| {
+                d["shapes"][0]["emitter"]["radiance_rgb"] = serde_json::json!([3e38, 3e38, 3e38])
+            }),
+            "emission must be three finite numbers",
+        ),
+        // A field of the wrong type is an error, never replaced by a default.
+        (
+            camera("width", serde_json::json!(-5)),
+            "camera.width: must be a whole number",
+        ),
+        (
+            camera("width", serde_json::json!("32")),
+            "camera.width: must be a whole number",
+        ),
+        (
+            camera("width", serde_json::json!(32.5)),
+            "camera.width: must be a whole number",
+        ),
+        (
+            Box::new(|d| d["integrator"]["max_depth"] = serde_json::json!("8")),
+            "integrator.max_depth: must be a whole number",
+        ),
+        // Finite points whose difference overflows.
+        (
+            Box::new(|d| {
+                d["camera"]["origin"] = serde_json::json!([3e38, 3e38, 3e38]);
+                d["camera"]["target"] = serde_json::json!([-3e38, -3e38, -3e38]);
+            }),
+            "at most 1e12 in magnitude",
+        ),
+    ];
+    for (i, (edit, needle)) in cases.into_iter().enumerate() {
+        let (json, _) = cbox_copy(&dir.join(i.to_string()), |m| m, edit);
+        refused(&json, "scene.json", None, needle);
+    }
+    // A document that is not an object says so (not "missing .obj").
+    let array = dir.join("array.json");
+    std::fs::write(&array, "[1, 2]").unwrap();
+    refused(&array, "array.json", None, "a JSON object, not an array");
+}
+
+/// A TOML scene file in `dir` naming `obj`, with `camera` as its camera table's body.
+fn toml_scene(dir: &Path, obj: &str, camera: &str) -> PathBuf {
+    let path = dir.join("scene.toml");
+    std::fs::write(
+        &path,
+        format!("obj = \"{obj}\"\n[camera]\n{camera}\nfov = 40\n"),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn toml_arrays_of_the_wrong_length_and_overflowing_cameras_are_refused() {
+    let dir = fresh("toml-camera");
+    cbox_copy(&dir, |m| m, |_| {});
+    for (camera, needle) in [
+        (
+            "origin = [0, 0, 3.9, 7]\ntarget = [0, 0, 0]",
+            "invalid length 4, expected exactly three",
+        ),
+        (
+            "origin = [0, 0]\ntarget = [0, 0, 0]",
+            "invalid length 2, expected exactly three",
+        ),
+        (
+            "origin = [3e38, 3e38, 3e38]\ntarget = [-3e38, -3e38, -3e38]",
+            "at most 1e12 in magnitude",
+        ),
+    ] {
+        let scene = toml_scene(&dir, "cbox.obj", camera);
+        refused(&scene, "scene.toml", Some(3), needle);
+    }
+}
+
+#[test]
+fn scenes_without_triangles_or_without_light_render_with_a_warning() {
+    let dir = fresh("black-scenes");
+    let camera = "origin = [0, 0, 3]\ntarget = [0, 0, 0]";
+    for (obj, text, needle) in [
+        (
+            "empty.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\n",
+            "the scene has no triangles",
+        ),
+        (
+            "dark.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            "no triangle of the scene emits light",
+        ),
+    ] {
+        std::fs::write(dir.join(obj), text).unwrap();
+        let scene = toml_scene(&dir, obj, camera);
+        let out = dir.join("out.png");
+        let r = render_scene(&scene, &out);
+        assert_eq!(code(&r), 0, "{}", stderr(&r));
+        assert!(stderr(&r).contains(needle), "{}", stderr(&r));
+        assert!(
+            stderr(&r).contains("the image will be black"),
+            "{}",
+            stderr(&r)
+        );
+        std::fs::remove_file(&out).unwrap();
+    }
+}
+
+#[test]
+fn references_outside_the_scene_folder_are_refused_without_reading_them() {
+    let root = fresh("outside");
+    // A file beside the scene's folder, whose contents must not appear in any message.
+    let secret = root.join("secret.obj");
+    std::fs::write(&secret, "o SECRET-CONTENTS\nv 0 0 0\n").unwrap();
+    let dir = root.join("scene");
+    std::fs::create_dir_all(&dir).unwrap();
+    cbox_copy(&dir, |m| m, |_| {});
+    let camera = "origin = [0, 0, 3.9]\ntarget = [0, 0, 0]";
+    let out = dir.join("out.png");
+    let mut scenes = vec![
+        toml_scene(&dir, "../secret.obj", camera),
+        toml_scene(&dir, "../../../../../../../../etc/passwd", camera),
+        toml_scene(&dir, s(&secret), camera),
+    ];
+    let (json, _) = cbox_copy(&dir, |m| m, |d| d["obj"] = "../secret.obj".into());
+    scenes.push(json);
+    // An OBJ whose `mtllib` climbs out.
+    std::fs::write(dir.join("climbs.obj"), "mtllib ../secret.mtl\nv 0 0 0\n").unwrap();
+    std::fs::write(
+        root.join("secret.mtl"),
+        "newmtl SECRET-CONTENTS\nKd 1 1 1\n",
+    )
+    .unwrap();
+    scenes.push(dir.join("climbs.obj"));
+    #[cfg(unix)]
+    {
+        let link = dir.join("link.obj");
+        std::os::unix::fs::symlink(&secret, &link).unwrap();
+        scenes.push(toml_scene(&dir, "link.obj", camera));
+    }
+    for scene in scenes {
+        let scene_text = std::fs::read_to_string(&scene).unwrap_or_default();
+        let r = render_scene(&scene, &out);
+        assert_eq!(code(&r), 2, "{scene_text}: {}", stderr(&r));
+        let e = stderr(&r);
+        assert!(
+            e.contains("outside the scene's folder"),
+            "{scene_text}: {e}"
+        );
+        assert!(e.contains("--allow-outside-references"), "{e}");
+        assert!(
+            !e.contains("SECRET-CONTENTS") && !e.contains("root:"),
+            "{e}"
+        );
+        assert!(!out.exists());
+    }
+    // The option allows it.
+    let scene = toml_scene(&dir, "../secret.obj", camera);
+    let r = crex(&[
+        "render",
+        "--allow-outside-references",
+        "--scene",
+        s(&scene),
+        "--size",
+        "4x4",
+        "--spp",
+        "1",
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+}
+
+#[test]
+fn an_mtllib_that_names_one_library_twice_reads_it_once() {
+    let dir = fresh("mtllib-twice");
+    let (_, obj) = cbox_copy(&dir, |m| m, |_| {});
+    let text = std::fs::read_to_string(&obj).unwrap();
+    std::fs::write(
+        &obj,
+        text.replacen("mtllib cbox.mtl", "mtllib cbox.mtl cbox.mtl", 1),
+    )
+    .unwrap();
+    let out = dir.join("out.png");
+    let r = render_scene(&obj, &out);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert!(!stderr(&r).contains("failed"), "{}", stderr(&r));
+    assert!(out.exists());
+}
+
+#[test]
+fn an_obj_beyond_the_triangle_limit_is_refused_while_it_is_read() {
+    let dir = fresh("triangles");
+    // 200 000 triangles (8 MB of text): refused at the 1001st under a limit of 1000, in
+    // bounded memory.
+    let mut obj = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    for _ in 0..200_000 {
+        obj.push_str("f 1 2 3\n");
+    }
+    let path = dir.join("many.obj");
+    std::fs::write(&path, obj).unwrap();
+    let out = dir.join("out.png");
+    let r = crex_limited(
+        256,
+        &[
+            "render",
+            "--max-triangles",
+            "1000",
+            "--scene",
+            s(&path),
+            "--size",
+            "4x4",
+            "--spp",
+            "1",
+            "-o",
+            s(&out),
+        ],
+    );
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    let e = stderr(&r);
+    assert!(e.contains("many.obj:1004:"), "{e}");
+    assert!(
+        e.contains("1001 triangles") && e.contains("--max-triangles"),
+        "{e}"
+    );
+    assert!(!out.exists());
+}
+
+// ---------------------------------------------------------------------------------------
+// Importance maps: values and channels.
+
+/// An EXR with one channel per `(name, values)`.
+fn exr_channels(path: &Path, w: usize, h: usize, channels: &[(&str, Vec<f32>)]) {
+    use exr::prelude::*;
+    let list: SmallVec<[AnyChannel<FlatSamples>; 4]> = channels
+        .iter()
+        .map(|(name, values)| AnyChannel::new(*name, FlatSamples::F32(values.clone())))
+        .collect();
+    let layer = Layer::new(
+        (w, h),
+        LayerAttributes::default(),
+        Encoding::UNCOMPRESSED,
+        AnyChannels::sort(list),
+    );
+    Image::from_layer(layer).write().to_file(path).unwrap();
+}
+
+#[test]
+fn importance_maps_name_infinite_values_and_read_one_channel_maps() {
+    let dir = fresh("maps");
+    let out = dir.join("o.exr");
+    let render = |map: &Path| {
+        crex(&[
+            "render",
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "--crex",
+            "D{D}",
+            "--importance",
+            &format!("file:{}", s(map)),
+            "--aov",
+            "importance",
+            "-o",
+            s(&out),
+        ])
+    };
+    let (w, h) = (4, 4);
+    let mut values = vec![0.5f32; w * h];
+    values[5] = f32::INFINITY;
+    let mut neg = vec![0.5f32; w * h];
+    neg[5] = f32::NEG_INFINITY;
+    let inf = dir.join("inf.exr");
+    exr_channels(
+        &inf,
+        w,
+        h,
+        &[("R", values.clone()), ("G", neg.clone()), ("B", values)],
+    );
+    let r = render(&inf);
+    assert_eq!(code(&r), 2, "{}", stderr(&r));
+    let e = stderr(&r);
+    assert!(e.contains("pixel (1, 1)") && e.contains("inf"), "{e}");
+    assert!(!e.contains("NaN"), "{e}");
+    let y = dir.join("y.exr");
+    exr_channels(&y, w, h, &[("Y", vec![0.25; w * h])]);
+    let r = render(&y);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let map = crex_runtime::aov::read_exr_channel(&out, "importance.Y").unwrap();
+    assert!(map.iter().all(|&v| v == 0.25), "{map:?}");
+    let bad_y = dir.join("y-inf.exr");
+    exr_channels(&bad_y, w, h, &[("Y", neg)]);
+    let r = render(&bad_y);
+    assert_eq!(code(&r), 2);
+    assert!(stderr(&r).contains("-inf"), "{}", stderr(&r));
+}

@@ -29,3 +29,35 @@ fn parse_regressions_hold() {
 fn lint_regressions_hold() {
     assert!(replay("lint", crex_tests::fuzz::lint) > 0, "no kept inputs");
 }
+
+#[test]
+fn scene_toml_regressions_hold() {
+    assert!(
+        replay("scene_toml", crex_tests::fuzz::scene_toml) > 0,
+        "no kept inputs"
+    );
+}
+
+#[test]
+fn scene_json_regressions_hold() {
+    assert!(
+        replay("scene_json", crex_tests::fuzz::scene_json) > 0,
+        "no kept inputs"
+    );
+}
+
+#[test]
+fn scene_obj_regressions_hold() {
+    assert!(
+        replay("scene_obj", crex_tests::fuzz::scene_obj) > 0,
+        "no kept inputs"
+    );
+}
+
+#[test]
+fn image_map_regressions_hold() {
+    assert!(
+        replay("image_map", crex_tests::fuzz::image_map) > 0,
+        "no kept inputs"
+    );
+}

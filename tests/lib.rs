@@ -238,6 +238,103 @@ pub mod fuzz {
     fn in_bounds(span: Span, len: usize) -> bool {
         span.start <= span.end && span.end <= len
     }
+
+    /// The limits the scene and image targets run under: small, so that every input the
+    /// fuzzer makes is read (or refused) in bounded time and memory.
+    pub const READER_LIMITS: crex_runtime::limits::Limits = crex_runtime::limits::Limits {
+        input_bytes: 1 << 20,
+        image_pixels: 1 << 16,
+        triangles: 1 << 12,
+        line_bytes: 1 << 16,
+        outside_references: false,
+    };
+
+    /// A scratch folder of this process and thread for `target`, holding a small valid
+    /// OBJ/MTL pair (`m.obj`, `m.mtl`) for scene files to name.
+    fn scratch(target: &str) -> std::path::PathBuf {
+        let thread = format!("{:?}", std::thread::current().id())
+            .chars()
+            .filter(char::is_ascii_digit)
+            .collect::<String>();
+        let dir = std::env::temp_dir()
+            .join(format!("crex-fuzz-{}-{thread}", std::process::id()))
+            .join(target);
+        if !dir.join("m.mtl").is_file() {
+            std::fs::create_dir_all(&dir).expect("scratch folder");
+            std::fs::write(
+                dir.join("m.obj"),
+                "mtllib m.mtl\no quad\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nusemtl light\nf 1 2 3 4\n",
+            )
+            .expect("scratch OBJ");
+            std::fs::write(
+                dir.join("m.mtl"),
+                "newmtl light\nKd 0.5 0.5 0.5\nKe 1 1 1\n",
+            )
+            .expect("scratch MTL");
+        }
+        dir
+    }
+
+    /// Loads the scene file `name` holding `data` (and, for an OBJ, the MTL `mtl` beside
+    /// it, when given) as `crex render --scene` does: never a panic; a scene within the
+    /// triangle limit, or an error that says something.
+    fn scene(target: &str, name: &str, data: &[u8], mtl: Option<&[u8]>) {
+        crex_runtime::limits::set(READER_LIMITS);
+        let dir = scratch(target);
+        let path = dir.join(name);
+        std::fs::write(&path, data).expect("scratch file");
+        if let Some(mtl) = mtl {
+            std::fs::write(dir.join("f.mtl"), mtl).expect("scratch MTL");
+        }
+        match crex_runtime::scene::json::resolve(&path.to_string_lossy()) {
+            Ok((scene, _tags)) => {
+                assert!(scene.triangle_count() as u64 <= READER_LIMITS.triangles);
+            }
+            Err(e) => assert!(!e.to_string().trim().is_empty(), "an empty error"),
+        }
+    }
+
+    /// Any bytes as a TOML scene file (`s.toml`, beside `m.obj`/`m.mtl`).
+    pub fn scene_toml(data: &[u8]) {
+        scene("scene_toml", "s.toml", data, None);
+    }
+
+    /// Any bytes as a JSON scene description (`s.json`, beside `m.obj`/`m.mtl`).
+    pub fn scene_json(data: &[u8]) {
+        scene("scene_json", "s.json", data, None);
+    }
+
+    /// Any bytes as an OBJ and its MTL library: the bytes up to the first line `---` are
+    /// `f.obj`, the rest `f.mtl` (which the OBJ may name with `mtllib f.mtl`); the OBJ is
+    /// loaded as a bare model, framed by a default camera.
+    pub fn scene_obj(data: &[u8]) {
+        let split = data.windows(5).position(|w| w == b"\n---\n");
+        let (obj, mtl) = match split {
+            Some(i) => (&data[..i + 1], &data[i + 5..]),
+            None => (data, &[][..]),
+        };
+        scene("scene_obj", "f.obj", obj, Some(mtl));
+    }
+
+    /// Any bytes as an importance map (`file:` of `render`), read both as a PNG and as an
+    /// EXR: never a panic, and a map within the pixel limit with values in [0, 1], or an
+    /// error.
+    pub fn image_map(data: &[u8]) {
+        crex_runtime::limits::set(READER_LIMITS);
+        let dir = scratch("image_map");
+        for name in ["map.png", "map.exr"] {
+            let path = dir.join(name);
+            std::fs::write(&path, data).expect("scratch image");
+            match crex_runtime::importance::read_map(&path) {
+                Ok(map) => {
+                    assert!((map.width * map.height) as u64 <= READER_LIMITS.image_pixels);
+                    assert_eq!(map.data.len(), map.width * map.height);
+                    assert!(map.data.iter().all(|v| (0.0..=1.0).contains(v)));
+                }
+                Err(e) => assert!(!e.to_string().trim().is_empty(), "an empty error"),
+            }
+        }
+    }
 }
 
 pub mod arb {

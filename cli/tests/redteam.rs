@@ -1370,3 +1370,67 @@ fn importance_maps_name_infinite_values_and_read_one_channel_maps() {
     assert_eq!(code(&r), 2);
     assert!(stderr(&r).contains("-inf"), "{}", stderr(&r));
 }
+
+#[test]
+fn a_million_triangle_mesh_loads_and_renders_in_bounded_memory() {
+    let dir = fresh("million");
+    // A 708×708 grid of quads (1 002 528 triangles) under an area light, as the README's
+    // 1M-triangle measurement: about 490 bytes a triangle, well inside the limit.
+    let n = 708usize;
+    let mut obj = String::with_capacity(40 << 20);
+    obj.push_str("mtllib grid.mtl\no grid\nusemtl grey\n");
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, z) = (
+                i as f32 / n as f32 * 2.0 - 1.0,
+                j as f32 / n as f32 * 2.0 - 1.0,
+            );
+            obj.push_str(&format!(
+                "v {x} {} {z}\n",
+                0.05 * (7.0 * x).sin() * (5.0 * z).cos()
+            ));
+        }
+    }
+    let at = |i: usize, j: usize| j * (n + 1) + i + 1;
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            obj.push_str(&format!("f {a} {d} {c}\nf {a} {c} {b}\n"));
+        }
+    }
+    let top = (n + 1) * (n + 1);
+    obj.push_str("o light\nusemtl light\nv -0.5 2 -0.5\nv 0.5 2 -0.5\nv 0.5 2 0.5\nv -0.5 2 0.5\n");
+    obj.push_str(&format!(
+        "f {} {} {} {}\n",
+        top + 1,
+        top + 2,
+        top + 3,
+        top + 4
+    ));
+    std::fs::write(dir.join("grid.obj"), obj).unwrap();
+    std::fs::write(
+        dir.join("grid.mtl"),
+        "newmtl grey\nKd 0.5 0.5 0.5\nnewmtl light\nKd 0 0 0\nKe 5 5 5\n",
+    )
+    .unwrap();
+    let out = dir.join("grid.png");
+    let r = crex_limited(
+        1024,
+        &[
+            "render",
+            "--threads",
+            "1",
+            "--scene",
+            s(&dir.join("grid.obj")),
+            "--size",
+            "64x64",
+            "--spp",
+            "1",
+            "--quiet",
+            "-o",
+            s(&out),
+        ],
+    );
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert!(out.exists());
+}

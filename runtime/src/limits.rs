@@ -5,9 +5,9 @@
 //! | limit | default | flag |
 //! |---|---|---|
 //! | bytes of one input file (scene file, OBJ, MTL, JSON, image, `lint --file`) | 256 MiB | `--max-input-bytes` |
-//! | pixels of an image read (importance map, reference, peer, saliency input) | 2²⁴ (4096²) | `--max-image-pixels` |
+//! | pixels of an image read (importance map, reference, peer, saliency input, texture) | 2²³ (a 3840×2160 image fits) | `--max-image-pixels` |
 //! | side of an image read | 16384 | (fixed: the largest image the tracer makes) |
-//! | triangles of a scene | 2²¹ | `--max-triangles` |
+//! | triangles of a scene | 2²⁰ (the 1M-triangle benchmark mesh fits) | `--max-triangles` |
 //! | bytes of one `lint --file` line | 1 MiB | `--max-line-bytes` |
 //! | worker threads | 4 × the cores | (fixed) |
 //!
@@ -45,12 +45,14 @@ pub const MAX_IMAGE_SIDE: u64 = crate::scene::camera::MAX_SIDE as u64;
 /// Worker threads per core at most.
 pub const THREADS_PER_CORE: usize = 4;
 
+/// The defaults keep a command at these limits under about 600 MB (README, "Limits": the
+/// saliency of an image takes about 67 bytes a pixel, a scene about 490 bytes a triangle).
 impl Default for Limits {
     fn default() -> Limits {
         Limits {
             input_bytes: 256 << 20,
-            image_pixels: 1 << 24,
-            triangles: 1 << 21,
+            image_pixels: 1 << 23,
+            triangles: 1 << 20,
             line_bytes: 1 << 20,
             outside_references: false,
         }
@@ -269,7 +271,12 @@ mod tests {
     #[test]
     fn images_beyond_the_limits_name_the_limit_and_the_flag() {
         let p = Path::new("m.exr");
-        assert!(check_image(p, 4096, 4096).is_ok());
+        assert!(check_image(p, 3840, 2160).is_ok());
+        let e = check_image(p, 4096, 4096).unwrap_err().to_string();
+        assert!(
+            e.contains("16777216 pixels; the limit is 8388608 pixels"),
+            "{e}"
+        );
         let e = check_image(p, 100_000, 100_000).unwrap_err();
         assert!(e.to_string().contains("16384 pixels a side"), "{e}");
         let e = check_image(p, 16000, 16000).unwrap_err().to_string();

@@ -45,3 +45,35 @@ fn scene_ply_regressions_hold() {
         "no kept inputs"
     );
 }
+
+#[test]
+fn scene_toml_regressions_hold() {
+    assert!(
+        replay("scene_toml", crex_tests::fuzz::scene_toml) > 0,
+        "no kept inputs"
+    );
+}
+
+#[test]
+fn scene_json_regressions_hold() {
+    assert!(
+        replay("scene_json", crex_tests::fuzz::scene_json) > 0,
+        "no kept inputs"
+    );
+}
+
+#[test]
+fn scene_obj_regressions_hold() {
+    assert!(
+        replay("scene_obj", crex_tests::fuzz::scene_obj) > 0,
+        "no kept inputs"
+    );
+}
+
+#[test]
+fn image_map_regressions_hold() {
+    assert!(
+        replay("image_map", crex_tests::fuzz::image_map) > 0,
+        "no kept inputs"
+    );
+}

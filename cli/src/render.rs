@@ -128,18 +128,8 @@ pub struct OsdArgs {
 impl OsdArgs {
     /// The renderer's options, checked, with the viewing conditions of `importance`.
     pub fn options(&self, importance: &ImportanceArgs) -> Result<OsdOptions, CliError> {
-        let mut detect = crex::plan::ComponentSet::default();
-        if self.osd_detect.trim() != "none" {
-            for ch in self.osd_detect.trim().chars() {
-                let c = crex::Component::from_char(ch).ok_or_else(|| {
-                    CliError::usage(format!(
-                        "--osd-detect `{}`: `{ch}` is not a component (D G S T R M, or `none`)",
-                        self.osd_detect
-                    ))
-                })?;
-                detect.insert(c);
-            }
-        }
+        let detect = crex_runtime::osd::parse_detect(&self.osd_detect)
+            .map_err(|m| CliError::usage(format!("--osd-detect `{}`: {m}", self.osd_detect)))?;
         let mut viewing = importance.viewing();
         if let Some(r) = self.osd_radius {
             viewing.foveal_angle = r;

@@ -273,7 +273,8 @@ impl Animation {
                 osd.distractor = count(r, "rpp")?;
             }
             if let Some(d) = &o.detect {
-                osd.detect = parse_detect(d).map_err(|m| at(span, format!("[osd] detect: {m}")))?;
+                osd.detect = crate::osd::parse_detect(d)
+                    .map_err(|m| at(span, format!("[osd] detect: {m}")))?;
             }
             if let Some(r) = o.radius {
                 osd.viewing.foveal_angle = r;
@@ -492,20 +493,6 @@ impl Animation {
         }
         Ok(())
     }
-}
-
-/// `MSTR`-style component letters, or `none`.
-pub fn parse_detect(text: &str) -> Result<crex::plan::ComponentSet, String> {
-    let mut set = crex::plan::ComponentSet::default();
-    if text.trim() == "none" {
-        return Ok(set);
-    }
-    for ch in text.trim().chars() {
-        let c = crex::Component::from_char(ch)
-            .ok_or_else(|| format!("`{ch}` is not a component (D G S T R M, or `none`)"))?;
-        set.insert(c);
-    }
-    Ok(set)
 }
 
 /// One rendered frame.

@@ -230,6 +230,20 @@ impl OsdOptions {
     }
 }
 
+/// The detecting components as written (`MSTR`-style letters, or `none` for camera rays only).
+pub fn parse_detect(text: &str) -> Result<crex::plan::ComponentSet, String> {
+    let mut set = crex::plan::ComponentSet::default();
+    if text.trim() == "none" {
+        return Ok(set);
+    }
+    for ch in text.trim().chars() {
+        let c = crex::Component::from_char(ch)
+            .ok_or_else(|| format!("`{ch}` is not a component (D G S T R M, or `none`)"))?;
+        set.insert(c);
+    }
+    Ok(set)
+}
+
 /// The q-buffer's target for a mask of OSD pixels: the distractor quality on them, falling
 /// linearly in visual angle to `base` at the foveal angle of `viewing`.
 pub fn qbuffer_target(

@@ -2,6 +2,7 @@
 //! by the component tracer; the image written atomically as EXR or PNG.
 
 use crate::diagnostics;
+use crate::diagnostics::escape_controls;
 use crate::lint::LimitArgs;
 use crate::{CliError, EXIT_OK, Io};
 use crex_runtime::ScenePlan;
@@ -234,7 +235,7 @@ impl ImportanceArgs {
             .evaluate(&cx)
             .map_err(|e| CliError::usage(format!("--importance: {e}")))?;
         for w in &out.warnings {
-            writeln!(stderr, "warning: --importance: {w}")?;
+            writeln!(stderr, "warning: --importance: {}", escape_controls(w))?;
         }
         Ok(Some(out))
     }
@@ -452,7 +453,11 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let start = Instant::now();
     let (scene, tags) = load_scene(&args.scene)?;
     for w in &scene.warnings {
-        writeln!(io.stderr, "warning: {}: {w}", args.scene)?;
+        writeln!(
+            io.stderr,
+            "warning: {}",
+            escape_controls(&format!("{}: {w}", args.scene))
+        )?;
     }
     let rays = match rays {
         Rays::Uniform(given) => {
@@ -530,7 +535,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             let out = render_osd(&scene, &plan, map, &tags, o, &options)
                 .map_err(|e| CliError::usage(format!("--osd: {e}")))?;
             for w in &out.warnings {
-                writeln!(io.stderr, "warning: --osd: {w}")?;
+                writeln!(io.stderr, "warning: --osd: {}", escape_controls(w))?;
             }
             let osd_pixels = out.osd.iter().filter(|&&b| b).count();
             let mean =
@@ -578,8 +583,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     if !args.quiet {
         let camera: u64 = out.qbuffer.iter().map(|&q| u64::from(q)).sum();
         let total = out.stats.total();
-        writeln!(
-            io.stderr,
+        let line = format!(
             "rendered {} {w}x{h}, {}, crex {} in {total_seconds:.2} s (render {:.2} s, {:.2} Mrays/s{})",
             scene.name,
             out.rays,
@@ -590,7 +594,8 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 Some(e) => format!("; importance map {:.2} s", e.seconds),
                 None => String::new(),
             }
-        )?;
+        );
+        writeln!(io.stderr, "{}", escape_controls(&line))?;
         let per: Vec<String> = crex::Component::ALL
             .iter()
             .zip(out.plan_stats.per_component)
@@ -615,7 +620,11 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             }
         )?;
         for path in &written {
-            writeln!(io.stderr, "wrote {}", path.display())?;
+            writeln!(
+                io.stderr,
+                "wrote {}",
+                escape_controls(&path.display().to_string())
+            )?;
         }
     }
     Ok(EXIT_OK)

@@ -22,11 +22,11 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let map = importance::saliency(&rgb, w, h);
     importance::write_map(&map, &args.output).map_err(|e| CliError::usage(e.to_string()))?;
     let (x, y) = map.argmax();
-    writeln!(
-        io.stderr,
+    let line = format!(
         "saliency of {} ({w}x{h}): maximum at ({x}, {y}); wrote {}",
         args.image.display(),
         args.output.display()
-    )?;
+    );
+    writeln!(io.stderr, "{}", crate::diagnostics::escape_controls(&line))?;
     Ok(EXIT_OK)
 }

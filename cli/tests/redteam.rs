@@ -1434,3 +1434,37 @@ fn a_million_triangle_mesh_loads_and_renders_in_bounded_memory() {
     assert_eq!(code(&r), 0, "{}", stderr(&r));
     assert!(out.exists());
 }
+
+#[test]
+fn control_characters_in_names_are_escaped_in_warnings_and_progress_lines_too() {
+    let dir = fresh("controls-warnings");
+    // A scene without a light (a warning naming the scene) written to an output whose name
+    // holds ESC: every line of the run is free of raw control characters.
+    let scene = dir.join("dark\u{1b}[2J.obj");
+    std::fs::write(&scene, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let out = dir.join("out\u{1b}[31m.png");
+    let r = crex(&[
+        "render",
+        "--scene",
+        s(&scene),
+        "--size",
+        "4x4",
+        "--spp",
+        "1",
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let e = stderr(&r);
+    assert!(e.contains("warning:") && e.contains("wrote"), "{e}");
+    assert!(!e.contains('\u{1b}'), "raw ESC in {e:?}");
+    assert!(out.exists());
+    let map = dir.join("map\u{9b}1m.png");
+    let r = crex(&["saliency", s(&out), "-o", s(&map)]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert!(
+        !stderr(&r).contains('\u{1b}') && !stderr(&r).contains('\u{9b}'),
+        "{}",
+        stderr(&r)
+    );
+}

@@ -254,7 +254,11 @@ fn run_spec(args: &Args, spec: &BenchSpec, io: &mut Io<'_>) -> Result<u8, CliErr
         Event::Working(what) => bar.set_message(what),
         Event::Rendered => bar.inc(1),
         Event::Warning(w) => {
-            if let Err(e) = writeln!(stderr, "warning: {w}") {
+            if let Err(e) = writeln!(
+                stderr,
+                "warning: {}",
+                crate::diagnostics::escape_controls(&w.to_string())
+            ) {
                 stderr_failed.get_or_insert(e);
             }
         }
@@ -274,8 +278,7 @@ fn run_spec(args: &Args, spec: &BenchSpec, io: &mut Io<'_>) -> Result<u8, CliErr
             io.stdout.write_all(table::levels(&results).as_bytes())?;
             io.stdout.write_all(table::targets(&results).as_bytes())?;
             if !args.quiet {
-                writeln!(
-                    io.stderr,
+                let line = format!(
                     "wrote {}, {}{}{}",
                     written.csv.display(),
                     written.json.display(),
@@ -289,14 +292,19 @@ fn run_spec(args: &Args, spec: &BenchSpec, io: &mut Io<'_>) -> Result<u8, CliErr
                         .as_ref()
                         .map(|t| format!(", {}", t.display()))
                         .unwrap_or_default()
-                )?;
+                );
+                writeln!(io.stderr, "{}", crate::diagnostics::escape_controls(&line))?;
             }
         }
         Outcome::Stress(results) => {
             let csv = results.write(&spec.out).map_err(usage)?;
             io.stdout.write_all(table::stress(&results).as_bytes())?;
             if !args.quiet {
-                writeln!(io.stderr, "wrote {}", csv.display())?;
+                writeln!(
+                    io.stderr,
+                    "wrote {}",
+                    crate::diagnostics::escape_controls(&csv.display().to_string())
+                )?;
             }
         }
     }

@@ -140,14 +140,11 @@ fn band_representative(against: impl Fn(u64, u64) -> Ordering, max_den: u64) -> 
         };
         // The largest k with `at(k)` on x's `side`; k = 1 (the mediant) is.
         let (mut good, mut bad) = (1u64, 2u64);
-        loop {
-            match at(bad) {
-                Some(f) => match against(f.0, f.1) {
-                    Ordering::Equal => return Ratio::new(f.0, f.1).expect("den >= 2"),
-                    o if o == side => (good, bad) = (bad, bad.saturating_mul(2)),
-                    _ => break,
-                },
-                None => break,
+        while let Some(f) = at(bad) {
+            match against(f.0, f.1) {
+                Ordering::Equal => return Ratio::new(f.0, f.1).expect("den >= 2"),
+                o if o == side => (good, bad) = (bad, bad.saturating_mul(2)),
+                _ => break,
             }
         }
         while bad - good > 1 {

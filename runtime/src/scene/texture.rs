@@ -285,9 +285,9 @@ mod tests {
         assert!(check_size(p, 0, 5).unwrap_err().to_string().contains("0x5"));
         assert!(check_size(p, 40_000, 1).is_err());
         assert!(check_size(p, 32_768, 32_768).is_err());
-        assert!(check_size(p, 4096, 4096).is_ok());
+        assert!(check_size(p, 4096, 2048).is_ok());
         // Beyond the process-wide image limit, the error names the flag that raises it.
-        let e = check_size(p, 8192, 8192).unwrap_err().to_string();
+        let e = check_size(p, 4096, 4096).unwrap_err().to_string();
         assert!(e.contains("--max-image-pixels"), "{e}");
     }
 

@@ -24,7 +24,7 @@ pub const MAX_TEXTURE_SIDE: u64 = 32_768;
 pub const MAX_TEXTURE_TEXELS: u64 = 1 << 28;
 
 /// What happens to coordinates outside [0, 1].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Wrap {
     /// Tiled: the coordinate modulo 1 (the default of both MTL and the reference).
     Repeat,
@@ -285,9 +285,9 @@ mod tests {
         assert!(check_size(p, 0, 5).unwrap_err().to_string().contains("0x5"));
         assert!(check_size(p, 40_000, 1).is_err());
         assert!(check_size(p, 32_768, 32_768).is_err());
-        assert!(check_size(p, 2048, 2048).is_ok());
+        assert!(check_size(p, 4096, 2048).is_ok());
         // Beyond the process-wide image limit, the error names the flag that raises it.
-        let e = check_size(p, 8192, 8192).unwrap_err().to_string();
+        let e = check_size(p, 4096, 4096).unwrap_err().to_string();
         assert!(e.contains("--max-image-pixels"), "{e}");
     }
 

@@ -24,7 +24,7 @@ pub const MAX_TEXTURE_SIDE: u64 = 32_768;
 pub const MAX_TEXTURE_TEXELS: u64 = 1 << 28;
 
 /// What happens to coordinates outside [0, 1].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Wrap {
     /// Tiled: the coordinate modulo 1 (the default of both MTL and the reference).
     Repeat,

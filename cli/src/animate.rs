@@ -210,18 +210,13 @@ fn image_format(text: &str) -> Result<(OutputFormat, &'static str), CliError> {
     }
 }
 
+/// `render`'s AOV names, of which an animation writes the rays-per-pixel ones.
 fn aovs(list: &[String]) -> Result<Aovs, CliError> {
-    let mut aovs = Aovs::default();
-    for a in list {
-        match a.trim() {
-            "qbuffer" => aovs.qbuffer = true,
-            "osd" => aovs.osd = true,
-            other => {
-                return Err(CliError::usage(format!(
-                    "--aov `{other}`: the AOVs of an animation are `qbuffer` and `osd`"
-                )));
-            }
-        }
+    let aovs = crate::render::parse_aovs(list)?;
+    if aovs.importance || aovs.components {
+        return Err(CliError::usage(
+            "--aov: the AOVs of an animation are `qbuffer` and `osd`".into(),
+        ));
     }
     Ok(aovs)
 }

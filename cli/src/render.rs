@@ -231,7 +231,7 @@ impl ImportanceArgs {
     }
 }
 
-fn parse_aovs(list: &[String]) -> Result<Aovs, CliError> {
+pub(crate) fn parse_aovs(list: &[String]) -> Result<Aovs, CliError> {
     let mut aovs = Aovs::default();
     for name in list {
         match name.trim() {

@@ -1108,12 +1108,48 @@ fn json_values_out_of_range_or_of_the_wrong_type_are_refused() {
     ];
     for (i, (edit, needle)) in cases.into_iter().enumerate() {
         let (json, _) = cbox_copy(&dir.join(i.to_string()), |m| m, edit);
-        refused(&json, "scene.json", None, needle);
+        // A BSDF's problem is placed at its key, an emitter's at its radiance (the values
+        // carry no position of their own).
+        let text = std::fs::read_to_string(&json).unwrap();
+        let anchor = if needle.contains("radiance") || needle.starts_with("emission") {
+            Some("\"radiance_rgb\"")
+        } else if needle.starts_with("camera.")
+            || needle.starts_with("integrator.")
+            || needle.contains("magnitude")
+        {
+            None
+        } else {
+            Some("\"white\": {")
+        };
+        let line = anchor.map(|a| {
+            text.lines()
+                .position(|l| l.contains(a))
+                .expect("the anchor is in the written scene")
+                + 1
+        });
+        refused(&json, "scene.json", line, needle);
     }
     // A document that is not an object says so (not "missing .obj").
     let array = dir.join("array.json");
     std::fs::write(&array, "[1, 2]").unwrap();
     refused(&array, "array.json", None, "a JSON object, not an array");
+}
+
+#[test]
+fn a_bare_model_without_faces_is_refused_naming_its_file() {
+    let dir = fresh("bare-no-faces");
+    let obj = dir.join("points.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\n").unwrap();
+    refused(&obj, "points.obj", None, "no triangles to frame");
+    let ply = dir.join("points.ply");
+    std::fs::write(
+        &ply,
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n\
+         property float z\nelement face 0\nproperty list uchar int vertex_indices\n\
+         end_header\n0 0 0\n",
+    )
+    .unwrap();
+    refused(&ply, "points.ply", None, "no triangles to frame");
 }
 
 /// A TOML scene file in `dir` naming `obj`, with `camera` as its camera table's body.

@@ -78,7 +78,7 @@ pub fn load_bare(files: Files, path: &Path) -> Result<Scene, SceneError> {
         )
     };
     let (w, h) = DEFAULT_SIZE;
-    let camera = default_camera(&triangles, w, h)?;
+    let camera = default_camera(path, &triangles, w, h)?;
     warnings.push(format!(
         "{}: no camera: framed with a default camera, {w}x{h}: {}",
         path.display(),
@@ -111,8 +111,10 @@ pub fn default_light() -> Environment {
     Environment::Constant(Vec3::ONE)
 }
 
-/// A camera framing every vertex of `triangles` at `width` × `height`.
+/// A camera framing every vertex of `triangles` (the model of the file `path`, named in
+/// errors) at `width` × `height`.
 pub fn default_camera(
+    path: &Path,
     triangles: &[TriangleInput],
     width: u32,
     height: u32,
@@ -126,9 +128,10 @@ pub fn default_camera(
         }
     }
     if !(min.is_finite() && max.is_finite()) {
-        return Err(SceneError::Invalid(
-            "the model has no triangles to frame".to_string(),
-        ));
+        return Err(SceneError::Format {
+            path: path.to_path_buf(),
+            message: "the model has no triangles to frame".to_string(),
+        });
     }
     let centre = 0.5 * (min + max);
     let radius = (0.5 * (max - min).length()).max(1e-6);
@@ -173,7 +176,7 @@ mod tests {
             0,
         );
         for (w, h) in [(256, 256), (320, 180), (100, 400)] {
-            let c = default_camera(&tris, w, h).unwrap();
+            let c = default_camera(Path::new("m.obj"), &tris, w, h).unwrap();
             let (right, up, forward) = c.axes();
             let (tx, ty) = c.tangents();
             for t in &tris {
@@ -188,7 +191,7 @@ mod tests {
                 }
             }
         }
-        assert!(default_camera(&[], 4, 4).is_err());
+        assert!(default_camera(Path::new("m.obj"), &[], 4, 4).is_err());
     }
 
     /// An OBJ quad with texture coordinates and an MTL whose material has `map_Kd`, in a

@@ -40,6 +40,28 @@ fn key_line(text: &str, key: &str) -> Option<usize> {
         .then(|| super::file::line_of(text, first))
 }
 
+/// The 1-based line of the JSON string `"value"`, when it occurs once in the text.
+fn string_line(text: &str, value: &str) -> Option<usize> {
+    let quoted = format!("\"{value}\"");
+    let mut at = text.match_indices(&quoted);
+    let (first, _) = at.next()?;
+    at.next()
+        .is_none()
+        .then(|| super::file::line_of(text, first))
+}
+
+/// `error` at `line` when it has no line of its own and `line` is known.
+fn at_line(error: SceneError, line: Option<usize>) -> SceneError {
+    match (error, line) {
+        (SceneError::Format { path, message }, Some(line)) => SceneError::Parse {
+            path,
+            line,
+            message,
+        },
+        (error, _) => error,
+    }
+}
+
 /// An error in the field `key` of the object `object`, on the field's line where
 /// [`key_line`] finds it.
 fn field_error(path: &Path, text: &str, object: &str, key: &str, message: String) -> SceneError {
@@ -427,8 +449,17 @@ fn assign_shapes(
         let b = bsdfs
             .get(bsdf_name)
             .ok_or_else(|| invalid(path, format!("shape `{name}`: no bsdf `{bsdf_name}`")))?;
-        let scattering = bsdf(bsdf_name, b, path)?;
-        let emission = emission(s, name, path)?;
+        // A problem inside a BSDF is placed at the BSDF's key, one of an emitter at its
+        // radiance (when only one emitter has one) or its shape's name: the values
+        // themselves carry no position.
+        let emitter_line = || {
+            key_line(text, "radiance_rgb")
+                .or_else(|| key_line(text, "radiance"))
+                .or_else(|| string_line(text, name))
+        };
+        let scattering =
+            bsdf(bsdf_name, b, path).map_err(|e| at_line(e, key_line(text, bsdf_name)))?;
+        let emission = emission(s, name, path).map_err(|e| at_line(e, emitter_line()))?;
         // An emitter shares its BSDF with other shapes (the light is white
         // like the walls), so each shape gets the material it needs.
         let material = Material {
@@ -443,7 +474,7 @@ fn assign_shapes(
         // The validator's ranges, as for every format; a BSDF problem at its definition.
         validate::material(&material).map_err(|p| {
             let line = if p.field == "emission" {
-                key_line(text, "radiance_rgb").or_else(|| key_line(text, "radiance"))
+                emitter_line()
             } else {
                 key_line(text, bsdf_name)
             };

@@ -1504,7 +1504,7 @@ impl Loader {
         let camera = match self.camera {
             Some(c) => c,
             None => {
-                let camera = super::framing::default_camera(&self.triangles, 256, 256)?;
+                let camera = super::framing::default_camera(path, &self.triangles, 256, 256)?;
                 warnings.push(format!(
                     "{}: no <sensor>: framed with a default camera ({})",
                     path.display(),

@@ -7,7 +7,7 @@ use crate::render::{check_crex, check_depth_and_threads, load_scene, parse_size,
 use crate::{CliError, EXIT_OK, Io};
 use crex_runtime::ScenePlan;
 use crex_runtime::animate::{Animation, CSV_HEADER, render_frame};
-use crex_runtime::aov::{self, Aovs, OutputFormat, RaysAov};
+use crex_runtime::aov::{self, AovData, Aovs, OutputFormat};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -163,10 +163,11 @@ fn render_frames(
             &frame.image,
             None,
             plan.plan(),
-            RaysAov {
+            AovData {
                 qbuffer: aovs.qbuffer.then_some(frame.qbuffer.as_slice()),
                 osd: aovs.osd.then_some(frame.osd.0.as_slice()),
                 names: &frame.osd.1,
+                snapshot: None,
             },
         )
         .map_err(|e| CliError::usage(format!("frame {f}: {e}")))?;
@@ -213,7 +214,7 @@ fn image_format(text: &str) -> Result<(OutputFormat, &'static str), CliError> {
 /// `render`'s AOV names, of which an animation writes the rays-per-pixel ones.
 fn aovs(list: &[String]) -> Result<Aovs, CliError> {
     let aovs = crate::render::parse_aovs(list)?;
-    if aovs.importance || aovs.components {
+    if aovs.importance || aovs.components || aovs.snapshot {
         return Err(CliError::usage(
             "--aov: the AOVs of an animation are `qbuffer` and `osd`".into(),
         ));

@@ -71,11 +71,12 @@ pub struct Args {
     pub no_prune: bool,
     /// Extra outputs, comma-separated: `importance` (the map), `components`
     /// (which `{ }` items each pixel received, colour-coded), `qbuffer` (rays
-    /// per pixel) and `osd` (the on-screen-distractor map, with `--osd`).
+    /// per pixel), `osd` (the on-screen-distractor map, with `--osd`) and
+    /// `snapshot` (the pre-selective snapshot the saliency map is made from).
     /// An EXR output gets them as layers (`importance.Y`, `components.R/G/B`,
-    /// `qbuffer.Y`, `osd.Y`); either way PNGs are written beside the output:
-    /// `NAME.importance.png`, `NAME.components.png`, `NAME.qbuffer.png` and
-    /// `NAME.osd.png` (with legends).
+    /// `qbuffer.Y`, `osd.Y`, `snapshot.R/G/B`); either way PNGs are written
+    /// beside the output: `NAME.importance.png`, `NAME.components.png`,
+    /// `NAME.qbuffer.png`, `NAME.osd.png` (with legends) and `NAME.snapshot.png`.
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub aov: Vec<String>,
     /// The output image: `.exr` (linear float RGB) or `.png` (sRGB, 8 bit).
@@ -239,9 +240,11 @@ pub(crate) fn parse_aovs(list: &[String]) -> Result<Aovs, CliError> {
             "components" => aovs.components = true,
             "qbuffer" => aovs.qbuffer = true,
             "osd" => aovs.osd = true,
+            "snapshot" => aovs.snapshot = true,
             other => {
                 return Err(CliError::usage(format!(
-                    "--aov `{other}`: the AOVs are `importance`, `components`, `qbuffer` and `osd`"
+                    "--aov `{other}`: the AOVs are `importance`, `components`, `qbuffer`, `osd` \
+                     and `snapshot`"
                 )));
             }
         }
@@ -555,10 +558,23 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             "the render produced non-finite pixels; nothing was written".into(),
         ));
     }
-    let aov_rays = aov::RaysAov {
+    // The snapshot a saliency map was computed from, or one rendered for the AOV alone
+    // (its time counts in the total).
+    let rendered_shot;
+    let snapshot = match importance.as_ref().and_then(|e| e.snapshot.as_ref()) {
+        _ if !aovs.snapshot => None,
+        Some(shot) => Some(shot),
+        None => {
+            rendered_shot = crex_runtime::importance::snapshot(&scene, &plan, &options)
+                .map_err(|e| CliError::usage(format!("--aov snapshot: {e}")))?;
+            Some(&rendered_shot)
+        }
+    };
+    let aov_rays = aov::AovData {
         qbuffer: Some(&out.qbuffer),
         osd: out.osd.as_ref().map(|(m, _)| m.as_slice()),
         names: out.osd.as_ref().map_or(&[], |(_, n)| n.as_slice()),
+        snapshot,
     };
     let written = aov::write_outputs(
         &args.output,

@@ -333,3 +333,86 @@ fn a_map_of_another_size_is_resampled_and_out_of_range_values_are_clamped() {
     assert_eq!(map[0], 1.0);
     assert_eq!(map[80 * 60 - 1], 0.0);
 }
+
+/// Renders the corridor at 48x32, `spp` samples, with `extra`, to `name`; panics unless it
+/// succeeds.
+fn corridor_render(name: &str, spp: &str, extra: &[&str]) -> PathBuf {
+    let out = tmp(name);
+    let mut args = vec![
+        "render",
+        "--scene",
+        "corridor",
+        "--size",
+        "48x32",
+        "--spp",
+        spp,
+        "--seed",
+        "5",
+        "--quiet",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    let o = crex(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    out
+}
+
+/// The snapshot AOV is the crex's part before its first `{` rendered at one sample per
+/// pixel (the seed paper's Figure 3, left): the same image as rendering that part alone at
+/// 1 spp, whatever the importance source (a saliency map's own snapshot is reused; a task
+/// map's render makes one), as EXR layers and as a PNG beside a PNG output.
+#[test]
+fn the_snapshot_aov_is_the_pre_selective_part_at_one_sample() {
+    let layers = |path: &Path| -> Vec<Vec<f32>> {
+        ["snapshot.R", "snapshot.G", "snapshot.B"]
+            .iter()
+            .map(|c| aov::read_exr_channel(path, c).expect("a snapshot layer"))
+            .collect()
+    };
+    let crex_args = ["--crex", "TT{MRSGD}"];
+    let saliency = corridor_render(
+        "snap-saliency.exr",
+        "2",
+        &[
+            &crex_args[..],
+            &["--importance", "saliency", "--aov", "snapshot"],
+        ]
+        .concat(),
+    );
+    let task = corridor_render(
+        "snap-task.exr",
+        "2",
+        &[
+            &crex_args[..],
+            &["--importance", "task", "--aov", "snapshot"],
+        ]
+        .concat(),
+    );
+    let prefix = corridor_render("snap-prefix.exr", "1", &["--crex", "TT"]);
+    let want = crex_runtime::Image::read_exr(&prefix).unwrap();
+    let want: Vec<Vec<f32>> = (0..3)
+        .map(|c| want.pixels.iter().map(|p| p[c]).collect())
+        .collect();
+    assert!(want[0].iter().any(|&v| v > 0.0), "a lit prefix image");
+    assert_eq!(layers(&saliency), want, "the saliency map's snapshot");
+    assert_eq!(layers(&task), want, "a snapshot made for the AOV");
+    // The final image is not the snapshot: the render has 2 spp and the `{ }` items.
+    let image = crex_runtime::Image::read_exr(&saliency).unwrap();
+    assert_ne!(
+        image.pixels.iter().map(|p| p[0]).collect::<Vec<_>>(),
+        want[0]
+    );
+    // A PNG output gets NAME.snapshot.png, at the image's size.
+    let png = corridor_render(
+        "snap.png",
+        "2",
+        &[
+            &crex_args[..],
+            &["--importance", "saliency", "--aov", "snapshot"],
+        ]
+        .concat(),
+    );
+    let shot = image::open(png.with_file_name("snap.snapshot.png")).unwrap();
+    assert_eq!((shot.width(), shot.height()), (48, 32));
+}

@@ -9,6 +9,9 @@
 //! [0, t1], (t1, t2], …, (tm, 1]; every pixel of a band receives the same
 //! items, so one colour per band says everything.
 //!
+//! The `snapshot` AOV is the pre-selective snapshot (the seed paper's Figures 3 and 4, left):
+//! the image the saliency map is computed from, as `snapshot.R/G/B` layers and a PNG.
+//!
 //! Files: the EXR gets extra channels in the usual layer-prefix convention
 //! (`importance.Y`, `components.R/G/B` beside the image's `R`, `G`, `B`), read
 //! by compositing tools as layers; PNGs beside the output show the maps.
@@ -33,17 +36,22 @@ pub struct Aovs {
     /// The on-screen-distractor map: layer `osd.Y` (1 on OSD pixels), and `NAME.osd.png` with
     /// a legend (each distractor's colour, share of pixels).
     pub osd: bool,
+    /// The pre-selective snapshot (see [`crate::importance::snapshot()`]): layers
+    /// `snapshot.R/G/B`, and `NAME.snapshot.png`.
+    pub snapshot: bool,
 }
 
-/// The per-pixel rays of a render, for the `qbuffer` and `osd` AOVs.
+/// What a render produced besides its image, for the `qbuffer`, `osd` and `snapshot` AOVs.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct RaysAov<'a> {
+pub struct AovData<'a> {
     /// Samples rendered per pixel, row-major.
     pub qbuffer: Option<&'a [u32]>,
     /// Per pixel, the distractor it shows (an index into `names`), if any.
     pub osd: Option<&'a [Option<u32>]>,
     /// Names of the distractors, for the legend.
     pub names: &'a [String],
+    /// The pre-selective snapshot, at the image's size.
+    pub snapshot: Option<&'a Image>,
 }
 
 /// The format of an output image, by its file name.
@@ -101,8 +109,8 @@ pub fn beside(output: &Path, suffix: &str) -> PathBuf {
 }
 
 /// Writes a render's image to `output` and the AOVs asked for: as layers of the EXR, and
-/// as PNGs beside it. Without a map every pixel has importance 1; `rays` holds the q-buffer
-/// and OSD map when they are asked for. Returns the files written: all of them, or on an
+/// as PNGs beside it. Without a map every pixel has importance 1; `data` holds the q-buffer,
+/// OSD map and snapshot when they are asked for. Returns the files written: all of them, or on an
 /// error none (each is staged, and all are committed together).
 pub fn write_outputs(
     output: &Path,
@@ -111,11 +119,11 @@ pub fn write_outputs(
     image: &Image,
     importance: Option<&ImportanceMap>,
     plan: &Plan,
-    rays: RaysAov<'_>,
+    data: AovData<'_>,
 ) -> Result<Vec<PathBuf>, OutputError> {
     let mut out = Outputs::new();
     stage_outputs(
-        &mut out, output, format, aovs, image, importance, plan, rays,
+        &mut out, output, format, aovs, image, importance, plan, data,
     )?;
     out.commit().map_err(OutputError::Film)
 }
@@ -131,7 +139,7 @@ pub fn stage_outputs(
     image: &Image,
     importance: Option<&ImportanceMap>,
     plan: &Plan,
-    rays: RaysAov<'_>,
+    data: AovData<'_>,
 ) -> Result<(), OutputError> {
     let (w, h) = (image.width, image.height);
     let ones;
@@ -145,8 +153,16 @@ pub fn stage_outputs(
     let groups = plan.brace_groups();
     let bands = plan.brace_bands();
     let per_pixel = component_bands(&bands, importance);
-    let qbuffer = rays.qbuffer.filter(|_| aovs.qbuffer);
-    let osd = rays.osd.filter(|_| aovs.osd);
+    let qbuffer = data.qbuffer.filter(|_| aovs.qbuffer);
+    let osd = data.osd.filter(|_| aovs.osd);
+    let snapshot = data.snapshot.filter(|_| aovs.snapshot);
+    if let Some(shot) = snapshot {
+        assert_eq!(
+            (shot.width, shot.height),
+            (w, h),
+            "the snapshot has the image's size"
+        );
+    }
     let mut layers = Vec::new();
     if aovs.importance {
         layers.push(("importance.Y".to_string(), importance.to_vec()));
@@ -173,6 +189,14 @@ pub fn stage_outputs(
                 .map(|d| if d.is_some() { 1.0 } else { 0.0 })
                 .collect(),
         ));
+    }
+    if let Some(shot) = snapshot {
+        for (c, name) in ["R", "G", "B"].iter().enumerate() {
+            layers.push((
+                format!("snapshot.{name}"),
+                shot.pixels.iter().map(|p| p[c]).collect(),
+            ));
+        }
     }
     match format {
         OutputFormat::Exr if !layers.is_empty() => {
@@ -201,7 +225,11 @@ pub fn stage_outputs(
     }
     if let Some(o) = osd {
         let path = beside(output, "osd");
-        osd_png(out, o, rays.names, w, h, &path).map_err(OutputError::Film)?;
+        osd_png(out, o, data.names, w, h, &path).map_err(OutputError::Film)?;
+    }
+    if let Some(shot) = snapshot {
+        shot.stage_png(out, &beside(output, "snapshot"))
+            .map_err(OutputError::Film)?;
     }
     Ok(())
 }
@@ -214,6 +242,7 @@ pub fn output_files(output: &Path, aovs: Aovs) -> Vec<PathBuf> {
         (aovs.components, "components"),
         (aovs.qbuffer, "qbuffer"),
         (aovs.osd, "osd"),
+        (aovs.snapshot, "snapshot"),
     ] {
         if wanted {
             files.push(beside(output, suffix));

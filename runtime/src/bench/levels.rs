@@ -316,6 +316,7 @@ mod tests {
                 map: ImportanceMap::new(width, height, values).unwrap(),
                 warnings: vec!["a warning".into()],
                 seconds: wall.elapsed().as_secs_f64(),
+                snapshot: None,
             }))
         }
     }

@@ -39,10 +39,15 @@ pub fn saliency_importance(
     options: &RenderOptions,
 ) -> Result<Vec<f32>, RenderError> {
     let shot = snapshot(scene, plan, options)?;
-    let rgb = display(&shot);
-    Ok(crate::render::in_pool(options.threads, || {
+    Ok(saliency_of(&shot, options))
+}
+
+/// The saliency of a snapshot, one value in [0, 1] per pixel, on the render's threads.
+pub fn saliency_of(shot: &Image, options: &RenderOptions) -> Vec<f32> {
+    let rgb = display(shot);
+    crate::render::in_pool(options.threads, || {
         saliency(&rgb, shot.width, shot.height).data
-    }))
+    })
 }
 
 #[cfg(test)]

@@ -13,7 +13,8 @@
 //! per evaluation even when named twice.
 
 use super::task::{Viewing, task_map};
-use super::{ImportanceError, ImportanceMap, Map, for_image, read_map, saliency_importance};
+use super::{ImportanceError, ImportanceMap, Map, for_image, read_map, saliency_of, snapshot};
+use crate::film::Image;
 use crate::render::{RenderOptions, in_pool};
 use crate::scene::Scene;
 use crate::scene::file::ObjectTags;
@@ -155,6 +156,9 @@ pub struct Evaluated {
     pub warnings: Vec<String>,
     /// Wall-clock seconds of the evaluation.
     pub seconds: f64,
+    /// The pre-selective snapshot, when a `saliency` part of the source rendered one (the
+    /// `snapshot` AOV shows it without rendering it again).
+    pub snapshot: Option<Image>,
 }
 
 impl Source {
@@ -162,17 +166,15 @@ impl Source {
     pub fn evaluate(&self, cx: &Context<'_>) -> Result<Evaluated, ImportanceError> {
         let start = Instant::now();
         let (w, h) = cx.options.image_size(cx.scene);
-        let mut cache: Vec<(Source, Vec<f32>)> = Vec::new();
-        let mut warnings = Vec::new();
-        let values = in_pool(cx.options.threads, || {
-            self.compute(cx, &mut cache, &mut warnings)
-        })?;
+        let mut scratch = Scratch::default();
+        let values = in_pool(cx.options.threads, || self.compute(cx, &mut scratch))?;
         let map = ImportanceMap::new(w, h, values)
             .map_err(|e| ImportanceError::Invalid(format!("{self:?}: {e}")))?;
         Ok(Evaluated {
             map,
-            warnings,
+            warnings: scratch.warnings,
             seconds: start.elapsed().as_secs_f64(),
+            snapshot: scratch.snapshot,
         })
     }
 
@@ -182,8 +184,7 @@ impl Source {
     fn compute(
         &self,
         cx: &Context<'_>,
-        cache: &mut Vec<(Source, Vec<f32>)>,
-        warnings: &mut Vec<String>,
+        scratch: &mut Scratch,
     ) -> Result<Vec<f32>, ImportanceError> {
         let camera = cx.options.camera(cx.scene);
         let (w, h) = (camera.width as usize, camera.height as usize);
@@ -192,7 +193,7 @@ impl Source {
             Source::Max(parts) => {
                 let mut out = vec![0.0f32; n];
                 for p in parts {
-                    for (o, v) in out.iter_mut().zip(p.compute(cx, cache, warnings)?) {
+                    for (o, v) in out.iter_mut().zip(p.compute(cx, scratch)?) {
                         *o = o.max(v);
                     }
                 }
@@ -203,7 +204,7 @@ impl Source {
                 let mut acc = vec![0.0f64; n];
                 if total > 0.0 {
                     for (p, w) in parts {
-                        let m = p.compute(cx, cache, warnings)?;
+                        let m = p.compute(cx, scratch)?;
                         for (a, v) in acc.iter_mut().zip(m) {
                             *a += w / total * f64::from(v);
                         }
@@ -214,17 +215,26 @@ impl Source {
                     .map(|v| (v as f32).clamp(0.0, 1.0))
                     .collect())
             }
-            Source::Saliency => memo(cache, self, || {
-                saliency_importance(cx.scene, cx.plan, cx.options).map_err(ImportanceError::Render)
+            Source::Saliency => {
+                let shot = &mut scratch.snapshot;
+                memo(&mut scratch.cache, self, || {
+                    let image =
+                        snapshot(cx.scene, cx.plan, cx.options).map_err(ImportanceError::Render)?;
+                    let map = saliency_of(&image, cx.options);
+                    *shot = Some(image);
+                    Ok(map)
+                })
+            }
+            Source::File(path) => memo(&mut scratch.cache, self, || {
+                Ok(for_image(&read_map(path)?, w, h))
             }),
-            Source::File(path) => memo(cache, self, || Ok(for_image(&read_map(path)?, w, h))),
-            Source::Task(tag) => memo(cache, self, || {
+            Source::Task(tag) => memo(&mut scratch.cache, self, || {
                 cx.viewing.validate().map_err(ImportanceError::Invalid)?;
                 let (map, visible): (Map, bool) =
                     task_map(cx.scene, &camera, cx.tags, tag, &cx.viewing)
                         .map_err(|e| ImportanceError::Invalid(e.to_string()))?;
                 if !visible {
-                    warnings.push(format!(
+                    scratch.warnings.push(format!(
                         "no object tagged `{tag}` is in view: the task map is 0 everywhere"
                     ));
                 }
@@ -232,6 +242,15 @@ impl Source {
             }),
         }
     }
+}
+
+/// What one evaluation gathers besides its map: plain sources computed so far (each once),
+/// the warnings, and the snapshot if one was rendered.
+#[derive(Default)]
+struct Scratch {
+    cache: Vec<(Source, Vec<f32>)>,
+    warnings: Vec<String>,
+    snapshot: Option<Image>,
 }
 
 /// The map of `key` from the cache, or computed and cached.

@@ -6,7 +6,7 @@ use crate::lint::LimitArgs;
 use crate::render::{check_crex, check_depth_and_threads, load_scene, parse_size, render_options};
 use crate::{CliError, EXIT_OK, Io};
 use crex_runtime::ScenePlan;
-use crex_runtime::animate::{Animation, CSV_HEADER, render_frame};
+use crex_runtime::animate::{Animation, CSV_HEADER, history_before, render_frame};
 use crex_runtime::aov::{self, AovData, Aovs, OutputFormat};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -141,9 +141,10 @@ fn render_frames(
     let mut csv = format!("{CSV_HEADER}\n");
     let mut staged = crex_runtime::output::Outputs::new();
     let mut counts = [0usize; 3];
+    let mut history = history_before(animation, first, scene, &base, &options);
     for f in first..=last {
         scene.camera = animation.camera(f, &base);
-        let frame = render_frame(animation, f, scene, plan, tags, &options)
+        let frame = render_frame(animation, f, scene, plan, tags, &options, &mut history)
             .map_err(|e| CliError::usage(format!("frame {f}: {e}")))?;
         for w in &frame.warnings {
             bar.suspend(|| writeln!(io.stderr, "warning: frame {f}: {w}"))?;

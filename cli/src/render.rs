@@ -161,8 +161,10 @@ pub struct ImportanceArgs {
     /// when it starts with `{`), `task` or `task:TAG` (objects with that tag
     /// in the scene file, 1 on them, falling off over the foveal angle),
     /// `file:PATH` (a grey PNG of 8 or 16 bits or an EXR, resampled to the
-    /// image, clamped to [0, 1]), `max:A,B,...` or `mix:A=w,B=w,...`.
-    /// Without it every pixel has importance 1.
+    /// image, clamped to [0, 1]), `depth` (near surfaces 1, far ones 0),
+    /// `max:A,B,...` or `mix:A=w,B=w,...` (`motion` and `habituation` are
+    /// animation features: see `crex animate`). Without it every pixel has
+    /// importance 1.
     #[arg(long, value_name = "SOURCE")]
     pub importance: Option<String>,
     /// Task maps: the angle in degrees over which importance falls from 1 at
@@ -221,6 +223,7 @@ impl ImportanceArgs {
             tags,
             viewing: self.viewing(),
             options,
+            history: None,
         };
         let out = source
             .evaluate(&cx)

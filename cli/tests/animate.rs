@@ -197,6 +197,36 @@ fn mistakes_in_the_file_are_refused_with_their_line_and_nothing_is_written() {
         ),
         (format!("{head}[osd]\nradius = 0\n{}", key(0)), "radius"),
         (
+            format!(
+                "{head}[osd]\nbase = 1\n[importance]\nsource = \"depth\"\n{}",
+                key(0)
+            ),
+            ":5: [importance] and [osd] are two renderers",
+        ),
+        (
+            format!("{head}[importance]\nsource = \"motion:0\"\n{}", key(0)),
+            ":3: [importance] source: `motion:0`",
+        ),
+        (
+            format!(
+                "{head}[importance]\nsource = \"depth\"\nrpp = \"4..2\"\n{}",
+                key(0)
+            ),
+            ":3: [importance] rpp: 4..2: MIN is above MAX",
+        ),
+        (
+            format!(
+                "{head}[importance]\nsource = \"habituation\"\n{}[[frame]]\nfirst = 0\ndistractors = []\n",
+                key(0)
+            ),
+            ":9: distractors",
+        ),
+        (
+            format!("{head}[importance]\nsource = \"task:door\"\n{}", key(0)),
+            "no object of the scene is tagged `door`",
+        ),
+        (format!("fps = 0\n{head}{}", key(0)), ":1: fps = 0"),
+        (
             "scene = \"corridor\"\nframes = 0\n".to_string(),
             ":2: frames = 0",
         ),
@@ -212,4 +242,124 @@ fn mistakes_in_the_file_are_refused_with_their_line_and_nothing_is_written() {
         assert!(err.contains(needle), "case {i}: `{err}` lacks `{needle}`");
         assert!(!out.exists(), "case {i}: {} was created", out.display());
     }
+}
+
+/// An animation rendered by importance from the object-space features: under
+/// `habituation` every object is new in the first frame (all pixels at the most rays) and
+/// grows familiar (fewer rays as the walk goes on); a frame rendered alone equals the same
+/// frame of the whole run, since the earlier frames' history is replayed; `motion` is 0
+/// while the camera holds still before its first keyframe.
+#[test]
+fn object_space_features_drive_an_importance_animation() {
+    let dir = tmp("object-space");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("anim.toml");
+    let keys = "[[keyframe]]\nframe = 2\norigin = [0, 1.6, 1.2]\ntarget = [0, 1.45, -10]\n\
+                [[keyframe]]\nframe = 5\norigin = [0, 1.6, -3]\ntarget = [0.5, 1.45, -12]\n";
+    let write = |source: &str| {
+        std::fs::write(
+            &file,
+            format!(
+                "scene = \"corridor\"\nframes = 6\nfps = 4\n[importance]\nsource = \"{source}\"\nrpp = \"1..4\"\n{keys}"
+            ),
+        )
+        .unwrap();
+    };
+    let run = |out: &Path, frames: &str| {
+        let (code, err) = crex(&[
+            "animate",
+            s(&file),
+            "--out",
+            s(out),
+            "--frames",
+            frames,
+            "--size",
+            "24x18",
+            "--format",
+            "exr",
+            "--aov",
+            "qbuffer",
+            "--quiet",
+        ]);
+        assert_eq!(code, 0, "{err}");
+    };
+    let mean_rpp =
+        |r: &std::collections::BTreeMap<String, String>| -> f64 { r["mean_rpp"].parse().unwrap() };
+    write("habituation:0.25");
+    let all = dir.join("all");
+    run(&all, "0..5");
+    let rows = csv(&all);
+    assert_eq!(rows.len(), 6);
+    assert!(rows.iter().all(|r| r["rendered"] == "selective"));
+    // The corridor is closed: every pixel shows an object, all new in frame 0.
+    assert_eq!(mean_rpp(&rows[0]), 4.0);
+    for pair in rows.windows(2).take(3) {
+        assert!(mean_rpp(&pair[1]) < mean_rpp(&pair[0]), "habituation fades");
+    }
+    let alone = dir.join("alone");
+    run(&alone, "3..3");
+    assert_eq!(
+        exr(&alone.join("frame-00003.exr")),
+        exr(&all.join("frame-00003.exr")),
+        "frame 3 alone replays frames 0 to 2"
+    );
+    // Motion: frames 0 to 2 hold still (1 ray everywhere), frame 3 moves.
+    write("motion");
+    let motion = dir.join("motion");
+    run(&motion, "0..3");
+    let rows = csv(&motion);
+    for r in &rows[..3] {
+        assert_eq!(mean_rpp(r), 1.0, "frame {}", r["frame"]);
+    }
+    assert!(mean_rpp(&rows[3]) > 1.2, "{}", rows[3]["mean_rpp"]);
+    let q =
+        crex_runtime::aov::read_exr_channel(&motion.join("frame-00003.exr"), "qbuffer.Y").unwrap();
+    assert!(
+        q.contains(&4.0) && q.contains(&1.0),
+        "fast and still pixels"
+    );
+}
+
+/// A single render has no earlier frames: `motion` and `habituation` are refused there,
+/// `depth` renders.
+#[test]
+fn animation_features_are_refused_in_a_single_render() {
+    for source in ["motion", "mix:saliency=1,habituation=1"] {
+        let out = tmp(&format!("single-{}.png", source.len()));
+        let (code, err) = crex(&[
+            "render",
+            "--scene",
+            "corridor",
+            "--size",
+            "8x6",
+            "--spp",
+            "1",
+            "--crex",
+            "{D}",
+            "--importance",
+            source,
+            "-o",
+            s(&out),
+        ]);
+        assert_eq!(code, 2, "{source}: {err}");
+        assert!(err.contains("is a feature of animations"), "{err}");
+        assert!(!out.exists());
+    }
+    let out = tmp("single-depth.png");
+    let (code, err) = crex(&[
+        "render",
+        "--scene",
+        "corridor",
+        "--size",
+        "8x6",
+        "--spp",
+        "1",
+        "--crex",
+        "{D}",
+        "--importance",
+        "depth",
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(code, 0, "{err}");
 }

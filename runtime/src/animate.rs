@@ -1,7 +1,9 @@
-//! Animations for the on-screen-distractor renderer (the seed paper's §3.1 walk-throughs): a
-//! TOML file lists the frames, the camera's keyframes, and per frame how it is rendered and
-//! which distractors are active. `crex animate FILE --out DIR` renders them; the format is
-//! documented in `docs/animate.md`.
+//! Animations for the on-screen-distractor renderer (the seed paper's §3.1 walk-throughs)
+//! or for rendering by importance with the object-space features of §3.3 (an `[importance]`
+//! table instead of `[osd]`; see [`crate::importance::object`]): a TOML file lists the
+//! frames, the camera's keyframes, and per frame how it is rendered and which distractors
+//! are active. `crex animate FILE --out DIR` renders them; the format is documented in
+//! `docs/animate.md`.
 //!
 //! ```toml
 //! scene = "corridor"              # a built-in scene, or a scene file relative to this file
@@ -50,14 +52,20 @@ use toml::Spanned;
 
 use crate::ScenePlan;
 use crate::film::Image;
+use crate::importance::object::{self, History};
+use crate::importance::{Context, Source, Viewing};
 use crate::osd::{OsdOptions, render_osd};
-use crate::render::{RenderOptions, SampleBudget, render};
+use crate::rays::RaysPerPixel;
+use crate::render::{RenderOptions, SampleBudget, in_pool, render};
 use crate::scene::file::ObjectTags;
 use crate::scene::{Camera, Scene};
 use crate::wavefront::TraceStats;
 
 /// The most frames an animation may have (a typo, not a request).
 pub const MAX_FRAMES: u32 = 100_000;
+
+/// Frames per second when the file gives none.
+pub const DEFAULT_FPS: f64 = 24.0;
 
 /// A mistake in an animation file, at its line when it has one.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -148,8 +156,21 @@ pub struct FrameRange {
 pub struct FrameSettings {
     /// How it is rendered.
     pub mode: Mode,
+    /// The base quality a range set, if any (the OSD's base pass, or the importance
+    /// renderer's fewest rays per pixel).
+    pub base: Option<u32>,
     /// The OSD renderer's options for it (base quality and active distractors set).
     pub osd: OsdOptions,
+}
+
+/// The importance renderer of an animation (its `[importance]` table): rays per pixel, and
+/// the `{ }` items of the crex, from one importance source per frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportanceSettings {
+    /// The source, evaluated for every frame with the animation's [`History`].
+    pub source: Source,
+    /// Rays per pixel from importance; `max` is also the high-quality frames' count.
+    pub rpp: RaysPerPixel,
 }
 
 /// An animation file, read and checked.
@@ -163,8 +184,13 @@ pub struct Animation {
     pub crex: String,
     /// Number of frames.
     pub frames: u32,
+    /// Frames per second (the clock of `habituation`).
+    pub fps: f64,
     /// The OSD renderer's defaults.
     pub osd: OsdOptions,
+    /// The importance renderer, when the file has an `[importance]` table (instead of the
+    /// OSD renderer).
+    pub importance: Option<ImportanceSettings>,
     /// Keyframes, by frame.
     pub keyframes: Vec<Keyframe>,
     /// Per-range settings, in file order.
@@ -177,8 +203,11 @@ struct Raw {
     scene: Spanned<String>,
     crex: Option<String>,
     frames: Spanned<i64>,
+    fps: Option<Spanned<f64>>,
     #[serde(default)]
     osd: Option<Spanned<RawOsd>>,
+    #[serde(default)]
+    importance: Option<Spanned<RawImportance>>,
     #[serde(default)]
     keyframe: Vec<Spanned<RawKeyframe>>,
     #[serde(default)]
@@ -193,6 +222,14 @@ struct RawOsd {
     rpp: Option<i64>,
     detect: Option<String>,
     radius: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawImportance {
+    source: String,
+    rpp: Option<String>,
+    map: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -283,6 +320,48 @@ impl Animation {
                 .map_err(|e| at(span, format!("[osd]: {e}")))?;
         }
 
+        let fps = match &raw.fps {
+            None => DEFAULT_FPS,
+            Some(f) => {
+                let v = *f.get_ref();
+                if !(v.is_finite() && v > 0.0 && v <= 1000.0) {
+                    return Err(at(
+                        f.span().start,
+                        format!("fps = {v}: must be above 0 and at most 1000"),
+                    ));
+                }
+                v
+            }
+        };
+        let importance = match &raw.importance {
+            None => None,
+            Some(i) => {
+                let span = i.span().start;
+                if raw.osd.is_some() {
+                    return Err(at(
+                        span,
+                        "[importance] and [osd] are two renderers: give one".into(),
+                    ));
+                }
+                let i = i.get_ref();
+                let source: Source =
+                    i.source
+                        .parse()
+                        .map_err(|e: crate::importance::source::SourceError| {
+                            at(span, format!("[importance] source: {e}"))
+                        })?;
+                let rpp = RaysPerPixel::parse(
+                    i.rpp.as_deref().unwrap_or("1..16"),
+                    i.map.as_deref().unwrap_or("linear"),
+                    crate::bench::levels::MAX_SPP,
+                )
+                .map_err(|e| at(span, format!("[importance] rpp: {e}")))?;
+                Some(ImportanceSettings { source, rpp })
+            }
+        };
+        // The high-quality count, and the bound of every frame's base quality.
+        let top = importance.as_ref().map_or(osd.distractor, |i| i.rpp.max);
+
         if raw.keyframe.is_empty() {
             return Err(AnimationError {
                 path: path.to_path_buf(),
@@ -359,13 +438,17 @@ impl Animation {
                 Some(b) => {
                     let b = u32::try_from(b)
                         .ok()
-                        .filter(|&b| b >= 1 && b <= osd.distractor)
+                        .filter(|&b| b >= 1 && b <= top)
                         .ok_or_else(|| {
                             at(
                                 start,
                                 format!(
-                                    "base = {b}: must be 1 to the [osd] rpp ({})",
-                                    osd.distractor
+                                    "base = {b}: must be 1 to the {} ({top})",
+                                    if importance.is_some() {
+                                        "[importance] rpp's MAX"
+                                    } else {
+                                        "[osd] rpp"
+                                    }
                                 ),
                             )
                         })?;
@@ -373,6 +456,12 @@ impl Animation {
                 }
                 None => None,
             };
+            if importance.is_some() && v.distractors.is_some() {
+                return Err(at(
+                    start,
+                    "distractors: active distractors are the [osd] renderer's; this file renders by [importance]".into(),
+                ));
+            }
             ranges.push(FrameRange {
                 first: v.first as u32,
                 last: last as u32,
@@ -394,7 +483,9 @@ impl Animation {
             scene,
             crex: raw.crex.unwrap_or_else(|| "(DGSTRM)*".into()),
             frames,
+            fps,
             osd,
+            importance,
             keyframes,
             ranges,
         })
@@ -441,6 +532,7 @@ impl Animation {
     /// The settings of `frame`, every `[[frame]]` range that holds it applied in order.
     pub fn settings(&self, frame: u32) -> FrameSettings {
         let mut mode = Mode::Auto;
+        let mut base = None;
         let mut osd = self.osd.clone();
         for r in self
             .ranges
@@ -452,12 +544,13 @@ impl Animation {
             }
             if let Some(b) = r.base {
                 osd.base = b;
+                base = Some(b);
             }
             if let Some(d) = &r.distractors {
                 osd.active = Some(d.clone());
             }
         }
-        FrameSettings { mode, osd }
+        FrameSettings { mode, base, osd }
     }
 
     /// Refuses, before any frame renders, the distractors that `scene` does not have and a
@@ -475,6 +568,22 @@ impl Animation {
                     message: format!("frame {f}: the interpolated camera: {e}"),
                 },
             )?;
+        }
+        if let Some(imp) = &self.importance {
+            for part in imp.source.plain_parts() {
+                if let Source::Task(tag) = part {
+                    if tags.groups_with(tag).is_empty() {
+                        return Err(AnimationError {
+                            path: self.path.clone(),
+                            line: None,
+                            message: format!(
+                                "[importance] source: no object of the scene is tagged `{tag}`"
+                            ),
+                        });
+                    }
+                }
+            }
+            return Ok(());
         }
         let mut checked: Vec<Option<Vec<String>>> = Vec::new();
         for f in 0..self.frames {
@@ -494,6 +603,29 @@ impl Animation {
         Ok(())
     }
 }
+
+/// Why a frame could not be rendered.
+#[derive(Debug)]
+pub enum FrameError {
+    /// The on-screen-distractor renderer's.
+    Osd(crate::osd::OsdError),
+    /// The `[importance]` source's map.
+    Importance(crate::importance::ImportanceError),
+    /// A render call's.
+    Render(crate::render::RenderError),
+}
+
+impl std::fmt::Display for FrameError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FrameError::Osd(e) => e.fmt(f),
+            FrameError::Importance(e) => write!(f, "[importance]: {e}"),
+            FrameError::Render(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for FrameError {}
 
 /// One rendered frame.
 #[derive(Clone, Debug)]
@@ -521,7 +653,7 @@ pub struct Frame {
 }
 
 /// Renders frame `index` of `animation` with `plan` on `scene`, whose camera is set to the
-/// frame's.
+/// frame's; `history` holds the frames before (in order) and is advanced past this one.
 pub fn render_frame(
     animation: &Animation,
     index: u32,
@@ -529,9 +661,15 @@ pub fn render_frame(
     plan: &ScenePlan,
     tags: &ObjectTags,
     options: &RenderOptions,
-) -> Result<Frame, crate::osd::OsdError> {
+    history: &mut History,
+) -> Result<Frame, FrameError> {
     let start = Instant::now();
     let settings = animation.settings(index);
+    if let Some(imp) = &animation.importance {
+        return importance_frame(
+            imp, &settings, index, scene, plan, tags, options, history, start,
+        );
+    }
     let rpp = settings.osd.distractor;
     let (w, h) = options.image_size(scene);
     let pixels = w as usize * h as usize;
@@ -544,7 +682,7 @@ pub fn render_frame(
             0..rpp,
             options,
         )
-        .map_err(crate::osd::OsdError::Render)
+        .map_err(FrameError::Render)
     };
     let high_quality = |start: Instant, warnings: Vec<String>| -> Result<Frame, _> {
         let out = uniform()?;
@@ -564,7 +702,8 @@ pub fn render_frame(
     if settings.mode == Mode::HighQuality {
         return high_quality(start, Vec::new());
     }
-    let out = render_osd(scene, plan, None, tags, &settings.osd, options)?;
+    let out =
+        render_osd(scene, plan, None, tags, &settings.osd, options).map_err(FrameError::Osd)?;
     let on_screen = out.osd.iter().any(|&b| b);
     if !on_screen && settings.mode == Mode::Auto {
         // No distractor on screen: the paper renders such frames at high quality. The
@@ -587,6 +726,126 @@ pub fn render_frame(
         passes: out.passes.len(),
         seconds: start.elapsed().as_secs_f64(),
         warnings: out.warnings,
+    })
+}
+
+/// The history of `animation` before frame `first`: its earlier frames' cameras (scene
+/// camera `base`, at the size of `options`) and what they showed, traced one ray per pixel,
+/// so that a frame's `motion` and `habituation` do not depend on where a run starts.
+pub fn history_before(
+    animation: &Animation,
+    first: u32,
+    scene: &Scene,
+    base: &Camera,
+    options: &RenderOptions,
+) -> History {
+    let mut history = History::start(animation.fps);
+    let needed = animation
+        .importance
+        .as_ref()
+        .is_some_and(|i| i.source.needs_history());
+    if needed {
+        for f in 0..first.min(animation.frames) {
+            let camera = animation.camera(f, base);
+            let camera = match options.size {
+                Some((w, h)) => camera.with_size(w, h),
+                None => camera,
+            };
+            let view = in_pool(options.threads, || object::view(scene, &camera));
+            history.advance(&camera, &view);
+        }
+    }
+    history
+}
+
+/// A frame of an animation rendered by importance: rays per pixel (and the `{ }` items)
+/// from the frame's map; high-quality frames get the most rays everywhere. Every frame, a
+/// high-quality one too, is seen by the viewer, so each advances the history.
+#[allow(clippy::too_many_arguments)]
+fn importance_frame(
+    imp: &ImportanceSettings,
+    settings: &FrameSettings,
+    index: u32,
+    scene: &Scene,
+    plan: &ScenePlan,
+    tags: &ObjectTags,
+    options: &RenderOptions,
+    history: &mut History,
+    start: Instant,
+) -> Result<Frame, FrameError> {
+    let camera = options.camera(scene);
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    if settings.mode == Mode::HighQuality {
+        let rpp = imp.rpp.max;
+        let out = render(
+            scene,
+            plan,
+            None,
+            &SampleBudget::Uniform(rpp),
+            0..rpp,
+            options,
+        )
+        .map_err(FrameError::Render)?;
+        if imp.source.needs_history() {
+            let view = in_pool(options.threads, || object::view(scene, &camera));
+            history.advance(&camera, &view);
+        }
+        return Ok(Frame {
+            index,
+            rendered: Rendered::HighQuality,
+            image: out.image,
+            qbuffer: vec![rpp; w * h],
+            osd: (vec![None; w * h], Vec::new()),
+            stats: out.stats,
+            per_component: out.plan_stats.per_component,
+            passes: 1,
+            seconds: start.elapsed().as_secs_f64(),
+            warnings: Vec::new(),
+        });
+    }
+    let cx = Context {
+        scene,
+        plan,
+        tags,
+        viewing: Viewing::default(),
+        options,
+        history: Some(history),
+    };
+    let evaluated = imp.source.evaluate(&cx).map_err(FrameError::Importance)?;
+    let mut rpp = imp.rpp;
+    if let Some(b) = settings.base {
+        rpp.min = b;
+    }
+    let budget = rpp.budget(&evaluated.map);
+    let out = render(
+        scene,
+        plan,
+        Some(&evaluated.map),
+        &budget,
+        0..rpp.max,
+        options,
+    )
+    .map_err(FrameError::Render)?;
+    if let Some(view) = &evaluated.view {
+        history.advance(&camera, view);
+    } else if imp.source.needs_history() {
+        let view = in_pool(options.threads, || object::view(scene, &camera));
+        history.advance(&camera, &view);
+    }
+    let SampleBudget::PerPixel(qbuffer) = budget else {
+        unreachable!("a budget from importance is per pixel")
+    };
+    Ok(Frame {
+        index,
+        rendered: Rendered::Selective,
+        image: out.image,
+        qbuffer,
+        osd: (vec![None; w * h], Vec::new()),
+        stats: out.stats,
+        per_component: out.plan_stats.per_component,
+        passes: 1,
+        seconds: start.elapsed().as_secs_f64(),
+        warnings: evaluated.warnings,
     })
 }
 

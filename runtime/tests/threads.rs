@@ -44,6 +44,7 @@ fn threads_1_runs_the_snapshot_the_maps_and_the_render_on_one_thread() {
         tags: &tags,
         viewing: Viewing::default(),
         options: &options,
+        history: None,
     };
     let map = source.evaluate(&cx).unwrap().map;
     let snapshot_tiles = seen.lock().unwrap().len();

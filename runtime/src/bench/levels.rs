@@ -317,6 +317,7 @@ mod tests {
                 warnings: vec!["a warning".into()],
                 seconds: wall.elapsed().as_secs_f64(),
                 snapshot: None,
+                view: None,
             }))
         }
     }

@@ -161,6 +161,7 @@ pub(crate) fn evaluate_map(
         tags,
         viewing: spec.viewing,
         options,
+        history: None,
     };
     importance
         .source

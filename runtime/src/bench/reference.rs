@@ -346,6 +346,12 @@ pub fn source_bytes(source: &Source) -> Vec<Vec<u8>> {
             path.to_string_lossy().as_bytes().to_vec(),
             std::fs::read(path).unwrap_or_default(),
         ],
+        Source::Depth => vec![b"depth".to_vec()],
+        Source::Motion(px) => vec![
+            b"motion".to_vec(),
+            px.map_or(vec![], |v| v.to_bits().to_le_bytes().to_vec()),
+        ],
+        Source::Habituation(t) => vec![b"habituation".to_vec(), t.to_bits().to_le_bytes().to_vec()],
         Source::Max(parts) => {
             let mut out = vec![b"max".to_vec(), (parts.len() as u64).to_le_bytes().to_vec()];
             out.extend(parts.iter().flat_map(source_bytes));

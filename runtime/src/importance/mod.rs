@@ -8,6 +8,7 @@
 //! its foveal fall-off, and their maximum or weighted mean.
 
 mod map;
+pub mod object;
 pub mod saliency;
 pub mod snapshot;
 pub mod source;

@@ -5,6 +5,9 @@
 //! | `saliency` | saliency of the snapshot ([`super::snapshot`](mod@super::snapshot)) |
 //! | `task` / `task:TAG` | the task map of objects tagged `task` / `TAG` ([`super::task`]) |
 //! | `file:PATH` | a grey PNG (8/16 bit) or EXR, resampled to the image, clamped |
+//! | `depth` | near surfaces important, far ones not ([`super::object`]) |
+//! | `motion` / `motion:PX` | on-screen speed since the previous frame (animations) |
+//! | `habituation` / `habituation:S` | objects new on screen important, fading with half-life S s (animations) |
 //! | `max:A,B,…` | the per-pixel maximum of the sources |
 //! | `mix:A=w,B=w,…` | their weighted mean, weights ≥ 0 normalised by their sum |
 //!
@@ -12,6 +15,7 @@
 //! with a comma cannot be named inside them. Every source is computed once
 //! per evaluation even when named twice.
 
+use super::object::{self, History, View};
 use super::task::{Viewing, task_map};
 use super::{ImportanceError, ImportanceMap, Map, for_image, read_map, saliency_of, snapshot};
 use crate::film::Image;
@@ -28,6 +32,11 @@ pub enum Source {
     Saliency,
     Task(String),
     File(PathBuf),
+    Depth,
+    /// Speed in pixels per frame that counts as importance 1; `None`: the frame's fastest.
+    Motion(Option<f32>),
+    /// Half-life in seconds.
+    Habituation(f64),
     Max(Vec<Source>),
     Mix(Vec<(Source, f64)>),
 }
@@ -44,7 +53,21 @@ impl std::fmt::Display for SourceError {
 
 impl std::error::Error for SourceError {}
 
-const SOURCES: &str = "saliency, task, task:TAG, file:PATH, max:A,B,... and mix:A=w,B=w,...";
+const SOURCES: &str = "saliency, task, task:TAG, file:PATH, depth, motion, motion:PX, \
+                       habituation, habituation:S, max:A,B,... and mix:A=w,B=w,...";
+
+/// A number after `name:` that must be finite and above 0.
+fn positive(s: &str, name: &str, unit: &str) -> Result<f64, SourceError> {
+    s.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite() && *v > 0.0 && *v <= 1e9)
+        .ok_or_else(|| {
+            SourceError(format!(
+                "`{name}:{s}`: {unit} must be a number above 0 and at most 1e9"
+            ))
+        })
+}
 
 fn plain(s: &str) -> Result<Source, SourceError> {
     let s = s.trim();
@@ -59,6 +82,24 @@ fn plain(s: &str) -> Result<Source, SourceError> {
             return Err(SourceError("`task:` needs a tag name".into()));
         }
         return Ok(Source::Task(tag.into()));
+    }
+    match s {
+        "depth" => return Ok(Source::Depth),
+        "motion" => return Ok(Source::Motion(None)),
+        "habituation" => return Ok(Source::Habituation(object::HALF_LIFE)),
+        _ => {}
+    }
+    if let Some(px) = s.strip_prefix("motion:") {
+        let px = positive(
+            px,
+            "motion",
+            "the speed in pixels per frame of importance 1",
+        )?;
+        return Ok(Source::Motion(Some(px as f32)));
+    }
+    if let Some(t) = s.strip_prefix("habituation:") {
+        let t = positive(t, "habituation", "the half-life in seconds")?;
+        return Ok(Source::Habituation(t));
     }
     if let Some(path) = s.strip_prefix("file:") {
         if path.is_empty() {
@@ -144,6 +185,9 @@ pub struct Context<'a> {
     pub viewing: Viewing,
     /// The render's options: size, seed, depth and threads hold for the map too.
     pub options: &'a RenderOptions,
+    /// The earlier frames of an animation, for `motion` and `habituation`; `None` for a
+    /// single render, which refuses them.
+    pub history: Option<&'a History>,
 }
 
 /// An evaluated map, what the user should know about it (e.g. a task object out of view),
@@ -159,6 +203,9 @@ pub struct Evaluated {
     /// The pre-selective snapshot, when a `saliency` part of the source rendered one (the
     /// `snapshot` AOV shows it without rendering it again).
     pub snapshot: Option<Image>,
+    /// What each pixel centre sees, when an object-space part of the source needed it (an
+    /// animation records it in its [`History`]).
+    pub view: Option<View>,
 }
 
 impl Source {
@@ -175,6 +222,7 @@ impl Source {
             warnings: scratch.warnings,
             seconds: start.elapsed().as_secs_f64(),
             snapshot: scratch.snapshot,
+            view: scratch.view,
         })
     }
 
@@ -225,6 +273,26 @@ impl Source {
                     Ok(map)
                 })
             }
+            Source::Depth => {
+                let view = scratch.view(cx);
+                Ok(object::depth_map(view))
+            }
+            Source::Motion(reference) => {
+                let history = animation_only(cx, "motion")?;
+                let view = scratch.view(cx);
+                Ok(match &history.previous {
+                    Some(previous) => {
+                        object::motion_map(&object::speeds(view, previous), *reference)
+                    }
+                    // The first frame: the camera has not moved yet.
+                    None => vec![0.0; n],
+                })
+            }
+            Source::Habituation(half_life) => {
+                let history = animation_only(cx, "habituation")?;
+                let view = scratch.view(cx);
+                Ok(history.habituation_map(view, *half_life))
+            }
             Source::File(path) => memo(&mut scratch.cache, self, || {
                 Ok(for_image(&read_map(path)?, w, h))
             }),
@@ -244,6 +312,24 @@ impl Source {
     }
 }
 
+impl Source {
+    /// Every plain source this one names, itself included.
+    pub fn plain_parts(&self) -> Vec<&Source> {
+        match self {
+            Source::Max(parts) => parts.iter().flat_map(Source::plain_parts).collect(),
+            Source::Mix(parts) => parts.iter().flat_map(|(p, _)| p.plain_parts()).collect(),
+            plain => vec![plain],
+        }
+    }
+
+    /// Whether the source needs an animation's earlier frames (`motion`, `habituation`).
+    pub fn needs_history(&self) -> bool {
+        self.plain_parts()
+            .iter()
+            .any(|p| matches!(p, Source::Motion(_) | Source::Habituation(_)))
+    }
+}
+
 /// What one evaluation gathers besides its map: plain sources computed so far (each once),
 /// the warnings, and the snapshot if one was rendered.
 #[derive(Default)]
@@ -251,6 +337,25 @@ struct Scratch {
     cache: Vec<(Source, Vec<f32>)>,
     warnings: Vec<String>,
     snapshot: Option<Image>,
+    view: Option<View>,
+}
+
+impl Scratch {
+    /// What the render's camera sees, traced once per evaluation.
+    fn view(&mut self, cx: &Context<'_>) -> &View {
+        self.view
+            .get_or_insert_with(|| object::view(cx.scene, &cx.options.camera(cx.scene)))
+    }
+}
+
+/// The animation history of `cx`, or the error of a single render that names `feature`.
+fn animation_only<'a>(cx: &Context<'a>, feature: &str) -> Result<&'a History, ImportanceError> {
+    cx.history.ok_or_else(|| {
+        ImportanceError::Invalid(format!(
+            "`{feature}` is a feature of animations: it needs the earlier frames; name it in \
+             an animation file's [importance] source (crex animate)"
+        ))
+    })
 }
 
 /// The map of `key` from the cache, or computed and cached.
@@ -326,6 +431,7 @@ mod tests {
             tags: &tags,
             viewing: Viewing::default(),
             options: &options,
+            history: None,
         };
         let empty = Source::Max(vec![Source::Mix(vec![]), Source::Max(vec![])]);
         assert_eq!(empty.evaluate(&cx).unwrap().map.values(), &[0.0; 48]);

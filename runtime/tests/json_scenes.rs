@@ -42,7 +42,7 @@ fn json_of(name: &str) -> PathBuf {
 
 #[test]
 fn built_in_scenes_from_their_json_render_identically() {
-    for name in builtin::WITH_REFERENCE {
+    for name in builtin::WITH_JSON {
         let from_json = json::load_from(
             Files::Builtin,
             &builtin::path(name, &format!("{name}.json")),

@@ -22,7 +22,7 @@ fn rgb(v: &Value) -> Vec3 {
 
 #[test]
 fn builtin_scenes_match_their_json() {
-    for name in builtin::WITH_REFERENCE {
+    for name in builtin::WITH_JSON {
         let json: Value = serde_json::from_str(
             &Files::Builtin
                 .read_to_string(&builtin::path(name, &format!("{name}.json")))
@@ -138,17 +138,31 @@ fn builtin_scenes_match_their_json() {
             u64::from(scene.camera.height),
             cam["height"].as_u64().unwrap()
         );
-        assert_eq!(cam["fov_axis"], "smaller");
         let origin = rgb(&cam["origin"]);
         assert_eq!(scene.camera.origin, origin);
-        // Edge of the film at mid-height: the half field of view from the forward axis.
+        // The middle of the film's edge on the field of view's axis: the half field of view
+        // from the forward axis.
+        let (w, h) = (scene.camera.width as f32, scene.camera.height as f32);
+        let horizontal = match cam["fov_axis"].as_str().unwrap() {
+            "x" => true,
+            "y" => false,
+            "smaller" => w <= h,
+            other => panic!("{name}: fov_axis {other}"),
+        };
         let half = (cam["fov_deg"].as_f64().unwrap() as f32).to_radians() / 2.0;
-        let right = scene.camera.direction(256.0, 128.0);
+        let edge = if horizontal {
+            scene.camera.direction(w, h / 2.0)
+        } else {
+            scene.camera.direction(w / 2.0, 0.0)
+        };
         let forward = (rgb(&cam["target"]) - origin).normalize();
-        assert!((right.dot(forward).acos() - half).abs() < 1e-5);
-        assert!(right.dot(rgb(&cam["right_image_x"])) > 0.0);
-        let top = scene.camera.direction(128.0, 0.0);
-        assert!(top.dot(rgb(&cam["up"])) > 0.0, "row 0 must be the top");
+        assert!((edge.dot(forward).acos() - half).abs() < 1e-5, "{name}");
+        let right = scene.camera.direction(w, h / 2.0) - scene.camera.direction(0.0, h / 2.0);
+        let up = rgb(&cam["up"]);
+        // Image +x is the camera's right: forward × up points right in a right-handed world.
+        assert!(right.dot(forward.cross(up)) > 0.0, "{name}: image x must point right");
+        let top = scene.camera.direction(w / 2.0, 0.0);
+        assert!(top.dot(up) > forward.dot(up), "{name}: row 0 must be the top");
     }
 }
 

@@ -160,9 +160,15 @@ fn builtin_scenes_match_their_json() {
         let right = scene.camera.direction(w, h / 2.0) - scene.camera.direction(0.0, h / 2.0);
         let up = rgb(&cam["up"]);
         // Image +x is the camera's right: forward × up points right in a right-handed world.
-        assert!(right.dot(forward.cross(up)) > 0.0, "{name}: image x must point right");
+        assert!(
+            right.dot(forward.cross(up)) > 0.0,
+            "{name}: image x must point right"
+        );
         let top = scene.camera.direction(w / 2.0, 0.0);
-        assert!(top.dot(up) > forward.dot(up), "{name}: row 0 must be the top");
+        assert!(
+            top.dot(up) > forward.dot(up),
+            "{name}: row 0 must be the top"
+        );
     }
 }
 

@@ -48,5 +48,8 @@ want table4 && {
 # with its crex, and cbox-spheres as the stand-in for the Desk with the Desk's crex.
 run512 corridor-saliency-table4 corridor 'TT(TTMRSGD)2' 'TT{TTMRSGD}2'
 run512 cbox-spheres-saliency-table4 cbox-spheres 'TTM(RSGDTTRSG)' 'TTM{RSGDTTRSG}'
+# The stand-ins for the paper's Desk and Tables scenes, with the Desk's crex.
+run512 desk-saliency-table4 desk 'TTM(RSGDTTRSG)' 'TTM{RSGDTTRSG}'
+run512 tables-saliency-table4 tables 'TTM(RSGDTTRSG)' 'TTM{RSGDTTRSG}'
 }
 true

@@ -447,6 +447,46 @@ fn an_exr_header_declaring_ten_billion_pixels_is_refused_before_allocating() {
     assert_eq!(entries(&dir), vec!["bomb.exr"]);
 }
 
+/// A 4×4 EXR of 702 bytes whose tiles are declared 64×8388672 (found by the `image_map` fuzz
+/// target): the decoder allocates a whole tile per block, so tiles are bounded like images.
+#[test]
+fn an_exr_declaring_giant_tiles_for_a_tiny_image_is_refused_before_allocating() {
+    let dir = fresh("exr-tiles");
+    let bomb = dir.join("tiles.exr");
+    std::fs::write(
+        &bomb,
+        include_bytes!(
+            "../../fuzz/regressions/image_map/oom-2fbd1d52dbdf7ca05a667cc10c5820d04ba2a4ee"
+        ),
+    )
+    .unwrap();
+    let out = dir.join("o.png");
+    let map = format!("file:{}", s(&bomb));
+    let runs: [Vec<&str>; 2] = [
+        vec![
+            "render",
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "--crex",
+            "D{D}",
+            "--importance",
+            &map,
+            "-o",
+            s(&out),
+        ],
+        vec!["saliency", s(&bomb), "-o", s(&out)],
+    ];
+    for args in runs {
+        let r = crex_limited(512, &args);
+        assert_eq!(code(&r), 2, "{args:?}: {}", stderr(&r));
+        let e = stderr(&r);
+        assert!(e.contains("tiles of 64x8388672"), "{args:?}: {e}");
+    }
+    assert_eq!(entries(&dir), vec!["tiles.exr"]);
+}
+
 #[test]
 fn a_png_declaring_sixteen_thousand_squared_is_refused_before_decoding() {
     let dir = fresh("png-bomb");

@@ -87,6 +87,15 @@ pub fn check_exr_size(bytes: &[u8], path: &Path) -> Result<(), FilmError> {
         let (w, h) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
         crate::limits::check_image(path, w, h).map_err(FilmError::Limit)?;
         total = total.saturating_add(w.saturating_mul(h));
+        // The decoder allocates a whole tile per block, whatever the image's size: a tile
+        // is bounded like an image (a 4×4 image may declare 64×8388672 tiles).
+        if let exr::meta::BlockDescription::Tiles(tiles) = &header.blocks {
+            let (tw, th) = (tiles.tile_size.0 as u64, tiles.tile_size.1 as u64);
+            crate::limits::check_image(path, tw, th).map_err(|mut e| {
+                e.what = format!("image `{}` has tiles of {tw}x{th} pixels", path.display());
+                FilmError::Limit(e)
+            })?;
+        }
     }
     // Several layers together are bounded like one image of their summed pixels.
     let limit = crate::limits::current().image_pixels;

@@ -146,3 +146,8 @@ fn cbox_glossy_matches_mitsuba_reference_with_independent_samples() {
 fn desk_matches_mitsuba_reference() {
     check("desk", 1, Sampler::Sobol, 64);
 }
+
+#[test]
+fn tables_matches_mitsuba_reference_with_independent_samples() {
+    check("tables", 1, Sampler::Independent, 0);
+}

@@ -45,7 +45,7 @@ pub const NAMES: [&str; 6] = [
 pub const WITH_JSON: [&str; 5] = ["cbox", "cbox-spheres", "cbox-glossy", "desk", "tables"];
 
 /// The built-in scenes that ship the reference renderer's JSON description and images.
-pub const WITH_REFERENCE: [&str; 4] = ["cbox", "cbox-spheres", "cbox-glossy", "desk"];
+pub const WITH_REFERENCE: [&str; 5] = ["cbox", "cbox-spheres", "cbox-glossy", "desk", "tables"];
 
 /// The built-in scenes described by a scene file (with tags) rather than by OBJ/MTL alone.
 const SCENE_FILES: [&str; 4] = ["cbox-glossy", "corridor", "desk", "tables"];
@@ -80,7 +80,15 @@ static FILES: &[(&str, &str, &[u8])] = embed! {
         "ref_var.exr",
         "ref.json",
     ];
-    "tables": ["tables.toml", "tables.obj", "tables.mtl", "tables.json"];
+    "tables": [
+        "tables.toml",
+        "tables.obj",
+        "tables.mtl",
+        "tables.json",
+        "ref.exr",
+        "ref_var.exr",
+        "ref.json",
+    ];
 };
 
 /// The folder of a built-in scene's files in [`Files::Builtin`]: `built-in:NAME`, so that a

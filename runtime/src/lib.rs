@@ -56,6 +56,7 @@ pub mod sampling;
 pub mod scene;
 pub mod scene_plan;
 pub mod shading;
+pub mod tiles;
 pub mod wavefront;
 
 pub use component::{Component, PathString};

@@ -139,8 +139,8 @@ fn cbox_glossy_matches_mitsuba_reference_with_independent_samples() {
 
 /// The desk has three lights of very different radiance; we pick a light by area, the
 /// reference uniformly by shape, so near its lamp (whose bulb is 1.7 % of the emitting area)
-/// our independent-sampler image is noisier than the reference's (noise ratio 1.25 at seed
-/// 1) and the reference's variance does not describe it: it is checked against its own
+/// our independent-sampler image is noisier than the reference's (a noise ratio of 1.25 with
+/// seed 1) and the reference's variance does not describe it: it is checked against its own
 /// calibrated noise only.
 #[test]
 fn desk_matches_mitsuba_reference() {

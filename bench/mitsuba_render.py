@@ -33,8 +33,17 @@ a TOML scene or a JSON description:
 writes OUT/ref.exr, OUT/ref_var.exr and OUT/ref.json (spp, seeds, variant), the layout of
 the built-in scenes' references.
 
+--sampler independent|multijitter|ldsampler|orthogonal|stratified picks Mitsuba's sampler for
+the timed renders of a JSON or TOML scene (default independent; an XML scene keeps its own, a
+reference is always independent). The stratified samplers round the count: ldsampler to a
+power of two that is a square (32 becomes 64), stratified and orthogonal to a square (8
+becomes 9); each row records the count rendered as `spp` (its file is NAME_spp<that>.exr) and
+the one asked for as `spp_requested`, and a count that rounds onto one already rendered is
+skipped with a note.
+
 Writes OUT/NAME_spp<N>.exr for each spp and OUT/NAME.json with wall and CPU seconds per
-spp (median of --repeat renders after one warm-up that compiles the kernels) and, where
+spp (median of --repeat renders after one warm-up that compiles the kernels: the timed
+renders use other seeds of the same kernels, so no kernel compilation is timed) and, where
 the scene folder has ref.exr/ref_var.exr at the same size, the RMSE and the
 noise-corrected MSE against the reference. `crex bench --peer NAME=OUT` reads exactly
 these files, so one bench run prints our rows and Mitsuba's side by side:
@@ -130,7 +139,10 @@ def bsdf_dict(b):
     sys.exit(f"mitsuba_render: BSDF type {t!r} is not supported by this script")
 
 
-def scene_dict(desc, scene_dir, tmp, spp, mi, size=None, max_depth=None):
+SAMPLERS = ("independent", "multijitter", "ldsampler", "orthogonal", "stratified")
+
+
+def scene_dict(desc, scene_dir, tmp, spp, mi, size=None, max_depth=None, sampler="independent"):
     obj = os.path.join(scene_dir, desc.get("obj", os.path.basename(scene_dir) + ".obj"))
     meshes = split_obj(obj, tmp)
     cam = desc["camera"]
@@ -148,7 +160,7 @@ def scene_dict(desc, scene_dir, tmp, spp, mi, size=None, max_depth=None):
                 origin=cam["origin"], target=cam["target"], up=cam["up"]),
             "film": {"type": "hdrfilm", "width": width, "height": height,
                      "rfilter": {"type": "box"}, "pixel_format": "rgb"},
-            "sampler": {"type": "independent", "sample_count": spp},
+            "sampler": {"type": sampler, "sample_count": spp},
         },
     }
     for s in desc["shapes"]:
@@ -192,7 +204,7 @@ def read_mtl(path):
     return materials
 
 
-def toml_scene_dict(path, tmp, spp, mi):
+def toml_scene_dict(path, tmp, spp, mi, sampler="independent"):
     """A Mitsuba scene of a crex TOML scene file (diffuse OBJ/MTL materials only)."""
     import tomllib
     with open(path, "rb") as f:
@@ -233,7 +245,7 @@ def toml_scene_dict(path, tmp, spp, mi):
             "film": {"type": "hdrfilm", "width": film.get("width", 256),
                      "height": film.get("height", 256), "rfilter": {"type": "box"},
                      "pixel_format": "rgb"},
-            "sampler": {"type": "independent", "sample_count": spp},
+            "sampler": {"type": sampler, "sample_count": spp},
         },
     }
     for i, (name, group) in enumerate(faces.items()):
@@ -291,12 +303,26 @@ def write_atomic_bitmap(mi, path, img):
     os.replace(tmp_path, path)
 
 
-def load_scene(mi, path, spp):
+def load_scene(mi, path, spp, sampler="independent"):
     """An XML scene as Mitsuba reads it, or a TOML scene file rebuilt as a dict."""
     if path.endswith(".toml"):
         with tempfile.TemporaryDirectory() as tmp:
-            return mi.load_dict(toml_scene_dict(path, tmp, spp, mi))
+            return mi.load_dict(toml_scene_dict(path, tmp, spp, mi, sampler))
     return mi.load_file(path)
+
+
+def rendered_spp(scene):
+    """The samples per pixel the scene's sampler takes: stratified samplers round the count
+    asked for (ldsampler to a power of two, stratified and multijitter to a square)."""
+    return int(scene.sensors()[0].sampler().sample_count())
+
+
+def render_at(mi, scene, spp, seed, sampler):
+    """One render; the independent sampler is given `spp`, the stratified ones render the
+    count their sampler was built with (passing spp again would re-round it)."""
+    if sampler == "independent":
+        return mi.render(scene, spp=spp, seed=seed)
+    return mi.render(scene, seed=seed)
 
 
 def render_xml(mi, args, spps):
@@ -304,26 +330,33 @@ def render_xml(mi, args, spps):
     import numpy as np
     os.makedirs(args.out, exist_ok=True)
     results = []
+    done = set()
     for spp in spps:
-        scene = load_scene(mi, args.scene, spp)
-        mi.render(scene, spp=spp, seed=args.seed)
+        scene = load_scene(mi, args.scene, spp, args.sampler)
+        actual = rendered_spp(scene)
+        if actual in done:
+            print(f"mitsuba_render: {spp} spp renders as {actual} with {args.sampler}: already done", file=sys.stderr)
+            continue
+        done.add(actual)
+        render_at(mi, scene, spp, args.seed, args.sampler)  # warm-up: compiles the kernels
         walls, cpus, img = [], [], None
         for r in range(args.repeat):
             w0, c0 = time.perf_counter(), time.process_time()
-            img = mi.render(scene, spp=spp, seed=args.seed + 1 + r)
+            img = render_at(mi, scene, spp, args.seed + 1 + r, args.sampler)
             np.array(img)
             walls.append(time.perf_counter() - w0)
             cpus.append(time.process_time() - c0)
-        path = os.path.join(args.out, f"{args.name}_spp{spp}.exr")
+        path = os.path.join(args.out, f"{args.name}_spp{actual}.exr")
         write_atomic_bitmap(mi, path, img)
-        row = {"renderer": "mitsuba", "variant": args.variant, "spp": spp, "image": path,
+        row = {"renderer": "mitsuba", "variant": args.variant, "sampler": args.sampler,
+               "spp": actual, "spp_requested": spp, "image": path,
                "seconds": statistics.median(walls), "cpu_seconds": statistics.median(cpus)}
         results.append(row)
         print(json.dumps(row))
     out_json = os.path.join(args.out, f"{args.name}.json")
     with open(out_json + ".tmp", "w") as f:
         json.dump({"scene": args.scene, "repeat": args.repeat, "seed": args.seed,
-                   "size": None, "results": results}, f, indent=1)
+                   "sampler": args.sampler, "size": None, "results": results}, f, indent=1)
     os.replace(out_json + ".tmp", out_json)
 
 
@@ -376,6 +409,9 @@ def main():
     ap.add_argument("--reference", type=int, metavar="CHUNKS",
                     help="write a reference (ref.exr, ref_var.exr, ref.json) of CHUNKS renders")
     ap.add_argument("--chunk-spp", type=int, default=256)
+    ap.add_argument("--sampler", default="independent", choices=SAMPLERS,
+                    help="Mitsuba's sampler for the timed renders of a JSON or TOML scene "
+                         "(an XML scene keeps its own); references always use independent")
     args = ap.parse_args()
     # Everything is checked before Mitsuba is imported (slow) or anything is written.
     try:
@@ -396,6 +432,12 @@ def main():
         size = (w, h)
     if not all(c.isalnum() or c in "-_." for c in args.name):
         sys.exit("mitsuba_render: --name must be letters, digits, '-', '_' or '.'")
+    if args.reference and args.sampler != "independent":
+        sys.exit("mitsuba_render: a reference is made with the independent sampler (its chunks "
+                 "must be independent); drop --sampler")
+    if args.scene.endswith(".xml") and args.sampler != "independent":
+        sys.exit("mitsuba_render: an XML scene renders with its own <sampler>; --sampler applies "
+                 "to JSON and TOML scenes")
     if args.scene.endswith((".xml", ".toml")):
         if args.size or args.max_depth:
             sys.exit("mitsuba_render: --size and --max-depth do not apply to an XML or TOML scene (edit the file)")
@@ -439,21 +481,31 @@ def main():
 
     results = []
     with tempfile.TemporaryDirectory() as tmp:
+        done = set()
         for spp in spps:
-            scene = mi.load_dict(scene_dict(desc, scene_dir, tmp, spp, mi, size, args.max_depth))
-            mi.render(scene, spp=spp, seed=args.seed)  # warm-up: compiles the kernels
+            scene = mi.load_dict(scene_dict(desc, scene_dir, tmp, spp, mi, size, args.max_depth,
+                                            args.sampler))
+            actual = rendered_spp(scene)
+            if actual in done:
+                print(f"mitsuba_render: {spp} spp renders as {actual} with {args.sampler}: already done", file=sys.stderr)
+                continue
+            done.add(actual)
+            # Warm-up: compiles the kernels, so that the timed renders (other seeds, the same
+            # kernels) measure rendering alone.
+            render_at(mi, scene, spp, args.seed, args.sampler)
             walls, cpus, img = [], [], None
             for r in range(args.repeat):
                 w0, c0 = time.perf_counter(), time.process_time()
-                img = mi.render(scene, spp=spp, seed=args.seed + 1 + r)
+                img = render_at(mi, scene, spp, args.seed + 1 + r, args.sampler)
                 arr = np.array(img)
                 walls.append(time.perf_counter() - w0)
                 cpus.append(time.process_time() - c0)
-            path = os.path.join(args.out, f"{args.name}_spp{spp}.exr")
+            path = os.path.join(args.out, f"{args.name}_spp{actual}.exr")
             tmp_path = path + ".tmp.exr"
             mi.util.write_bitmap(tmp_path, img, write_async=False)
             os.replace(tmp_path, path)
-            row = {"renderer": "mitsuba", "variant": args.variant, "spp": spp, "image": path,
+            row = {"renderer": "mitsuba", "variant": args.variant, "sampler": args.sampler,
+                   "spp": actual, "spp_requested": spp, "image": path,
                    "seconds": statistics.median(walls), "cpu_seconds": statistics.median(cpus)}
             if ref is not None:
                 diff = arr[..., :3].astype(np.float64) - ref
@@ -468,7 +520,8 @@ def main():
     out_json = os.path.join(args.out, f"{args.name}.json")
     with open(out_json + ".tmp", "w") as f:
         json.dump({"scene": args.scene, "repeat": args.repeat, "seed": args.seed,
-                   "size": list(size) if size else None, "results": results}, f, indent=1)
+                   "sampler": args.sampler, "size": list(size) if size else None,
+                   "results": results}, f, indent=1)
     os.replace(out_json + ".tmp", out_json)
 
 

@@ -324,9 +324,8 @@ fn object_space_features_drive_an_importance_animation() {
 /// `depth` renders.
 #[test]
 fn animation_features_are_refused_in_a_single_render() {
-    for source in ["motion", "mix:saliency=1,habituation=1"] {
-        let out = tmp(&format!("single-{}.png", source.len()));
-        let (code, err) = crex(&[
+    let single = |source: &str, out: &Path| {
+        crex(&[
             "render",
             "--scene",
             "corridor",
@@ -339,27 +338,18 @@ fn animation_features_are_refused_in_a_single_render() {
             "--importance",
             source,
             "-o",
-            s(&out),
-        ]);
+            s(out),
+        ])
+    };
+    for source in ["motion", "mix:saliency=1,habituation=1"] {
+        let out = tmp(&format!("single-{}.png", source.len()));
+        let (code, err) = single(source, &out);
         assert_eq!(code, 2, "{source}: {err}");
         assert!(err.contains("is a feature of animations"), "{err}");
         assert!(!out.exists());
     }
     let out = tmp("single-depth.png");
-    let (code, err) = crex(&[
-        "render",
-        "--scene",
-        "corridor",
-        "--size",
-        "8x6",
-        "--spp",
-        "1",
-        "--crex",
-        "{D}",
-        "--importance",
-        "depth",
-        "-o",
-        s(&out),
-    ]);
+    let (code, err) = single("depth", &out);
     assert_eq!(code, 0, "{err}");
+    assert!(out.exists());
 }

@@ -671,36 +671,9 @@ pub fn render_frame(
         );
     }
     let rpp = settings.osd.distractor;
-    let (w, h) = options.image_size(scene);
-    let pixels = w as usize * h as usize;
-    let uniform = || {
-        render(
-            scene,
-            plan,
-            None,
-            &SampleBudget::Uniform(rpp),
-            0..rpp,
-            options,
-        )
-        .map_err(FrameError::Render)
-    };
-    let high_quality = |start: Instant, warnings: Vec<String>| -> Result<Frame, _> {
-        let out = uniform()?;
-        Ok(Frame {
-            index,
-            rendered: Rendered::HighQuality,
-            image: out.image,
-            qbuffer: vec![rpp; pixels],
-            osd: (vec![None; pixels], Vec::new()),
-            stats: out.stats,
-            per_component: out.plan_stats.per_component,
-            passes: 1,
-            seconds: start.elapsed().as_secs_f64(),
-            warnings,
-        })
-    };
+    let high_quality = |start| high_quality_frame(index, rpp, scene, plan, options, start);
     if settings.mode == Mode::HighQuality {
-        return high_quality(start, Vec::new());
+        return high_quality(start);
     }
     let out =
         render_osd(scene, plan, None, tags, &settings.osd, options).map_err(FrameError::Osd)?;
@@ -708,7 +681,7 @@ pub fn render_frame(
     if !on_screen && settings.mode == Mode::Auto {
         // No distractor on screen: the paper renders such frames at high quality. The
         // detection pass counts in the frame's time.
-        return high_quality(start, Vec::new());
+        return high_quality(start);
     }
     let osd = out.distractor_map(scene);
     Ok(Frame {
@@ -758,6 +731,41 @@ pub fn history_before(
     history
 }
 
+/// Frame `index` at `rpp` rays in every pixel: exactly the uniform render; `start` is when
+/// the frame's work began (a detection pass before it counts in its time).
+fn high_quality_frame(
+    index: u32,
+    rpp: u32,
+    scene: &Scene,
+    plan: &ScenePlan,
+    options: &RenderOptions,
+    start: Instant,
+) -> Result<Frame, FrameError> {
+    let (w, h) = options.image_size(scene);
+    let pixels = w as usize * h as usize;
+    let out = render(
+        scene,
+        plan,
+        None,
+        &SampleBudget::Uniform(rpp),
+        0..rpp,
+        options,
+    )
+    .map_err(FrameError::Render)?;
+    Ok(Frame {
+        index,
+        rendered: Rendered::HighQuality,
+        image: out.image,
+        qbuffer: vec![rpp; pixels],
+        osd: (vec![None; pixels], Vec::new()),
+        stats: out.stats,
+        per_component: out.plan_stats.per_component,
+        passes: 1,
+        seconds: start.elapsed().as_secs_f64(),
+        warnings: Vec::new(),
+    })
+}
+
 /// A frame of an animation rendered by importance: rays per pixel (and the `{ }` items)
 /// from the frame's map; high-quality frames get the most rays everywhere. Every frame, a
 /// high-quality one too, is seen by the viewer, so each advances the history.
@@ -776,32 +784,12 @@ fn importance_frame(
     let camera = options.camera(scene);
     let (w, h) = (camera.width as usize, camera.height as usize);
     if settings.mode == Mode::HighQuality {
-        let rpp = imp.rpp.max;
-        let out = render(
-            scene,
-            plan,
-            None,
-            &SampleBudget::Uniform(rpp),
-            0..rpp,
-            options,
-        )
-        .map_err(FrameError::Render)?;
+        let frame = high_quality_frame(index, imp.rpp.max, scene, plan, options, start)?;
         if imp.source.needs_history() {
             let view = in_pool(options.threads, || object::view(scene, &camera));
             history.advance(&camera, &view);
         }
-        return Ok(Frame {
-            index,
-            rendered: Rendered::HighQuality,
-            image: out.image,
-            qbuffer: vec![rpp; w * h],
-            osd: (vec![None; w * h], Vec::new()),
-            stats: out.stats,
-            per_component: out.plan_stats.per_component,
-            passes: 1,
-            seconds: start.elapsed().as_secs_f64(),
-            warnings: Vec::new(),
-        });
+        return Ok(frame);
     }
     let cx = Context {
         scene,

@@ -8,20 +8,18 @@ and a polished (specular-coated) floor: every component D G S T R M occurs.
 Run it from this folder; the outputs are committed, this is their source.
 """
 
+import os
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from meshgen import cross, dot, sub  # noqa: E402
+
 W, H, Z0, Z1 = 1.5, 3.0, 2.0, -20.0  # half width, height, near and far end
 verts, faces, out = [], [], []
 
 
 def vec(a, b):
-    return [b[i] - a[i] for i in range(3)]
-
-
-def cross(a, b):
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
-
-def dot(a, b):
-    return sum(x * y for x, y in zip(a, b))
+    return sub(b, a)
 
 
 def quad(p, facing):

@@ -23,6 +23,7 @@ mod lint;
 mod plan;
 mod render;
 mod saliency;
+mod timed;
 
 use clap::{Parser, Subcommand};
 use std::ffi::OsString;

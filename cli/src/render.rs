@@ -49,6 +49,8 @@ pub struct Args {
     pub rpp_map: String,
     #[command(flatten)]
     pub osd: OsdArgs,
+    #[command(flatten)]
+    pub timed: crate::timed::TimeArgs,
     /// Image size `WxH`; the field of view stays on the scene's axis.
     #[arg(long, value_name = "WxH")]
     pub size: Option<String>,
@@ -392,10 +394,15 @@ enum Rays {
     ByImportance(RaysPerPixel),
     /// `--osd`.
     Osd(OsdOptions),
+    /// `--time-budget`.
+    Timed(crate::timed::Timed),
 }
 
 impl Rays {
-    fn of(args: &Args, source: Option<&Source>) -> Result<Rays, CliError> {
+    fn of(args: &Args, source: Option<&Source>, format: OutputFormat) -> Result<Rays, CliError> {
+        if let Some(timed) = args.timed.parse(format)? {
+            return Ok(Rays::Timed(timed));
+        }
         if args.osd.osd {
             return Ok(Rays::Osd(args.osd.options(&args.importance)?));
         }
@@ -425,6 +432,10 @@ struct Done {
     qbuffer: Vec<u32>,
     osd: Option<(Vec<Option<u32>>, Vec<String>)>,
     rays: String,
+    /// The importance the masks saw, where it is not the map's (a budgeted render's).
+    seen: Option<crex_runtime::ImportanceMap>,
+    /// Lines of the summary beyond the common ones.
+    notes: Vec<String>,
 }
 
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
@@ -439,7 +450,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     check_writable(&aov::output_files(&args.output, aovs))?;
     let checked = check_crex(&args.crex, &args.limits, io.stderr)?;
     let source = args.importance.source()?;
-    let rays = Rays::of(&args, source.as_ref())?;
+    let rays = Rays::of(&args, source.as_ref(), format)?;
     // The user waits for everything from here on: loading, the map, the render, the files.
     let start = Instant::now();
     let (scene, tags) = load_scene(&args.scene)?;
@@ -498,6 +509,8 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 qbuffer: vec![*spp; pixels],
                 osd: None,
                 rays: format!("{spp} spp"),
+                seen: None,
+                notes: Vec::new(),
             }
         }
         Rays::ByImportance(r) => {
@@ -516,6 +529,8 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 seconds: out.seconds,
                 qbuffer: counts,
                 osd: None,
+                seen: None,
+                notes: Vec::new(),
                 rays: format!(
                     "{}..{} rays per pixel ({}), mean {mean:.2}",
                     r.min, r.max, r.mapping
@@ -546,6 +561,27 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 seconds: out.seconds,
                 qbuffer: out.qbuffer,
                 osd: Some(distractors),
+                seen: None,
+                notes: Vec::new(),
+            }
+        }
+        Rays::Timed(t) => {
+            let files = aov::output_files(&args.output, aovs).len();
+            let reserve = crate::timed::reserve(files, pixels);
+            let out = crate::timed::render(
+                t, &scene, &plan, map, &options, start, reserve, format, args.quiet,
+            )?;
+            let mean = out.counts.iter().map(|&c| f64::from(c)).sum::<f64>() / pixels.max(1) as f64;
+            Done {
+                rays: format!("{} s budget, mean {mean:.2} rays per pixel", t.seconds),
+                notes: crate::timed::summary(&out, &plan, t.policy),
+                image: out.image,
+                stats: out.stats,
+                plan_stats: out.plan_stats,
+                seconds: out.seconds,
+                qbuffer: out.counts,
+                osd: None,
+                seen: Some(out.seen),
             }
         }
     };
@@ -565,7 +601,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         format,
         aovs,
         &out.image,
-        map,
+        out.seen.as_ref().or(map),
         plan.plan(),
         aov_rays,
     )
@@ -610,6 +646,9 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 String::new()
             }
         )?;
+        for note in &out.notes {
+            writeln!(io.stderr, "{note}")?;
+        }
         for path in &written {
             writeln!(
                 io.stderr,

@@ -17,10 +17,12 @@
 //! thread count.
 
 use std::ops::Range;
+use std::time::Instant;
 
 use crex::machine::{Graph, Queues as PlanQueues, RayBackend};
 use crex::plan::{ComponentSet, Ratio};
 
+use crate::cost::RayTimes;
 use crate::film::Film;
 use crate::importance::ImportanceMap;
 use crate::render::{RenderOptions, SampleBudget, render};
@@ -54,6 +56,8 @@ pub struct TileBackend<'a, 'f, O = Unobserved> {
     pub stats: TraceStats,
     /// Rays traced after the camera rays, per component of the batch (D G S T R M).
     pub per_component: [u64; 6],
+    /// Rays and seconds of this thread per kind, for the cost model.
+    pub times: RayTimes,
     observer: O,
 }
 
@@ -91,6 +95,7 @@ impl<'a, 'f, O: HitObserver> TileBackend<'a, 'f, O> {
             importance,
             stats: TraceStats::default(),
             per_component: [0; 6],
+            times: RayTimes::default(),
             observer,
         }
     }
@@ -123,10 +128,12 @@ impl<O: HitObserver> RayBackend for TileBackend<'_, '_, O> {
             |pixel| budget.range(pixel),
             &mut camera,
         );
-        self.stats.add(
-            self.tracer
-                .trace_observed(&camera, self.film, sink, &mut self.observer),
-        );
+        let start = Instant::now();
+        let stats = self
+            .tracer
+            .trace_observed(&camera, self.film, sink, &mut self.observer);
+        self.times.add_camera(stats, start.elapsed().as_secs_f64());
+        self.stats.add(stats);
         camera.len() as f64
     }
 
@@ -135,12 +142,13 @@ impl<O: HitObserver> RayBackend for TileBackend<'_, '_, O> {
             let rays = batch.get(c);
             if !rays.is_empty() {
                 self.per_component[c.index()] += rays.len() as u64;
-                self.stats.add(self.tracer.trace_observed(
-                    rays,
-                    self.film,
-                    children,
-                    &mut self.observer,
-                ));
+                let start = Instant::now();
+                let stats =
+                    self.tracer
+                        .trace_observed(rays, self.film, children, &mut self.observer);
+                self.times
+                    .add_component(c, stats, start.elapsed().as_secs_f64());
+                self.stats.add(stats);
             }
         }
     }

@@ -42,6 +42,7 @@ pub mod aov;
 pub mod backend;
 pub mod bench;
 pub mod component;
+pub mod cost;
 pub mod film;
 pub mod geometry;
 pub mod importance;
@@ -55,6 +56,7 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod scene_plan;
+pub mod schedule;
 pub mod shading;
 pub mod wavefront;
 

@@ -28,6 +28,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use crate::backend::{PlanStats, TileBackend};
+use crate::cost::RayTimes;
 use crate::film::{Film, Image};
 use crate::importance::ImportanceMap;
 use crate::sampling::Sampler;
@@ -301,6 +302,8 @@ pub struct Pass<O> {
     pub stats: TraceStats,
     /// Rays per component and rays dropped at the end of the plan.
     pub plan_stats: PlanStats,
+    /// Rays and thread-seconds per kind of ray, summed over the tiles (for the cost model).
+    pub times: RayTimes,
     /// Wall-clock seconds of the call.
     pub seconds: f64,
 }
@@ -327,13 +330,15 @@ pub fn render_pass<O: HitObserver + Send>(
         observers: Vec::with_capacity(tiles.len()),
         stats: TraceStats::default(),
         plan_stats: PlanStats::default(),
+        times: RayTimes::default(),
         seconds: 0.0,
     };
-    for (film, o, s, p) in tiles {
+    for (film, o, s, p, t) in tiles {
         pass.films.push(film);
         pass.observers.push(o);
         pass.stats.add(s);
         pass.plan_stats.add(&p);
+        pass.times.add(&t);
     }
     pass.seconds = start.elapsed().as_secs_f64();
     Ok(pass)
@@ -451,7 +456,7 @@ pub fn tile_rects(width: u32, height: u32, tile: u32) -> Vec<(u32, u32, u32, u32
         .collect()
 }
 
-type TileResult<O> = (Film, O, TraceStats, PlanStats);
+type TileResult<O> = (Film, O, TraceStats, PlanStats, RayTimes);
 
 fn render_tiles<O: HitObserver + Send>(
     scene: &Scene,
@@ -508,6 +513,7 @@ fn render_tile<O: HitObserver>(
     let mut film = Film::new(image_width, x0, y0, rw, rh);
     let mut stats = TraceStats::default();
     let mut plan_stats = PlanStats::default();
+    let mut times = RayTimes::default();
     let per_pass = (options.max_rays_per_pass / (rw * rh)).max(1);
     let within = tile_range(budget, rect, image_width);
     let end = samples.end.min(within.end);
@@ -520,10 +526,11 @@ fn render_tile<O: HitObserver>(
         let run = crex::machine::run_to_end(plan.plan(), &mut backend);
         stats.add(backend.stats);
         plan_stats.add(&backend.plan_stats(run.dropped as u64));
+        times.add(&backend.times);
         observer = backend.into_observer();
         s = e;
     }
-    (film, observer, stats, plan_stats)
+    (film, observer, stats, plan_stats, times)
 }
 
 /// The smallest start and the largest end of the sample indices of the tile's pixels.

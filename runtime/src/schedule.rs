@@ -1,0 +1,803 @@
+//! Time-constrained selective rendering (the seed paper's §3.2.1, after Debattista et al.):
+//! a render given a wall-clock budget, whose work is ordered by importance and handed out
+//! in pieces small enough to stop on time.
+//!
+//! Every pixel climbs a ladder of states, each a complete estimate: a sample count and a
+//! *level*, the band of the plan's `{ }` thresholds its masks see (so a pixel at level `ℓ`
+//! receives exactly the `{ }` items of band `ℓ`, and never more than its own band admits).
+//!
+//! ```text
+//! rays        (own band, 1) → (own band, 2) → … → (own band, q)     q = 1 + round(I·(max−1))
+//! components  (0, r) → (1, r) → … → (band, r)                       r fixed (default 4)
+//! combined    (0, 1) → (1, 1) → … → (band, 1) → (band, 2) → … → (band, q)
+//! ```
+//!
+//! A step that adds samples renders only the new sample indices and adds them; a step that
+//! raises the level renders the pixel's samples again at the new level and replaces them
+//! (a level's paths contain the level below's, so the estimate is always of one level).
+//! The first step of every ladder is the *base pass*, over the whole image: it calibrates
+//! the cost model ([`crate::cost`]) on the render itself and weighs each pixel by the rays
+//! it traced. Round `k` then moves every pixel whose ladder is longer than `k` one step up,
+//! the most important pixels first, so at any stop a pixel of lower importance has never
+//! received more than one of higher importance. A round is cut into pieces (prefixes of its
+//! importance order) whose predicted time fits a share of the time left; each piece is one
+//! render call, so the image between pieces is always a complete estimate (no half-finished
+//! tile). The rounds stop when the next piece, shrunk to the time left, would be empty.
+//!
+//! The cost of a piece is predicted per pixel: its samples × the model's seconds per sample
+//! at its level × the pixel's weight from the base pass, times a correction per level
+//! measured on the pieces already rendered at that level.
+
+use std::fmt;
+use std::time::Instant;
+
+use crex::plan::Band;
+
+use crate::backend::PlanStats;
+use crate::cost::{CostModel, dry_run_depth};
+use crate::film::Image;
+use crate::importance::ImportanceMap;
+use crate::rays::{Mapping, RaysPerPixel};
+use crate::render::{Pass, RenderError, RenderOptions, SampleBudget, render_pass};
+use crate::scene::Scene;
+use crate::scene_plan::ScenePlan;
+use crate::wavefront::{HitObserver, PathRay, TraceStats};
+
+/// The default largest rays per pixel of the rays and combined policies (the paper's 16).
+pub const DEFAULT_MAX_RPP: u32 = 16;
+/// The default fixed rays per pixel of the components policy (the paper's 4).
+pub const DEFAULT_COMPONENT_RPP: u32 = 4;
+/// The samples of the probe that measures the branching before the base pass.
+const PROBE_SPP: u32 = 1;
+/// A piece's predicted time is at most this share of the time left: the last pieces get
+/// smaller as the deadline nears, so a misprediction costs a share of a short piece.
+const PIECE_SHARE: f64 = 0.25;
+/// A piece is rendered only if its prediction times this factor fits the time left.
+const SAFETY: f64 = 1.25;
+/// Seconds a render call costs beyond its rays (its thread pool, its films).
+const CALL_SECONDS: f64 = 0.002;
+
+/// How the work is ordered: what the steps of a pixel's ladder add.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Policy {
+    /// More rays for the more important pixels, up to `max` (`by_importance: false`: up
+    /// to `max` everywhere, a uniform progressive render).
+    Rays {
+        /// Rays of a pixel of importance 1.
+        max: u32,
+        /// Whether the pixel's importance caps its rays (else every pixel may reach `max`).
+        by_importance: bool,
+    },
+    /// The next `{ }` band for the pixels whose band admits it, at a fixed rays per pixel.
+    Components {
+        /// Rays of every pixel.
+        rpp: u32,
+    },
+    /// Bands first at one ray per pixel, then more rays, up to `max`.
+    Combined {
+        /// Rays of a pixel of importance 1.
+        max: u32,
+    },
+}
+
+impl Policy {
+    /// `rays`, `components` or `combined`, with the rays of the policy (`max`, or `rpp`
+    /// for the component policy; the defaults when `None`), checked against `limit`.
+    pub fn parse(name: &str, rays: Option<u32>, limit: u32) -> Result<Policy, ScheduleError> {
+        let n = |default: u32| {
+            let n = rays.unwrap_or(default);
+            if n == 0 || n > limit {
+                Err(ScheduleError::Usage(format!(
+                    "rays per pixel {n}: must be 1 to {limit}"
+                )))
+            } else {
+                Ok(n)
+            }
+        };
+        match name.trim() {
+            "rays" => Ok(Policy::Rays {
+                max: n(DEFAULT_MAX_RPP)?,
+                by_importance: true,
+            }),
+            "components" => Ok(Policy::Components {
+                rpp: n(DEFAULT_COMPONENT_RPP)?,
+            }),
+            "combined" => Ok(Policy::Combined {
+                max: n(DEFAULT_MAX_RPP)?,
+            }),
+            other => Err(ScheduleError::Usage(format!(
+                "policy `{other}`: the policies are `rays`, `components` and `combined`"
+            ))),
+        }
+    }
+
+    /// The policy's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Policy::Rays { .. } => "rays",
+            Policy::Components { .. } => "components",
+            Policy::Combined { .. } => "combined",
+        }
+    }
+
+    /// Whether the policy raises levels, i.e. needs a plan with a `{ }` group.
+    fn has_levels(self) -> bool {
+        !matches!(self, Policy::Rays { .. })
+    }
+
+    /// Samples of the base pass.
+    fn base_samples(self) -> u32 {
+        match self {
+            Policy::Components { rpp } => rpp,
+            _ => 1,
+        }
+    }
+}
+
+impl fmt::Display for Policy {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Policy::Rays {
+                max,
+                by_importance: true,
+            } => write!(f, "rays (1 to {max} rays per pixel by importance)"),
+            Policy::Rays { max, .. } => write!(f, "uniform (up to {max} rays per pixel)"),
+            Policy::Components { rpp } => write!(f, "components ({rpp} rays per pixel)"),
+            Policy::Combined { max } => {
+                write!(f, "combined (bands, then 1 to {max} rays per pixel)")
+            }
+        }
+    }
+}
+
+/// Why a time-constrained render cannot run.
+#[derive(Debug)]
+pub enum ScheduleError {
+    /// A budget or policy that has no meaning, before anything is rendered.
+    Usage(String),
+    /// The budget cannot hold even the base pass: nothing was rendered beyond the probe.
+    TooSmall {
+        /// The budget asked for.
+        budget: f64,
+        /// The smallest budget that holds the probe, the base pass and the reserve.
+        smallest: f64,
+    },
+    /// The render refused its inputs.
+    Render(RenderError),
+    /// The callback after a round failed (writing a progressive image).
+    Round(String),
+}
+
+impl fmt::Display for ScheduleError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ScheduleError::Usage(m) | ScheduleError::Round(m) => f.write_str(m),
+            ScheduleError::TooSmall { budget, smallest } => write!(
+                f,
+                "a budget of {budget} s cannot hold one base pass: the smallest for this scene, crex and size is {smallest:.3} s (what has been spent, the predicted base pass and the output)"
+            ),
+            ScheduleError::Render(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for ScheduleError {}
+
+impl From<RenderError> for ScheduleError {
+    fn from(e: RenderError) -> ScheduleError {
+        ScheduleError::Render(e)
+    }
+}
+
+/// A time budget: the instant it started and its seconds.
+#[derive(Clone, Copy, Debug)]
+pub struct TimeBudget {
+    /// When the user started waiting (everything since counts).
+    pub start: Instant,
+    /// Wall-clock seconds from `start`.
+    pub seconds: f64,
+    /// Seconds kept for what follows the render (writing the outputs).
+    pub reserve: f64,
+}
+
+impl TimeBudget {
+    /// Refuses a budget that is not a positive finite number of seconds, or whose reserve
+    /// is not smaller than it.
+    pub fn validate(&self) -> Result<(), ScheduleError> {
+        if !(self.seconds.is_finite() && self.seconds > 0.0) {
+            return Err(ScheduleError::Usage(format!(
+                "time budget {}: must be a number of seconds above 0",
+                self.seconds
+            )));
+        }
+        Ok(())
+    }
+
+    /// Seconds left for rendering (the reserve kept back).
+    pub fn left(&self) -> f64 {
+        self.seconds - self.reserve - self.start.elapsed().as_secs_f64()
+    }
+}
+
+/// What happened in one round.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Round {
+    /// 0 for the base pass.
+    pub index: usize,
+    /// Pixels moved one step up, and pixels that had a step to take.
+    pub advanced: u64,
+    /// Pixels that had a step to take this round.
+    pub wanted: u64,
+    /// Render calls of the round.
+    pub pieces: usize,
+    /// Predicted and measured seconds of its pieces.
+    pub predicted: f64,
+    /// Measured seconds of its pieces.
+    pub measured: f64,
+    /// Seconds of the budget left after the round (the reserve kept back).
+    pub left: f64,
+}
+
+/// Called after each piece with the round, its pieces so far and the seconds left (for a
+/// progress line).
+pub type OnPiece<'a> = &'a mut dyn FnMut(usize, usize, f64);
+/// Called after each round with the round and the image so far.
+pub type OnRound<'a> = &'a mut dyn FnMut(&Round, &Image) -> Result<(), String>;
+
+/// A time-constrained render and what it did.
+#[derive(Clone, Debug)]
+pub struct Scheduled {
+    /// The estimate of what was rendered: every pixel's mean over its samples at its level.
+    pub image: Image,
+    /// Samples per pixel reached, row-major.
+    pub counts: Vec<u32>,
+    /// Level (band index of the plan's `{ }` thresholds) each pixel's masks saw.
+    pub levels: Vec<usize>,
+    /// The importance the masks saw per pixel (for the components AOV): a representative
+    /// of its level's band for the level policies, its own importance for rays.
+    pub seen: ImportanceMap,
+    /// The bands of the plan.
+    pub bands: Vec<Band>,
+    /// The rounds, base pass first.
+    pub rounds: Vec<Round>,
+    /// Whether every pixel reached the top of its ladder.
+    pub complete: bool,
+    /// The model after calibration on the base pass.
+    pub model: CostModel,
+    /// Seconds of the branching probe.
+    pub probe_seconds: f64,
+    /// Rays traced, over every call.
+    pub stats: TraceStats,
+    /// Rays per component (of the final estimates' and the replaced ones').
+    pub plan_stats: PlanStats,
+    /// Wall-clock seconds from the probe to the last piece.
+    pub seconds: f64,
+}
+
+/// Per pixel, the rays its camera ray's path hit (an observer of the base pass).
+#[derive(Default)]
+struct HitCounts {
+    first: u32,
+    counts: Vec<u32>,
+}
+
+impl HitObserver for HitCounts {
+    fn hit(&mut self, ray: &PathRay, _: &crate::geometry::Hit) {
+        if self.counts.is_empty() {
+            self.first = ray.pixel;
+        }
+        if ray.pixel < self.first {
+            let shift = (self.first - ray.pixel) as usize;
+            self.counts.splice(0..0, std::iter::repeat_n(0, shift));
+            self.first = ray.pixel;
+        }
+        let i = (ray.pixel - self.first) as usize;
+        if i >= self.counts.len() {
+            self.counts.resize(i + 1, 0);
+        }
+        self.counts[i] += 1;
+    }
+}
+
+/// One pixel's state and the top of its ladder.
+#[derive(Clone, Copy, Debug)]
+struct Ladder {
+    level: usize,
+    count: u32,
+    top_level: usize,
+    top_count: u32,
+}
+
+/// A step of one pixel: render `samples` at `level`, replacing (a new level) or adding.
+#[derive(Clone, Debug)]
+struct Step {
+    pixel: u32,
+    level: usize,
+    samples: std::ops::Range<u32>,
+    replace: bool,
+}
+
+impl Ladder {
+    /// The next step under `policy`, if the pixel has one.
+    fn next(&self, policy: Policy, pixel: u32) -> Option<Step> {
+        let raise = self.level < self.top_level;
+        let more = self.count < self.top_count;
+        match policy {
+            Policy::Rays { .. } | Policy::Combined { .. } if !raise && more => {
+                // One sample at a time up to 8, then a quarter of those so far: the rounds
+                // stay few at high counts and every round stays a complete estimate.
+                let k = (self.count / 4)
+                    .clamp(1, 64)
+                    .min(self.top_count - self.count);
+                Some(Step {
+                    pixel,
+                    level: self.level,
+                    samples: self.count..self.count + k,
+                    replace: false,
+                })
+            }
+            Policy::Components { .. } | Policy::Combined { .. } if raise => Some(Step {
+                pixel,
+                level: self.level + 1,
+                samples: 0..self.count,
+                replace: true,
+            }),
+            _ => None,
+        }
+    }
+
+    fn take(&mut self, step: &Step) {
+        self.level = step.level;
+        self.count = if step.replace {
+            step.samples.end
+        } else {
+            self.count + step.samples.len() as u32
+        };
+    }
+}
+
+/// An importance value the masks compare into `band` (its upper end, or the nearest `f32`
+/// inside the band).
+fn representative(band: Band) -> f32 {
+    let mut v = band.upper.to_f64() as f32;
+    for _ in 0..4 {
+        if band.contains_f32(v) {
+            return v;
+        }
+        v = if band.upper.below_f32(v) {
+            v.next_down()
+        } else {
+            v.next_up()
+        };
+    }
+    v
+}
+
+/// Renders `plan` on `scene` within `budget` under `policy`. `importance` orders the work
+/// and sets each pixel's band and rays (without it every pixel has importance 1).
+/// `on_piece` and `on_round` are called as the render goes; their time counts.
+#[allow(clippy::too_many_arguments)]
+pub fn render_scheduled(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    policy: Policy,
+    budget: &TimeBudget,
+    options: &RenderOptions,
+    on_piece: OnPiece<'_>,
+    on_round: OnRound<'_>,
+) -> Result<Scheduled, ScheduleError> {
+    budget.validate()?;
+    if policy.has_levels() && !plan.is_selective() {
+        return Err(ScheduleError::Usage(format!(
+            "the {} policy raises the `{{ }}` bands of the crex, and `{}` has no `{{ }}` group",
+            policy.name(),
+            plan.checked().canonical()
+        )));
+    }
+    let start = Instant::now();
+    let options = RenderOptions {
+        progress: None,
+        ..options.clone()
+    };
+    let (w, h) = options.image_size(scene);
+    let n = w as usize * h as usize;
+    let values: Vec<f32> = match importance {
+        Some(map) => map.values().to_vec(),
+        None => vec![1.0; n],
+    };
+    if values.len() != n {
+        return Err(RenderError::ImportanceSize {
+            map: importance.map_or((w, h), |m| (m.width(), m.height())),
+            image: (w, h),
+        }
+        .into());
+    }
+    let bands = plan.bands();
+    let reps: Vec<f32> = bands.iter().map(|&b| representative(b)).collect();
+    let own: Vec<usize> = values
+        .iter()
+        .map(|&v| crate::aov::band_of(&bands, v))
+        .collect();
+    let cap = |i: f32, max: u32| {
+        RaysPerPixel {
+            min: 1,
+            max,
+            mapping: Mapping::Linear,
+        }
+        .count(i)
+    };
+    let base = policy.base_samples();
+    let mut ladders: Vec<Ladder> = values
+        .iter()
+        .zip(&own)
+        .map(|(&i, &b)| {
+            let (top_level, top_count) = match policy {
+                Policy::Rays { max, by_importance } => {
+                    (b, if by_importance { cap(i, max) } else { max })
+                }
+                Policy::Components { rpp } => (b, rpp),
+                Policy::Combined { max } => (b, cap(i, max)),
+            };
+            Ladder {
+                level: if policy.has_levels() { 0 } else { b },
+                count: 0,
+                top_level,
+                top_count,
+            }
+        })
+        .collect();
+    // The order of the work: importance descending, then row-major.
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    order.sort_by(|&a, &b| {
+        values[b as usize]
+            .total_cmp(&values[a as usize])
+            .then(a.cmp(&b))
+    });
+
+    // The probe: the branching of every component and a first model of ray times.
+    let depth = dry_run_depth(scene, &options);
+    let (probe, probe_seconds) = CostModel::probe(scene, PROBE_SPP, &options)?;
+    let level_cost = |model: &CostModel, level: usize| -> f64 {
+        model
+            .per_sample(plan.plan(), plan.graph(), depth, bands[level].upper)
+            .unwrap_or(0.0)
+    };
+    let predicted_base: f64 = {
+        let mut per_level = vec![0u64; bands.len()];
+        for l in &ladders {
+            per_level[l.level] += u64::from(base);
+        }
+        per_level
+            .iter()
+            .enumerate()
+            .map(|(l, &s)| s as f64 * level_cost(&probe, l))
+            .sum::<f64>()
+            + CALL_SECONDS
+    };
+    if predicted_base * SAFETY > budget.left() {
+        return Err(ScheduleError::TooSmall {
+            budget: budget.seconds,
+            smallest: budget.start.elapsed().as_secs_f64()
+                + predicted_base * SAFETY
+                + budget.reserve,
+        });
+    }
+
+    let mut state = Estimate::new(w, h);
+    let mut stats = TraceStats::default();
+    let mut plan_stats = PlanStats::default();
+    let mut rounds = Vec::new();
+
+    // The base pass: the first step of every ladder, over the whole image, one call.
+    let seen_base: Vec<f32> = (0..n)
+        .map(|p| {
+            if policy.has_levels() {
+                reps[ladders[p].level]
+            } else {
+                values[p]
+            }
+        })
+        .collect();
+    let seen_map = ImportanceMap::new(w, h, seen_base)
+        .map_err(|e| ScheduleError::Usage(format!("importance: {e}")))?;
+    let base_budget = SampleBudget::Uniform(base);
+    let pass = render_pass(
+        scene,
+        plan,
+        Some(&seen_map),
+        &base_budget,
+        0..base,
+        &options,
+        &HitCounts::default,
+    )?;
+    let weights = pixel_weights(&pass, w, h);
+    state.apply(&pass, &|_| Some((0..base, true)), w);
+    for l in ladders.iter_mut() {
+        l.count = base;
+    }
+    stats.add(pass.stats);
+    plan_stats.add(&pass.plan_stats);
+    let model = probe.refined(&pass.times, pass.seconds);
+    let costs: Vec<f64> = (0..bands.len()).map(|l| level_cost(&model, l)).collect();
+    // The base pass as the refined model predicts it, per level: the corrections start
+    // from what the model misses on the render's own rays.
+    let mut timing = Corrections::new(bands.len());
+    let mut by_level = vec![0.0; bands.len()];
+    for (l, wt) in ladders.iter().zip(&weights) {
+        by_level[l.level] += f64::from(base) * costs[l.level] * wt;
+    }
+    let raw: f64 = by_level.iter().sum();
+    for (l, &p) in by_level.iter().enumerate() {
+        if p > 0.0 && raw > 0.0 {
+            timing.record(l, p, pass.seconds * p / raw);
+        }
+    }
+    let predicted_base_own = (predicted_base - CALL_SECONDS).max(0.0);
+    let first = Round {
+        index: 0,
+        advanced: n as u64,
+        wanted: n as u64,
+        pieces: 1,
+        predicted: predicted_base_own,
+        measured: pass.seconds,
+        left: budget.left(),
+    };
+    on_round(&first, &state.image()).map_err(ScheduleError::Round)?;
+    rounds.push(first);
+
+    let mut complete = false;
+    let mut out_of_time = false;
+    let mut index = 1;
+    while !out_of_time {
+        let steps: Vec<Step> = order
+            .iter()
+            .filter_map(|&p| ladders[p as usize].next(policy, p))
+            .collect();
+        if steps.is_empty() {
+            complete = true;
+            break;
+        }
+        let raw_cost = |s: &Step| {
+            f64::from(s.samples.len() as u32) * costs[s.level] * weights[s.pixel as usize]
+        };
+        let mut round = Round {
+            index,
+            advanced: 0,
+            wanted: steps.len() as u64,
+            pieces: 0,
+            predicted: 0.0,
+            measured: 0.0,
+            left: 0.0,
+        };
+        let mut at = 0;
+        while at < steps.len() {
+            let left = budget.left() - CALL_SECONDS;
+            let target = (left * PIECE_SHARE).max(0.0);
+            let mut end = at;
+            let mut predicted = 0.0;
+            while end < steps.len() {
+                let c = raw_cost(&steps[end]) * timing.factor(steps[end].level);
+                if predicted + c > target && end > at {
+                    break;
+                }
+                predicted += c;
+                end += 1;
+            }
+            // The first step alone may exceed the share; it still has to fit the time left.
+            if (predicted + CALL_SECONDS) * SAFETY > left.max(0.0) {
+                out_of_time = true;
+                break;
+            }
+            let piece = &steps[at..end];
+            let mut ranges = vec![0..0; n];
+            let mut seen = vec![0.0f32; n];
+            for s in piece {
+                ranges[s.pixel as usize] = s.samples.clone();
+                seen[s.pixel as usize] = if policy.has_levels() {
+                    reps[s.level]
+                } else {
+                    values[s.pixel as usize]
+                };
+            }
+            let hi = piece.iter().map(|s| s.samples.end).max().unwrap_or(0);
+            let lo = piece.iter().map(|s| s.samples.start).min().unwrap_or(0);
+            let seen_map = ImportanceMap::new(w, h, seen)
+                .map_err(|e| ScheduleError::Usage(format!("importance: {e}")))?;
+            let piece_budget = SampleBudget::Ranges(ranges);
+            let pass = render_pass(
+                scene,
+                plan,
+                Some(&seen_map),
+                &piece_budget,
+                lo..hi,
+                &options,
+                &|| crate::wavefront::Unobserved,
+            )?;
+            let mut replace = vec![None; n];
+            for s in piece {
+                replace[s.pixel as usize] = Some((s.samples.clone(), s.replace));
+            }
+            state.apply(&pass, &|p| replace[p as usize].clone(), w);
+            for s in piece {
+                ladders[s.pixel as usize].take(s);
+            }
+            stats.add(pass.stats);
+            plan_stats.add(&pass.plan_stats);
+            // One correction per level of the piece, split by the piece's predicted shares.
+            let mut by_level = vec![0.0; bands.len()];
+            for s in piece {
+                by_level[s.level] += raw_cost(s);
+            }
+            let raw: f64 = by_level.iter().sum();
+            for (l, &p) in by_level.iter().enumerate() {
+                if p > 0.0 && raw > 0.0 {
+                    timing.record(l, p, pass.seconds * p / raw);
+                }
+            }
+            round.advanced += piece.len() as u64;
+            round.pieces += 1;
+            round.predicted += predicted;
+            round.measured += pass.seconds;
+            at = end;
+            on_piece(index, round.pieces, budget.left());
+        }
+        if round.pieces == 0 {
+            break;
+        }
+        round.left = budget.left();
+        on_round(&round, &state.image()).map_err(ScheduleError::Round)?;
+        rounds.push(round);
+        index += 1;
+    }
+    let levels: Vec<usize> = ladders.iter().map(|l| l.level).collect();
+    let seen: Vec<f32> = (0..n)
+        .map(|p| {
+            if policy.has_levels() {
+                reps[levels[p]]
+            } else {
+                values[p]
+            }
+        })
+        .collect();
+    Ok(Scheduled {
+        image: state.image(),
+        counts: ladders.iter().map(|l| l.count).collect(),
+        levels,
+        seen: ImportanceMap::new(w, h, seen)
+            .map_err(|e| ScheduleError::Usage(format!("importance: {e}")))?,
+        bands,
+        rounds,
+        complete,
+        model,
+        probe_seconds,
+        stats,
+        plan_stats,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Per pixel, its share of a sample's cost relative to the mean pixel: 1 + the rays its
+/// base-pass paths hit, over the image's mean of that.
+fn pixel_weights(pass: &Pass<HitCounts>, w: u32, h: u32) -> Vec<f64> {
+    let n = w as usize * h as usize;
+    let mut rays = vec![1.0f64; n];
+    for o in &pass.observers {
+        for (i, &c) in o.counts.iter().enumerate() {
+            let p = o.first as usize + i;
+            if p < n {
+                rays[p] += f64::from(c);
+            }
+        }
+    }
+    let mean = rays.iter().sum::<f64>() / n.max(1) as f64;
+    rays.iter().map(|r| r / mean.max(1e-12)).collect()
+}
+
+/// Measured over predicted seconds per level, over the pieces rendered at it; a level
+/// not rendered yet takes the last level's.
+struct Corrections {
+    per_level: Vec<(f64, f64)>,
+    last: f64,
+}
+
+impl Corrections {
+    fn new(levels: usize) -> Corrections {
+        Corrections {
+            per_level: vec![(0.0, 0.0); levels],
+            last: 1.0,
+        }
+    }
+
+    fn record(&mut self, level: usize, predicted: f64, measured: f64) {
+        if predicted > 0.0 && measured.is_finite() {
+            let slot = &mut self.per_level[level];
+            slot.0 += predicted;
+            slot.1 += measured;
+            self.last = slot.1 / slot.0;
+        }
+    }
+
+    fn factor(&self, level: usize) -> f64 {
+        let (p, m) = self.per_level[level];
+        if p > 0.0 { m / p } else { self.last }
+    }
+}
+
+/// Per-pixel sums and sample counts: the estimate of what has been rendered.
+struct Estimate {
+    width: u32,
+    height: u32,
+    sums: Vec<[f64; 3]>,
+    counts: Vec<u32>,
+}
+
+impl Estimate {
+    fn new(width: u32, height: u32) -> Estimate {
+        let n = width as usize * height as usize;
+        Estimate {
+            width,
+            height,
+            sums: vec![[0.0; 3]; n],
+            counts: vec![0; n],
+        }
+    }
+
+    /// Adds a call's films: a pixel for which `step` gives `(samples, replace)` takes them,
+    /// replacing its sums when `replace`.
+    fn apply<O>(
+        &mut self,
+        pass: &Pass<O>,
+        step: &dyn Fn(u32) -> Option<(std::ops::Range<u32>, bool)>,
+        image_width: u32,
+    ) {
+        for film in &pass.films {
+            for y in 0..film.height {
+                for x in 0..film.width {
+                    let pixel = (film.y0 + y) * image_width + film.x0 + x;
+                    let Some((samples, replace)) = step(pixel) else {
+                        continue;
+                    };
+                    let s = film.sums[(y * film.width + x) as usize];
+                    let (sum, count) = (
+                        &mut self.sums[pixel as usize],
+                        &mut self.counts[pixel as usize],
+                    );
+                    if replace {
+                        *sum = s;
+                        *count = samples.len() as u32;
+                    } else {
+                        for c in 0..3 {
+                            sum[c] += s[c];
+                        }
+                        *count += samples.len() as u32;
+                    }
+                }
+            }
+        }
+    }
+
+    fn image(&self) -> Image {
+        let mut image = Image::new(self.width as usize, self.height as usize);
+        for ((p, s), &n) in image.pixels.iter_mut().zip(&self.sums).zip(&self.counts) {
+            let n = f64::from(n.max(1));
+            *p = s.map(|v| (v / n) as f32);
+        }
+        image
+    }
+}
+
+/// Times of the kinds of rays of a scheduled render's base pass, for reports.
+pub fn describe(model: &CostModel) -> String {
+    let per: Vec<String> = crex::Component::ALL
+        .iter()
+        .zip(model.components)
+        .map(|(c, t)| format!("{c} {:.0}", t * 1e9))
+        .collect();
+    format!(
+        "ns per ray: camera {:.0}, {}; {:.2} shadow rays per ray",
+        model.camera * 1e9,
+        per.join(", "),
+        model.shadow_per_ray
+    )
+}

@@ -31,6 +31,10 @@ pub struct Args {
     /// Every pixel's importance (`1`, `0.5`, `1/3`), or `uniform` over [0, 1].
     #[arg(long, default_value = "1", value_name = "X|uniform", value_parser = parse_importance)]
     pub importance: dry_run::Importance,
+    /// Worker threads of the probe render that calibrates the times (with `--scene`);
+    /// the predicted times hold for a render at this thread count (default: all cores).
+    #[arg(long, value_name = "N", requires = "scene")]
+    pub threads: Option<usize>,
     #[arg(long, value_enum, default_value_t = OutFormat::Text)]
     pub format: OutFormat,
     #[command(flatten)]
@@ -52,6 +56,8 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let Some(checked) = check_arg(&args.expr, 0, &args.limits, args.color, io)? else {
         return Ok(EXIT_FAIL);
     };
+    crate::render::check_depth_and_threads(None, args.threads)?;
+    let mut model = None;
     let (graph, depth, branching, pixels) = match &args.scene {
         None => (
             args.graph.graph,
@@ -69,27 +75,33 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             let pixels = args
                 .pixels
                 .unwrap_or(u64::from(scene.camera.width) * u64::from(scene.camera.height));
+            let options = crex_runtime::RenderOptions {
+                seed: 1,
+                threads: args.threads,
+                ..crex_runtime::RenderOptions::default()
+            };
+            // The probe times every kind of ray as well as measuring the branching.
+            let (probed, seconds) =
+                crex_runtime::cost::CostModel::probe(&scene, PROBE_SPP, &options)
+                    .map_err(|e| CliError::usage(format!("the probe render: {e}")))?;
+            writeln!(
+                io.stderr,
+                "branching measured on `{name}` (64x64, {PROBE_SPP} spp, {seconds:.3} s): {}",
+                crex::Component::ALL
+                    .iter()
+                    .zip(probed.branching)
+                    .map(|(c, b)| format!("{c}={b:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(",")
+            )?;
             let branching = match args.branching {
                 Some(b) => b,
-                None => {
-                    let options = crex_runtime::RenderOptions {
-                        seed: 1,
-                        ..crex_runtime::RenderOptions::default()
-                    };
-                    let measured = crex_runtime::backend::probe_branching(&scene, 2, &options);
-                    writeln!(
-                        io.stderr,
-                        "branching measured on `{name}` (64x64, 2 spp): {}",
-                        crex::Component::ALL
-                            .iter()
-                            .zip(measured)
-                            .map(|(c, b)| format!("{c}={b:.3}"))
-                            .collect::<Vec<_>>()
-                            .join(",")
-                    )?;
-                    dry_run::Branching(measured)
-                }
+                None => dry_run::Branching(probed.branching),
             };
+            model = Some(crex_runtime::cost::CostModel {
+                branching: branching.0,
+                ..probed
+            });
             (graph, depth, branching, pixels)
         }
     };
@@ -107,7 +119,47 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             serde_json::to_writer(&mut *io.stdout, &report).map_err(json_error)?;
             writeln!(io.stdout)?;
         }
-        OutFormat::Text => write!(io.stdout, "{report}")?,
+        OutFormat::Text => {
+            write!(io.stdout, "{report}")?;
+            if let Some(model) = model {
+                let plan = verify::optimize(&checked, &graph, depth)
+                    .map_err(|e| CliError::invalid(e.to_string()))?
+                    .plan;
+                let predicted = model
+                    .predict(&plan, &graph, depth, args.importance, pixels)
+                    .map_err(|e| CliError::invalid(e.to_string()))?;
+                write_times(io, &model, &predicted)?;
+            }
+        }
     }
     Ok(EXIT_OK)
+}
+
+/// Samples per pixel of the probe that calibrates the cost model.
+const PROBE_SPP: u32 = 2;
+
+fn write_times(
+    io: &mut Io<'_>,
+    model: &crex_runtime::cost::CostModel,
+    predicted: &crex_runtime::cost::Prediction,
+) -> Result<(), CliError> {
+    writeln!(
+        io.stdout,
+        "predicted time ({})",
+        crex_runtime::schedule::describe(model)
+    )?;
+    writeln!(
+        io.stdout,
+        "{:>4}  {:<36} {:>14} {:>12}",
+        "pc", "instruction", "rays", "seconds"
+    )?;
+    for s in predicted.steps.iter().filter(|s| s.rays > 0.0) {
+        writeln!(
+            io.stdout,
+            "{:>4}  {:<36} {:>14.2} {:>12.4}",
+            s.pc, s.instruction, s.rays, s.seconds
+        )?;
+    }
+    writeln!(io.stdout, "total: {:.4} s", predicted.seconds)?;
+    Ok(())
 }

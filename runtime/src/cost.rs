@@ -312,7 +312,7 @@ mod tests {
 
     #[test]
     fn a_prediction_is_camera_rays_plus_each_steps_expected_rays() {
-        let scene = crate::builtin("cbox").expect("built-in");
+        let scene = crate::builtin::load("cbox").expect("built-in");
         let plan = ScenePlan::bind(&scene, &crex::check_str("D").expect("valid"));
         let m = CostModel {
             camera: 1.0,

@@ -12,6 +12,7 @@ use crate::film::Image;
 use crate::importance::{Evaluated, ImportanceMap};
 use crate::render::{RenderOptions, SampleBudget, render};
 use crate::scene::Scene;
+use crate::schedule::{Policy, TimeBudget, render_scheduled};
 use std::time::Instant;
 
 /// Sample counts above this are refused: a render that would take days is a typo, not a
@@ -19,15 +20,12 @@ use std::time::Instant;
 pub const MAX_SPP: u32 = 1 << 20;
 /// Time budgets above a day are refused.
 pub const MAX_BUDGET_SECONDS: f64 = 86_400.0;
-/// The largest progressive pass of a time budget, in samples per pixel.
-pub const MAX_PASS: u32 = 64;
-
 /// What a level is: a sample count, or a wall-clock budget.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Level {
     /// Samples per pixel.
     Spp(u32),
-    /// Seconds of wall clock: passes are rendered until the next would overrun them.
+    /// Seconds of wall clock, filled by the time-constrained scheduler.
     Seconds(f64),
 }
 
@@ -49,19 +47,16 @@ impl Level {
     }
 }
 
-/// The samples per pixel of the pass after `done` samples of a budgeted level: 1, 1, 2, 4,
-/// …, doubling the samples so far up to [`MAX_PASS`], never beyond [`MAX_SPP`] in all.
-pub fn next_pass(done: u32) -> u32 {
-    done.clamp(1, MAX_PASS).min(MAX_SPP.saturating_sub(done))
-}
-
 /// One render of a level and what it cost.
 #[derive(Clone, Debug)]
 pub struct Timed {
     /// The image.
     pub image: Image,
-    /// Samples per pixel (reached, for a budget).
+    /// Samples per pixel (for a budget: the fewest any pixel reached).
     pub spp: u32,
+    /// For a budget, the samples each pixel reached, row-major (a round the budget cut
+    /// short leaves its last pixels one step behind); empty for a sample count.
+    pub counts: Vec<u32>,
     /// Wall-clock seconds.
     pub seconds: f64,
     /// CPU seconds of the process, all threads (NaN where the platform has no such clock).
@@ -78,10 +73,10 @@ pub struct Timed {
 pub type MapSource<'a> = &'a dyn Fn() -> Result<Option<Evaluated>, BenchError>;
 
 /// Renders one configuration at one level: its importance map from `map`, then `spp`
-/// samples in one call, or, for a budget, passes of [`next_pass`] samples until the next pass
-/// would overrun it (the map's time counts against the budget). The pass boundaries do not
-/// depend on timing, so the image at a given spp is the same whatever the machine's speed;
-/// only how many passes fit does.
+/// samples in one call, or, for a budget, the scheduler of [`crate::schedule`] under a
+/// uniform rays policy (the map's time counts against the budget). A pixel's samples are
+/// keyed by their index, so the image of the counts reached is the same whatever the
+/// machine's speed; only how many samples fit does.
 pub fn render_level(
     scene: &Scene,
     plan: &ScenePlan,
@@ -95,45 +90,44 @@ pub fn render_level(
     let map_seconds = evaluated.as_ref().map_or(0.0, |e| e.seconds);
     let importance: Option<&ImportanceMap> = evaluated.as_ref().map(|e| &e.map);
     let fail = |e: crate::RenderError| BenchError(format!("render: {e}"));
-    let (image, spp) = match level {
+    let (image, spp, counts) = match level {
         Level::Spp(spp) => {
             let budget = SampleBudget::Uniform(spp);
             let out = render(scene, plan, importance, &budget, 0..spp, options).map_err(fail)?;
-            (out.image, spp)
+            (out.image, spp, Vec::new())
         }
-        Level::Seconds(budget) => {
-            let (w, h) = options.image_size(scene);
-            let (w, h) = (w as usize, h as usize);
-            let mut sums = vec![[0.0f64; 3]; w * h];
-            let mut done = 0u32;
-            let passes = Instant::now();
-            loop {
-                let pass = next_pass(done);
-                let elapsed = wall.elapsed().as_secs_f64();
-                let per_sample = passes.elapsed().as_secs_f64() / f64::from(done.max(1));
-                if done > 0 && (pass == 0 || elapsed + per_sample * f64::from(pass) > budget) {
-                    break;
-                }
-                let all = SampleBudget::Uniform(MAX_SPP);
-                let out = render(scene, plan, importance, &all, done..done + pass, options)
-                    .map_err(fail)?;
-                for (s, p) in sums.iter_mut().zip(&out.image.pixels) {
-                    for c in 0..3 {
-                        s[c] += f64::from(p[c]) * f64::from(pass);
-                    }
-                }
-                done += pass;
-            }
-            let mut image = Image::new(w, h);
-            for (p, s) in image.pixels.iter_mut().zip(&sums) {
-                *p = s.map(|v| (v / f64::from(done)) as f32);
-            }
-            (image, done)
+        Level::Seconds(seconds) => {
+            // The time-constrained scheduler with every pixel allowed every sample: a
+            // uniform progressive render whose base pass is refused, not overrun, when it
+            // cannot fit the budget.
+            let budget = TimeBudget {
+                start: wall,
+                seconds,
+                reserve: 0.0,
+            };
+            let policy = Policy::Rays {
+                max: MAX_SPP,
+                by_importance: false,
+            };
+            let out = render_scheduled(
+                scene,
+                plan,
+                importance,
+                policy,
+                &budget,
+                options,
+                &mut |_, _, _| {},
+                &mut |_, _| Ok(()),
+            )
+            .map_err(|e| BenchError(format!("--time-list {seconds} s: {e}")))?;
+            let spp = out.counts.iter().copied().min().unwrap_or(0);
+            (out.image, spp, out.counts)
         }
     };
     Ok(Timed {
         image,
         spp,
+        counts,
         seconds: wall.elapsed().as_secs_f64(),
         cpu_seconds: cpu.map_or(f64::NAN, |c| c.elapsed().as_secs_f64()),
         map_seconds,
@@ -228,20 +222,6 @@ mod tests {
     use crate::builtin;
 
     #[test]
-    fn budget_passes_double_the_samples_so_far_up_to_the_largest_pass() {
-        let mut done = 0;
-        let mut passes = Vec::new();
-        while done < 300 {
-            let p = next_pass(done);
-            passes.push(p);
-            done += p;
-        }
-        assert_eq!(passes, [1, 1, 2, 4, 8, 16, 32, 64, 64, 64, 64]);
-        assert_eq!(next_pass(MAX_SPP - 3), 3);
-        assert_eq!(next_pass(MAX_SPP), 0);
-    }
-
-    #[test]
     fn medians_of_odd_and_even_counts() {
         assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
@@ -261,17 +241,11 @@ mod tests {
             ..RenderOptions::default()
         };
         let budgeted =
-            render_level(&scene, &plan, &options, &|| Ok(None), Level::Seconds(0.05)).unwrap();
+            render_level(&scene, &plan, &options, &|| Ok(None), Level::Seconds(0.5)).unwrap();
         assert!(budgeted.spp >= 1);
-        let direct = render_level(
-            &scene,
-            &plan,
-            &options,
-            &|| Ok(None),
-            Level::Spp(budgeted.spp),
-        )
-        .unwrap();
-        // The same samples, summed pass by pass instead of in one call.
+        let counts = SampleBudget::PerPixel(budgeted.counts.clone());
+        let direct = render(&scene, &plan, None, &counts, 0..counts.max(), &options).unwrap();
+        // The same samples, summed piece by piece instead of in one call.
         for (a, b) in budgeted.image.pixels.iter().zip(&direct.image.pixels) {
             for c in 0..3 {
                 assert!(
@@ -330,7 +304,7 @@ mod tests {
             ..RenderOptions::default()
         };
         let cost = 0.05;
-        for level in [Level::Spp(1), Level::Seconds(0.01)] {
+        for level in [Level::Spp(1), Level::Seconds(1.0)] {
             let calls = std::cell::Cell::new(0);
             let map = costly_map(8, 8, cost, &calls);
             let mut rendered = 0;
@@ -352,8 +326,13 @@ mod tests {
             );
             assert!(m.cpu_seconds >= cost, "{level:?}: cpu {} s", m.cpu_seconds);
             assert_eq!(m.map.unwrap().warnings, ["a warning"]);
-            // A budget smaller than the map still renders a pass.
             assert!(m.spp >= 1);
         }
+        // A budget the map alone overruns is refused rather than overrun by a first pass.
+        let calls = std::cell::Cell::new(0);
+        let map = costly_map(8, 8, cost, &calls);
+        let e = render_level(&scene, &plan, &options, &map, Level::Seconds(0.01))
+            .expect_err("the map takes the whole budget");
+        assert!(e.0.contains("cannot hold one base pass"), "{e}");
     }
 }

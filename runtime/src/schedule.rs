@@ -801,3 +801,272 @@ pub fn describe(model: &CostModel) -> String {
         model.shadow_per_ray
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::render;
+
+    const SIZE: (u32, u32) = (24, 16);
+
+    fn setup(crex: &str) -> (Scene, ScenePlan, ImportanceMap, RenderOptions) {
+        let scene = crate::builtin::load("cbox-spheres").expect("built-in");
+        let plan = ScenePlan::bind(&scene, &crex::check_str(crex).expect("valid"));
+        let (w, h) = SIZE;
+        // A gradient with ties: importance falls along the rows, two columns share a value.
+        let values = (0..w * h)
+            .map(|p| ((p % w) / 2) as f32 / ((w / 2 - 1) as f32))
+            .collect();
+        let map = ImportanceMap::new(w, h, values).expect("in range");
+        let options = RenderOptions {
+            size: Some(SIZE),
+            threads: Some(2),
+            ..RenderOptions::default()
+        };
+        (scene, plan, map, options)
+    }
+
+    fn run(
+        crex: &str,
+        policy: Policy,
+        seconds: f64,
+        rounds: &mut Vec<Image>,
+    ) -> (
+        Scheduled,
+        f64,
+        Scene,
+        ScenePlan,
+        ImportanceMap,
+        RenderOptions,
+    ) {
+        let (scene, plan, map, options) = setup(crex);
+        let budget = TimeBudget {
+            start: Instant::now(),
+            seconds,
+            reserve: 0.0,
+        };
+        let out = render_scheduled(
+            &scene,
+            &plan,
+            Some(&map),
+            policy,
+            &budget,
+            &options,
+            &mut |_, _, _| {},
+            &mut |_, image| {
+                rounds.push(image.clone());
+                Ok(())
+            },
+        )
+        .expect("renders");
+        let elapsed = budget.start.elapsed().as_secs_f64();
+        (out, elapsed, scene, plan, map, options)
+    }
+
+    fn close(a: &Image, b: &Image) -> bool {
+        a.pixels
+            .iter()
+            .zip(&b.pixels)
+            .all(|(a, b)| (0..3).all(|c| (a[c] - b[c]).abs() <= 1e-4 * (1.0 + b[c].abs())))
+    }
+
+    #[test]
+    fn a_tight_budget_stops_in_time_with_the_estimate_of_what_each_pixel_reached() {
+        // Far more work than the budget holds: 2^20 rays per pixel at importance 1.
+        for (crex, policy) in [
+            (
+                "MT(TRSGD)3",
+                Policy::Rays {
+                    max: 1 << 20,
+                    by_importance: true,
+                },
+            ),
+            ("MT{TRSGD}3", Policy::Combined { max: 1 << 20 }),
+        ] {
+            let mut rounds = Vec::new();
+            let (out, elapsed, scene, plan, _, options) = run(crex, policy, 0.6, &mut rounds);
+            assert!(!out.complete, "{policy}: the budget cuts the render short");
+            assert!(
+                elapsed <= 0.6 * 1.05,
+                "{policy}: {elapsed:.3} s for a budget of 0.6 s"
+            );
+            // The image is exactly a one-call render of each pixel's samples at its level.
+            let counts = SampleBudget::PerPixel(out.counts.clone());
+            let direct = render(
+                &scene,
+                &plan,
+                Some(&out.seen),
+                &counts,
+                0..counts.max(),
+                &options,
+            )
+            .expect("renders");
+            assert!(close(&out.image, &direct.image), "{policy}");
+            assert_eq!(
+                rounds.len(),
+                out.rounds.len(),
+                "{policy}: one image per round"
+            );
+            assert!(rounds.last().is_some_and(|r| close(r, &out.image)));
+        }
+    }
+
+    #[test]
+    fn every_round_is_a_complete_estimate_and_levels_replace_what_they_raise() {
+        let mut rounds = Vec::new();
+        let (out, _, scene, plan, map, options) = run(
+            "MT{TRSGD}3",
+            Policy::Components { rpp: 2 },
+            60.0,
+            &mut rounds,
+        );
+        assert!(out.complete, "a generous budget finishes every ladder");
+        assert_eq!(
+            out.rounds.len(),
+            out.bands.len(),
+            "the base pass and one round per band"
+        );
+        // At the end every pixel is at its own band with 2 samples: the selective render.
+        assert!(out.counts.iter().all(|&c| c == 2));
+        let direct = render(
+            &scene,
+            &plan,
+            Some(&map),
+            &SampleBudget::Uniform(2),
+            0..2,
+            &options,
+        )
+        .expect("renders");
+        assert!(close(&out.image, &direct.image));
+        // Round k is the render with every pixel's band capped at k.
+        for (k, image) in rounds.iter().enumerate() {
+            let capped: Vec<f32> = map
+                .values()
+                .iter()
+                .map(|&v| representative(out.bands[crate::aov::band_of(&out.bands, v).min(k)]))
+                .collect();
+            let capped = ImportanceMap::new(SIZE.0, SIZE.1, capped).expect("in range");
+            let direct = render(
+                &scene,
+                &plan,
+                Some(&capped),
+                &SampleBudget::Uniform(2),
+                0..2,
+                &options,
+            )
+            .expect("renders");
+            assert!(close(image, &direct.image), "round {k}");
+        }
+    }
+
+    #[test]
+    fn work_goes_to_pixels_in_importance_order() {
+        for (policy, seconds) in [
+            (
+                Policy::Rays {
+                    max: 4096,
+                    by_importance: true,
+                },
+                0.4,
+            ),
+            (
+                Policy::Rays {
+                    max: 16,
+                    by_importance: true,
+                },
+                60.0,
+            ),
+        ] {
+            let mut rounds = Vec::new();
+            let (out, _, _, _, map, _) = run("MT(TRSGD)3", policy, seconds, &mut rounds);
+            let v = map.values();
+            for a in 0..v.len() {
+                for b in 0..v.len() {
+                    if v[a] > v[b] {
+                        assert!(
+                            out.counts[b] <= out.counts[a],
+                            "{policy}: pixel {b} (I = {}) has {} rays, pixel {a} (I = {}) {}",
+                            v[b],
+                            out.counts[b],
+                            v[a],
+                            out.counts[a]
+                        );
+                    }
+                }
+            }
+        }
+        let mut rounds = Vec::new();
+        let (out, _, _, _, map, _) = run(
+            "MT{TRSGD}3",
+            Policy::Components { rpp: 4 },
+            0.3,
+            &mut rounds,
+        );
+        let v = map.values();
+        for a in 0..v.len() {
+            for b in 0..v.len() {
+                if v[a] > v[b] {
+                    assert!(out.levels[b] <= out.levels[a], "levels of {b} and {a}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn budgets_and_policies_without_meaning_are_refused_before_rendering() {
+        let (scene, plan, map, options) = setup("MT(TRSGD)3");
+        let go = |seconds: f64, policy: Policy, plan: &ScenePlan| {
+            render_scheduled(
+                &scene,
+                plan,
+                Some(&map),
+                policy,
+                &TimeBudget {
+                    start: Instant::now(),
+                    seconds,
+                    reserve: 0.0,
+                },
+                &options,
+                &mut |_, _, _| {},
+                &mut |_, _| panic!("nothing is rendered"),
+            )
+        };
+        let rays = Policy::Rays {
+            max: 16,
+            by_importance: true,
+        };
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let e = go(bad, rays, &plan).expect_err("refused");
+            assert!(e.to_string().contains("above 0"), "{bad}: {e}");
+        }
+        let e = go(10.0, Policy::Components { rpp: 4 }, &plan).expect_err("refused");
+        assert!(e.to_string().contains("no `{ }` group"), "{e}");
+        let e = go(1e-6, rays, &plan).expect_err("refused");
+        let ScheduleError::TooSmall { smallest, .. } = e else {
+            panic!("{e}")
+        };
+        assert!(smallest > 1e-6);
+        for (name, says) in [
+            ("rays", None),
+            ("pixels", Some("policies are")),
+            ("components", None),
+        ] {
+            let got = Policy::parse(name, None, 64);
+            assert_eq!(
+                got.as_ref()
+                    .err()
+                    .map(|e| e.to_string().contains(says.unwrap_or(""))),
+                says.map(|_| true),
+                "{name}"
+            );
+        }
+        assert!(Policy::parse("rays", Some(0), 64).is_err());
+        assert!(Policy::parse("rays", Some(65), 64).is_err());
+        assert_eq!(
+            Policy::parse("components", None, 64).ok(),
+            Some(Policy::Components {
+                rpp: DEFAULT_COMPONENT_RPP
+            })
+        );
+    }
+}

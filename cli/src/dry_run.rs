@@ -82,11 +82,11 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             };
             // The probe times every kind of ray as well as measuring the branching.
             let (probed, seconds) =
-                crex_runtime::cost::CostModel::probe(&scene, PROBE_SPP, &options)
+                crex_runtime::cost::CostModel::probe(&scene, PROBE_SECONDS, &options)
                     .map_err(|e| CliError::usage(format!("the probe render: {e}")))?;
             writeln!(
                 io.stderr,
-                "branching measured on `{name}` (64x64, {PROBE_SPP} spp, {seconds:.3} s): {}",
+                "branching measured on `{name}` (a probe of at most 64x64 pixels, {seconds:.3} s): {}",
                 crex::Component::ALL
                     .iter()
                     .zip(probed.branching)
@@ -135,8 +135,9 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     Ok(EXIT_OK)
 }
 
-/// Samples per pixel of the probe that calibrates the cost model.
-const PROBE_SPP: u32 = 2;
+/// The shortest probe render that calibrates the cost model: long enough that its
+/// start-up is a small part of its time.
+const PROBE_SECONDS: f64 = 0.1;
 
 fn write_times(
     io: &mut Io<'_>,

@@ -21,7 +21,7 @@ use crex_runtime::importance::{Context, Source, Viewing};
 use crex_runtime::metrics::{self, Errors};
 use crex_runtime::render::{RenderOptions, SampleBudget, render};
 use crex_runtime::schedule::{Policy, TimeBudget, render_scheduled};
-use crex_runtime::{Image, ImportanceMap, Scene, ScenePlan};
+use crex_runtime::{ImportanceMap, Scene, ScenePlan};
 
 const THREADS: usize = 2;
 const GOLD: &str = "MT(TRSGD)3";
@@ -156,7 +156,7 @@ fn main() {
             ("T{RSGM}", 4),
         ] {
             let plan = bind(crex);
-            let (model, _) = CostModel::probe(&scene, 2, &probe_options).expect("probe");
+            let (model, _) = CostModel::probe(&scene, 0.1, &probe_options).expect("probe");
             let predicted = model
                 .predict(
                     plan.plan(),

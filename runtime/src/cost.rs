@@ -114,6 +114,8 @@ pub struct PredictedStep {
 
 /// The probe image's largest edge: small, so the probe is short.
 pub const PROBE_EDGE: u32 = 64;
+/// The most samples per pixel the probe renders.
+pub const PROBE_MAX_SPP: u32 = 64;
 
 impl CostModel {
     /// The model of a render whose batches took `times` (thread-seconds) and whose wall
@@ -145,12 +147,15 @@ impl CostModel {
     }
 
     /// Calibrates on a short full render of `scene` (`(DGSTRM)*` at no more than
-    /// [`PROBE_EDGE`] pixels a side, `spp` samples, with the options' seed, threads and
-    /// depth): the branching is the rays of each component per executed ray, the times
-    /// those of its batches. Returns the model and the probe's wall-clock seconds.
+    /// [`PROBE_EDGE`] pixels a side, with the options' seed, threads and depth): the
+    /// branching is the rays of each component per executed ray, the times those of its
+    /// batches. A render of a few milliseconds is timed mostly by its start-up, so the probe
+    /// doubles its samples (from 1, up to [`PROBE_MAX_SPP`]) until one render takes at least
+    /// `min_seconds`, and calibrates on that one. Returns the model and the wall-clock
+    /// seconds of all the probe's renders.
     pub fn probe(
         scene: &Scene,
-        spp: u32,
+        min_seconds: f64,
         options: &RenderOptions,
     ) -> Result<(CostModel, f64), RenderError> {
         let (w, h) = options.image_size(scene);
@@ -159,30 +164,38 @@ impl CostModel {
             progress: None,
             ..options.clone()
         };
-        let spp = spp.max(1);
         let plan = ScenePlan::full(scene);
-        let pass = render_pass(
-            scene,
-            &plan,
-            None,
-            &SampleBudget::Uniform(spp),
-            0..spp,
-            &options,
-            &|| Unobserved,
-        )?;
-        let per = pass.plan_stats.per_component;
-        let executed = pass.times.camera.0 as f64 + per.iter().map(|&n| n as f64).sum::<f64>();
-        let branching = per.map(|n| {
-            if executed > 0.0 {
-                n as f64 / executed
-            } else {
-                0.0
+        let mut spent = 0.0;
+        let mut spp = 1;
+        loop {
+            let pass = render_pass(
+                scene,
+                &plan,
+                None,
+                &SampleBudget::Uniform(spp),
+                0..spp,
+                &options,
+                &|| Unobserved,
+            )?;
+            spent += pass.seconds;
+            if pass.seconds >= min_seconds || spp >= PROBE_MAX_SPP {
+                let per = pass.plan_stats.per_component;
+                let executed =
+                    pass.times.camera.0 as f64 + per.iter().map(|&n| n as f64).sum::<f64>();
+                let branching = per.map(|n| {
+                    if executed > 0.0 {
+                        n as f64 / executed
+                    } else {
+                        0.0
+                    }
+                });
+                return Ok((
+                    CostModel::calibrate(&pass.times, pass.seconds, branching),
+                    spent,
+                ));
             }
-        });
-        Ok((
-            CostModel::calibrate(&pass.times, pass.seconds, branching),
-            pass.seconds,
-        ))
+            spp *= 2;
+        }
     }
 
     /// This model with the times of the kinds `times` traced replaced by theirs (scaled to

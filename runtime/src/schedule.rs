@@ -47,8 +47,9 @@ use crate::wavefront::{HitObserver, PathRay, TraceStats};
 pub const DEFAULT_MAX_RPP: u32 = 16;
 /// The default fixed rays per pixel of the components policy (the paper's 4).
 pub const DEFAULT_COMPONENT_RPP: u32 = 4;
-/// The samples of the probe that measures the branching before the base pass.
-const PROBE_SPP: u32 = 1;
+/// The shortest probe render (it measures the branching before the base pass; the base
+/// pass then recalibrates every kind of ray it traces).
+const PROBE_SECONDS: f64 = 0.01;
 /// A piece's predicted time is at most this share of the time left: the last pieces get
 /// smaller as the deadline nears, so a misprediction costs a share of a short piece.
 const PIECE_SHARE: f64 = 0.25;
@@ -457,7 +458,7 @@ pub fn render_scheduled(
 
     // The probe: the branching of every component and a first model of ray times.
     let depth = dry_run_depth(scene, &options);
-    let (probe, probe_seconds) = CostModel::probe(scene, PROBE_SPP, &options)?;
+    let (probe, probe_seconds) = CostModel::probe(scene, PROBE_SECONDS, &options)?;
     let level_cost = |model: &CostModel, level: usize| -> f64 {
         model
             .per_sample(plan.plan(), plan.graph(), depth, bands[level].upper)

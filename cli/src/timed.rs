@@ -23,7 +23,7 @@ pub struct TimeArgs {
     /// Render to a wall-clock budget of S seconds: loading, the importance map, a short
     /// probe and base pass that calibrate the cost model, the scheduled rounds and the
     /// output all end within it. The work goes to pixels by importance under `--policy`.
-    #[arg(long, value_name = "S", conflicts_with_all = ["spp", "rpp", "osd"])]
+    #[arg(long, value_name = "S", allow_negative_numbers = true, conflicts_with_all = ["spp", "rpp", "osd"])]
     pub time_budget: Option<f64>,
     /// What a budgeted render adds, by importance: `rays` (more rays per pixel, up to
     /// `--policy-rpp`, default 16), `components` (the next `{ }` band of the crex for the

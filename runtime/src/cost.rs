@@ -307,10 +307,13 @@ mod tests {
 
     #[test]
     fn calibration_spreads_the_wall_clock_over_the_rays_by_their_thread_time() {
-        let mut t = RayTimes::default();
-        t.camera = (100, 1.0);
-        t.components[0] = (50, 1.0);
-        t.shadow_rays = 75;
+        let mut components = [(0, 0.0); 6];
+        components[0] = (50, 1.0);
+        let t = RayTimes {
+            camera: (100, 1.0),
+            components,
+            shadow_rays: 75,
+        };
         // Two threads busy for 2 thread-seconds in a 1-second render.
         let m = CostModel::calibrate(&t, 1.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
         assert!((m.camera - 0.005).abs() < 1e-12, "{}", m.camera);

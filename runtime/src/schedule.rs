@@ -55,6 +55,9 @@ const PROBE_SECONDS: f64 = 0.01;
 const PIECE_SHARE: f64 = 0.25;
 /// A piece is rendered only if its prediction times this factor fits the time left.
 const SAFETY: f64 = 1.25;
+/// The base pass is one render call over the whole image that cannot be cut short, and its
+/// prediction rests on the probe alone: it is started only if twice its prediction fits.
+const BASE_SAFETY: f64 = 2.0;
 /// Seconds a render call costs beyond its rays (its thread pool, its films).
 const CALL_SECONDS: f64 = 0.002;
 
@@ -476,11 +479,11 @@ pub fn render_scheduled(
             .sum::<f64>()
             + CALL_SECONDS
     };
-    if predicted_base * SAFETY > budget.left() {
+    if predicted_base * BASE_SAFETY > budget.left() {
         return Err(ScheduleError::TooSmall {
             budget: budget.seconds,
             smallest: budget.start.elapsed().as_secs_f64()
-                + predicted_base * SAFETY
+                + predicted_base * BASE_SAFETY
                 + budget.reserve,
         });
     }

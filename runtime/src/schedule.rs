@@ -8,7 +8,7 @@
 //!
 //! ```text
 //! rays        (own band, 1) → (own band, 2) → … → (own band, q)     q = 1 + round(I·(max−1))
-//! components  (0, r) → (1, r) → … → (band, r)                       r fixed (default 4)
+//! components  (0, 1) → (0, r) → (1, r) → … → (band, r)             r fixed (default 4)
 //! combined    (0, 1) → (1, 1) → … → (band, 1) → (band, 2) → … → (band, q)
 //! ```
 //!
@@ -128,14 +128,6 @@ impl Policy {
     fn has_levels(self) -> bool {
         !matches!(self, Policy::Rays { .. })
     }
-
-    /// Samples of the base pass.
-    fn base_samples(self) -> u32 {
-        match self {
-            Policy::Components { rpp } => rpp,
-            _ => 1,
-        }
-    }
 }
 
 impl fmt::Display for Policy {
@@ -228,13 +220,13 @@ impl TimeBudget {
 pub struct Round {
     /// 0 for the base pass.
     pub index: usize,
-    /// Pixels moved one step up, and pixels that had a step to take.
+    /// Pixels moved one step up.
     pub advanced: u64,
     /// Pixels that had a step to take this round.
     pub wanted: u64,
     /// Render calls of the round.
     pub pieces: usize,
-    /// Predicted and measured seconds of its pieces.
+    /// Predicted seconds of its pieces.
     pub predicted: f64,
     /// Measured seconds of its pieces.
     pub measured: f64,
@@ -272,7 +264,7 @@ pub struct Scheduled {
     pub probe_seconds: f64,
     /// Rays traced, over every call.
     pub stats: TraceStats,
-    /// Rays per component (of the final estimates' and the replaced ones').
+    /// Rays per component, over every call (the samples a raised level replaced included).
     pub plan_stats: PlanStats,
     /// Wall-clock seconds from the probe to the last piece.
     pub seconds: f64,
@@ -327,6 +319,14 @@ impl Ladder {
         let raise = self.level < self.top_level;
         let more = self.count < self.top_count;
         match policy {
+            // The component policy's base pass has one sample; its next step fills the
+            // fixed rays at band 0, before any band is raised.
+            Policy::Components { .. } if more => Some(Step {
+                pixel,
+                level: self.level,
+                samples: self.count..self.top_count,
+                replace: false,
+            }),
             Policy::Rays { .. } | Policy::Combined { .. } if !raise && more => {
                 // One sample at a time up to 8, then a quarter of those so far: the rounds
                 // stay few at high counts and every round stays a complete estimate.
@@ -431,7 +431,9 @@ pub fn render_scheduled(
         }
         .count(i)
     };
-    let base = policy.base_samples();
+    // One sample of every pixel: the cheapest complete estimate, as the base pass cannot
+    // be cut short.
+    let base = 1;
     let mut ladders: Vec<Ladder> = values
         .iter()
         .zip(&own)
@@ -791,7 +793,7 @@ impl Estimate {
     }
 }
 
-/// Times of the kinds of rays of a scheduled render's base pass, for reports.
+/// A model's time of each kind of ray, in nanoseconds, for reports.
 pub fn describe(model: &CostModel) -> String {
     let per: Vec<String> = crex::Component::ALL
         .iter()
@@ -927,8 +929,8 @@ mod tests {
         assert!(out.complete, "a generous budget finishes every ladder");
         assert_eq!(
             out.rounds.len(),
-            out.bands.len(),
-            "the base pass and one round per band"
+            out.bands.len() + 1,
+            "the base pass, the fill to 2 rays at band 0 and one round per band above it"
         );
         // At the end every pixel is at its own band with 2 samples: the selective render.
         assert!(out.counts.iter().all(|&c| c == 2));
@@ -942,20 +944,23 @@ mod tests {
         )
         .expect("renders");
         assert!(close(&out.image, &direct.image));
-        // Round k is the render with every pixel's band capped at k.
+        // Round 0 is band 0 at one ray; round k ≥ 1 the render at 2 rays with every pixel's
+        // band capped at k − 1.
         for (k, image) in rounds.iter().enumerate() {
+            let cap = k.saturating_sub(1);
+            let spp = if k == 0 { 1 } else { 2 };
             let capped: Vec<f32> = map
                 .values()
                 .iter()
-                .map(|&v| representative(out.bands[crate::aov::band_of(&out.bands, v).min(k)]))
+                .map(|&v| representative(out.bands[crate::aov::band_of(&out.bands, v).min(cap)]))
                 .collect();
             let capped = ImportanceMap::new(SIZE.0, SIZE.1, capped).expect("in range");
             let direct = render(
                 &scene,
                 &plan,
                 Some(&capped),
-                &SampleBudget::Uniform(2),
-                0..2,
+                &SampleBudget::Uniform(spp),
+                0..spp,
                 &options,
             )
             .expect("renders");

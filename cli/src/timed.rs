@@ -28,7 +28,7 @@ pub struct TimeArgs {
     /// What a budgeted render adds, by importance: `rays` (more rays per pixel, up to
     /// `--policy-rpp`, default 16), `components` (the next `{ }` band of the crex for the
     /// pixels whose band admits it, at a fixed `--policy-rpp`, default 4) or `combined`
-    /// (bands at one ray per pixel, then rays up to `--policy-rpp`, default 16).
+    /// (the components ladder at up to 4 rays, then rays up to `--policy-rpp`, default 16).
     #[arg(
         long,
         value_name = "POLICY",

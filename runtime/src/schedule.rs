@@ -9,7 +9,7 @@
 //! ```text
 //! rays        (own band, 1) → (own band, 2) → … → (own band, q)     q = 1 + round(I·(max−1))
 //! components  (0, 1) → (0, r) → (1, r) → … → (band, r)             r fixed (default 4)
-//! combined    (0, 1) → (1, 1) → … → (band, 1) → (band, 2) → … → (band, q)
+//! combined    (0, 1) → (0, f) → (1, f) → … → (band, f) → … → (band, q)    f = min(4, q)
 //! ```
 //!
 //! A step that adds samples renders only the new sample indices and adds them; a step that
@@ -77,7 +77,8 @@ pub enum Policy {
         /// Rays of every pixel.
         rpp: u32,
     },
-    /// Bands first at one ray per pixel, then more rays, up to `max`.
+    /// The component policy's ladder at up to 4 rays per pixel, then more rays, up to
+    /// `max`.
     Combined {
         /// Rays of a pixel of importance 1.
         max: u32,
@@ -139,9 +140,10 @@ impl fmt::Display for Policy {
             } => write!(f, "rays (1 to {max} rays per pixel by importance)"),
             Policy::Rays { max, .. } => write!(f, "uniform (up to {max} rays per pixel)"),
             Policy::Components { rpp } => write!(f, "components ({rpp} rays per pixel)"),
-            Policy::Combined { max } => {
-                write!(f, "combined (bands, then 1 to {max} rays per pixel)")
-            }
+            Policy::Combined { max } => write!(
+                f,
+                "combined (bands at up to {DEFAULT_COMPONENT_RPP} rays, then 1 to {max} rays per pixel)"
+            ),
         }
     }
 }
@@ -295,11 +297,13 @@ impl HitObserver for HitCounts {
     }
 }
 
-/// One pixel's state and the top of its ladder.
+/// One pixel's state and its ladder: samples up to `fill` at its level, then its level up
+/// to `top_level` (at `fill` samples), then samples up to `top_count`.
 #[derive(Clone, Copy, Debug)]
 struct Ladder {
     level: usize,
     count: u32,
+    fill: u32,
     top_level: usize,
     top_count: u32,
 }
@@ -314,40 +318,33 @@ struct Step {
 }
 
 impl Ladder {
-    /// The next step under `policy`, if the pixel has one.
-    fn next(&self, policy: Policy, pixel: u32) -> Option<Step> {
-        let raise = self.level < self.top_level;
-        let more = self.count < self.top_count;
-        match policy {
-            // The component policy's base pass has one sample; its next step fills the
-            // fixed rays at band 0, before any band is raised.
-            Policy::Components { .. } if more => Some(Step {
-                pixel,
-                level: self.level,
-                samples: self.count..self.top_count,
-                replace: false,
-            }),
-            Policy::Rays { .. } | Policy::Combined { .. } if !raise && more => {
-                // One sample at a time up to 8, then a quarter of those so far: the rounds
-                // stay few at high counts and every round stays a complete estimate.
-                let k = (self.count / 4)
-                    .clamp(1, 64)
-                    .min(self.top_count - self.count);
-                Some(Step {
-                    pixel,
-                    level: self.level,
-                    samples: self.count..self.count + k,
-                    replace: false,
-                })
-            }
-            Policy::Components { .. } | Policy::Combined { .. } if raise => Some(Step {
+    /// The next step, if the pixel has one.
+    fn next(&self, pixel: u32) -> Option<Step> {
+        let add = |samples: std::ops::Range<u32>| Step {
+            pixel,
+            level: self.level,
+            samples,
+            replace: false,
+        };
+        if self.count < self.fill {
+            return Some(add(self.count..self.fill));
+        }
+        if self.level < self.top_level {
+            return Some(Step {
                 pixel,
                 level: self.level + 1,
                 samples: 0..self.count,
                 replace: true,
-            }),
-            _ => None,
+            });
         }
+        // One sample at a time up to 8, then a quarter of those so far: the rounds stay few
+        // at high counts and every round stays a complete estimate.
+        (self.count < self.top_count).then(|| {
+            let k = (self.count / 4)
+                .clamp(1, 64)
+                .min(self.top_count - self.count);
+            add(self.count..self.count + k)
+        })
     }
 
     fn take(&mut self, step: &Step) {
@@ -438,17 +435,21 @@ pub fn render_scheduled(
         .iter()
         .zip(&own)
         .map(|(&i, &b)| {
-            let (top_level, top_count) = match policy {
+            let (fill, top_count) = match policy {
                 Policy::Rays { max, by_importance } => {
-                    (b, if by_importance { cap(i, max) } else { max })
+                    (1, if by_importance { cap(i, max) } else { max })
                 }
-                Policy::Components { rpp } => (b, rpp),
-                Policy::Combined { max } => (b, cap(i, max)),
+                Policy::Components { rpp } => (rpp, rpp),
+                Policy::Combined { max } => {
+                    let q = cap(i, max);
+                    (q.min(DEFAULT_COMPONENT_RPP), q)
+                }
             };
             Ladder {
                 level: if policy.has_levels() { 0 } else { b },
                 count: 0,
-                top_level,
+                fill,
+                top_level: b,
                 top_count,
             }
         })
@@ -558,7 +559,7 @@ pub fn render_scheduled(
     while !out_of_time {
         let steps: Vec<Step> = order
             .iter()
-            .filter_map(|&p| ladders[p as usize].next(policy, p))
+            .filter_map(|&p| ladders[p as usize].next(p))
             .collect();
         if steps.is_empty() {
             complete = true;

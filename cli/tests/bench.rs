@@ -354,7 +354,7 @@ fn time_budgets_report_the_samples_reached() {
         "--crex",
         "(DGSTRM)*",
         "--time-list",
-        "0.02,0.1",
+        "0.2,0.5",
         "--size",
         "16x16",
         "--repeat",
@@ -367,8 +367,32 @@ fn time_budgets_report_the_samples_reached() {
     assert_eq!(rows.len(), 2);
     let spp: Vec<f64> = rows.iter().map(|r| num(&header, r, "spp")).collect();
     assert!(spp[0] >= 1.0 && spp[1] >= spp[0], "{spp:?}");
-    assert_eq!(num(&header, &rows[1], "budget_seconds"), 0.1);
+    assert_eq!(num(&header, &rows[1], "budget_seconds"), 0.5);
     assert_eq!(cell(&header, &rows[1], "speedup"), "");
+    // A budget no base pass fits is refused with the smallest one, not overrun.
+    let small = tmp("budget-small");
+    let o = crex(&[
+        "bench",
+        "--scene",
+        "cbox",
+        "--crex",
+        "(DGSTRM)*",
+        "--time-list",
+        "0.000001",
+        "--size",
+        "16x16",
+        "--repeat",
+        "1",
+        "--out",
+        s(&small),
+    ]);
+    assert_ne!(o.code, 0);
+    assert!(
+        o.stderr.contains("cannot hold one base pass"),
+        "{}",
+        o.stderr
+    );
+    assert!(!small.join("results.csv").exists());
 }
 
 #[test]

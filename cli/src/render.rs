@@ -492,6 +492,18 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         args.importance
             .evaluate(source.as_ref(), &scene, &plan, &tags, &options, io.stderr)?;
     let map = importance.as_ref().map(|e| &e.map);
+    // The snapshot a saliency map was computed from, or one rendered for the AOV alone,
+    // before the image: its time counts in the total (and in a time budget).
+    let rendered_shot;
+    let snapshot = match importance.as_ref().and_then(|e| e.snapshot.as_ref()) {
+        _ if !aovs.snapshot => None,
+        Some(shot) => Some(shot),
+        None => {
+            rendered_shot = crex_runtime::importance::snapshot(&scene, &plan, &options)
+                .map_err(|e| CliError::usage(format!("--aov snapshot: {e}")))?;
+            Some(&rendered_shot)
+        }
+    };
     let (w, h) = options.image_size(&scene);
     let pixels = w as usize * h as usize;
     let render_error = |e: &dyn std::fmt::Display| CliError::usage(format!("render: {e}"));
@@ -597,18 +609,6 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             "the render produced non-finite pixels; nothing was written".into(),
         ));
     }
-    // The snapshot a saliency map was computed from, or one rendered for the AOV alone
-    // (its time counts in the total).
-    let rendered_shot;
-    let snapshot = match importance.as_ref().and_then(|e| e.snapshot.as_ref()) {
-        _ if !aovs.snapshot => None,
-        Some(shot) => Some(shot),
-        None => {
-            rendered_shot = crex_runtime::importance::snapshot(&scene, &plan, &options)
-                .map_err(|e| CliError::usage(format!("--aov snapshot: {e}")))?;
-            Some(&rendered_shot)
-        }
-    };
     let aov_rays = aov::AovData {
         qbuffer: Some(&out.qbuffer),
         osd: out.osd.as_ref().map(|(m, _)| m.as_slice()),

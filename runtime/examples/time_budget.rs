@@ -79,6 +79,7 @@ fn saliency(scene: &Scene, plan: &ScenePlan, options: &RenderOptions) -> Importa
         tags: &tags,
         viewing: Viewing::default(),
         options,
+        history: None,
     };
     let source: Source = "saliency".parse().expect("a source");
     source.evaluate(&cx).expect("saliency").map

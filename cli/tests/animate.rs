@@ -227,6 +227,27 @@ fn mistakes_in_the_file_are_refused_with_their_line_and_nothing_is_written() {
         ),
         (format!("fps = 0\n{head}{}", key(0)), ":1: fps = 0"),
         (
+            format!(
+                "{head}[importance]\nsource = \"depth\"\ntime_budget = 0\n{}",
+                key(0)
+            ),
+            ":3: [importance] time_budget = 0",
+        ),
+        (
+            format!(
+                "{head}[importance]\nsource = \"depth\"\npolicy = \"rays\"\n{}",
+                key(0)
+            ),
+            "policy and policy_rpp need a time_budget",
+        ),
+        (
+            format!(
+                "{head}[importance]\nsource = \"depth\"\ntime_budget = 1\npolicy = \"fastest\"\n{}",
+                key(0)
+            ),
+            ":3: [importance] policy:",
+        ),
+        (
             "scene = \"corridor\"\nframes = 0\n".to_string(),
             ":2: frames = 0",
         ),
@@ -352,4 +373,53 @@ fn animation_features_are_refused_in_a_single_render() {
     let (code, err) = single("depth", &out);
     assert_eq!(code, 0, "{err}");
     assert!(out.exists());
+}
+
+/// A per-frame time budget: each frame's work (its map included) stops within it, the
+/// frame is a complete estimate at fewer rays than the policy's most, and the frame says
+/// that its budget ran out.
+#[test]
+fn an_importance_animation_keeps_each_frame_within_its_time_budget() {
+    let dir = tmp("budget");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("anim.toml");
+    std::fs::write(
+        &file,
+        "scene = \"corridor\"\nframes = 2\n[importance]\nsource = \"depth\"\n\
+         time_budget = 0.4\npolicy = \"rays\"\npolicy_rpp = 1024\n\
+         [[keyframe]]\nframe = 0\norigin = [0, 1.6, 1.2]\ntarget = [0, 1.45, -10]\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, err) = crex(&[
+        "animate",
+        s(&file),
+        "--out",
+        s(&out),
+        "--size",
+        "48x36",
+        "--threads",
+        "2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("time budget of 0.4 s ended"), "{err}");
+    for r in csv(&out) {
+        let seconds: f64 = r["seconds"].parse().unwrap();
+        let mean: f64 = r["mean_rpp"].parse().unwrap();
+        // The scheduler stops pieces predicted not to fit; a loaded machine can stretch the
+        // last piece, never by a whole frame's worth.
+        assert!(seconds < 0.4 * 1.25, "frame {}: {seconds} s", r["frame"]);
+        assert!(mean >= 1.0 && mean < 1024.0, "frame {}: {mean}", r["frame"]);
+        let image = frame_shows_light(&out, &r["frame"]);
+        assert!(image, "frame {} shows the lit corridor", r["frame"]);
+    }
+}
+
+/// Whether frame `frame`'s PNG exists and is not all black (an estimate of the scene).
+fn frame_shows_light(out: &Path, frame: &str) -> bool {
+    let f: u32 = frame.parse().unwrap();
+    let png = image::open(out.join(format!("frame-{f:05}.png")))
+        .unwrap()
+        .to_rgb8();
+    png.pixels().any(|p| p.0.iter().any(|&c| c > 0))
 }

@@ -59,6 +59,7 @@ use crate::rays::RaysPerPixel;
 use crate::render::{RenderOptions, SampleBudget, in_pool, render};
 use crate::scene::file::ObjectTags;
 use crate::scene::{Camera, Scene};
+use crate::schedule::{Policy, TimeBudget, render_scheduled};
 use crate::wavefront::TraceStats;
 
 /// The most frames an animation may have (a typo, not a request).
@@ -66,6 +67,9 @@ pub const MAX_FRAMES: u32 = 100_000;
 
 /// Frames per second when the file gives none.
 pub const DEFAULT_FPS: f64 = 24.0;
+
+/// The longest time budget of one frame, seconds (a typo, not a request).
+pub const MAX_FRAME_SECONDS: f64 = 86_400.0;
 
 /// A mistake in an animation file, at its line when it has one.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -171,6 +175,9 @@ pub struct ImportanceSettings {
     pub source: Source,
     /// Rays per pixel from importance; `max` is also the high-quality frames' count.
     pub rpp: RaysPerPixel,
+    /// A time budget per frame (seconds, the frame's map and history included) and the
+    /// policy that spends it ([`crate::schedule`]), instead of `rpp`'s fixed counts.
+    pub time_budget: Option<(f64, Policy)>,
 }
 
 /// An animation file, read and checked.
@@ -230,6 +237,9 @@ struct RawImportance {
     source: String,
     rpp: Option<String>,
     map: Option<String>,
+    time_budget: Option<f64>,
+    policy: Option<String>,
+    policy_rpp: Option<i64>,
 }
 
 #[derive(Deserialize)]
@@ -356,7 +366,47 @@ impl Animation {
                     crate::bench::levels::MAX_SPP,
                 )
                 .map_err(|e| at(span, format!("[importance] rpp: {e}")))?;
-                Some(ImportanceSettings { source, rpp })
+                let time_budget = match i.time_budget {
+                    None => {
+                        if i.policy.is_some() || i.policy_rpp.is_some() {
+                            return Err(at(
+                                span,
+                                "[importance] policy and policy_rpp need a time_budget".into(),
+                            ));
+                        }
+                        None
+                    }
+                    Some(t) => {
+                        if !(t.is_finite() && t > 0.0 && t <= MAX_FRAME_SECONDS) {
+                            return Err(at(
+                                span,
+                                format!(
+                                    "[importance] time_budget = {t}: must be above 0 and at most {MAX_FRAME_SECONDS} seconds"
+                                ),
+                            ));
+                        }
+                        let rays = i
+                            .policy_rpp
+                            .map(|r| {
+                                u32::try_from(r).map_err(|_| {
+                                    at(span, format!("[importance] policy_rpp = {r}: not a count"))
+                                })
+                            })
+                            .transpose()?;
+                        let policy = Policy::parse(
+                            i.policy.as_deref().unwrap_or("rays"),
+                            rays,
+                            crate::bench::levels::MAX_SPP,
+                        )
+                        .map_err(|e| at(span, format!("[importance] policy: {e}")))?;
+                        Some((t, policy))
+                    }
+                };
+                Some(ImportanceSettings {
+                    source,
+                    rpp,
+                    time_budget,
+                })
             }
         };
         // The high-quality count, and the bound of every frame's base quality.
@@ -613,6 +663,8 @@ pub enum FrameError {
     Importance(crate::importance::ImportanceError),
     /// A render call's.
     Render(crate::render::RenderError),
+    /// The time-budgeted scheduler's (a budget too small for the frame's base pass).
+    Schedule(crate::schedule::ScheduleError),
 }
 
 impl std::fmt::Display for FrameError {
@@ -621,6 +673,7 @@ impl std::fmt::Display for FrameError {
             FrameError::Osd(e) => e.fmt(f),
             FrameError::Importance(e) => write!(f, "[importance]: {e}"),
             FrameError::Render(e) => e.fmt(f),
+            FrameError::Schedule(e) => write!(f, "[importance] time_budget: {e}"),
         }
     }
 }
@@ -784,7 +837,44 @@ fn importance_frame(
     let camera = options.camera(scene);
     let (w, h) = (camera.width as usize, camera.height as usize);
     if settings.mode == Mode::HighQuality {
-        let frame = high_quality_frame(index, imp.rpp.max, scene, plan, options, start)?;
+        let frame = match imp.time_budget {
+            None => high_quality_frame(index, imp.rpp.max, scene, plan, options, start)?,
+            // Under a budget a high-quality frame is a uniform progressive render.
+            Some((seconds, _)) => {
+                let budget = TimeBudget {
+                    start,
+                    seconds,
+                    reserve: 0.0,
+                };
+                let policy = Policy::Rays {
+                    max: imp.rpp.max,
+                    by_importance: false,
+                };
+                let out = render_scheduled(
+                    scene,
+                    plan,
+                    None,
+                    policy,
+                    &budget,
+                    options,
+                    &mut |_, _, _| {},
+                    &mut |_, _| Ok(()),
+                )
+                .map_err(FrameError::Schedule)?;
+                Frame {
+                    index,
+                    rendered: Rendered::HighQuality,
+                    image: out.image,
+                    qbuffer: out.counts,
+                    osd: (vec![None; w * h], Vec::new()),
+                    stats: out.stats,
+                    per_component: out.plan_stats.per_component,
+                    passes: out.rounds.len(),
+                    seconds: start.elapsed().as_secs_f64(),
+                    warnings: Vec::new(),
+                }
+            }
+        };
         if imp.source.needs_history() {
             let view = in_pool(options.threads, || object::view(scene, &camera));
             history.advance(&camera, &view);
@@ -800,6 +890,49 @@ fn importance_frame(
         history: Some(history),
     };
     let evaluated = imp.source.evaluate(&cx).map_err(FrameError::Importance)?;
+    if let Some((seconds, policy)) = imp.time_budget {
+        // The frame's budget counts from the start of its work: the map is in it.
+        let budget = TimeBudget {
+            start,
+            seconds,
+            reserve: 0.0,
+        };
+        let out = render_scheduled(
+            scene,
+            plan,
+            Some(&evaluated.map),
+            policy,
+            &budget,
+            options,
+            &mut |_, _, _| {},
+            &mut |_, _| Ok(()),
+        )
+        .map_err(FrameError::Schedule)?;
+        if let Some(view) = &evaluated.view {
+            history.advance(&camera, view);
+        } else if imp.source.needs_history() {
+            let view = in_pool(options.threads, || object::view(scene, &camera));
+            history.advance(&camera, &view);
+        }
+        let mut warnings = evaluated.warnings;
+        if !out.complete {
+            warnings.push(format!(
+                "the time budget of {seconds} s ended before every pixel reached its quality"
+            ));
+        }
+        return Ok(Frame {
+            index,
+            rendered: Rendered::Selective,
+            image: out.image,
+            qbuffer: out.counts,
+            osd: (vec![None; w * h], Vec::new()),
+            stats: out.stats,
+            per_component: out.plan_stats.per_component,
+            passes: out.rounds.len(),
+            seconds: start.elapsed().as_secs_f64(),
+            warnings,
+        });
+    }
     let mut rpp = imp.rpp;
     if let Some(b) = settings.base {
         rpp.min = b;

@@ -167,6 +167,7 @@ fn render_frames(
                 qbuffer: aovs.qbuffer.then_some(frame.qbuffer.as_slice()),
                 osd: aovs.osd.then_some(frame.osd.0.as_slice()),
                 names: &frame.osd.1,
+                irradiance: None,
             },
         )
         .map_err(|e| CliError::usage(format!("frame {f}: {e}")))?;
@@ -213,7 +214,7 @@ fn image_format(text: &str) -> Result<(OutputFormat, &'static str), CliError> {
 /// `render`'s AOV names, of which an animation writes the rays-per-pixel ones.
 fn aovs(list: &[String]) -> Result<Aovs, CliError> {
     let aovs = crate::render::parse_aovs(list)?;
-    if aovs.importance || aovs.components {
+    if aovs.importance || aovs.components || aovs.irradiance {
         return Err(CliError::usage(
             "--aov: the AOVs of an animation are `qbuffer` and `osd`".into(),
         ));

@@ -19,6 +19,7 @@ mod equiv;
 mod explain;
 mod fmt;
 mod input;
+mod irradiance;
 mod lint;
 mod plan;
 mod render;

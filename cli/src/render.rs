@@ -10,7 +10,7 @@ use crex_runtime::aov::{self, Aovs, OutputFormat};
 use crex_runtime::importance::{Context, Evaluated, Source, Viewing};
 use crex_runtime::osd::{OsdOptions, render_osd};
 use crex_runtime::rays::RaysPerPixel;
-use crex_runtime::render::{RenderOptions, SampleBudget, Tiles, render};
+use crex_runtime::render::{RenderOptions, SampleBudget, Tiles};
 use crex_runtime::scene::Scene;
 use crex_runtime::scene::camera::image_size;
 use crex_runtime::scene::file::ObjectTags;
@@ -71,7 +71,8 @@ pub struct Args {
     pub no_prune: bool,
     /// Extra outputs, comma-separated: `importance` (the map), `components`
     /// (which `{ }` items each pixel received, colour-coded), `qbuffer` (rays
-    /// per pixel) and `osd` (the on-screen-distractor map, with `--osd`).
+    /// per pixel), `osd` (the on-screen-distractor map, with `--osd`) and `irradiance` (the
+    /// irradiance cache's records and search radii, with `--irradiance-cache`).
     /// An EXR output gets them as layers (`importance.Y`, `components.R/G/B`,
     /// `qbuffer.Y`, `osd.Y`); either way PNGs are written beside the output:
     /// `NAME.importance.png`, `NAME.components.png`, `NAME.qbuffer.png` and
@@ -83,6 +84,8 @@ pub struct Args {
     pub output: PathBuf,
     #[command(flatten)]
     pub limits: LimitArgs,
+    #[command(flatten)]
+    pub cache: crate::irradiance::CacheArgs,
 }
 
 /// The on-screen-distractor renderer's settings.
@@ -239,9 +242,10 @@ pub(crate) fn parse_aovs(list: &[String]) -> Result<Aovs, CliError> {
             "components" => aovs.components = true,
             "qbuffer" => aovs.qbuffer = true,
             "osd" => aovs.osd = true,
+            "irradiance" => aovs.irradiance = true,
             other => {
                 return Err(CliError::usage(format!(
-                    "--aov `{other}`: the AOVs are `importance`, `components`, `qbuffer` and `osd`"
+                    "--aov `{other}`: the AOVs are `importance`, `components`, `qbuffer`, `osd` and `irradiance`"
                 )));
             }
         }
@@ -436,6 +440,12 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     if aovs.osd && !args.osd.osd {
         return Err(CliError::usage("--aov osd needs --osd".into()));
     }
+    let cache = args.cache.settings()?;
+    if aovs.irradiance && cache.is_none() {
+        return Err(CliError::usage(
+            "--aov irradiance needs --irradiance-cache".into(),
+        ));
+    }
     check_writable(&aov::output_files(&args.output, aovs))?;
     let checked = check_crex(&args.crex, &args.limits, io.stderr)?;
     let source = args.importance.source()?;
@@ -477,19 +487,21 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let map = importance.as_ref().map(|e| &e.map);
     let (w, h) = options.image_size(&scene);
     let pixels = w as usize * h as usize;
-    let render_error = |e: &dyn std::fmt::Display| CliError::usage(format!("render: {e}"));
+    let mut built = None;
     let out = match &rays {
         Rays::Uniform(spp) => {
             let spp = &spp.expect("resolved against the scene above");
-            let out = render(
+            let (out, c) = crate::irradiance::render_maybe_cached(
                 &scene,
                 &plan,
                 map,
                 &SampleBudget::Uniform(*spp),
                 0..*spp,
                 &options,
-            )
-            .map_err(|e| render_error(&e))?;
+                cache.as_ref(),
+                io,
+            )?;
+            built = c;
             Done {
                 image: out.image,
                 stats: out.stats,
@@ -503,8 +515,17 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         Rays::ByImportance(r) => {
             let map = map.expect("--rpp is refused without a source");
             let budget = r.budget(map);
-            let out = render(&scene, &plan, Some(map), &budget, 0..r.max, &options)
-                .map_err(|e| render_error(&e))?;
+            let (out, c) = crate::irradiance::render_maybe_cached(
+                &scene,
+                &plan,
+                Some(map),
+                &budget,
+                0..r.max,
+                &options,
+                cache.as_ref(),
+                io,
+            )?;
+            built = c;
             let SampleBudget::PerPixel(counts) = budget else {
                 unreachable!("a budget from importance is per pixel")
             };
@@ -555,10 +576,12 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             "the render produced non-finite pixels; nothing was written".into(),
         ));
     }
+    let irradiance_layer = built.as_ref().map(|c| c.layer());
     let aov_rays = aov::RaysAov {
         qbuffer: Some(&out.qbuffer),
         osd: out.osd.as_ref().map(|(m, _)| m.as_slice()),
         names: out.osd.as_ref().map_or(&[], |(_, n)| n.as_slice()),
+        irradiance: irradiance_layer.as_deref(),
     };
     let written = aov::write_outputs(
         &args.output,
@@ -587,6 +610,9 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             }
         );
         writeln!(io.stderr, "{}", escape_controls(&line))?;
+        if let Some(c) = &built {
+            writeln!(io.stderr, "{}", crate::irradiance::summary(c))?;
+        }
         let per: Vec<String> = crex::Component::ALL
             .iter()
             .zip(out.plan_stats.per_component)

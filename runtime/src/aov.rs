@@ -33,6 +33,10 @@ pub struct Aovs {
     /// The on-screen-distractor map: layer `osd.Y` (1 on OSD pixels), and `NAME.osd.png` with
     /// a legend (each distractor's colour, share of pixels).
     pub osd: bool,
+    /// The irradiance cache's records: layer `irradiance.Y` (at each record's pixel its
+    /// search radius at that pixel's accuracy, in scene units; 0 elsewhere), and
+    /// `NAME.irradiance.png` (the records as dots coloured by radius, with a legend).
+    pub irradiance: bool,
 }
 
 /// The per-pixel rays of a render, for the `qbuffer` and `osd` AOVs.
@@ -44,6 +48,8 @@ pub struct RaysAov<'a> {
     pub osd: Option<&'a [Option<u32>]>,
     /// Names of the distractors, for the legend.
     pub names: &'a [String],
+    /// The irradiance cache's record layer ([`crate::irradiance::IrradianceCache::layer`]).
+    pub irradiance: Option<&'a [f32]>,
 }
 
 /// The format of an output image, by its file name.
@@ -147,6 +153,7 @@ pub fn stage_outputs(
     let per_pixel = component_bands(&bands, importance);
     let qbuffer = rays.qbuffer.filter(|_| aovs.qbuffer);
     let osd = rays.osd.filter(|_| aovs.osd);
+    let irradiance = rays.irradiance.filter(|_| aovs.irradiance);
     let mut layers = Vec::new();
     if aovs.importance {
         layers.push(("importance.Y".to_string(), importance.to_vec()));
@@ -173,6 +180,9 @@ pub fn stage_outputs(
                 .map(|d| if d.is_some() { 1.0 } else { 0.0 })
                 .collect(),
         ));
+    }
+    if let Some(r) = irradiance {
+        layers.push(("irradiance.Y".to_string(), r.to_vec()));
     }
     match format {
         OutputFormat::Exr if !layers.is_empty() => {
@@ -203,6 +213,10 @@ pub fn stage_outputs(
         let path = beside(output, "osd");
         osd_png(out, o, rays.names, w, h, &path).map_err(OutputError::Film)?;
     }
+    if let Some(r) = irradiance {
+        let path = beside(output, "irradiance");
+        irradiance_png(out, r, w, h, &path).map_err(OutputError::Film)?;
+    }
     Ok(())
 }
 
@@ -214,6 +228,7 @@ pub fn output_files(output: &Path, aovs: Aovs) -> Vec<PathBuf> {
         (aovs.components, "components"),
         (aovs.qbuffer, "qbuffer"),
         (aovs.osd, "osd"),
+        (aovs.irradiance, "irradiance"),
     ] {
         if wanted {
             files.push(beside(output, suffix));
@@ -613,4 +628,48 @@ mod tests {
             }
         }
     }
+}
+
+/// The irradiance cache's records as a picture with a legend: each record a 3 × 3 dot at
+/// its pixel, coloured by its search radius in four equal steps of its logarithm between
+/// the smallest and the largest (dark grey where there is none).
+pub fn irradiance_png(
+    out: &mut Outputs,
+    radii: &[f32],
+    width: usize,
+    height: usize,
+    path: &Path,
+) -> Result<(), FilmError> {
+    const STEPS: usize = 4;
+    let placed: Vec<f32> = radii.iter().copied().filter(|&r| r > 0.0).collect();
+    let lo = placed.iter().copied().fold(f32::INFINITY, f32::min);
+    let hi = placed.iter().copied().fold(0.0f32, f32::max);
+    let span = if hi > lo { (hi / lo).ln() } else { 1.0 };
+    let step = |r: f32| -> usize {
+        let t = if hi > lo { (r / lo).ln() / span } else { 1.0 };
+        1 + ((t * STEPS as f32) as usize).min(STEPS - 1)
+    };
+    let mut class = vec![0usize; width * height];
+    for (i, &r) in radii.iter().enumerate() {
+        if r > 0.0 {
+            let (x, y) = (i % width, i / width);
+            for dy in y.saturating_sub(1)..(y + 2).min(height) {
+                for dx in x.saturating_sub(1)..(x + 2).min(width) {
+                    class[dy * width + dx] = step(r);
+                }
+            }
+        }
+    }
+    let colour = |i: usize| band_colour(i, STEPS + 1);
+    let mut rows = vec![(0, format!("no record  ({} records)", placed.len()))];
+    for s in 0..STEPS {
+        let bound = |t: f32| if hi > lo { lo * (span * t).exp() } else { hi };
+        let (a, b) = (
+            bound(s as f32 / STEPS as f32),
+            bound((s + 1) as f32 / STEPS as f32),
+        );
+        let count = placed.iter().filter(|&&r| step(r) == s + 1).count();
+        rows.push((s + 1, format!("search radius {a:.3} to {b:.3}  ({count})")));
+    }
+    legend_png(out, &class, &colour, &rows, width, height, path)
 }

@@ -25,6 +25,8 @@
 //! * [`backend`]: the tracer as crex's ray backend, the transition graph, the branching probe;
 //! * [`mod@render`]: the one render entry point — tiles, sample passes, budgets;
 //! * [`importance`]: importance maps (files, saliency of the snapshot, task maps);
+//! * [`irradiance`]: Ward's irradiance cache for the `D` component, its accuracy modulated
+//!   by importance;
 //! * [`film`]: images, the f64 accumulation film, EXR/PNG;
 //! * [`limits`]: the resource limits of every input, and the bounded file reader;
 //! * [`output`]: output files written all of a command's or none, never through a symlink;
@@ -45,6 +47,7 @@ pub mod component;
 pub mod film;
 pub mod geometry;
 pub mod importance;
+pub mod irradiance;
 pub mod limits;
 pub mod metrics;
 pub mod osd;

@@ -263,13 +263,35 @@ pub fn render(
     samples: Range<u32>,
     options: &RenderOptions,
 ) -> Result<Rendered, RenderError> {
-    let pass = render_pass(
+    render_traced(
+        scene,
+        plan,
+        importance,
+        budget,
+        samples,
+        options,
+        options.tracer(scene),
+    )
+}
+
+/// [`render`] with `tracer` (the options' tracer with an irradiance cache, say).
+pub(crate) fn render_traced(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+    samples: Range<u32>,
+    options: &RenderOptions,
+    tracer: Tracer<'_>,
+) -> Result<Rendered, RenderError> {
+    let pass = render_pass_traced(
         scene,
         plan,
         importance,
         budget,
         samples.clone(),
         options,
+        tracer,
         &|| Unobserved,
     )?;
     let (w, h) = options.image_size(scene);
@@ -317,10 +339,35 @@ pub fn render_pass<O: HitObserver + Send>(
     options: &RenderOptions,
     observer: &(dyn Fn() -> O + Sync),
 ) -> Result<Pass<O>, RenderError> {
+    render_pass_traced(
+        scene,
+        plan,
+        importance,
+        budget,
+        samples,
+        options,
+        options.tracer(scene),
+        observer,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn render_pass_traced<O: HitObserver + Send>(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+    samples: Range<u32>,
+    options: &RenderOptions,
+    tracer: Tracer<'_>,
+    observer: &(dyn Fn() -> O + Sync),
+) -> Result<Pass<O>, RenderError> {
     let start = Instant::now();
     validate(scene, plan, importance, budget, options)?;
     let tiles = in_pool(options.threads, || {
-        render_tiles(scene, plan, importance, budget, samples, options, observer)
+        render_tiles(
+            scene, importance, budget, samples, options, tracer, plan, observer,
+        )
     });
     let mut pass = Pass {
         films: Vec::with_capacity(tiles.len()),
@@ -395,7 +442,7 @@ impl Accumulation {
 }
 
 /// Every refusal of [`render`], before any ray is traced.
-fn validate(
+pub(crate) fn validate(
     scene: &Scene,
     plan: &ScenePlan,
     importance: Option<&ImportanceMap>,
@@ -453,18 +500,19 @@ pub fn tile_rects(width: u32, height: u32, tile: u32) -> Vec<(u32, u32, u32, u32
 
 type TileResult<O> = (Film, O, TraceStats, PlanStats);
 
+#[allow(clippy::too_many_arguments)]
 fn render_tiles<O: HitObserver + Send>(
     scene: &Scene,
-    plan: &ScenePlan,
     importance: Option<&ImportanceMap>,
     budget: &SampleBudget,
     samples: Range<u32>,
     options: &RenderOptions,
+    tracer: Tracer<'_>,
+    plan: &ScenePlan,
     observer: &(dyn Fn() -> O + Sync),
 ) -> Vec<TileResult<O>> {
     let (w, h) = options.image_size(scene);
     let rects = tile_rects(w, h, options.tile);
-    let tracer = options.tracer(scene);
     let done = AtomicU64::new(0);
     let total = rects.len() as u64;
     rects

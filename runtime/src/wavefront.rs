@@ -18,6 +18,7 @@ use glam::{Vec2, Vec3};
 use crate::component::{Component, PathString};
 use crate::film::Splat;
 use crate::geometry::Hit;
+use crate::irradiance::IrradianceCache;
 use crate::sampling::{Dim, Pair, RayKey, Sampler, seed_hash};
 use crate::scene::camera::Camera;
 use crate::scene::{Material, Scene, Surface};
@@ -123,6 +124,9 @@ pub struct Tracer<'a> {
     camera: Camera,
     max_depth: u32,
     rr_depth: u32,
+    /// Where it answers, the `D` children of camera hits on purely diffuse surfaces are
+    /// replaced by its interpolated irradiance (spec/semantics.md §6).
+    cache: Option<&'a IrradianceCache>,
 }
 
 impl<'a> Tracer<'a> {
@@ -135,7 +139,84 @@ impl<'a> Tracer<'a> {
             camera: scene.camera,
             max_depth: scene.settings.max_depth,
             rr_depth: scene.settings.rr_depth,
+            cache: None,
         }
+    }
+
+    /// The same tracer answering the `D` children of camera hits on purely diffuse surfaces
+    /// from `cache` where it can.
+    pub fn with_irradiance_cache(mut self, cache: &'a IrradianceCache) -> Tracer<'a> {
+        self.cache = Some(cache);
+        self
+    }
+
+    /// The scene this tracer renders.
+    pub fn scene(&self) -> &'a Scene {
+        self.scene
+    }
+
+    /// The camera this tracer sees the scene through.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// The maximum path segments.
+    pub fn max_depth(&self) -> u32 {
+        self.max_depth
+    }
+
+    /// The random numbers of a ray identity under this tracer's seed and sampler.
+    pub fn key(&self, pixel: u32, sample: u32, path: PathString) -> RayKey {
+        self.sampler.key_hashed(self.seed_hash, pixel, sample, path)
+    }
+
+    /// The surface a ray travelling along `dir` hit at `hit`, and its albedo and shading
+    /// frame (turned towards the viewer on a two-sided material) if its material is purely
+    /// diffuse and the viewer is on the side it reflects: where a camera ray's `D` child can
+    /// be answered by an irradiance cache.
+    pub fn diffuse_site(&self, dir: Vec3, hit: &Hit) -> Option<(Surface, Frame, Vec3)> {
+        let si = self.scene.surface(hit);
+        let material = &self.scene.materials[si.material as usize];
+        let wi_world = -dir;
+        let (bsdf, frame) = if self.scene.appearance().is_some() {
+            self.shading_bsdf::<true>(hit, &si, material, wi_world)
+        } else {
+            self.shading_bsdf::<false>(hit, &si, material, wi_world)
+        };
+        match bsdf {
+            Bsdf::Diffuse { albedo } if frame.n.dot(wi_world) > 0.0 => Some((si, frame, albedo)),
+            _ => None,
+        }
+    }
+
+    /// The BSDF at a hit (its texture applied) and its shading frame, turned towards the
+    /// viewer on a two-sided material.
+    #[inline(always)]
+    fn shading_bsdf<const APPEARANCE: bool>(
+        &self,
+        hit: &Hit,
+        si: &Surface,
+        material: &Material,
+        wi_world: Vec3,
+    ) -> (Bsdf, Frame) {
+        let mut bsdf = material.bsdf;
+        let mut frame = si.frame.unwrap_or_else(|| Frame::from_normal(si.ns));
+        if APPEARANCE {
+            if let Some(a) = self.scene.appearance() {
+                let m = si.material as usize;
+                if let Some(t) = a.textured[m] {
+                    let uv = a.uv(hit.triangle as usize, hit.b1, hit.b2);
+                    bsdf = bsdf.with_albedo(a.textures[t.texture as usize].eval(uv) * t.factor);
+                }
+                // Seen from its back, a two-sided material scatters as from its front: the
+                // frame's normal turns towards the viewer (local z flips; the lobes are
+                // isotropic, so the tangents may stay).
+                if a.two_sided[m] && frame.n.dot(wi_world) < 0.0 {
+                    frame.n = -frame.n;
+                }
+            }
+        }
+        (bsdf, frame)
     }
 
     /// The same tracer drawing its random numbers with `sampler`.
@@ -343,28 +424,29 @@ impl<'a> Tracer<'a> {
         let key = self
             .sampler
             .key_hashed(self.seed_hash, ray.pixel, ray.sample, ray.path);
-        let mut bsdf = material.bsdf;
-        let mut frame = si.frame.unwrap_or_else(|| Frame::from_normal(si.ns));
-        if APPEARANCE {
-            if let Some(a) = self.scene.appearance() {
-                let m = si.material as usize;
-                if let Some(t) = a.textured[m] {
-                    let uv = a.uv(hit.triangle as usize, hit.b1, hit.b2);
-                    bsdf = bsdf.with_albedo(a.textures[t.texture as usize].eval(uv) * t.factor);
-                }
-                // Seen from its back, a two-sided material scatters as from its front: the
-                // frame's normal turns towards the viewer (local z flips; the lobes are
-                // isotropic, so the tangents may stay).
-                if a.two_sided[m] && frame.n.dot(wi_world) < 0.0 {
-                    frame.n = -frame.n;
-                }
-            }
-        }
+        let (bsdf, frame) = self.shading_bsdf::<APPEARANCE>(hit, &si, material, wi_world);
         let wi = frame.to_local(wi_world);
         if bsdf.has_smooth() {
             if let Some(shadow) = self.sample_light::<APPEARANCE>(ray, &si, &frame, &bsdf, wi, key)
             {
                 shadows.push(shadow);
+            }
+        }
+        if let Some(cache) = self.cache {
+            if ray.path == PathString::EMPTY {
+                if let Bsdf::Diffuse { albedo } = bsdf {
+                    // The cached value stands for the D child and all the plan does with it
+                    // (spec/semantics.md §6); where no record answers, the child is spawned.
+                    if wi.z > 0.0 {
+                        if let Some(e) = cache.lookup(ray.pixel, si.p, frame.n) {
+                            film.splat(
+                                ray.pixel,
+                                ray.throughput * albedo * (e * std::f32::consts::FRAC_1_PI),
+                            );
+                            return;
+                        }
+                    }
+                }
             }
         }
         let Some(bs) = sample_bsdf(&bsdf, wi, key) else {

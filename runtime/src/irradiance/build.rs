@@ -25,6 +25,12 @@ use crate::wavefront::{HitObserver, PathRay, TraceStats, Tracer};
 /// enough that a level's records spread over the threads.
 const RECORDS_PER_RUN: usize = 16;
 
+/// The smallest search radius of a record at its own pixel's accuracy, in pixels of the
+/// image where it was made (Tabellion & Lamorlette's clamp of `R` from below): records near
+/// edges and corners, whose harmonic mean distance goes to 0, would otherwise answer only
+/// their own pixel and be as many as the pixels there.
+pub const MIN_SEARCH_PIXELS: f32 = 2.0;
+
 /// The seed of the records' random numbers, apart from the render's: a record's rays and
 /// a pixel's samples never share numbers, so a render whose lookups all fail is the
 /// uncached render exactly.
@@ -37,6 +43,8 @@ fn record_seed(seed: u64) -> u64 {
 struct Site {
     si: Surface,
     frame: Frame,
+    /// The width of the pixel at the hit, in scene units.
+    footprint: f32,
 }
 
 /// Builds the cache of one render: see the module documentation of [`super`].
@@ -67,6 +75,11 @@ pub(super) fn build(
             representative[b] = Some(value(p));
         }
     }
+    let mut band_loosest = vec![0.0f32; bands.len()];
+    for p in 0..pixels {
+        let b = pixel_band[p] as usize;
+        band_loosest[b] = band_loosest[b].max(pixel_accuracy[p]);
+    }
     let tracer = options.tracer(scene);
     let record_tracer = RenderOptions {
         seed: record_seed(options.seed),
@@ -85,21 +98,26 @@ pub(super) fn build(
                 .collect()
         })
     };
+    // The octree spans the records' positions; distances are bounded by the scene's size.
     let (lo, hi) = sites.iter().flatten().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
         |(lo, hi), s| (lo.min(s.si.p), hi.max(s.si.p)),
     );
-    let (centre, half, diagonal) = if lo.x <= hi.x {
-        let d = (hi - lo).length().max(1e-6);
+    let (centre, half) = if lo.x <= hi.x {
         (
             (lo + hi) * 0.5,
             0.5 * (hi - lo).max_element().max(1e-6) * 1.001,
-            d,
         )
     } else {
-        (Vec3::ZERO, 1.0, 1.0)
+        (Vec3::ZERO, 1.0)
     };
-    let r_range = (diagonal * 1e-4, diagonal);
+    let (slo, shi) = scene.bounds();
+    let diagonal = if slo.x <= shi.x {
+        (shi - slo).length().max(1e-6)
+    } else {
+        1.0
+    };
+    let r_limits = (diagonal * 1e-4, diagonal);
     let mut cache = IrradianceCache {
         settings: *settings,
         bands: (0..bands.len())
@@ -119,7 +137,6 @@ pub(super) fn build(
     // records, the same for all of them.
     let mut known = vec![false; bands.len()];
     let strata = settings.strata();
-    let loosest = settings.loosest();
     let first = settings.stride.min(w.max(h).next_power_of_two()).max(1);
     let mut stride = first;
     loop {
@@ -158,6 +175,7 @@ pub(super) fn build(
                 runs.push((b, chunk.to_vec()));
             }
         }
+        let frozen_accuracy = &cache.pixel_accuracy;
         let computed: Vec<(Vec<Record>, bool, TraceStats)> = in_pool(options.threads, || {
             runs.par_iter()
                 .map(|(b, chunk)| {
@@ -169,7 +187,12 @@ pub(super) fn build(
                         importance,
                         chunk,
                         &sites,
-                        r_range,
+                        |p: u32| {
+                            let s = sites[p as usize].expect("records are placed at sites");
+                            let a = frozen_accuracy[p as usize];
+                            let floor = MIN_SEARCH_PIXELS * s.footprint / a;
+                            (floor.max(r_limits.0).min(r_limits.1), r_limits.1)
+                        },
                     )
                 })
                 .collect()
@@ -187,7 +210,8 @@ pub(super) fn build(
             }
             for r in records {
                 let index = band.records.len() as u32;
-                band.tree.insert(index, r.p, loosest * r.r);
+                // No pixel of the band looks further than its loosest accuracy allows.
+                band.tree.insert(index, r.p, band_loosest[*b] * r.r);
                 band.records.push(r);
                 placed_count += 1;
             }
@@ -216,7 +240,13 @@ fn site(tracer: &Tracer<'_>, x: u32, y: u32) -> Option<Site> {
         .bvh()
         .intersect(camera.origin, dir, f32::INFINITY)?;
     let (si, frame, _) = tracer.diffuse_site(dir, &hit)?;
-    Some(Site { si, frame })
+    let next = camera.direction(x as f32 + 1.5, y as f32 + 0.5);
+    let footprint = hit.t * (next - dir).length();
+    Some(Site {
+        si,
+        frame,
+        footprint,
+    })
 }
 
 /// The records of `pixels` (all of one band, whose masks admit at `importance`): each
@@ -229,7 +259,7 @@ fn compute(
     importance: f32,
     pixels: &[u32],
     sites: &[Option<Site>],
-    r_range: (f32, f32),
+    r_range: impl Fn(u32) -> (f32, f32),
 ) -> (Vec<Record>, bool, TraceStats) {
     let d_path = PathString::EMPTY
         .child(Component::D)
@@ -291,7 +321,7 @@ fn compute(
                     distance: backend.observer.distance[i],
                 })
                 .collect();
-            Record::from_samples(s.si.p, &s.frame, strata, &samples, r_range, pixel)
+            Record::from_samples(s.si.p, &s.frame, strata, &samples, r_range(pixel), pixel)
         })
         .collect();
     (records, backend.executed, backend.stats)

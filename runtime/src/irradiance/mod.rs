@@ -241,6 +241,11 @@ impl IrradianceCache {
         let mut sum_e = Vec3::ZERO;
         b.tree.visit(p, |i| {
             let r = &b.records[i as usize];
+            // |p − pᵢ|/Rᵢ < a is needed for wᵢ > 1/a: the cheap test first.
+            let reach = accuracy * r.r;
+            if (p - r.p).length_squared() >= reach * reach {
+                return;
+            }
             let w = r.weight(p, n);
             if w > min_weight {
                 sum_w += w;

@@ -106,18 +106,21 @@ impl Octree {
     /// Calls `f` with every item whose node's loose box holds `p` (a superset of the
     /// spheres that hold it), in a fixed order.
     pub fn visit(&self, p: Vec3, mut f: impl FnMut(u32)) {
-        let mut stack = vec![0u32];
-        while let Some(i) = stack.pop() {
-            let n = &self.nodes[i as usize];
-            if i != 0 && !n.loose_contains(p) {
-                continue;
-            }
+        // Depth first, children in octant order. A node is pushed only when its loose box
+        // holds `p`, and at most 8 siblings wait per level of the path being followed, so
+        // the stack never holds more than 8 per level: no allocation per lookup.
+        let mut stack = [0u32; 8 * (MAX_DEPTH as usize + 1)];
+        let mut len = 1;
+        while len > 0 {
+            len -= 1;
+            let n = &self.nodes[stack[len] as usize];
             for &item in &n.items {
                 f(item);
             }
             for &c in n.children.iter().rev() {
-                if c != 0 {
-                    stack.push(c);
+                if c != 0 && self.nodes[c as usize].loose_contains(p) {
+                    stack[len] = c;
+                    len += 1;
                 }
             }
         }

@@ -93,18 +93,23 @@ impl Record {
         let mut inv_sum = 0.0f32;
         let mut grad_r = [Vec3::ZERO; 3];
         let mut grad_t = [Vec3::ZERO; 3];
-        for s in samples {
+        for (i, s) in samples.iter().enumerate() {
             e += s.radiance;
             if s.distance.is_finite() && s.distance > 0.0 {
                 inv_sum += 1.0 / s.distance;
             }
             // Rotating the normal by δ changes cos θ of ω by δ·(n × ω) = δ·sinθ·v(φ), so
-            // ∇r = ∫ L sinθ v(φ) dω, estimated with the cosine-weighted density.
+            // ∇r = ∫ L sinθ v(φ) dω, estimated with the cosine-weighted density as
+            // π/(MN) Σ tanθ L v(φ). tanθ is taken at the ring's centre, as Ward & Heckbert
+            // do: at the jittered direction it is unbounded near the horizon, and its heavy
+            // tail would make the gradient's noise, not its value, decide the extrapolation.
+            let j = i / n;
+            let s2 = (j as f32 + 0.5) / m as f32;
+            let tan_t = (s2 / (1.0 - s2)).sqrt();
             let sin_t = (s.dir.x * s.dir.x + s.dir.y * s.dir.y).sqrt();
-            let cos_t = s.dir.z.max(1e-6);
             if sin_t > 0.0 {
                 let v = Vec3::new(-s.dir.y / sin_t, s.dir.x / sin_t, 0.0);
-                let w = scale * sin_t / cos_t;
+                let w = scale * tan_t;
                 for (c, g) in grad_r.iter_mut().enumerate() {
                     *g += v * (w * s.radiance[c]);
                 }
@@ -181,15 +186,22 @@ impl Record {
         1.0 / err.max(1e-6)
     }
 
-    /// The record's irradiance moved to `p` and turned to `n` by its gradients, never
-    /// negative.
+    /// The record's irradiance moved to `p` and turned to `n` by its gradients.
+    ///
+    /// Each stratum's radiance is one path's, so the gradients are noisy estimates of
+    /// mean zero where irradiance is flat; a correction that would turn the irradiance
+    /// negative, if cut at 0, would bias it upwards. The correction is therefore limited to
+    /// half the record's value either way: a symmetric limit keeps symmetric noise unbiased,
+    /// and a real gradient that large is beyond what a first-order extrapolation holds.
     pub fn extrapolate(&self, p: Vec3, n: Vec3) -> Vec3 {
         let axis = self.n.cross(n);
         let d = p - self.p;
         let mut e = self.e;
         for c in 0..3 {
-            e[c] += axis.dot(self.grad_r[c]) + d.dot(self.grad_t[c]);
+            let limit = 0.5 * self.e[c];
+            let correction = axis.dot(self.grad_r[c]) + d.dot(self.grad_t[c]);
+            e[c] += correction.max(-limit).min(limit);
         }
-        e.max(Vec3::ZERO)
+        e
     }
 }

@@ -509,6 +509,15 @@ impl Scene {
             .collect()
     }
 
+    /// The smallest box holding every triangle: (min, max); inverted (min > max) for a
+    /// scene without triangles.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        self.triangles.iter().flatten().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), &v| (lo.min(v), hi.max(v)),
+        )
+    }
+
     /// The acceleration structure.
     pub fn bvh(&self) -> &Bvh {
         &self.bvh

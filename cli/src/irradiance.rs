@@ -32,6 +32,10 @@ pub struct CacheArgs {
     /// Hemisphere rays per cache record (stratified).
     #[arg(long, value_name = "N", default_value_t = irradiance::DEFAULT_RAYS, requires = "irradiance_cache")]
     pub irradiance_rays: u32,
+    /// The smallest search radius of a cache record, in pixels (a floor under the
+    /// split-sphere radius near edges and corners; 0 for none).
+    #[arg(long, value_name = "PX", default_value_t = irradiance::DEFAULT_MIN_RADIUS_PIXELS, requires = "irradiance_cache", allow_negative_numbers = true)]
+    pub irradiance_min_radius: f32,
 }
 
 impl CacheArgs {
@@ -50,6 +54,7 @@ impl CacheArgs {
             accuracy,
             spread: self.irradiance_spread,
             rays: self.irradiance_rays,
+            min_radius_pixels: self.irradiance_min_radius,
             ..CacheSettings::default()
         };
         settings

@@ -431,6 +431,7 @@ fn bad_settings_are_refused() {
     for a in [0.0f32, -0.1, f32::NAN, f32::INFINITY] {
         let e = CacheSettings::with_accuracy(a).check().unwrap_err();
         assert!(e.to_string().contains("positive finite"), "{a}: {e}");
+        assert!(e.to_string().starts_with("irradiance-cache "), "{e}");
     }
     for s in [0.5f32, f32::NAN, f32::INFINITY] {
         let settings = CacheSettings {
@@ -444,6 +445,11 @@ fn bad_settings_are_refused() {
         ..CacheSettings::default()
     };
     assert!(none.check().is_err());
+    let negative = CacheSettings {
+        min_radius_pixels: -1.0,
+        ..CacheSettings::default()
+    };
+    assert!(negative.check().is_err());
     assert!(CacheSettings::default().check().is_ok());
     let s = CacheSettings {
         accuracy: 0.1,

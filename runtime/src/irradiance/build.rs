@@ -25,12 +25,6 @@ use crate::wavefront::{HitObserver, PathRay, TraceStats, Tracer};
 /// enough that a level's records spread over the threads.
 const RECORDS_PER_RUN: usize = 16;
 
-/// The smallest search radius of a record at its own pixel's accuracy, in pixels of the
-/// image where it was made (Tabellion & Lamorlette's clamp of `R` from below): records near
-/// edges and corners, whose harmonic mean distance goes to 0, would otherwise answer only
-/// their own pixel and be as many as the pixels there.
-pub const MIN_SEARCH_PIXELS: f32 = 2.0;
-
 /// The seed of the records' random numbers, apart from the render's: a record's rays and
 /// a pixel's samples never share numbers, so a render whose lookups all fail is the
 /// uncached render exactly.
@@ -137,6 +131,7 @@ pub(super) fn build(
     // records, the same for all of them.
     let mut known = vec![false; bands.len()];
     let strata = settings.strata();
+    let min_pixels = settings.min_radius_pixels;
     let first = settings.stride.min(w.max(h).next_power_of_two()).max(1);
     let mut stride = first;
     loop {
@@ -190,7 +185,7 @@ pub(super) fn build(
                         |p: u32| {
                             let s = sites[p as usize].expect("records are placed at sites");
                             let a = frozen_accuracy[p as usize];
-                            let floor = MIN_SEARCH_PIXELS * s.footprint / a;
+                            let floor = min_pixels * s.footprint / a;
                             (floor.max(r_limits.0).min(r_limits.1), r_limits.1)
                         },
                     )

@@ -45,6 +45,8 @@ pub const DEFAULT_SPREAD: f32 = 3.0;
 pub const DEFAULT_RAYS: u32 = 256;
 /// The pixel stride of the first placement level.
 pub const DEFAULT_STRIDE: u32 = 16;
+/// The smallest search radius of a record at its own pixel's accuracy, in pixels.
+pub const DEFAULT_MIN_RADIUS_PIXELS: f32 = 4.0;
 /// The largest hemisphere ray count per record.
 pub const MAX_RAYS: u32 = 1 << 16;
 
@@ -60,6 +62,12 @@ pub struct CacheSettings {
     pub rays: u32,
     /// Pixel stride of the first placement level (a power of two, at least 1).
     pub stride: u32,
+    /// The smallest search radius `a·R` of a record at its own pixel's accuracy, in pixels
+    /// of the image at the record (Tabellion & Lamorlette's clamp of `R` from below): near
+    /// edges and corners the harmonic mean distance goes to 0, and records there would
+    /// otherwise answer only their own pixel and be as many as the pixels. `R` stays at most
+    /// the scene's diagonal, so as the accuracy goes to 0 the reach still does.
+    pub min_radius_pixels: f32,
 }
 
 impl Default for CacheSettings {
@@ -69,6 +77,7 @@ impl Default for CacheSettings {
             spread: DEFAULT_SPREAD,
             rays: DEFAULT_RAYS,
             stride: DEFAULT_STRIDE,
+            min_radius_pixels: DEFAULT_MIN_RADIUS_PIXELS,
         }
     }
 }
@@ -84,6 +93,8 @@ pub enum SettingsError {
     Rays(u32),
     /// Not a power of two.
     Stride(u32),
+    /// Not a finite number of pixels of at least 0.
+    MinRadius(f32),
 }
 
 impl fmt::Display for SettingsError {
@@ -91,19 +102,23 @@ impl fmt::Display for SettingsError {
         match self {
             SettingsError::Accuracy(a) => write!(
                 f,
-                "irradiance-cache accuracy {a}: it must be a positive finite number (smaller is more accurate; 0.1 to 0.3 is usual)"
+                "irradiance-cache {a}: the accuracy must be a positive finite number (smaller is more accurate; 0.1 to 0.3 is usual)"
             ),
             SettingsError::Spread(s) => write!(
                 f,
-                "irradiance-cache spread {s}: it must be a finite number of at least 1 (1 is a uniform cache)"
+                "irradiance-spread {s}: the spread must be a finite number of at least 1 (1 is a uniform cache)"
             ),
             SettingsError::Rays(n) => write!(
                 f,
-                "irradiance-cache rays {n}: a record needs 6 to {MAX_RAYS} hemisphere rays"
+                "irradiance-rays {n}: a record needs 6 to {MAX_RAYS} hemisphere rays"
             ),
             SettingsError::Stride(s) => {
                 write!(f, "irradiance-cache stride {s}: it must be a power of two")
             }
+            SettingsError::MinRadius(r) => write!(
+                f,
+                "irradiance-min-radius {r}: the radius must be a finite number of pixels, at least 0"
+            ),
         }
     }
 }
@@ -132,6 +147,9 @@ impl CacheSettings {
         }
         if !(6..=MAX_RAYS).contains(&self.rays) {
             return Err(SettingsError::Rays(self.rays));
+        }
+        if !(self.min_radius_pixels >= 0.0 && self.min_radius_pixels.is_finite()) {
+            return Err(SettingsError::MinRadius(self.min_radius_pixels));
         }
         if !self.stride.is_power_of_two() {
             return Err(SettingsError::Stride(self.stride));

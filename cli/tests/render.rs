@@ -469,3 +469,44 @@ fn bad_mitsuba_and_ply_input_exits_2_naming_the_place() {
         assert!(!out.exists(), "{name} wrote an image");
     }
 }
+
+/// `--irradiance-cache`: a bad accuracy, a crex without `D` and the records AOV without a
+/// cache are refused before rendering with exit 2 and a message naming the problem; a good
+/// one renders and writes the records layer.
+#[test]
+fn irradiance_cache_bad_input_and_its_aov() {
+    let out = tmp("irradiance.exr");
+    let out_s = out.to_str().unwrap();
+    let base = ["render", "--scene", "cbox", "--size", "16x16", "--spp", "1"];
+    for (extra, needle) in [
+        (vec!["--irradiance-cache", "0"], "positive finite"),
+        (vec!["--irradiance-cache", "-0.5"], "positive finite"),
+        (vec!["--irradiance-cache", "nan"], "positive finite"),
+        (vec!["--irradiance-cache", "inf"], "positive finite"),
+        (vec!["--irradiance-cache", "fast"], "the accuracy is a positive number"),
+        (
+            vec!["--irradiance-cache", "--irradiance-spread", "0.5"],
+            "irradiance-spread 0.5",
+        ),
+        (vec!["--irradiance-cache", "--crex", "TTM"], "no D step"),
+        (vec!["--aov", "irradiance"], "needs --irradiance-cache"),
+    ] {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(extra.iter().copied());
+        args.extend(["-o", out_s]);
+        let o = crex(&args);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{extra:?}: {}", stderr(&o));
+        assert!(!out.exists(), "{extra:?}: nothing written");
+    }
+    let mut args: Vec<&str> = base.to_vec();
+    args.extend(["--irradiance-cache", "--aov", "irradiance", "-o", out_s]);
+    let o = crex(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("irradiance cache: "), "{}", stderr(&o));
+    let layer = crex_runtime::aov::read_exr_channel(&out, "irradiance.Y").unwrap();
+    assert!(layer.iter().any(|&r| r > 0.0), "records are marked");
+    assert!(out.with_file_name("irradiance.irradiance.png").exists());
+    std::fs::remove_file(&out).unwrap();
+    std::fs::remove_file(out.with_file_name("irradiance.irradiance.png")).unwrap();
+}

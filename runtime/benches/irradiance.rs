@@ -16,7 +16,8 @@
 //!   reference's plus the row's own, from a second render of another seed); for an unbiased
 //!   image z is about N(0, 1), blotches show as |z| > 3.
 //!
-//! With `--out DIR` the tables go to `DIR/irradiance-results.md` and the plot to
+//! With `--out DIR` (relative to the workspace root: cargo runs benches in the package's
+//! folder) the tables go to `DIR/irradiance-results.md` and the plot to
 //! `DIR/irradiance-time-error.svg` (written together or not at all).
 
 use crex_runtime::film::Image;
@@ -427,7 +428,7 @@ fn main() {
         .iter()
         .position(|a| a == "--out")
         .and_then(|i| args.get(i + 1))
-        .map(PathBuf::from);
+        .map(|d| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(d));
     let results = vec![
         bench_scene("cbox", (96, 96), quick, false),
         bench_scene("cbox-spheres", (96, 96), quick, false),

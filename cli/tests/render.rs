@@ -483,7 +483,10 @@ fn irradiance_cache_bad_input_and_its_aov() {
         (vec!["--irradiance-cache", "-0.5"], "positive finite"),
         (vec!["--irradiance-cache", "nan"], "positive finite"),
         (vec!["--irradiance-cache", "inf"], "positive finite"),
-        (vec!["--irradiance-cache", "fast"], "the accuracy is a positive number"),
+        (
+            vec!["--irradiance-cache", "fast"],
+            "the accuracy is a positive number",
+        ),
         (
             vec!["--irradiance-cache", "--irradiance-spread", "0.5"],
             "irradiance-spread 0.5",

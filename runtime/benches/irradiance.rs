@@ -244,9 +244,8 @@ fn bench_scene(name: &str, size: (u32, u32), quick: bool, modulation: bool) -> S
         }
     }
     for repeat in 0..REPEATS {
-        for i in 0..rows.len() {
-            let (image, t, records) = run(&scene, &plan, &map, &rows[i], &options);
-            let row = &mut rows[i];
+        for row in rows.iter_mut() {
+            let (image, t, records) = run(&scene, &plan, &map, row, &options);
             row.times.push(t);
             row.records = records;
             if repeat == 0 {

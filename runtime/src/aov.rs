@@ -564,6 +564,50 @@ pub fn legend_png(
     stage_rgb8_png(out, path, canvas_w, canvas_h, bytes)
 }
 
+/// The irradiance cache's records as a picture with a legend: each record a 3 × 3 dot at
+/// its pixel, coloured by its search radius in four equal steps of its logarithm between
+/// the smallest and the largest (dark grey where there is none).
+pub fn irradiance_png(
+    out: &mut Outputs,
+    radii: &[f32],
+    width: usize,
+    height: usize,
+    path: &Path,
+) -> Result<(), FilmError> {
+    const STEPS: usize = 4;
+    let placed: Vec<f32> = radii.iter().copied().filter(|&r| r > 0.0).collect();
+    let lo = placed.iter().copied().fold(f32::INFINITY, f32::min);
+    let hi = placed.iter().copied().fold(0.0f32, f32::max);
+    let span = if hi > lo { (hi / lo).ln() } else { 1.0 };
+    let step = |r: f32| -> usize {
+        let t = if hi > lo { (r / lo).ln() / span } else { 1.0 };
+        1 + ((t * STEPS as f32) as usize).min(STEPS - 1)
+    };
+    let mut class = vec![0usize; width * height];
+    for (i, &r) in radii.iter().enumerate() {
+        if r > 0.0 {
+            let (x, y) = (i % width, i / width);
+            for dy in y.saturating_sub(1)..(y + 2).min(height) {
+                for dx in x.saturating_sub(1)..(x + 2).min(width) {
+                    class[dy * width + dx] = step(r);
+                }
+            }
+        }
+    }
+    let colour = |i: usize| band_colour(i, STEPS + 1);
+    let mut rows = vec![(0, format!("no record  ({} records)", placed.len()))];
+    for s in 0..STEPS {
+        let bound = |t: f32| if hi > lo { lo * (span * t).exp() } else { hi };
+        let (a, b) = (
+            bound(s as f32 / STEPS as f32),
+            bound((s + 1) as f32 / STEPS as f32),
+        );
+        let count = placed.iter().filter(|&&r| step(r) == s + 1).count();
+        rows.push((s + 1, format!("search radius {a:.3} to {b:.3}  ({count})")));
+    }
+    legend_png(out, &class, &colour, &rows, width, height, path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -628,48 +672,4 @@ mod tests {
             }
         }
     }
-}
-
-/// The irradiance cache's records as a picture with a legend: each record a 3 × 3 dot at
-/// its pixel, coloured by its search radius in four equal steps of its logarithm between
-/// the smallest and the largest (dark grey where there is none).
-pub fn irradiance_png(
-    out: &mut Outputs,
-    radii: &[f32],
-    width: usize,
-    height: usize,
-    path: &Path,
-) -> Result<(), FilmError> {
-    const STEPS: usize = 4;
-    let placed: Vec<f32> = radii.iter().copied().filter(|&r| r > 0.0).collect();
-    let lo = placed.iter().copied().fold(f32::INFINITY, f32::min);
-    let hi = placed.iter().copied().fold(0.0f32, f32::max);
-    let span = if hi > lo { (hi / lo).ln() } else { 1.0 };
-    let step = |r: f32| -> usize {
-        let t = if hi > lo { (r / lo).ln() / span } else { 1.0 };
-        1 + ((t * STEPS as f32) as usize).min(STEPS - 1)
-    };
-    let mut class = vec![0usize; width * height];
-    for (i, &r) in radii.iter().enumerate() {
-        if r > 0.0 {
-            let (x, y) = (i % width, i / width);
-            for dy in y.saturating_sub(1)..(y + 2).min(height) {
-                for dx in x.saturating_sub(1)..(x + 2).min(width) {
-                    class[dy * width + dx] = step(r);
-                }
-            }
-        }
-    }
-    let colour = |i: usize| band_colour(i, STEPS + 1);
-    let mut rows = vec![(0, format!("no record  ({} records)", placed.len()))];
-    for s in 0..STEPS {
-        let bound = |t: f32| if hi > lo { lo * (span * t).exp() } else { hi };
-        let (a, b) = (
-            bound(s as f32 / STEPS as f32),
-            bound((s + 1) as f32 / STEPS as f32),
-        );
-        let count = placed.iter().filter(|&&r| step(r) == s + 1).count();
-        rows.push((s + 1, format!("search radius {a:.3} to {b:.3}  ({count})")));
-    }
-    legend_png(out, &class, &colour, &rows, width, height, path)
 }

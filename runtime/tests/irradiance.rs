@@ -130,8 +130,8 @@ fn each_band_is_answered_by_its_own_records() {
     let plain = uncached(&scene, &p, Some(&map), 64, &o);
     let out = cached(&scene, &p, Some(&map), 8, &o, &CacheSettings::default());
     assert_eq!(out.cache.bands().len(), 3, "bands I = 0, ≤ 1/2, > 1/2");
-    assert!(out.cache.bands()[1].records().len() > 0);
-    assert!(out.cache.bands()[2].records().len() > 0);
+    assert!(!out.cache.bands()[1].records().is_empty());
+    assert!(!out.cache.bands()[2].records().is_empty());
     let low = |i: usize| i % 32 < 16;
     let high = |i: usize| i % 32 >= 16;
     let (pl, ph) = (mean(&plain, low), mean(&plain, high));

@@ -63,16 +63,13 @@ pub(super) fn build(
     // A band's masks admit a record's rays as they admit the rays of any pixel of the band:
     // the importance of its first pixel stands for it exactly.
     let mut representative = vec![None; bands.len()];
-    for p in 0..pixels {
-        let b = pixel_band[p] as usize;
-        if representative[b].is_none() {
-            representative[b] = Some(value(p));
-        }
+    for (p, &b) in pixel_band.iter().enumerate() {
+        representative[b as usize].get_or_insert(value(p));
     }
+    // The loosest accuracy of a band's pixels bounds the reach of its records.
     let mut band_loosest = vec![0.0f32; bands.len()];
-    for p in 0..pixels {
-        let b = pixel_band[p] as usize;
-        band_loosest[b] = band_loosest[b].max(pixel_accuracy[p]);
+    for (&b, &a) in pixel_band.iter().zip(&pixel_accuracy) {
+        band_loosest[b as usize] = band_loosest[b as usize].max(a);
     }
     let tracer = options.tracer(scene);
     let record_tracer = RenderOptions {

@@ -140,8 +140,9 @@ impl CacheSettings {
         if !(self.accuracy > 0.0 && self.accuracy.is_finite()) {
             return Err(SettingsError::Accuracy(self.accuracy));
         }
-        if !(self.spread >= 1.0 && self.spread.is_finite())
-            || !(self.accuracy * self.spread).is_finite()
+        if !(self.spread >= 1.0
+            && self.spread.is_finite()
+            && (self.accuracy * self.spread).is_finite())
         {
             return Err(SettingsError::Spread(self.spread));
         }

@@ -6,8 +6,8 @@ use crate::lint::LimitArgs;
 use crate::render::{check_crex, check_depth_and_threads, load_scene, parse_size, render_options};
 use crate::{CliError, EXIT_OK, Io};
 use crex_runtime::ScenePlan;
-use crex_runtime::animate::{Animation, CSV_HEADER, render_frame};
-use crex_runtime::aov::{self, Aovs, OutputFormat, RaysAov};
+use crex_runtime::animate::{Animation, CSV_HEADER, history_before, render_frame};
+use crex_runtime::aov::{self, AovData, Aovs, OutputFormat};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -141,9 +141,10 @@ fn render_frames(
     let mut csv = format!("{CSV_HEADER}\n");
     let mut staged = crex_runtime::output::Outputs::new();
     let mut counts = [0usize; 3];
+    let mut history = history_before(animation, first, scene, &base, &options);
     for f in first..=last {
         scene.camera = animation.camera(f, &base);
-        let frame = render_frame(animation, f, scene, plan, tags, &options)
+        let frame = render_frame(animation, f, scene, plan, tags, &options, &mut history)
             .map_err(|e| CliError::usage(format!("frame {f}: {e}")))?;
         for w in &frame.warnings {
             bar.suspend(|| writeln!(io.stderr, "warning: frame {f}: {w}"))?;
@@ -163,10 +164,11 @@ fn render_frames(
             &frame.image,
             None,
             plan.plan(),
-            RaysAov {
+            AovData {
                 qbuffer: aovs.qbuffer.then_some(frame.qbuffer.as_slice()),
                 osd: aovs.osd.then_some(frame.osd.0.as_slice()),
                 names: &frame.osd.1,
+                snapshot: None,
                 irradiance: None,
             },
         )
@@ -214,7 +216,7 @@ fn image_format(text: &str) -> Result<(OutputFormat, &'static str), CliError> {
 /// `render`'s AOV names, of which an animation writes the rays-per-pixel ones.
 fn aovs(list: &[String]) -> Result<Aovs, CliError> {
     let aovs = crate::render::parse_aovs(list)?;
-    if aovs.importance || aovs.components || aovs.irradiance {
+    if aovs.importance || aovs.components || aovs.snapshot || aovs.irradiance {
         return Err(CliError::usage(
             "--aov: the AOVs of an animation are `qbuffer` and `osd`".into(),
         ));

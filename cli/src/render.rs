@@ -71,12 +71,14 @@ pub struct Args {
     pub no_prune: bool,
     /// Extra outputs, comma-separated: `importance` (the map), `components`
     /// (which `{ }` items each pixel received, colour-coded), `qbuffer` (rays
-    /// per pixel), `osd` (the on-screen-distractor map, with `--osd`) and `irradiance` (the
-    /// irradiance cache's records and search radii, with `--irradiance-cache`).
+    /// per pixel), `osd` (the on-screen-distractor map, with `--osd`),
+    /// `snapshot` (the pre-selective snapshot the saliency map is made from) and
+    /// `irradiance` (the irradiance cache's records and search radii, with
+    /// `--irradiance-cache`).
     /// An EXR output gets them as layers (`importance.Y`, `components.R/G/B`,
-    /// `qbuffer.Y`, `osd.Y`); either way PNGs are written beside the output:
-    /// `NAME.importance.png`, `NAME.components.png`, `NAME.qbuffer.png` and
-    /// `NAME.osd.png` (with legends).
+    /// `qbuffer.Y`, `osd.Y`, `snapshot.R/G/B`); either way PNGs are written
+    /// beside the output: `NAME.importance.png`, `NAME.components.png`,
+    /// `NAME.qbuffer.png`, `NAME.osd.png` (with legends) and `NAME.snapshot.png`.
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub aov: Vec<String>,
     /// The output image: `.exr` (linear float RGB) or `.png` (sRGB, 8 bit).
@@ -163,8 +165,10 @@ pub struct ImportanceArgs {
     /// when it starts with `{`), `task` or `task:TAG` (objects with that tag
     /// in the scene file, 1 on them, falling off over the foveal angle),
     /// `file:PATH` (a grey PNG of 8 or 16 bits or an EXR, resampled to the
-    /// image, clamped to [0, 1]), `max:A,B,...` or `mix:A=w,B=w,...`.
-    /// Without it every pixel has importance 1.
+    /// image, clamped to [0, 1]), `depth` (near surfaces 1, far ones 0),
+    /// `max:A,B,...` or `mix:A=w,B=w,...` (`motion` and `habituation` are
+    /// animation features: see `crex animate`). Without it every pixel has
+    /// importance 1.
     #[arg(long, value_name = "SOURCE")]
     pub importance: Option<String>,
     /// Task maps: the angle in degrees over which importance falls from 1 at
@@ -223,6 +227,7 @@ impl ImportanceArgs {
             tags,
             viewing: self.viewing(),
             options,
+            history: None,
         };
         let out = source
             .evaluate(&cx)
@@ -242,10 +247,12 @@ pub(crate) fn parse_aovs(list: &[String]) -> Result<Aovs, CliError> {
             "components" => aovs.components = true,
             "qbuffer" => aovs.qbuffer = true,
             "osd" => aovs.osd = true,
+            "snapshot" => aovs.snapshot = true,
             "irradiance" => aovs.irradiance = true,
             other => {
                 return Err(CliError::usage(format!(
-                    "--aov `{other}`: the AOVs are `importance`, `components`, `qbuffer`, `osd` and `irradiance`"
+                    "--aov `{other}`: the AOVs are `importance`, `components`, `qbuffer`, `osd`, \
+                     `snapshot` and `irradiance`"
                 )));
             }
         }
@@ -576,11 +583,24 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             "the render produced non-finite pixels; nothing was written".into(),
         ));
     }
+    // The snapshot a saliency map was computed from, or one rendered for the AOV alone
+    // (its time counts in the total).
+    let rendered_shot;
+    let snapshot = match importance.as_ref().and_then(|e| e.snapshot.as_ref()) {
+        _ if !aovs.snapshot => None,
+        Some(shot) => Some(shot),
+        None => {
+            rendered_shot = crex_runtime::importance::snapshot(&scene, &plan, &options)
+                .map_err(|e| CliError::usage(format!("--aov snapshot: {e}")))?;
+            Some(&rendered_shot)
+        }
+    };
     let irradiance_layer = built.as_ref().map(|c| c.layer());
-    let aov_rays = aov::RaysAov {
+    let aov_rays = aov::AovData {
         qbuffer: Some(&out.qbuffer),
         osd: out.osd.as_ref().map(|(m, _)| m.as_slice()),
         names: out.osd.as_ref().map_or(&[], |(_, n)| n.as_slice()),
+        snapshot,
         irradiance: irradiance_layer.as_deref(),
     };
     let written = aov::write_outputs(

@@ -155,6 +155,7 @@ fn bench_scene(name: &str, size: (u32, u32), quick: bool, modulation: bool) -> S
             tags: &tags,
             viewing: Viewing::default(),
             options: &options,
+            history: None,
         })
         .unwrap()
         .map;

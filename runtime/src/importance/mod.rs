@@ -8,6 +8,7 @@
 //! its foveal fall-off, and their maximum or weighted mean.
 
 mod map;
+pub mod object;
 pub mod saliency;
 pub mod snapshot;
 pub mod source;
@@ -15,7 +16,7 @@ pub mod task;
 
 pub use map::{ImportanceMap, MapError};
 pub use saliency::{Map, saliency};
-pub use snapshot::{saliency_importance, snapshot};
+pub use snapshot::{saliency_importance, saliency_of, snapshot};
 pub use source::{Context, Evaluated, Source};
 pub use task::Viewing;
 

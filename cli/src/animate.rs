@@ -169,6 +169,7 @@ fn render_frames(
                 osd: aovs.osd.then_some(frame.osd.0.as_slice()),
                 names: &frame.osd.1,
                 snapshot: None,
+                irradiance: None,
             },
         )
         .map_err(|e| CliError::usage(format!("frame {f}: {e}")))?;
@@ -215,7 +216,7 @@ fn image_format(text: &str) -> Result<(OutputFormat, &'static str), CliError> {
 /// `render`'s AOV names, of which an animation writes the rays-per-pixel ones.
 fn aovs(list: &[String]) -> Result<Aovs, CliError> {
     let aovs = crate::render::parse_aovs(list)?;
-    if aovs.importance || aovs.components || aovs.snapshot {
+    if aovs.importance || aovs.components || aovs.snapshot || aovs.irradiance {
         return Err(CliError::usage(
             "--aov: the AOVs of an animation are `qbuffer` and `osd`".into(),
         ));

@@ -39,6 +39,10 @@ pub struct Aovs {
     /// The pre-selective snapshot (see [`crate::importance::snapshot()`]): layers
     /// `snapshot.R/G/B`, and `NAME.snapshot.png`.
     pub snapshot: bool,
+    /// The irradiance cache's records: layer `irradiance.Y` (at each record's pixel its
+    /// search radius at that pixel's accuracy, in scene units; 0 elsewhere), and
+    /// `NAME.irradiance.png` (the records as dots coloured by radius, with a legend).
+    pub irradiance: bool,
 }
 
 /// What a render produced besides its image, for the `qbuffer`, `osd` and `snapshot` AOVs.
@@ -52,6 +56,8 @@ pub struct AovData<'a> {
     pub names: &'a [String],
     /// The pre-selective snapshot, at the image's size.
     pub snapshot: Option<&'a Image>,
+    /// The irradiance cache's record layer ([`crate::irradiance::IrradianceCache::layer`]).
+    pub irradiance: Option<&'a [f32]>,
 }
 
 /// The format of an output image, by its file name.
@@ -163,6 +169,7 @@ pub fn stage_outputs(
             "the snapshot has the image's size"
         );
     }
+    let irradiance = data.irradiance.filter(|_| aovs.irradiance);
     let mut layers = Vec::new();
     if aovs.importance {
         layers.push(("importance.Y".to_string(), importance.to_vec()));
@@ -198,6 +205,9 @@ pub fn stage_outputs(
             ));
         }
     }
+    if let Some(r) = irradiance {
+        layers.push(("irradiance.Y".to_string(), r.to_vec()));
+    }
     match format {
         OutputFormat::Exr if !layers.is_empty() => {
             stage_exr_with_layers(out, image, &layers, output).map_err(OutputError::Film)?
@@ -231,6 +241,10 @@ pub fn stage_outputs(
         shot.stage_png(out, &beside(output, "snapshot"))
             .map_err(OutputError::Film)?;
     }
+    if let Some(r) = irradiance {
+        let path = beside(output, "irradiance");
+        irradiance_png(out, r, w, h, &path).map_err(OutputError::Film)?;
+    }
     Ok(())
 }
 
@@ -243,6 +257,7 @@ pub fn output_files(output: &Path, aovs: Aovs) -> Vec<PathBuf> {
         (aovs.qbuffer, "qbuffer"),
         (aovs.osd, "osd"),
         (aovs.snapshot, "snapshot"),
+        (aovs.irradiance, "irradiance"),
     ] {
         if wanted {
             files.push(beside(output, suffix));
@@ -576,6 +591,50 @@ pub fn legend_png(
         .map(|&v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
         .collect();
     stage_rgb8_png(out, path, canvas_w, canvas_h, bytes)
+}
+
+/// The irradiance cache's records as a picture with a legend: each record a 3 × 3 dot at
+/// its pixel, coloured by its search radius in four equal steps of its logarithm between
+/// the smallest and the largest (dark grey where there is none).
+pub fn irradiance_png(
+    out: &mut Outputs,
+    radii: &[f32],
+    width: usize,
+    height: usize,
+    path: &Path,
+) -> Result<(), FilmError> {
+    const STEPS: usize = 4;
+    let placed: Vec<f32> = radii.iter().copied().filter(|&r| r > 0.0).collect();
+    let lo = placed.iter().copied().fold(f32::INFINITY, f32::min);
+    let hi = placed.iter().copied().fold(0.0f32, f32::max);
+    let span = if hi > lo { (hi / lo).ln() } else { 1.0 };
+    let step = |r: f32| -> usize {
+        let t = if hi > lo { (r / lo).ln() / span } else { 1.0 };
+        1 + ((t * STEPS as f32) as usize).min(STEPS - 1)
+    };
+    let mut class = vec![0usize; width * height];
+    for (i, &r) in radii.iter().enumerate() {
+        if r > 0.0 {
+            let (x, y) = (i % width, i / width);
+            for dy in y.saturating_sub(1)..(y + 2).min(height) {
+                for dx in x.saturating_sub(1)..(x + 2).min(width) {
+                    class[dy * width + dx] = step(r);
+                }
+            }
+        }
+    }
+    let colour = |i: usize| band_colour(i, STEPS + 1);
+    let mut rows = vec![(0, format!("no record  ({} records)", placed.len()))];
+    for s in 0..STEPS {
+        let bound = |t: f32| if hi > lo { lo * (span * t).exp() } else { hi };
+        let (a, b) = (
+            bound(s as f32 / STEPS as f32),
+            bound((s + 1) as f32 / STEPS as f32),
+        );
+        let count = placed.iter().filter(|&&r| step(r) == s + 1).count();
+        rows.push((s + 1, format!("search radius {a:.3} to {b:.3}  ({count})")));
+    }
+    legend_png(out, &class, &colour, &rows, width, height, path)
 }
 
 #[cfg(test)]

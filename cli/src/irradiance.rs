@@ -22,7 +22,7 @@ pub struct CacheArgs {
         num_args = 0..=1,
         default_missing_value = "0.2",
         allow_negative_numbers = true,
-        conflicts_with = "osd"
+        conflicts_with_all = ["osd", "time_budget"]
     )]
     pub irradiance_cache: Option<String>,
     /// How many times looser the cache's accuracy is at importance 0 than at 1:

@@ -110,6 +110,11 @@ fn bad_budgets_and_policies_exit_2_with_nothing_written() {
             vec!["--time-budget", "1", "--rpp", "1..4"],
             "cannot be used with",
         ),
+        // The scheduler's cost model has no term for the cache's record pass.
+        (
+            vec!["--time-budget", "1", "--irradiance-cache"],
+            "cannot be used with",
+        ),
         (vec!["--policy", "rays"], "--time-budget"),
         (vec!["--time-budget", "0.000001"], "smallest"),
         (

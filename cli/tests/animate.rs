@@ -409,7 +409,11 @@ fn an_importance_animation_keeps_each_frame_within_its_time_budget() {
         // The scheduler stops pieces predicted not to fit; a loaded machine can stretch the
         // last piece, never by a whole frame's worth.
         assert!(seconds < 0.4 * 1.25, "frame {}: {seconds} s", r["frame"]);
-        assert!((1.0..1024.0).contains(&mean), "frame {}: {mean}", r["frame"]);
+        assert!(
+            (1.0..1024.0).contains(&mean),
+            "frame {}: {mean}",
+            r["frame"]
+        );
         let image = frame_shows_light(&out, &r["frame"]);
         assert!(image, "frame {} shows the lit corridor", r["frame"]);
     }

@@ -14,6 +14,7 @@ use crex_runtime::render::{RenderOptions, SampleBudget, Tiles};
 use crex_runtime::scene::Scene;
 use crex_runtime::scene::camera::image_size;
 use crex_runtime::scene::file::ObjectTags;
+use crex_runtime::tiles::Tiling;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -71,6 +72,12 @@ pub struct Args {
     /// components the scene cannot produce (for measuring what pruning saves).
     #[arg(long)]
     pub no_prune: bool,
+    /// How the image is cut into the tiles the threads take: `fixed:N` (squares of N
+    /// pixels, default `fixed:16`) or `balanced[:N]` (N tiles of equal predicted cost, from
+    /// each pixel's samples and the `{ }` items its importance receives; default 256). The
+    /// image is the same either way.
+    #[arg(long, value_name = "TILING", default_value = "fixed:16")]
+    pub tiles: String,
     /// Extra outputs, comma-separated: `importance` (the map), `components`
     /// (which `{ }` items each pixel received, colour-coded), `qbuffer` (rays
     /// per pixel), `osd` (the on-screen-distractor map, with `--osd`),
@@ -458,6 +465,10 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     if aovs.osd && !args.osd.osd {
         return Err(CliError::usage("--aov osd needs --osd".into()));
     }
+    let tiling: Tiling = args
+        .tiles
+        .parse()
+        .map_err(|e| CliError::usage(format!("--tiles {e}")))?;
     let cache = args.cache.settings()?;
     if aovs.irradiance && cache.is_none() {
         return Err(CliError::usage(
@@ -492,13 +503,17 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         ScenePlan::bind(&scene, &checked)
     };
     let (bar, progress) = tile_bar(args.quiet);
-    let options = render_options(
+    let mut options = render_options(
         size,
         args.max_depth,
         args.seed,
         args.threads,
         Some(progress),
     );
+    match tiling {
+        Tiling::Fixed(edge) => options.tile = edge,
+        Tiling::Balanced(n) => options.balanced_tiles = Some(n),
+    }
     let importance =
         args.importance
             .evaluate(source.as_ref(), &scene, &plan, &tags, &options, io.stderr)?;

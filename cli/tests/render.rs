@@ -513,3 +513,44 @@ fn irradiance_cache_bad_input_and_its_aov() {
     std::fs::remove_file(&out).unwrap();
     std::fs::remove_file(out.with_file_name("irradiance.irradiance.png")).unwrap();
 }
+
+/// `--tiles` changes how the work is cut, not the image; a tiling that does not parse is
+/// refused before rendering.
+#[test]
+fn tilings_give_the_same_image_and_bad_ones_are_refused() {
+    let render = |tiles: &str, name: &str| {
+        let out = tmp(name);
+        let o = crex(&[
+            "render",
+            "--scene",
+            "cbox",
+            "--size",
+            "24x20",
+            "--spp",
+            "2",
+            "--tiles",
+            tiles,
+            "--quiet",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        (o, out)
+    };
+    let (o, fixed) = render("fixed:16", "tiles-fixed.exr");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for (tiles, name) in [("fixed:5", "tiles-5.exr"), ("balanced:9", "tiles-b9.exr")] {
+        let (o, out) = render(tiles, name);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert_eq!(
+            crex_runtime::Image::read_exr(&out).unwrap().pixels,
+            crex_runtime::Image::read_exr(&fixed).unwrap().pixels,
+            "{tiles}"
+        );
+    }
+    for bad in ["fixed:0", "balanced:0", "squares"] {
+        let (o, out) = render(bad, "tiles-bad.exr");
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        assert!(stderr(&o).contains("--tiles"), "{}", stderr(&o));
+        assert!(!out.exists());
+    }
+}

@@ -63,8 +63,11 @@ pub struct RenderOptions {
     pub seed: u64,
     /// Worker threads; `None` uses rayon's global pool (all cores).
     pub threads: Option<usize>,
-    /// Tile edge in pixels.
+    /// Tile edge in pixels (fixed tiles), and the smallest side of balanced ones.
     pub tile: u32,
+    /// Instead of fixed tiles, this many tiles of equal predicted cost
+    /// ([`crate::tiles::balanced`] of [`predicted_cost`]).
+    pub balanced_tiles: Option<u32>,
     /// Upper bound on camera rays in flight per tile and pass.
     pub max_rays_per_pass: u32,
     /// How random numbers are drawn.
@@ -83,6 +86,7 @@ impl fmt::Debug for RenderOptions {
             .field("seed", &self.seed)
             .field("threads", &self.threads)
             .field("tile", &self.tile)
+            .field("balanced_tiles", &self.balanced_tiles)
             .field("max_rays_per_pass", &self.max_rays_per_pass)
             .field("sampler", &self.sampler)
             .field("size", &self.size)
@@ -98,6 +102,7 @@ impl Default for RenderOptions {
             seed: 0,
             threads: None,
             tile: 16,
+            balanced_tiles: None,
             max_rays_per_pass: 4096,
             sampler: Sampler::default(),
             size: None,
@@ -489,6 +494,36 @@ pub fn in_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) ->
     }
 }
 
+/// The smallest side of a balanced tile (at most the fixed tile edge): narrower tiles cost
+/// more to hand out than they balance.
+pub const BALANCED_MIN_SIDE: u32 = 4;
+
+/// The predicted cost of each pixel of a render, row-major: its samples times the plan's
+/// steps its importance band runs (the `{ }` items it receives, plus one for the rest of the
+/// plan) — the seed paper's importance map as a cost predictor, extended from primary rays to
+/// components.
+pub fn predicted_cost(
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+    samples: &Range<u32>,
+    width: u32,
+    height: u32,
+) -> Vec<f64> {
+    let groups = plan.plan().brace_groups();
+    let bands = plan.plan().brace_bands();
+    let items =
+        |band: crex::plan::Band| -> f64 { groups.iter().map(|g| g.received(band) as f64).sum() };
+    let per_band: Vec<f64> = bands.iter().map(|&b| 1.0 + items(b)).collect();
+    (0..width * height)
+        .map(|p| {
+            let i = importance.map_or(1.0, |m| m.values()[p as usize]);
+            let band = crate::aov::band_of(&bands, i);
+            f64::from(budget.rendered(p, samples)) * per_band[band]
+        })
+        .collect()
+}
+
 /// The image cut into tiles of `tile` × `tile` pixels (smaller at the right
 /// and bottom edges), row by row: (x0, y0, width, height).
 pub fn tile_rects(width: u32, height: u32, tile: u32) -> Vec<(u32, u32, u32, u32)> {
@@ -517,7 +552,13 @@ fn render_tiles<O: HitObserver + Send>(
     observer: &(dyn Fn() -> O + Sync),
 ) -> Vec<TileResult<O>> {
     let (w, h) = options.image_size(scene);
-    let rects = tile_rects(w, h, options.tile);
+    let rects = match options.balanced_tiles {
+        None => tile_rects(w, h, options.tile),
+        Some(n) => {
+            let cost = predicted_cost(plan, importance, budget, &samples, w, h);
+            crate::tiles::balanced(&cost, w, h, n, options.tile.clamp(1, BALANCED_MIN_SIDE))
+        }
+    };
     let done = AtomicU64::new(0);
     let total = rects.len() as u64;
     rects

@@ -561,8 +561,13 @@ fn render_tiles<O: HitObserver + Send>(
     };
     let done = AtomicU64::new(0);
     let total = rects.len() as u64;
+    // One job per tile: rayon otherwise runs runs of neighbouring tiles as one job that no
+    // idle thread can take a part of, and where the work sits in a few neighbouring tiles
+    // (an attended object at many rays per pixel) one thread renders them all while the
+    // other waits.
     rects
         .par_iter()
+        .with_max_len(1)
         .map(|&rect| {
             let tile = render_tile(
                 tracer,

@@ -52,7 +52,7 @@ use toml::Spanned;
 
 use crate::ScenePlan;
 use crate::film::Image;
-use crate::importance::object::{self, History};
+use crate::importance::object::{self, History, View};
 use crate::importance::{Context, Source, Viewing};
 use crate::osd::{OsdOptions, render_osd};
 use crate::rays::RaysPerPixel;
@@ -819,6 +819,77 @@ fn high_quality_frame(
     })
 }
 
+/// Records a frame seen through `camera` in `history` when the source needs one: from the
+/// view its evaluation traced, or from a view traced for it.
+fn advance(
+    history: &mut History,
+    imp: &ImportanceSettings,
+    view: Option<&View>,
+    scene: &Scene,
+    camera: &Camera,
+    options: &RenderOptions,
+) {
+    match view {
+        Some(view) => history.advance(camera, view),
+        None if imp.source.needs_history() => {
+            let view = in_pool(options.threads, || object::view(scene, camera));
+            history.advance(camera, &view);
+        }
+        None => {}
+    }
+}
+
+/// A frame's time budget: its seconds from `start`, and the policy that spends them.
+#[derive(Clone, Copy)]
+struct Timed {
+    seconds: f64,
+    policy: Policy,
+    start: Instant,
+}
+
+/// Frame `index` rendered by the scheduler within `timed`, and whether every pixel reached
+/// the top of its ladder.
+fn scheduled_frame(
+    index: u32,
+    rendered: Rendered,
+    scene: &Scene,
+    plan: &ScenePlan,
+    map: Option<&crate::importance::ImportanceMap>,
+    timed: Timed,
+    options: &RenderOptions,
+) -> Result<(Frame, bool), FrameError> {
+    let budget = TimeBudget {
+        start: timed.start,
+        seconds: timed.seconds,
+        reserve: 0.0,
+    };
+    let out = render_scheduled(
+        scene,
+        plan,
+        map,
+        timed.policy,
+        &budget,
+        options,
+        &mut |_, _, _| {},
+        &mut |_, _| Ok(()),
+    )
+    .map_err(FrameError::Schedule)?;
+    let pixels = out.counts.len();
+    let frame = Frame {
+        index,
+        rendered,
+        image: out.image,
+        qbuffer: out.counts,
+        osd: (vec![None; pixels], Vec::new()),
+        stats: out.stats,
+        per_component: out.plan_stats.per_component,
+        passes: out.rounds.len(),
+        seconds: timed.start.elapsed().as_secs_f64(),
+        warnings: Vec::new(),
+    };
+    Ok((frame, out.complete))
+}
+
 /// A frame of an animation rendered by importance: rays per pixel (and the `{ }` items)
 /// from the frame's map; high-quality frames get the most rays everywhere. Every frame, a
 /// high-quality one too, is seen by the viewer, so each advances the history.
@@ -841,44 +912,28 @@ fn importance_frame(
             None => high_quality_frame(index, imp.rpp.max, scene, plan, options, start)?,
             // Under a budget a high-quality frame is a uniform progressive render.
             Some((seconds, _)) => {
-                let budget = TimeBudget {
-                    start,
-                    seconds,
-                    reserve: 0.0,
-                };
                 let policy = Policy::Rays {
                     max: imp.rpp.max,
                     by_importance: false,
                 };
-                let out = render_scheduled(
+                let timed = Timed {
+                    seconds,
+                    policy,
+                    start,
+                };
+                scheduled_frame(
+                    index,
+                    Rendered::HighQuality,
                     scene,
                     plan,
                     None,
-                    policy,
-                    &budget,
+                    timed,
                     options,
-                    &mut |_, _, _| {},
-                    &mut |_, _| Ok(()),
-                )
-                .map_err(FrameError::Schedule)?;
-                Frame {
-                    index,
-                    rendered: Rendered::HighQuality,
-                    image: out.image,
-                    qbuffer: out.counts,
-                    osd: (vec![None; w * h], Vec::new()),
-                    stats: out.stats,
-                    per_component: out.plan_stats.per_component,
-                    passes: out.rounds.len(),
-                    seconds: start.elapsed().as_secs_f64(),
-                    warnings: Vec::new(),
-                }
+                )?
+                .0
             }
         };
-        if imp.source.needs_history() {
-            let view = in_pool(options.threads, || object::view(scene, &camera));
-            history.advance(&camera, &view);
-        }
+        advance(history, imp, None, scene, &camera, options);
         return Ok(frame);
     }
     let cx = Context {
@@ -892,46 +947,30 @@ fn importance_frame(
     let evaluated = imp.source.evaluate(&cx).map_err(FrameError::Importance)?;
     if let Some((seconds, policy)) = imp.time_budget {
         // The frame's budget counts from the start of its work: the map is in it.
-        let budget = TimeBudget {
-            start,
+        let timed = Timed {
             seconds,
-            reserve: 0.0,
-        };
-        let out = render_scheduled(
-            scene,
-            plan,
-            Some(&evaluated.map),
             policy,
-            &budget,
+            start,
+        };
+        let map = Some(&evaluated.map);
+        let (mut frame, complete) =
+            scheduled_frame(index, Rendered::Selective, scene, plan, map, timed, options)?;
+        advance(
+            history,
+            imp,
+            evaluated.view.as_ref(),
+            scene,
+            &camera,
             options,
-            &mut |_, _, _| {},
-            &mut |_, _| Ok(()),
-        )
-        .map_err(FrameError::Schedule)?;
-        if let Some(view) = &evaluated.view {
-            history.advance(&camera, view);
-        } else if imp.source.needs_history() {
-            let view = in_pool(options.threads, || object::view(scene, &camera));
-            history.advance(&camera, &view);
-        }
-        let mut warnings = evaluated.warnings;
-        if !out.complete {
-            warnings.push(format!(
+        );
+        frame.seconds = start.elapsed().as_secs_f64();
+        frame.warnings = evaluated.warnings;
+        if !complete {
+            frame.warnings.push(format!(
                 "the time budget of {seconds} s ended before every pixel reached its quality"
             ));
         }
-        return Ok(Frame {
-            index,
-            rendered: Rendered::Selective,
-            image: out.image,
-            qbuffer: out.counts,
-            osd: (vec![None; w * h], Vec::new()),
-            stats: out.stats,
-            per_component: out.plan_stats.per_component,
-            passes: out.rounds.len(),
-            seconds: start.elapsed().as_secs_f64(),
-            warnings,
-        });
+        return Ok(frame);
     }
     let mut rpp = imp.rpp;
     if let Some(b) = settings.base {
@@ -947,12 +986,14 @@ fn importance_frame(
         options,
     )
     .map_err(FrameError::Render)?;
-    if let Some(view) = &evaluated.view {
-        history.advance(&camera, view);
-    } else if imp.source.needs_history() {
-        let view = in_pool(options.threads, || object::view(scene, &camera));
-        history.advance(&camera, &view);
-    }
+    advance(
+        history,
+        imp,
+        evaluated.view.as_ref(),
+        scene,
+        &camera,
+        options,
+    );
     let SampleBudget::PerPixel(qbuffer) = budget else {
         unreachable!("a budget from importance is per pixel")
     };

@@ -163,7 +163,7 @@ impl<O: HitObserver> RayBackend for TileBackend<'_, '_, O> {
 }
 
 /// What a plan render cost, beyond the rays of [`TraceStats`].
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct PlanStats {
     /// Rays traced after the camera rays, per component (D G S T R M).
     pub per_component: [u64; 6],

@@ -45,6 +45,7 @@ pub mod backend;
 pub mod bench;
 pub mod component;
 pub mod cost;
+pub mod farm;
 pub mod film;
 pub mod geometry;
 pub mod importance;

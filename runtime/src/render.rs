@@ -35,6 +35,7 @@ use crate::sampling::Sampler;
 use crate::scene::camera::Camera;
 use crate::scene::{MAX_DEPTH, Scene};
 use crate::scene_plan::{SceneMismatch, ScenePlan};
+use crate::tiles::Rect;
 use crate::wavefront::{HitObserver, TraceStats, Tracer, Unobserved};
 
 /// The version of the tracer's output: bump it whenever a change makes the tracer render a
@@ -144,7 +145,7 @@ impl RenderOptions {
 /// Which sample indices each pixel renders: the same count everywhere, one count per pixel
 /// (a q-buffer), or one range per pixel (an increment of a q-buffer: from the samples a pixel
 /// has to the samples it should have).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum SampleBudget {
     /// Sample indices `0..N` in every pixel.
     Uniform(u32),
@@ -232,6 +233,13 @@ pub enum RenderError {
     Depth(u32),
     /// A thread count of 0.
     Threads,
+    /// A tile that is empty or not inside the image.
+    Tile {
+        /// The tile.
+        rect: Rect,
+        /// The image's width and height.
+        image: (u32, u32),
+    },
 }
 
 impl fmt::Display for RenderError {
@@ -252,6 +260,11 @@ impl fmt::Display for RenderError {
                 "maximum depth {d}: the tracer follows 1 to {MAX_DEPTH} path segments"
             ),
             RenderError::Threads => f.write_str("a render needs at least one thread"),
+            RenderError::Tile { rect, image } => write!(
+                f,
+                "tile {}x{} at ({}, {}) is not inside the {}x{} image",
+                rect.2, rect.3, rect.0, rect.1, image.0, image.1
+            ),
         }
     }
 }
@@ -524,6 +537,80 @@ pub fn predicted_cost(
         .collect()
 }
 
+/// One tile of a render, as a farm's worker renders it.
+#[derive(Clone, Debug)]
+pub struct RenderedTile {
+    /// The sums of the tile's pixels' samples, unresolved.
+    pub film: Film,
+    /// Closest-hit and shadow rays traced.
+    pub stats: TraceStats,
+    /// Rays per component and rays dropped at the end of the plan.
+    pub plan_stats: PlanStats,
+}
+
+/// The tile `rect` of the render `render(scene, plan, importance, budget, samples, options)`:
+/// exactly the film that render makes for that rectangle whatever the other tiles are (each
+/// pixel's samples are keyed by the pixel and the sample index alone), so that tiles rendered
+/// anywhere assemble into the same image. `rect` must lie inside the image.
+pub fn render_rect(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+    samples: Range<u32>,
+    rect: Rect,
+    options: &RenderOptions,
+) -> Result<RenderedTile, RenderError> {
+    validate(scene, plan, importance, budget, options)?;
+    let (w, h) = options.image_size(scene);
+    let (x, y, rw, rh) = rect;
+    if rw == 0
+        || rh == 0
+        || u64::from(x) + u64::from(rw) > u64::from(w)
+        || u64::from(y) + u64::from(rh) > u64::from(h)
+    {
+        return Err(RenderError::Tile {
+            rect,
+            image: (w, h),
+        });
+    }
+    let (film, _, stats, plan_stats, _) = render_tile(
+        options.tracer(scene),
+        plan,
+        importance,
+        budget,
+        &samples,
+        rect,
+        w,
+        options,
+        Unobserved,
+    );
+    Ok(RenderedTile {
+        film,
+        stats,
+        plan_stats,
+    })
+}
+
+/// The tiles of a render with `options`: fixed squares, or balanced ones from
+/// [`predicted_cost`]; a farm hands out the same tiles the render would run.
+pub fn tiles_of(
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+    samples: &Range<u32>,
+    (w, h): (u32, u32),
+    options: &RenderOptions,
+) -> Vec<Rect> {
+    match options.balanced_tiles {
+        None => tile_rects(w, h, options.tile),
+        Some(n) => {
+            let cost = predicted_cost(plan, importance, budget, samples, w, h);
+            crate::tiles::balanced(&cost, w, h, n, options.tile.clamp(1, BALANCED_MIN_SIDE))
+        }
+    }
+}
+
 /// The image cut into tiles of `tile` × `tile` pixels (smaller at the right
 /// and bottom edges), row by row: (x0, y0, width, height).
 pub fn tile_rects(width: u32, height: u32, tile: u32) -> Vec<(u32, u32, u32, u32)> {
@@ -552,13 +639,7 @@ fn render_tiles<O: HitObserver + Send>(
     observer: &(dyn Fn() -> O + Sync),
 ) -> Vec<TileResult<O>> {
     let (w, h) = options.image_size(scene);
-    let rects = match options.balanced_tiles {
-        None => tile_rects(w, h, options.tile),
-        Some(n) => {
-            let cost = predicted_cost(plan, importance, budget, &samples, w, h);
-            crate::tiles::balanced(&cost, w, h, n, options.tile.clamp(1, BALANCED_MIN_SIDE))
-        }
-    };
+    let rects = tiles_of(plan, importance, budget, &samples, (w, h), options);
     let done = AtomicU64::new(0);
     let total = rects.len() as u64;
     // One job per tile: rayon otherwise runs runs of neighbouring tiles as one job that no

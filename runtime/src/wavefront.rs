@@ -83,7 +83,7 @@ impl HitObserver for Unobserved {
 }
 
 /// Ray counts, for throughput figures.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct TraceStats {
     /// Closest-hit rays traced (camera and continuation rays).
     pub rays: u64,

@@ -1,0 +1,853 @@
+//! A demand-driven render farm (the seed paper's §3.3): one master and any number of
+//! workers, each a process of its own with the scene loaded, exchanging messages over a
+//! [`Link`] — MPI between machines ([`mpi`], behind the `mpi` feature), channels between
+//! threads ([`local`], for tests and for one machine).
+//!
+//! ```text
+//! worker ──Hello{inputs hash}──▶ master        (every rank loaded the same scene and crex?)
+//! master ──Job{map, budget, samples, tiles}──▶ every worker
+//! worker ──Want──▶ master ──Tile(i) | NoMore──▶ worker        (one Want per idle thread)
+//! worker ──Done{i, film, rays, seconds} + Want──▶ master        … until every tile is back
+//! master ──Finish──▶ worker ──Bye{wall, busy}──▶ master
+//! master ──Abort{code}──▶ every worker          (a worker failed, or the master did)
+//! ```
+//!
+//! The master makes the snapshot and the importance map, cuts the image into the render's
+//! tiles ([`crate::render::tiles_of`]: fixed, or balanced by predicted cost) and hands them
+//! out most expensive first, so that the last tiles to finish are the cheap ones. A tile's
+//! film is a pure function of the inputs and the tile ([`crate::render::render_rect`]), and
+//! the image of disjoint tiles does not depend on the tiling, so the farm's image is
+//! bit-identical to the single-process render of the same inputs, whichever worker renders
+//! which tile.
+//!
+//! Failures end the farm with a [`FarmError`] naming the rank (and the tile): a worker that
+//! could not load its inputs, whose inputs differ from the master's (a hash of the scene,
+//! the plan and the options), whose tile render failed or panicked. The master then tells
+//! every worker to stop ([`Master`]'s drop does it on any early return), so no rank waits
+//! for ever, and nothing is written. A rank killed outright is MPI's to report: `mpirun`
+//! ends the job, and the master, which writes only at the end, leaves no partial image.
+//!
+//! [`sim`] predicts the farm on more workers than the machine has, from measured tile
+//! costs and a stated message cost.
+
+pub mod local;
+#[cfg(feature = "mpi")]
+pub mod mpi;
+pub mod sim;
+
+use std::collections::hash_map::DefaultHasher;
+use std::fmt;
+use std::hash::{Hash, Hasher};
+use std::ops::Range;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+
+use crate::backend::PlanStats;
+use crate::film::{Film, Image};
+use crate::importance::ImportanceMap;
+use crate::render::{self, RenderOptions, Rendered, RenderedTile, SampleBudget};
+use crate::scene::Scene;
+use crate::scene_plan::ScenePlan;
+use crate::tiles::Rect;
+use crate::wavefront::TraceStats;
+
+/// The master's rank.
+pub const MASTER: usize = 0;
+
+/// One process's end of the farm's messages: whole messages of bytes to and from ranks.
+pub trait Link {
+    /// This process's rank (0 is the master).
+    fn rank(&self) -> usize;
+    /// Ranks in the farm, the master included.
+    fn size(&self) -> usize;
+    /// Sends `message` to `to`.
+    fn send(&mut self, to: usize, message: &[u8]) -> Result<(), LinkError>;
+    /// The next message from any rank, with its sender, or `None` if none has arrived.
+    fn try_receive(&mut self) -> Result<Option<(usize, Vec<u8>)>, LinkError>;
+}
+
+/// A link that no longer carries messages.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LinkError(pub String);
+
+impl fmt::Display for LinkError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// Waits for the next message, polling: MPI's blocking receive spins on a core, which on a
+/// machine whose cores render is a core lost. The pause grows from 20 µs to 1 ms while
+/// nothing arrives, so a busy farm answers at once and an idle rank costs nothing.
+fn receive(link: &mut dyn Link) -> Result<(usize, Vec<u8>), LinkError> {
+    let mut pause = Duration::from_micros(20);
+    loop {
+        if let Some(m) = link.try_receive()? {
+            return Ok(m);
+        }
+        std::thread::sleep(pause);
+        pause = (pause * 2).min(Duration::from_millis(1));
+    }
+}
+
+/// What a worker sends the master.
+#[derive(Debug, Serialize, Deserialize)]
+enum ToMaster {
+    /// The hash of the worker's inputs and its threads, or why it has none.
+    Hello(Result<(u64, u32), String>),
+    /// One thread is idle: the next tile, please.
+    Want,
+    /// A rendered tile.
+    Done(TileDone),
+    /// A tile's render failed.
+    Failed { tile: u32, message: String },
+    /// The answer to `Finish`: wall and busy (thread-)seconds since the job arrived.
+    Bye { wall: f64, busy: f64 },
+}
+
+/// A rendered tile on the wire.
+#[derive(Debug, Serialize, Deserialize)]
+struct TileDone {
+    tile: u32,
+    sums: Vec<[f64; 3]>,
+    stats: TraceStats,
+    plan_stats: PlanStats,
+    seconds: f64,
+}
+
+/// What the master sends a worker.
+#[derive(Debug, Serialize, Deserialize)]
+enum ToWorker {
+    /// What every tile needs beyond the worker's own inputs.
+    Job(Job),
+    /// Render this tile of the job.
+    Tile(u32),
+    /// No tile is left for this request.
+    NoMore,
+    /// Every tile is back: say goodbye.
+    Finish,
+    /// Stop now and exit with this code (the master reports why).
+    Abort(u8),
+}
+
+/// The part of a render the master decides and every worker receives, as sent.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Job {
+    importance: Option<(u32, u32, Vec<f32>)>,
+    budget: SampleBudget,
+    samples: Range<u32>,
+    tiles: Vec<Rect>,
+}
+
+/// What every tile of a farm render needs beyond a worker's own inputs: the master's
+/// importance map, the per-pixel budget, the sample indices and the tiles.
+#[derive(Clone, Debug)]
+pub struct Work {
+    /// The importance map, if the render has one.
+    pub importance: Option<ImportanceMap>,
+    /// The sample indices each pixel renders.
+    pub budget: SampleBudget,
+    /// The range of sample indices of the render.
+    pub samples: Range<u32>,
+    /// The tiles, indexed by the master's `Tile` messages.
+    pub tiles: Vec<Rect>,
+}
+
+impl Work {
+    fn of(job: Job) -> Result<Work, FarmError> {
+        let importance = match job.importance {
+            None => None,
+            Some((w, h, v)) => Some(
+                ImportanceMap::new(w, h, v)
+                    .map_err(|e| protocol(MASTER, &format!("the importance map: {e}")))?,
+            ),
+        };
+        Ok(Work {
+            importance,
+            budget: job.budget,
+            samples: job.samples,
+            tiles: job.tiles,
+        })
+    }
+}
+
+fn encode<T: Serialize>(message: &T) -> Vec<u8> {
+    postcard::to_stdvec(message).expect("the farm's messages always serialise")
+}
+
+fn decode<'a, T: Deserialize<'a>>(bytes: &'a [u8], from: usize) -> Result<T, FarmError> {
+    postcard::from_bytes(bytes).map_err(|e| FarmError::Protocol {
+        rank: from,
+        message: format!("an unreadable message ({e}): are all ranks the same crex build?"),
+    })
+}
+
+/// The hash the ranks compare before rendering: the scene as built, the plan as bound (with
+/// its pruning), every option that changes the image, and the tracer's version. Computed
+/// with a fixed-key hasher, so equal inputs give equal hashes in every process of one build.
+pub fn inputs_hash(scene: &Scene, plan: &ScenePlan, options: &RenderOptions) -> u64 {
+    let mut h = DefaultHasher::new();
+    env!("CARGO_PKG_VERSION").hash(&mut h);
+    render::RENDERER_VERSION.hash(&mut h);
+    scene.fingerprint().hash(&mut h);
+    format!("{:?} {:?}", scene.camera, scene.settings).hash(&mut h);
+    plan.checked().canonical().hash(&mut h);
+    format!("{:?}", plan.plan()).hash(&mut h);
+    options.seed.hash(&mut h);
+    options.size.hash(&mut h);
+    options.max_depth(scene).hash(&mut h);
+    options.sampler.hash(&mut h);
+    options.max_rays_per_pass.hash(&mut h);
+    h.finish()
+}
+
+/// Why a farm render failed.
+#[derive(Debug)]
+pub enum FarmError {
+    /// A worker could not make its inputs (its scene file, its crex).
+    WorkerInputs {
+        /// The worker's rank.
+        rank: usize,
+        /// Its error.
+        message: String,
+    },
+    /// A worker's inputs differ from the master's.
+    InputsMismatch {
+        /// The worker's rank.
+        rank: usize,
+    },
+    /// A worker failed to render a tile.
+    Tile {
+        /// The worker's rank.
+        rank: usize,
+        /// The tile's index.
+        tile: u32,
+        /// The tile.
+        rect: Rect,
+        /// What went wrong.
+        message: String,
+    },
+    /// A message the protocol does not expect.
+    Protocol {
+        /// The sender's rank.
+        rank: usize,
+        /// What was wrong with it.
+        message: String,
+    },
+    /// The link failed.
+    Link(LinkError),
+    /// The render could not start (the same refusals as [`render::render`]).
+    Render(render::RenderError),
+    /// The master told this worker to stop: the master reports why.
+    Aborted(u8),
+}
+
+impl fmt::Display for FarmError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FarmError::WorkerInputs { rank, message } => write!(f, "rank {rank}: {message}"),
+            FarmError::InputsMismatch { rank } => write!(
+                f,
+                "rank {rank} has other inputs than rank 0 (the scene as loaded, the crex, or the options differ): every rank must render the same scene and crex"
+            ),
+            FarmError::Tile {
+                rank,
+                tile,
+                rect,
+                message,
+            } => write!(
+                f,
+                "rank {rank} failed on tile {tile} ({}x{} at ({}, {})): {message}",
+                rect.2, rect.3, rect.0, rect.1
+            ),
+            FarmError::Protocol { rank, message } => write!(f, "rank {rank}: {message}"),
+            FarmError::Link(e) => write!(f, "the farm's link failed: {e}"),
+            FarmError::Render(e) => e.fmt(f),
+            FarmError::Aborted(code) => write!(f, "stopped by the master (exit {code})"),
+        }
+    }
+}
+
+impl std::error::Error for FarmError {}
+
+impl From<LinkError> for FarmError {
+    fn from(e: LinkError) -> FarmError {
+        FarmError::Link(e)
+    }
+}
+
+/// What each worker did, for `--stats`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct WorkerStats {
+    /// The worker's rank.
+    pub rank: usize,
+    /// Its render threads.
+    pub threads: u32,
+    /// Tiles it rendered.
+    pub tiles: u32,
+    /// Thread-seconds spent rendering tiles.
+    pub busy_seconds: f64,
+    /// Seconds from the job's arrival to the end.
+    pub wall_seconds: f64,
+    /// Thread-seconds not spent rendering: `threads × wall − busy`.
+    pub idle_seconds: f64,
+    /// Bytes the master sent it.
+    pub bytes_received: u64,
+    /// Bytes it sent the master.
+    pub bytes_sent: u64,
+}
+
+/// One tile of a farm render, for `--stats` and the simulation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TileStats {
+    /// Index in the render's tiles.
+    pub index: u32,
+    /// The tile.
+    pub rect: Rect,
+    /// The rank that rendered it.
+    pub rank: usize,
+    /// Its render's seconds on one thread.
+    pub seconds: f64,
+    /// Its predicted cost ([`render::predicted_cost`], camera rays × plan steps).
+    pub predicted: f64,
+    /// Bytes of its result message.
+    pub result_bytes: u64,
+}
+
+/// What a farm render did.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct FarmStats {
+    /// Ranks, the master included.
+    pub ranks: usize,
+    /// Per worker.
+    pub workers: Vec<WorkerStats>,
+    /// Per tile, in the order the master handed them out.
+    pub tiles: Vec<TileStats>,
+    /// Bytes of the job message each worker received.
+    pub job_bytes: u64,
+    /// Seconds from the job's sending to the last tile's arrival.
+    pub render_seconds: f64,
+    /// The busiest worker's busy time over the mean: 1 is a perfect balance.
+    pub load_balance: f64,
+    /// Bytes sent by all ranks together.
+    pub bytes_sent: u64,
+}
+
+/// The master's end of a farm. Dropping it before [`Master::render`] has finished tells every
+/// worker to stop, so that a master that fails (a bad importance map, a refused option) never
+/// leaves workers waiting.
+pub struct Master<L: Link> {
+    link: L,
+    /// Per worker rank (index rank − 1), its threads once it has said hello.
+    threads: Vec<u32>,
+    finished: bool,
+    /// The exit code workers are told to stop with when the master fails.
+    abort_code: u8,
+    bytes: Vec<(u64, u64)>,
+}
+
+impl<L: Link> Master<L> {
+    /// The master over `link` (rank 0). No message is exchanged yet.
+    pub fn new(link: L) -> Master<L> {
+        let workers = link.size().saturating_sub(1);
+        Master {
+            link,
+            threads: vec![0; workers],
+            finished: false,
+            abort_code: 1,
+            bytes: vec![(0, 0); workers],
+        }
+    }
+
+    /// Workers in the farm.
+    pub fn workers(&self) -> usize {
+        self.threads.len()
+    }
+
+    /// The exit code workers stop with if the master fails from here on.
+    pub fn set_abort_code(&mut self, code: u8) {
+        self.abort_code = code;
+    }
+
+    fn send(&mut self, to: usize, bytes: &[u8]) -> Result<(), FarmError> {
+        self.bytes[to - 1].0 += bytes.len() as u64;
+        self.link.send(to, bytes)?;
+        Ok(())
+    }
+
+    fn next(&mut self) -> Result<(usize, ToMaster), FarmError> {
+        self.next_sized().map(|(from, m, _)| (from, m))
+    }
+
+    /// The next message, its sender and its size in bytes.
+    fn next_sized(&mut self) -> Result<(usize, ToMaster, u64), FarmError> {
+        let (from, bytes) = receive(&mut self.link)?;
+        if from == MASTER || from > self.threads.len() {
+            return Err(FarmError::Protocol {
+                rank: from,
+                message: "a message from a rank that is not a worker".into(),
+            });
+        }
+        self.bytes[from - 1].1 += bytes.len() as u64;
+        Ok((from, decode(&bytes, from)?, bytes.len() as u64))
+    }
+
+    /// Waits for every worker's hello and checks that its inputs hash to `inputs`: the first
+    /// worker that could not load its inputs, or loaded other ones, fails the farm.
+    pub fn agree(&mut self, inputs: u64) -> Result<(), FarmError> {
+        let mut waiting = self.threads.len();
+        let mut first_error = None;
+        while waiting > 0 {
+            let (from, message) = self.next()?;
+            match message {
+                ToMaster::Hello(hello) if self.threads[from - 1] == 0 => {
+                    waiting -= 1;
+                    let error = match hello {
+                        Ok((hash, threads)) if hash == inputs => {
+                            self.threads[from - 1] = threads.max(1);
+                            continue;
+                        }
+                        Ok(_) => FarmError::InputsMismatch { rank: from },
+                        Err(message) => FarmError::WorkerInputs {
+                            rank: from,
+                            message,
+                        },
+                    };
+                    // The smallest failing rank is reported, whatever the arrival order.
+                    self.threads[from - 1] = u32::MAX;
+                    if first_error
+                        .as_ref()
+                        .is_none_or(|(r, _): &(usize, FarmError)| from < *r)
+                    {
+                        first_error = Some((from, error));
+                    }
+                }
+                other => {
+                    return Err(FarmError::Protocol {
+                        rank: from,
+                        message: format!("expected a hello, received {}", name_of(&other)),
+                    });
+                }
+            }
+        }
+        match first_error {
+            Some((_, e)) => {
+                self.abort_code = 2;
+                Err(e)
+            }
+            None => Ok(()),
+        }
+    }
+
+    /// Renders on the workers what `render::render(scene, plan, importance, budget, samples,
+    /// options)` renders, bit for bit, handing out tiles on demand; with no workers the
+    /// master renders alone. Call [`Master::agree`] first.
+    pub fn render(
+        &mut self,
+        scene: &Scene,
+        plan: &ScenePlan,
+        importance: Option<&ImportanceMap>,
+        budget: &SampleBudget,
+        samples: Range<u32>,
+        options: &RenderOptions,
+    ) -> Result<(Rendered, FarmStats), FarmError> {
+        render::validate(scene, plan, importance, budget, options).map_err(FarmError::Render)?;
+        let (w, h) = options.image_size(scene);
+        if self.threads.is_empty() {
+            let out = render::render(scene, plan, importance, budget, samples, options)
+                .map_err(FarmError::Render)?;
+            self.finished = true;
+            let stats = FarmStats {
+                ranks: 1,
+                render_seconds: out.seconds,
+                load_balance: 1.0,
+                ..FarmStats::default()
+            };
+            return Ok((out, stats));
+        }
+        if self.threads.contains(&0) {
+            return Err(FarmError::Protocol {
+                rank: MASTER,
+                message: "the farm renders only after every worker has agreed".into(),
+            });
+        }
+        let start = Instant::now();
+        let tiles = render::tiles_of(plan, importance, budget, &samples, (w, h), options);
+        let cost = render::predicted_cost(plan, importance, budget, &samples, w, h);
+        let predicted: Vec<f64> = tiles
+            .iter()
+            .map(|&(x, y, tw, th)| {
+                (y..y + th)
+                    .map(|j| {
+                        cost[(j * w + x) as usize..(j * w + x + tw) as usize]
+                            .iter()
+                            .sum::<f64>()
+                    })
+                    .sum()
+            })
+            .collect();
+        // Most expensive first: the tiles that finish last are then the cheapest, and the
+        // workers run out of work together.
+        let mut order: Vec<u32> = (0..tiles.len() as u32).collect();
+        order.sort_by(|&a, &b| predicted[b as usize].total_cmp(&predicted[a as usize]));
+        let job = Job {
+            importance: importance.map(|m| (m.width(), m.height(), m.values().to_vec())),
+            budget: budget.clone(),
+            samples: samples.clone(),
+            tiles: tiles.clone(),
+        };
+        let job = encode(&ToWorker::Job(job));
+        for rank in 1..=self.threads.len() {
+            self.send(rank, &job)?;
+        }
+        let mut films: Vec<Option<Film>> = vec![None; tiles.len()];
+        let mut owner: Vec<Option<usize>> = vec![None; tiles.len()];
+        let mut stats = FarmStats {
+            ranks: self.link.size(),
+            job_bytes: job.len() as u64,
+            ..FarmStats::default()
+        };
+        let mut worker_stats: Vec<WorkerStats> = (1..=self.threads.len())
+            .map(|rank| WorkerStats {
+                rank,
+                threads: self.threads[rank - 1],
+                ..WorkerStats::default()
+            })
+            .collect();
+        let mut trace = TraceStats::default();
+        let mut plan_stats = PlanStats::default();
+        let (mut next, mut back) = (0usize, 0usize);
+        let no_more = encode(&ToWorker::NoMore);
+        while back < tiles.len() {
+            let (from, message, size) = self.next_sized()?;
+            match message {
+                ToMaster::Want => {
+                    if next < order.len() {
+                        let t = order[next];
+                        next += 1;
+                        owner[t as usize] = Some(from);
+                        self.send(from, &encode(&ToWorker::Tile(t)))?;
+                    } else {
+                        self.send(from, &no_more)?;
+                    }
+                }
+                ToMaster::Done(done) => {
+                    let i = done.tile as usize;
+                    let Some(&(x, y, tw, th)) = tiles.get(i) else {
+                        return Err(protocol(from, "a result for a tile that does not exist"));
+                    };
+                    if owner[i] != Some(from) || films[i].is_some() {
+                        return Err(protocol(from, "a result for a tile it was not given"));
+                    }
+                    if done.sums.len() != (tw * th) as usize {
+                        return Err(protocol(from, "a tile result of the wrong size"));
+                    }
+                    let result_bytes = size;
+                    trace.add(done.stats);
+                    plan_stats.add(&done.plan_stats);
+                    let ws = &mut worker_stats[from - 1];
+                    ws.tiles += 1;
+                    ws.busy_seconds += done.seconds;
+                    stats.tiles.push(TileStats {
+                        index: done.tile,
+                        rect: (x, y, tw, th),
+                        rank: from,
+                        seconds: done.seconds,
+                        predicted: predicted[i],
+                        result_bytes,
+                    });
+                    let mut film = Film::new(w, x, y, tw, th);
+                    film.sums = done.sums;
+                    films[i] = Some(film);
+                    back += 1;
+                }
+                ToMaster::Failed { tile, message } => {
+                    let rect = tiles.get(tile as usize).copied().unwrap_or((0, 0, 0, 0));
+                    return Err(FarmError::Tile {
+                        rank: from,
+                        tile,
+                        rect,
+                        message,
+                    });
+                }
+                other => {
+                    return Err(protocol(
+                        from,
+                        &format!("{} during the render", name_of(&other)),
+                    ));
+                }
+            }
+        }
+        stats.render_seconds = start.elapsed().as_secs_f64();
+        let mut handed = vec![0; tiles.len()];
+        for (k, &t) in order.iter().enumerate() {
+            handed[t as usize] = k;
+        }
+        stats.tiles.sort_by_key(|t| handed[t.index as usize]);
+        // Every tile is back; the last Wants may still be on their way, answered as they come.
+        let finish = encode(&ToWorker::Finish);
+        for rank in 1..=self.threads.len() {
+            self.send(rank, &finish)?;
+        }
+        self.finished = true;
+        let mut byes = 0;
+        while byes < self.threads.len() {
+            let (from, message) = self.next()?;
+            match message {
+                ToMaster::Want => {}
+                ToMaster::Bye { wall, busy } => {
+                    let ws = &mut worker_stats[from - 1];
+                    ws.wall_seconds = wall;
+                    ws.busy_seconds = busy;
+                    ws.idle_seconds = (f64::from(ws.threads) * wall - busy).max(0.0);
+                    byes += 1;
+                }
+                other => {
+                    return Err(protocol(
+                        from,
+                        &format!("{} after the render", name_of(&other)),
+                    ));
+                }
+            }
+        }
+        for (ws, &(sent, received)) in worker_stats.iter_mut().zip(&self.bytes) {
+            ws.bytes_received = sent;
+            ws.bytes_sent = received;
+        }
+        stats.bytes_sent = self.bytes.iter().map(|(s, r)| s + r).sum();
+        let busy: Vec<f64> = worker_stats.iter().map(|w| w.busy_seconds).collect();
+        let mean = busy.iter().sum::<f64>() / busy.len() as f64;
+        stats.load_balance = if mean > 0.0 {
+            busy.iter().copied().fold(0.0, f64::max) / mean
+        } else {
+            1.0
+        };
+        stats.workers = worker_stats;
+        let mut image = Image::new(w as usize, h as usize);
+        for film in films.iter().flatten() {
+            film.resolve_counted(&mut image, |pixel| {
+                f64::from(budget.rendered(pixel, &samples).max(1))
+            });
+        }
+        let rendered = Rendered {
+            image,
+            stats: trace,
+            plan_stats,
+            seconds: stats.render_seconds,
+        };
+        Ok((rendered, stats))
+    }
+}
+
+impl<L: Link> Drop for Master<L> {
+    fn drop(&mut self) {
+        if !self.finished {
+            let abort = encode(&ToWorker::Abort(self.abort_code));
+            for rank in 1..=self.threads.len() {
+                // A worker that cannot be told has failed already; the master reports the
+                // first failure, not this one.
+                let _ = self.link.send(rank, &abort);
+            }
+        }
+    }
+}
+
+fn protocol(rank: usize, message: &str) -> FarmError {
+    FarmError::Protocol {
+        rank,
+        message: message.to_string(),
+    }
+}
+
+fn name_of(m: &ToMaster) -> &'static str {
+    match m {
+        ToMaster::Hello(_) => "a hello",
+        ToMaster::Want => "a request",
+        ToMaster::Done(_) => "a tile",
+        ToMaster::Failed { .. } => "a failure",
+        ToMaster::Bye { .. } => "a goodbye",
+    }
+}
+
+/// How a worker's service ended without error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Served {
+    /// Every tile was rendered; the master has the image.
+    Finished,
+    /// There was no job: the master failed before rendering, or rendered alone.
+    NoJob,
+}
+
+/// A worker: says hello with `inputs` (the hash of its inputs, or why it has none), then
+/// renders the tiles the master hands out on `threads` threads, each tile with
+/// `render_tile(job, rect)`, until the master says the render is finished. A panic in a
+/// tile's render is caught and reported to the master as that tile's failure. Returns
+/// [`FarmError::Aborted`] with the master's exit code when the master stops the farm.
+pub fn serve<L: Link>(
+    mut link: L,
+    inputs: Result<u64, String>,
+    threads: usize,
+    render_tile: &(dyn Fn(&Work, Rect) -> Result<RenderedTile, String> + Sync),
+) -> Result<Served, FarmError> {
+    let threads = threads.max(1);
+    let hello = inputs.map(|h| (h, threads as u32));
+    let had_inputs = hello.is_ok();
+    tell(&mut link, &encode(&ToMaster::Hello(hello)))?;
+    let job = match next_order(&mut link)? {
+        ToWorker::Job(job) if had_inputs => Work::of(job)?,
+        ToWorker::Abort(code) => return Err(FarmError::Aborted(code)),
+        ToWorker::Finish => return Ok(Served::NoJob),
+        _ => return Err(protocol(MASTER, "expected the job")),
+    };
+    let started = Instant::now();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| FarmError::Link(LinkError(format!("no render threads: {e}"))))?;
+    let (results, finished) = mpsc::channel::<(u32, Result<TileDone, String>)>();
+    let want = encode(&ToMaster::Want);
+    let mut busy = 0.0;
+    let job = &job;
+    pool.in_place_scope(|scope| -> Result<Served, FarmError> {
+        for _ in 0..threads {
+            tell(&mut link, &want)?;
+        }
+        let mut asking = true;
+        let mut pause = Duration::from_micros(20);
+        loop {
+            let mut idle = true;
+            while let Ok((tile, result)) = finished.try_recv() {
+                idle = false;
+                match result {
+                    Ok(done) => {
+                        busy += done.seconds;
+                        tell(&mut link, &encode(&ToMaster::Done(done)))?;
+                        if asking {
+                            tell(&mut link, &want)?;
+                        }
+                    }
+                    Err(message) => {
+                        tell(&mut link, &encode(&ToMaster::Failed { tile, message }))?;
+                        // The master answers a failure with an abort.
+                        asking = false;
+                    }
+                }
+            }
+            if let Some((from, bytes)) = link.try_receive()? {
+                idle = false;
+                if from != MASTER {
+                    return Err(protocol(
+                        from,
+                        "a message from a rank that is not the master",
+                    ));
+                }
+                match decode::<ToWorker>(&bytes, from)? {
+                    ToWorker::Tile(t) => {
+                        let Some(&rect) = job.tiles.get(t as usize) else {
+                            return Err(protocol(MASTER, "a tile that does not exist"));
+                        };
+                        let results = results.clone();
+                        scope.spawn(move |_| {
+                            let result = render_one(job, t, rect, render_tile);
+                            // The receiver lives until the scope ends.
+                            let _ = results.send((t, result));
+                        });
+                    }
+                    ToWorker::NoMore => asking = false,
+                    ToWorker::Finish => {
+                        let bye = ToMaster::Bye {
+                            wall: started.elapsed().as_secs_f64(),
+                            busy,
+                        };
+                        tell(&mut link, &encode(&bye))?;
+                        return Ok(Served::Finished);
+                    }
+                    ToWorker::Abort(code) => return Err(FarmError::Aborted(code)),
+                    ToWorker::Job(_) => return Err(protocol(MASTER, "a second job")),
+                }
+            }
+            if idle {
+                std::thread::sleep(pause);
+                pause = (pause * 2).min(Duration::from_millis(1));
+            } else {
+                pause = Duration::from_micros(20);
+            }
+        }
+    })
+}
+
+/// Sends `message` to the master. A master that has stopped the farm may be gone before a
+/// worker reads its abort: a failed send is then that abort, not a link failure.
+fn tell(link: &mut dyn Link, message: &[u8]) -> Result<(), FarmError> {
+    let Err(e) = link.send(MASTER, message) else {
+        return Ok(());
+    };
+    while let Ok(Some((from, bytes))) = link.try_receive() {
+        if from == MASTER {
+            if let Ok(ToWorker::Abort(code)) = postcard::from_bytes(&bytes) {
+                return Err(FarmError::Aborted(code));
+            }
+        }
+    }
+    Err(FarmError::Link(e))
+}
+
+/// One tile on a worker thread, its panic caught as an error.
+fn render_one(
+    job: &Work,
+    tile: u32,
+    rect: Rect,
+    render_tile: &(dyn Fn(&Work, Rect) -> Result<RenderedTile, String> + Sync),
+) -> Result<TileDone, String> {
+    let start = Instant::now();
+    let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| render_tile(job, rect)))
+        .map_err(|panic| {
+        let text = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".into());
+        format!("panicked: {text}")
+    })??;
+    Ok(TileDone {
+        tile,
+        sums: out.film.sums,
+        stats: out.stats,
+        plan_stats: out.plan_stats,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+fn next_order(link: &mut dyn Link) -> Result<ToWorker, FarmError> {
+    let (from, bytes) = receive(link)?;
+    if from != MASTER {
+        return Err(protocol(
+            from,
+            "a message from a rank that is not the master",
+        ));
+    }
+    decode(&bytes, from)
+}
+
+/// A worker's tile renderer for `scene` and `plan` with `options`:
+/// [`render::render_rect`] of the job's map, budget and samples.
+pub fn tile_renderer<'a>(
+    scene: &'a Scene,
+    plan: &'a ScenePlan,
+    options: &'a RenderOptions,
+) -> impl Fn(&Work, Rect) -> Result<RenderedTile, String> + Sync + 'a {
+    move |job: &Work, rect: Rect| {
+        render::render_rect(
+            scene,
+            plan,
+            job.importance.as_ref(),
+            &job.budget,
+            job.samples.clone(),
+            rect,
+            options,
+        )
+        .map_err(|e| e.to_string())
+    }
+}

@@ -17,6 +17,7 @@ mod diagnostics;
 mod dry_run;
 mod equiv;
 mod explain;
+mod farm;
 mod fmt;
 mod input;
 mod irradiance;

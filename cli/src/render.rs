@@ -97,6 +97,8 @@ pub struct Args {
     pub limits: LimitArgs,
     #[command(flatten)]
     pub cache: crate::irradiance::CacheArgs,
+    #[command(flatten)]
+    pub farm: crate::farm::FarmArgs,
 }
 
 /// The on-screen-distractor renderer's settings.
@@ -456,7 +458,34 @@ struct Done {
     notes: Vec<String>,
 }
 
+/// What a farm's worker renders with: the scene, the plan and the options of the command,
+/// made as the master makes them.
+fn worker_inputs(args: &Args) -> Result<(Scene, ScenePlan, RenderOptions), CliError> {
+    check_depth_and_threads(args.max_depth, args.threads)?;
+    let size = args.size.as_deref().map(parse_size).transpose()?;
+    // The master prints the crex's diagnostics; a worker only reports that it failed.
+    let checked = check_crex(&args.crex, &args.limits, &mut std::io::sink())?;
+    let (scene, _) = load_scene(&args.scene)?;
+    let plan = if args.no_prune {
+        ScenePlan::bind_unpruned(&scene, &checked)
+    } else {
+        ScenePlan::bind(&scene, &checked)
+    };
+    let options = render_options(size, args.max_depth, args.seed, args.threads, None);
+    Ok((scene, plan, options))
+}
+
 pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
+    let mut farm = match crate::farm::join(&args.farm)? {
+        crate::farm::Role::Alone => None,
+        crate::farm::Role::Master(m) => Some(m),
+        crate::farm::Role::Worker(link) => {
+            let threads = args.threads.unwrap_or_else(|| {
+                std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+            });
+            return crate::farm::work(link, worker_inputs(&args), threads);
+        }
+    };
     // Everything that can be refused is refused before any ray is traced.
     check_depth_and_threads(args.max_depth, args.threads)?;
     let size = args.size.as_deref().map(parse_size).transpose()?;
@@ -475,10 +504,25 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             "--aov irradiance needs --irradiance-cache".into(),
         ));
     }
-    check_writable(&aov::output_files(&args.output, aovs))?;
     let checked = check_crex(&args.crex, &args.limits, io.stderr)?;
     let source = args.importance.source()?;
     let rays = Rays::of(&args, source.as_ref(), format)?;
+    if farm.is_some() {
+        let other = match &rays {
+            Rays::Osd(_) => Some("--osd"),
+            Rays::Timed(_) => Some("--time-budget"),
+            _ if cache.is_some() => Some("--irradiance-cache"),
+            _ => None,
+        };
+        if let Some(flag) = other {
+            return Err(CliError::usage(format!(
+                "--mpi renders a fixed budget of samples (--spp or --rpp); {flag} is not farmed"
+            )));
+        }
+    }
+    let mut outputs = aov::output_files(&args.output, aovs);
+    outputs.extend(args.farm.stats.iter().cloned());
+    check_writable(&outputs)?;
     // The user waits for everything from here on: loading, the map, the render, the files.
     let start = Instant::now();
     let (scene, tags) = load_scene(&args.scene)?;
@@ -514,6 +558,10 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         Tiling::Fixed(edge) => options.tile = edge,
         Tiling::Balanced(n) => options.balanced_tiles = Some(n),
     }
+    if let Some(m) = farm.as_mut() {
+        m.agree(crex_runtime::farm::inputs_hash(&scene, &plan, &options))
+            .map_err(crate::farm::error)?;
+    }
     let importance =
         args.importance
             .evaluate(source.as_ref(), &scene, &plan, &tags, &options, io.stderr)?;
@@ -533,19 +581,30 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let (w, h) = options.image_size(&scene);
     let pixels = w as usize * h as usize;
     let mut built = None;
+    let mut farm_stats = None;
     let out = match &rays {
         Rays::Uniform(spp) => {
             let spp = &spp.expect("resolved against the scene above");
-            let (out, c) = crate::irradiance::render_maybe_cached(
-                &scene,
-                &plan,
-                map,
-                &SampleBudget::Uniform(*spp),
-                0..*spp,
-                &options,
-                cache.as_ref(),
-                io,
-            )?;
+            let budget = SampleBudget::Uniform(*spp);
+            let (out, c) = match farm.as_mut() {
+                Some(m) => {
+                    let (out, stats) = m
+                        .render(&scene, &plan, map, &budget, 0..*spp, &options)
+                        .map_err(crate::farm::error)?;
+                    farm_stats = Some(stats);
+                    (out, None)
+                }
+                None => crate::irradiance::render_maybe_cached(
+                    &scene,
+                    &plan,
+                    map,
+                    &budget,
+                    0..*spp,
+                    &options,
+                    cache.as_ref(),
+                    io,
+                )?,
+            };
             built = c;
             Done {
                 image: out.image,
@@ -562,16 +621,25 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         Rays::ByImportance(r) => {
             let map = map.expect("--rpp is refused without a source");
             let budget = r.budget(map);
-            let (out, c) = crate::irradiance::render_maybe_cached(
-                &scene,
-                &plan,
-                Some(map),
-                &budget,
-                0..r.max,
-                &options,
-                cache.as_ref(),
-                io,
-            )?;
+            let (out, c) = match farm.as_mut() {
+                Some(m) => {
+                    let (out, stats) = m
+                        .render(&scene, &plan, Some(map), &budget, 0..r.max, &options)
+                        .map_err(crate::farm::error)?;
+                    farm_stats = Some(stats);
+                    (out, None)
+                }
+                None => crate::irradiance::render_maybe_cached(
+                    &scene,
+                    &plan,
+                    Some(map),
+                    &budget,
+                    0..r.max,
+                    &options,
+                    cache.as_ref(),
+                    io,
+                )?,
+            };
             built = c;
             let SampleBudget::PerPixel(counts) = budget else {
                 unreachable!("a budget from importance is per pixel")
@@ -654,7 +722,9 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         snapshot,
         irradiance: irradiance_layer.as_deref(),
     };
-    let written = aov::write_outputs(
+    let mut staged = crex_runtime::output::Outputs::new();
+    aov::stage_outputs(
+        &mut staged,
         &args.output,
         format,
         aovs,
@@ -664,6 +734,17 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         aov_rays,
     )
     .map_err(|e| CliError::usage(e.to_string()))?;
+    if let (Some(path), Some(stats)) = (&args.farm.stats, &farm_stats) {
+        staged
+            .stage(path, |w| {
+                serde_json::to_writer_pretty(&mut *w, stats).map_err(|e| e.to_string())?;
+                std::io::Write::write_all(w, b"\n").map_err(|e| e.to_string())
+            })
+            .map_err(|e| CliError::usage(e.to_string()))?;
+    }
+    let written = staged
+        .commit()
+        .map_err(|e| CliError::usage(e.to_string()))?;
     let total_seconds = start.elapsed().as_secs_f64();
     if !args.quiet {
         let camera: u64 = out.qbuffer.iter().map(|&q| u64::from(q)).sum();
@@ -707,6 +788,9 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 String::new()
             }
         )?;
+        if let Some(stats) = &farm_stats {
+            writeln!(io.stderr, "{}", crate::farm::summary(stats))?;
+        }
         for note in &out.notes {
             writeln!(io.stderr, "{note}")?;
         }

@@ -28,13 +28,30 @@ fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     LIVE.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// What the process was doing, printed if it is interrupted (a farm's tiles in flight).
+static DOING: Mutex<Option<String>> = Mutex::new(None);
+
+/// Sets (or clears) the line the signal handler prints on stderr before exiting: what work
+/// an interruption cut short.
+pub fn say_on_interrupt(line: Option<String>) {
+    *DOING.lock().unwrap_or_else(|e| e.into_inner()) = line;
+}
+
 /// Installs the SIGINT/SIGTERM (and SIGHUP) handler that removes every temporary file the
-/// process has open and exits with 130, the shell's code for an interrupted command. Call
-/// once, from `main`; a second call is refused by the signal crate and ignored here.
+/// process has open, prints the line of [`say_on_interrupt`] if one is set, and exits with
+/// 130, the shell's code for an interrupted command. Call once, from `main`; a second call
+/// is refused by the signal crate and ignored here.
 pub fn remove_temporaries_on_signal() {
     let _ = ctrlc::set_handler(|| {
         for path in live().drain(..) {
             let _ = std::fs::remove_file(path);
+        }
+        if let Some(line) = DOING.lock().unwrap_or_else(|e| e.into_inner()).take() {
+            // Not through `std::io::stderr()`: the command's thread may hold its lock for
+            // the whole run, and the handler would wait for it for ever.
+            if let Ok(mut fd) = File::options().append(true).open("/dev/stderr") {
+                let _ = writeln!(fd, "interrupted: {line}; nothing was written");
+            }
         }
         std::process::exit(130);
     });

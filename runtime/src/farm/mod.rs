@@ -68,6 +68,21 @@ pub trait Link {
     fn try_receive(&mut self) -> Result<Option<(usize, Vec<u8>)>, LinkError>;
 }
 
+impl Link for Box<dyn Link> {
+    fn rank(&self) -> usize {
+        (**self).rank()
+    }
+    fn size(&self) -> usize {
+        (**self).size()
+    }
+    fn send(&mut self, to: usize, message: &[u8]) -> Result<(), LinkError> {
+        (**self).send(to, message)
+    }
+    fn try_receive(&mut self) -> Result<Option<(usize, Vec<u8>)>, LinkError> {
+        (**self).try_receive()
+    }
+}
+
 /// A link that no longer carries messages.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LinkError(pub String);
@@ -518,6 +533,7 @@ impl<L: Link> Master<L> {
             .collect();
         let mut trace = TraceStats::default();
         let mut plan_stats = PlanStats::default();
+        let mut in_flight: Vec<Vec<u32>> = vec![Vec::new(); self.threads.len()];
         let (mut next, mut back) = (0usize, 0usize);
         let no_more = encode(&ToWorker::NoMore);
         while back < tiles.len() {
@@ -528,6 +544,8 @@ impl<L: Link> Master<L> {
                         let t = order[next];
                         next += 1;
                         owner[t as usize] = Some(from);
+                        in_flight[from - 1].push(t);
+                        say_in_flight(&in_flight, &tiles);
                         self.send(from, &encode(&ToWorker::Tile(t)))?;
                     } else {
                         self.send(from, &no_more)?;
@@ -562,6 +580,14 @@ impl<L: Link> Master<L> {
                     film.sums = done.sums;
                     films[i] = Some(film);
                     back += 1;
+                    in_flight[from - 1].retain(|&t| t as usize != i);
+                    say_in_flight(&in_flight, &tiles);
+                    if let Some(progress) = &options.progress {
+                        progress(render::Tiles {
+                            done: back as u64,
+                            total: tiles.len() as u64,
+                        });
+                    }
                 }
                 ToMaster::Failed { tile, message } => {
                     let rect = tiles.get(tile as usize).copied().unwrap_or((0, 0, 0, 0));
@@ -581,6 +607,7 @@ impl<L: Link> Master<L> {
             }
         }
         stats.render_seconds = start.elapsed().as_secs_f64();
+        crate::output::say_on_interrupt(None);
         let mut handed = vec![0; tiles.len()];
         for (k, &t) in order.iter().enumerate() {
             handed[t as usize] = k;
@@ -643,6 +670,7 @@ impl<L: Link> Master<L> {
 
 impl<L: Link> Drop for Master<L> {
     fn drop(&mut self) {
+        crate::output::say_on_interrupt(None);
         if !self.finished {
             let abort = encode(&ToWorker::Abort(self.abort_code));
             for rank in 1..=self.threads.len() {
@@ -652,6 +680,30 @@ impl<L: Link> Drop for Master<L> {
             }
         }
     }
+}
+
+/// Tells the interruption handler which tiles the farm is waiting for: when `mpirun` stops
+/// the master because a worker died, the line names the tiles that worker had.
+fn say_in_flight(in_flight: &[Vec<u32>], tiles: &[Rect]) {
+    let ranks: Vec<String> = in_flight
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| !t.is_empty())
+        .map(|(i, t)| {
+            let list: Vec<String> = t
+                .iter()
+                .map(|&t| {
+                    let (x, y, w, h) = tiles[t as usize];
+                    format!("tile {t} ({w}x{h} at ({x}, {y}))")
+                })
+                .collect();
+            format!("rank {} had {}", i + 1, list.join(", "))
+        })
+        .collect();
+    crate::output::say_on_interrupt(Some(format!(
+        "the farm was waiting for tiles: {}",
+        ranks.join("; ")
+    )));
 }
 
 fn protocol(rank: usize, message: &str) -> FarmError {

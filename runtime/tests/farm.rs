@@ -12,7 +12,9 @@ use crex_runtime::farm::{
     FarmError, FarmStats, Master, Served, Work, inputs_hash, serve, tile_renderer,
 };
 use crex_runtime::importance::ImportanceMap;
-use crex_runtime::render::{RenderOptions, Rendered, RenderedTile, SampleBudget, render};
+use crex_runtime::render::{
+    RenderOptions, Rendered, RenderedTile, SampleBudget, render, tile_rects,
+};
 use crex_runtime::scene::{Scene, builtin};
 use crex_runtime::tiles::Rect;
 

@@ -5,8 +5,9 @@
 //!
 //! ```text
 //! worker ──Hello{inputs hash}──▶ master        (every rank loaded the same scene and crex?)
-//! master ──Job{map, budget, samples, tiles}──▶ every worker
-//! worker ──Want──▶ master ──Tile(i) | NoMore──▶ worker        (one Want per idle thread)
+//! master ──Job{size, samples, tiles}──▶ every worker
+//! worker ──Want──▶ master ──Tile{i, its map, its budget} | NoMore──▶ worker
+//!                                                        (one Want per idle thread)
 //! worker ──Done{i, film, rays, seconds} + Want──▶ master        … until every tile is back
 //! master ──Finish──▶ worker ──Bye{wall, busy}──▶ master
 //! master ──Abort{code}──▶ every worker          (a worker failed, or the master did)
@@ -14,7 +15,10 @@
 //!
 //! The master makes the snapshot and the importance map, cuts the image into the render's
 //! tiles ([`crate::render::tiles_of`]: fixed, or balanced by predicted cost) and hands them
-//! out most expensive first, so that the last tiles to finish are the cheap ones. A tile's
+//! out most expensive first, so that the last tiles to finish are the cheap ones. Each tile
+//! carries its own part of the importance map and of the budget, so that nothing of the size
+//! of the image is sent before the first tile: workers start at once however many there
+//! are, and the bytes sent grow with the image, not with the workers. A tile's
 //! film is a pure function of the inputs and the tile ([`crate::render::render_rect`]), and
 //! the image of disjoint tiles does not depend on the tiling, so the farm's image is
 //! bit-identical to the single-process render of the same inputs, whichever worker renders
@@ -135,10 +139,10 @@ struct TileDone {
 /// What the master sends a worker.
 #[derive(Debug, Serialize, Deserialize)]
 enum ToWorker {
-    /// What every tile needs beyond the worker's own inputs.
+    /// What every tile of the render shares.
     Job(Job),
     /// Render this tile of the job.
-    Tile(u32),
+    Tile(TileOrder),
     /// No tile is left for this request.
     NoMore,
     /// Every tile is back: say goodbye.
@@ -147,17 +151,43 @@ enum ToWorker {
     Abort(u8),
 }
 
-/// The part of a render the master decides and every worker receives, as sent.
+/// What the tiles of a render share, as sent.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct Job {
-    importance: Option<(u32, u32, Vec<f32>)>,
-    budget: SampleBudget,
+    width: u32,
+    height: u32,
+    importance: bool,
+    budget: BudgetKind,
     samples: Range<u32>,
     tiles: Vec<Rect>,
 }
 
-/// What every tile of a farm render needs beyond a worker's own inputs: the master's
-/// importance map, the per-pixel budget, the sample indices and the tiles.
+/// The kind of the render's [`SampleBudget`]; a per-pixel one travels with each tile.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+enum BudgetKind {
+    Uniform(u32),
+    PerPixel,
+    Ranges,
+}
+
+/// A tile with its part of the importance map and of the budget, row by row.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct TileOrder {
+    index: u32,
+    importance: Option<Vec<f32>>,
+    budget: TileBudget,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+enum TileBudget {
+    Uniform,
+    Counts(Vec<u32>),
+    Ranges(Vec<Range<u32>>),
+}
+
+/// What a worker renders a tile with: an importance map and a budget of the image's size
+/// that are the master's over the tile (elsewhere they are blank, and the tile reads only
+/// its own pixels), and the render's sample indices.
 #[derive(Clone, Debug)]
 pub struct Work {
     /// The importance map, if the render has one.
@@ -166,25 +196,79 @@ pub struct Work {
     pub budget: SampleBudget,
     /// The range of sample indices of the render.
     pub samples: Range<u32>,
-    /// The tiles, indexed by the master's `Tile` messages.
-    pub tiles: Vec<Rect>,
+}
+
+impl Job {
+    /// A blank work of the job's size.
+    fn blank(&self) -> Work {
+        let n = self.width as usize * self.height as usize;
+        Work {
+            importance: self
+                .importance
+                .then(|| ImportanceMap::uniform(self.width, self.height, 0.0)),
+            budget: match self.budget {
+                BudgetKind::Uniform(k) => SampleBudget::Uniform(k),
+                BudgetKind::PerPixel => SampleBudget::PerPixel(vec![0; n]),
+                BudgetKind::Ranges => SampleBudget::Ranges(vec![0..0; n]),
+            },
+            samples: self.samples.clone(),
+        }
+    }
 }
 
 impl Work {
-    fn of(job: Job) -> Result<Work, FarmError> {
-        let importance = match job.importance {
-            None => None,
-            Some((w, h, v)) => Some(
-                ImportanceMap::new(w, h, v)
-                    .map_err(|e| protocol(MASTER, &format!("the importance map: {e}")))?,
-            ),
-        };
-        Ok(Work {
-            importance,
-            budget: job.budget,
-            samples: job.samples,
-            tiles: job.tiles,
-        })
+    /// Writes a tile's map and budget into this work.
+    fn fill(&mut self, rect: Rect, order: &TileOrder, width: u32) -> Result<(), String> {
+        let area = (rect.2 * rect.3) as usize;
+        match (&mut self.importance, &order.importance) {
+            (Some(map), Some(values)) => map
+                .set_region(rect, values)
+                .map_err(|e| format!("the tile's importance: {e}"))?,
+            (None, None) => {}
+            _ => return Err("a tile's importance does not match the job".into()),
+        }
+        let pixels = (rect.1..rect.1 + rect.3)
+            .flat_map(|y| (rect.0..rect.0 + rect.2).map(move |x| (y * width + x) as usize));
+        match (&mut self.budget, &order.budget) {
+            (SampleBudget::Uniform(_), TileBudget::Uniform) => {}
+            (SampleBudget::PerPixel(all), TileBudget::Counts(c)) if c.len() == area => {
+                for (p, &v) in pixels.zip(c) {
+                    all[p] = v;
+                }
+            }
+            (SampleBudget::Ranges(all), TileBudget::Ranges(r)) if r.len() == area => {
+                for (p, v) in pixels.zip(r) {
+                    all[p] = v.clone();
+                }
+            }
+            _ => return Err("a tile's budget does not match the job".into()),
+        }
+        Ok(())
+    }
+}
+
+/// The tile `rect`'s order: its map and budget from the master's.
+fn order_of(
+    index: u32,
+    rect: Rect,
+    width: u32,
+    importance: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+) -> TileOrder {
+    let pixels = (rect.1..rect.1 + rect.3)
+        .flat_map(|y| (rect.0..rect.0 + rect.2).map(move |x| y * width + x));
+    TileOrder {
+        index,
+        importance: importance.map(|m| m.region(rect)),
+        budget: match budget {
+            SampleBudget::Uniform(_) => TileBudget::Uniform,
+            SampleBudget::PerPixel(c) => {
+                TileBudget::Counts(pixels.map(|p| c[p as usize]).collect())
+            }
+            SampleBudget::Ranges(r) => {
+                TileBudget::Ranges(pixels.map(|p| r[p as usize].clone()).collect())
+            }
+        },
     }
 }
 
@@ -508,8 +592,14 @@ impl<L: Link> Master<L> {
         let mut order: Vec<u32> = (0..tiles.len() as u32).collect();
         order.sort_by(|&a, &b| predicted[b as usize].total_cmp(&predicted[a as usize]));
         let job = Job {
-            importance: importance.map(|m| (m.width(), m.height(), m.values().to_vec())),
-            budget: budget.clone(),
+            width: w,
+            height: h,
+            importance: importance.is_some(),
+            budget: match budget {
+                SampleBudget::Uniform(k) => BudgetKind::Uniform(*k),
+                SampleBudget::PerPixel(_) => BudgetKind::PerPixel,
+                SampleBudget::Ranges(_) => BudgetKind::Ranges,
+            },
             samples: samples.clone(),
             tiles: tiles.clone(),
         };
@@ -546,7 +636,8 @@ impl<L: Link> Master<L> {
                         owner[t as usize] = Some(from);
                         in_flight[from - 1].push(t);
                         say_in_flight(&in_flight, &tiles);
-                        self.send(from, &encode(&ToWorker::Tile(t)))?;
+                        let order = order_of(t, tiles[t as usize], w, importance, budget);
+                        self.send(from, &encode(&ToWorker::Tile(order)))?;
                     } else {
                         self.send(from, &no_more)?;
                     }
@@ -748,7 +839,7 @@ pub fn serve<L: Link>(
     let had_inputs = hello.is_ok();
     tell(&mut link, &encode(&ToMaster::Hello(hello)))?;
     let job = match next_order(&mut link)? {
-        ToWorker::Job(job) if had_inputs => Work::of(job)?,
+        ToWorker::Job(job) if had_inputs => job,
         ToWorker::Abort(code) => return Err(FarmError::Aborted(code)),
         ToWorker::Finish => return Ok(Served::NoJob),
         _ => return Err(protocol(MASTER, "expected the job")),
@@ -762,6 +853,9 @@ pub fn serve<L: Link>(
     let want = encode(&ToMaster::Want);
     let mut busy = 0.0;
     let job = &job;
+    // Full-size works, one per tile in flight, reused: a tile fills its part.
+    let spare: std::sync::Mutex<Vec<Work>> = std::sync::Mutex::new(Vec::new());
+    let spare = &spare;
     pool.in_place_scope(|scope| -> Result<Served, FarmError> {
         for _ in 0..threads {
             tell(&mut link, &want)?;
@@ -796,13 +890,19 @@ pub fn serve<L: Link>(
                     ));
                 }
                 match decode::<ToWorker>(&bytes, from)? {
-                    ToWorker::Tile(t) => {
+                    ToWorker::Tile(order) => {
+                        let t = order.index;
                         let Some(&rect) = job.tiles.get(t as usize) else {
                             return Err(protocol(MASTER, "a tile that does not exist"));
                         };
                         let results = results.clone();
                         scope.spawn(move |_| {
-                            let result = render_one(job, t, rect, render_tile);
+                            let taken = spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
+                            let mut work = taken.unwrap_or_else(|| job.blank());
+                            let result = work
+                                .fill(rect, &order, job.width)
+                                .and_then(|()| render_one(&work, t, rect, render_tile));
+                            spare.lock().unwrap_or_else(|e| e.into_inner()).push(work);
                             // The receiver lives until the scope ends.
                             let _ = results.send((t, result));
                         });

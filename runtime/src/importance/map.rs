@@ -108,11 +108,77 @@ impl ImportanceMap {
     pub fn get(&self, pixel: u32) -> f32 {
         self.values[pixel as usize]
     }
+
+    /// The values of the rectangle `(x, y, w, h)`, row by row.
+    pub fn region(&self, (x, y, w, h): (u32, u32, u32, u32)) -> Vec<f32> {
+        let width = self.width as usize;
+        (y as usize..(y + h) as usize)
+            .flat_map(|j| self.values[j * width + x as usize..j * width + (x + w) as usize].iter())
+            .copied()
+            .collect()
+    }
+
+    /// Overwrites the rectangle `(x, y, w, h)` (inside the map) with `values`, row by row,
+    /// each in [0, 1].
+    pub fn set_region(
+        &mut self,
+        (x, y, w, h): (u32, u32, u32, u32),
+        values: &[f32],
+    ) -> Result<(), MapError> {
+        let expected = u64::from(w) * u64::from(h);
+        let inside = u64::from(x) + u64::from(w) <= u64::from(self.width)
+            && u64::from(y) + u64::from(h) <= u64::from(self.height);
+        if values.len() as u64 != expected || !inside {
+            return Err(MapError::Length {
+                expected,
+                found: values.len(),
+            });
+        }
+        if let Some(i) = values.iter().position(|v| !(0.0..=1.0).contains(v)) {
+            return Err(MapError::Value {
+                x: x + (i % w as usize) as u32,
+                y: y + (i / w as usize) as u32,
+                value: values[i],
+            });
+        }
+        let width = self.width as usize;
+        for (j, row) in values.chunks(w as usize).enumerate() {
+            let start = (y as usize + j) * width + x as usize;
+            self.values[start..start + w as usize].copy_from_slice(row);
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_region_round_trips_and_a_bad_one_is_refused_at_its_pixel() {
+        let values: Vec<f32> = (0..12).map(|i| i as f32 / 11.0).collect();
+        let full = ImportanceMap::new(4, 3, values).unwrap();
+        let rect = (1, 1, 2, 2);
+        let mut blank = ImportanceMap::uniform(4, 3, 0.0);
+        blank.set_region(rect, &full.region(rect)).unwrap();
+        for p in 0..12u32 {
+            let inside = (1..3).contains(&(p % 4)) && (1..3).contains(&(p / 4));
+            assert_eq!(blank.get(p), if inside { full.get(p) } else { 0.0 }, "{p}");
+        }
+        assert_eq!(
+            blank.set_region(rect, &[0.0, 0.0, 2.0, 0.0]),
+            Err(MapError::Value {
+                x: 1,
+                y: 2,
+                value: 2.0
+            })
+        );
+        assert!(
+            blank.set_region((3, 0, 2, 1), &[0.0, 0.0]).is_err(),
+            "outside"
+        );
+        assert!(blank.set_region(rect, &[0.0; 3]).is_err(), "short");
+    }
 
     #[test]
     fn values_out_of_range_or_of_the_wrong_count_are_refused_with_the_pixel() {

@@ -200,16 +200,18 @@ fn a_worker_that_fails_a_tile_stops_the_farm_with_its_rank_and_tile() {
     match out {
         Err(FarmError::Tile {
             rank,
+            tile,
             rect,
             message,
-            ..
         }) => {
             assert_eq!(rank, 2);
             assert!(
                 message.contains("could not render") || message.contains("a fault on the node"),
                 "{message}"
             );
-            assert_eq!((rect.2, rect.3), (8, 8));
+            // The tile named is the one that failed, as the render cuts the image.
+            assert_eq!(rect, tile_rects(W, H, 8)[tile as usize]);
+            assert!(message.contains(&format!("{rect:?}")) || message.contains("panicked"));
         }
         other => panic!("expected a tile failure, got {other:?}"),
     }

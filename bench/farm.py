@@ -1,0 +1,201 @@
+#!/usr/bin/env python3
+"""The farm of `crex render --mpi` measured on this machine and simulated on more processors.
+
+    cargo build --release -p crex-cli --features mpi
+    cargo build --release -p crex-runtime --example farm_sim
+    python3 bench/farm.py [--repeat 3] [--out docs/farm.md]
+
+For each scene of the seed paper's Table 5 (cbox, tables, corridor; the rays-per-pixel
+selective renderer: `--importance saliency --rpp 1..64`, gold: `--spp 64`), the repeats going
+round the rows so that the machine's load falls on all of them alike, the median wall time of
+the whole command (MPI start-up, loading, the snapshot and map, the render, the file):
+
+* gold and selective on one process at 1 thread, selective at 2 threads (thread scaling);
+* under `mpirun`: 2 ranks (1 worker of 2 threads), 3 ranks with `--threads 1` (2 workers of
+  one thread), fixed (`fixed:16`) against balanced (`balanced:256`) tiles, with the farm's
+  load balance and bytes from `--stats`; 4 ranks (oversubscribed) only for correctness;
+* every farm image is compared byte for byte with the single-process one.
+
+Then the 16-processor farm is simulated (`farm_sim`) from the tile costs of a farm run with
+one worker of one thread (each tile's seconds on one processor) under gigabit Ethernet's
+message cost, for 1 to 64 processors, fixed against balanced tiles; the 2-processor
+prediction is checked against the measured 2-worker run; and the paper's Table 5 is set
+beside the predicted total speed-up over gold (`Tsu`: serial part of the master — loading,
+snapshot, map, output — plus the simulated render).
+"""
+
+import argparse
+import filecmp
+import json
+import os
+import platform
+import statistics
+import subprocess
+import tempfile
+import time
+
+PAPER = {  # Table 5: seconds (Tsu) for gold, selective, 2, 4, 8, 16 processors.
+    "cbox": [(450, 1), (130, 3.46), (62, 7.26), (34, 13.24), (17, 26.47), (11, 40.91)],
+    "tables": [(4057, 1), (1793, 2.26), (832, 4.88), (457, 8.88), (249, 16.29), (149, 27.23)],
+    "corridor": [(4500, 1), (1859, 2.42), (882, 5.10), (451, 9.98), (234, 19.23), (141, 31.91)],
+}
+MPIRUN = ["mpirun", "--allow-run-as-root", "--oversubscribe"]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--crex", default="target/release/crex")
+    ap.add_argument("--sim", default="target/release/examples/farm_sim")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--scenes", default="cbox,tables,corridor")
+    ap.add_argument("--out", default="docs/farm.md")
+    args = ap.parse_args()
+    crex = os.path.abspath(args.crex)
+    scenes = args.scenes.split(",")
+    rows = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        def run(name, scene, extra, ranks=None, stats=False):
+            out = os.path.join(tmp, f"{scene}-{name}.exr")
+            cmd = [crex, "render", "--scene", scene, "--quiet", "-o", out] + extra
+            st = os.path.join(tmp, f"{scene}-{name}.json")
+            if ranks:
+                cmd = MPIRUN + ["-np", str(ranks)] + cmd + ["--mpi"] + (["--stats", st] if stats else [])
+            start = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True)
+            wall = time.perf_counter() - start
+            s = json.load(open(st)) if (ranks and stats) else None
+            return wall, out, s
+
+        sel = ["--importance", "saliency", "--rpp", "1..64"]
+        plan = [
+            ("gold t1", ["--spp", "64", "--threads", "1"], None),
+            ("selective t1", sel + ["--threads", "1"], None),
+            ("selective t2", sel + ["--threads", "2"], None),
+            ("mpi 2 ranks fixed", sel + ["--threads", "2", "--tiles", "fixed:16"], 2),
+            ("mpi 2 ranks balanced", sel + ["--threads", "2", "--tiles", "balanced:256"], 2),
+            ("mpi 3 ranks t1 fixed", sel + ["--threads", "1", "--tiles", "fixed:16"], 3),
+            ("mpi 3 ranks t1 balanced", sel + ["--threads", "1", "--tiles", "balanced:256"], 3),
+            ("mpi 2 ranks t1 fixed", sel + ["--threads", "1", "--tiles", "fixed:16"], 2),
+            ("mpi 2 ranks t1 balanced", sel + ["--threads", "1", "--tiles", "balanced:256"], 2),
+            ("mpi 4 ranks t1", sel + ["--threads", "1"], 4),
+        ]
+        for r in range(args.repeat):
+            for scene in scenes:
+                for name, extra, ranks in plan:
+                    wall, out, s = run(name, scene, extra, ranks, stats=True)
+                    row = rows.setdefault((scene, name), {"wall": [], "stats": [], "out": out})
+                    row["wall"].append(wall)
+                    if s:
+                        row["stats"].append(s)
+                    if ranks:
+                        same = filecmp.cmp(out, rows[(scene, "selective t1")]["out"], shallow=False)
+                        if not same:
+                            raise SystemExit(f"{scene} {name}: the farm's image differs from the single-process one")
+        lines = header(args)
+        for scene in scenes:
+            lines += scene_section(scene, rows, args.sim, tmp)
+    with open(args.out, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+def med(xs):
+    return statistics.median(xs)
+
+
+def header(args):
+    cpu = "unknown CPU"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return [
+        "# The render farm: measured on 2 cores, simulated on 16",
+        "",
+        "Regenerate (about 5 minutes on 2 cores):",
+        "",
+        "```sh",
+        "cargo build --release -p crex-cli --features mpi",
+        "cargo build --release -p crex-runtime --example farm_sim",
+        f"python3 bench/farm.py --repeat {args.repeat}",
+        "```",
+        "",
+        f"Machine: {os.cpu_count()} cores ({cpu}), {platform.system()}; OpenMPI's `mpirun` on",
+        "localhost. Times are medians of the repeats of the whole command (MPI start-up, loading,",
+        "the snapshot and saliency map, the render, the EXR), the repeats going round all rows.",
+        "Every farm image was compared byte for byte with the single-process image of the same",
+        "command: all equal (the script stops otherwise).",
+        "",
+        "Rows: the rays-per-pixel selective renderer of the paper's Table 5 (`--importance",
+        "saliency --rpp 1..64`, crex `(DGSTRM)*`) against gold (`--spp 64`) on one thread; the",
+        "farm with 1 worker of 2 threads (2 ranks), 2 workers of one thread (3 ranks), and",
+        "3 workers oversubscribed (4 ranks, for correctness: the machine has 2 cores). Load",
+        "balance: the busiest worker's busy time over the mean (1 is perfect), from `--stats`.",
+        "",
+    ]
+
+
+def scene_section(scene, rows, sim, tmp):
+    g = med(rows[(scene, "gold t1")]["wall"])
+    t1 = med(rows[(scene, "selective t1")]["wall"])
+    t2 = med(rows[(scene, "selective t2")]["wall"])
+    out = [f"## {scene}", "", "| run | wall s | vs gold | load balance | bytes sent | render s |",
+           "|---|---:|---:|---:|---:|---:|"]
+    for (sc, name), row in rows.items():
+        if sc != scene:
+            continue
+        w = med(row["wall"])
+        if row["stats"]:
+            lb = med([s["load_balance"] for s in row["stats"]])
+            b = med([s["bytes_sent"] for s in row["stats"]])
+            rs = med([s["render_seconds"] for s in row["stats"]])
+            extra = f"{lb:.3f} | {b / 1e6:.2f} MB | {rs:.3f}"
+        else:
+            extra = " | | "
+        out.append(f"| {name} | {w:.3f} | {g / w:.2f}x | {extra} |")
+    out += ["", f"Thread scaling (selective, 1 → 2 threads, one process): **{t1 / t2:.2f}x**.", ""]
+    # The simulation from the one-worker one-thread runs: each tile's seconds on one processor.
+    pred = {}
+    for tiles in ["fixed", "balanced"]:
+        row = rows[(scene, f"mpi 2 ranks t1 {tiles}")]
+        stats = row["stats"][len(row["stats"]) // 2]
+        path = os.path.join(tmp, f"{scene}-sim-{tiles}.json")
+        json.dump(stats, open(path, "w"))
+        res = subprocess.run([sim, path, "1,2,4,8,16,64"], check=True, capture_output=True, text=True)
+        serial = med(row["wall"]) - med([s["render_seconds"] for s in row["stats"]])
+        for line in res.stdout.splitlines():
+            d = json.loads(line)
+            if d["order"] == "cost":
+                pred[(tiles, d["processors"])] = (d, serial)
+    out += ["Simulated (`farm_sim`, gigabit Ethernet: 50 µs latency, 117 MB/s, 5 µs per message at",
+            "the master; tile costs of the 1-worker 1-thread run; total = the master's serial part",
+            "of that run — MPI start-up, loading, snapshot, map, output — plus the simulated render):",
+            "",
+            "| processors | fixed: efficiency | load balance | balanced: efficiency | load balance | predicted total s (balanced) | Tsu vs gold | paper Tsu |",
+            "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    paper = dict(zip([None, None, 2, 4, 8, 16], PAPER.get(scene, [])))
+    for p in [1, 2, 4, 8, 16, 64]:
+        f, _ = pred[("fixed", p)]
+        b, serial = pred[("balanced", p)]
+        total = serial + b["makespan"]
+        pp = paper.get(p)
+        out.append(f"| {p} | {f['efficiency']:.3f} | {f['load_balance']:.3f} | {b['efficiency']:.3f} | "
+                   f"{b['load_balance']:.3f} | {total:.3f} | {g / total:.2f}x | {pp[1] if pp else ''} |")
+    # Validation: the 2-processor prediction against the measured 2-worker render phases.
+    out.append("")
+    for tiles in ["fixed", "balanced"]:
+        d, _ = pred[(tiles, 2)]
+        m3 = med([s["render_seconds"] for s in rows[(scene, f"mpi 3 ranks t1 {tiles}")]["stats"]])
+        m2 = med([s["render_seconds"] for s in rows[(scene, f"mpi 2 ranks {tiles}")]["stats"]])
+        out.append(f"- {tiles} tiles: predicted 2-processor render {d['makespan']:.3f} s; measured "
+                   f"2 workers × 1 thread {m3:.3f} s ({(d['makespan'] / m3 - 1) * 100:+.1f}%), "
+                   f"1 worker × 2 threads {m2:.3f} s ({(d['makespan'] / m2 - 1) * 100:+.1f}%).")
+    out.append("")
+    return out
+
+
+if __name__ == "__main__":
+    main()

@@ -68,5 +68,6 @@ fn sim_tile(t: &TileStats) -> SimTile {
     SimTile {
         seconds: t.seconds,
         result_bytes: t.result_bytes,
+        order_bytes: t.order_bytes,
     }
 }

@@ -7,7 +7,7 @@
 //! worker ──Hello{inputs hash}──▶ master        (every rank loaded the same scene and crex?)
 //! master ──Job{size, samples, tiles}──▶ every worker
 //! worker ──Want──▶ master ──Tile{i, its map, its budget} | NoMore──▶ worker
-//!                                                        (one Want per idle thread)
+//!                               (one Want per thread and one more: a tile waits queued)
 //! worker ──Done{i, film, rays, seconds} + Want──▶ master        … until every tile is back
 //! master ──Finish──▶ worker ──Bye{wall, busy}──▶ master
 //! master ──Abort{code}──▶ every worker          (a worker failed, or the master did)
@@ -413,6 +413,9 @@ pub struct TileStats {
     pub predicted: f64,
     /// Bytes of its result message.
     pub result_bytes: u64,
+    /// Bytes of the message that handed it out (its part of the map and budget).
+    #[serde(default)]
+    pub order_bytes: u64,
 }
 
 /// What a farm render did.
@@ -624,6 +627,7 @@ impl<L: Link> Master<L> {
         let mut trace = TraceStats::default();
         let mut plan_stats = PlanStats::default();
         let mut in_flight: Vec<Vec<u32>> = vec![Vec::new(); self.threads.len()];
+        let mut order_bytes = vec![0u64; tiles.len()];
         let (mut next, mut back) = (0usize, 0usize);
         let no_more = encode(&ToWorker::NoMore);
         while back < tiles.len() {
@@ -637,7 +641,9 @@ impl<L: Link> Master<L> {
                         in_flight[from - 1].push(t);
                         say_in_flight(&in_flight, &tiles);
                         let order = order_of(t, tiles[t as usize], w, importance, budget);
-                        self.send(from, &encode(&ToWorker::Tile(order)))?;
+                        let order = encode(&ToWorker::Tile(order));
+                        order_bytes[t as usize] = order.len() as u64;
+                        self.send(from, &order)?;
                     } else {
                         self.send(from, &no_more)?;
                     }
@@ -666,6 +672,7 @@ impl<L: Link> Master<L> {
                         seconds: done.seconds,
                         predicted: predicted[i],
                         result_bytes,
+                        order_bytes: order_bytes[i],
                     });
                     let mut film = Film::new(w, x, y, tw, th);
                     film.sums = done.sums;
@@ -814,6 +821,9 @@ fn name_of(m: &ToMaster) -> &'static str {
     }
 }
 
+/// Tiles a worker asks for beyond one per thread.
+pub const PREFETCH: usize = 1;
+
 /// How a worker's service ended without error.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Served {
@@ -857,7 +867,9 @@ pub fn serve<L: Link>(
     let spare: std::sync::Mutex<Vec<Work>> = std::sync::Mutex::new(Vec::new());
     let spare = &spare;
     pool.in_place_scope(|scope| -> Result<Served, FarmError> {
-        for _ in 0..threads {
+        // One tile per thread and one queued behind them: a thread that finishes starts the
+        // queued tile at once instead of waiting a round trip to the master for its next.
+        for _ in 0..threads + PREFETCH {
             tell(&mut link, &want)?;
         }
         let mut asking = true;

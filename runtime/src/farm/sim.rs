@@ -2,13 +2,14 @@
 //! machine has: the measured cost of every tile (seconds on one thread), the bytes of its
 //! result, and a stated message cost.
 //!
-//! The model follows the protocol of [`super`]: the master sends the job to each worker in
-//! turn; every processor (one render thread) asks for a tile when it is idle; the master
-//! answers messages one at a time in arrival order, each taking `per_message` seconds; a
-//! message takes `latency` seconds plus its bytes over `bandwidth` to arrive. A tile's
-//! result is followed by the next request. The farm ends when the master has taken the last
-//! result. What is not modelled: the tiles' costs varying between runs and processors (the
-//! costs are those measured), memory bandwidth shared between the threads of one machine.
+//! The model follows the protocol of [`super`]: the master sends the (small) job to each
+//! worker in turn; every processor (one render thread) keeps one tile rendering and
+//! [`super::PREFETCH`] more asked for, and asks again with each result; the master answers
+//! messages one at a time in arrival order, each taking `per_message` seconds; a message
+//! takes `latency` seconds plus its bytes over `bandwidth` to arrive; a processor renders its
+//! tiles in the order they arrive. The farm ends when the master has taken the last result.
+//! What is not modelled: the tiles' costs varying between runs and processors (the costs
+//! are those measured), memory bandwidth shared between the threads of one machine.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -44,6 +45,8 @@ pub struct SimTile {
     pub seconds: f64,
     /// Bytes of its result message.
     pub result_bytes: u64,
+    /// Bytes of the message that hands it out.
+    pub order_bytes: u64,
 }
 
 /// A simulated farm render.
@@ -111,16 +114,20 @@ pub fn simulate(
     for w in 0..workers {
         let arrives = (w + 1) as f64 * job + cost.latency;
         for t in 0..threads {
-            heap.push(Arrival {
-                time: arrives + cost.latency,
-                seq,
-                processor: w * threads + t,
-                result: false,
-            });
-            seq += 1;
+            for _ in 0..=super::PREFETCH {
+                heap.push(Arrival {
+                    time: arrives + cost.latency,
+                    seq,
+                    processor: w * threads + t,
+                    result: false,
+                });
+                seq += 1;
+            }
         }
     }
     let mut busy = vec![0.0; processors];
+    // When each processor finishes the tiles it has.
+    let mut free = vec![0.0f64; processors];
     let (mut master, mut next, mut back, mut end) = (0.0f64, 0, 0, 0.0);
     while let Some(a) = heap.pop() {
         master = master.max(a.time) + cost.per_message;
@@ -136,19 +143,22 @@ pub fn simulate(
             continue;
         };
         next += 1;
-        busy[a.processor] += tile.seconds;
-        let done = master + cost.transfer(8) + tile.seconds;
-        let arrives = done + cost.transfer(tile.result_bytes);
+        let p = a.processor;
+        busy[p] += tile.seconds;
+        let start = free[p].max(master + cost.transfer(tile.order_bytes));
+        free[p] = start + tile.seconds;
+        let arrives = free[p] + cost.transfer(tile.result_bytes);
         heap.push(Arrival {
             time: arrives,
             seq,
-            processor: a.processor,
+            processor: p,
             result: true,
         });
+        // The next request, sent just after the result, arrives just after it.
         heap.push(Arrival {
-            time: arrives + cost.transfer(1),
+            time: arrives + 1.0 / cost.bandwidth,
             seq: seq + 1,
-            processor: a.processor,
+            processor: p,
             result: false,
         });
         seq += 2;
@@ -187,6 +197,7 @@ mod tests {
             .map(|&seconds| SimTile {
                 seconds,
                 result_bytes: 1000,
+                order_bytes: 100,
             })
             .collect()
     }
@@ -208,11 +219,29 @@ mod tests {
         let s = simulate(&tiles(&costs), 8, 1, 0, &FREE);
         assert!(s.makespan >= 5.0);
         assert!(s.efficiency < 0.2, "{s:?}");
-        // Handed out first, the expensive tile runs beside all the cheap ones.
-        assert!(s.makespan < 5.0 + 1e-9, "{s:?}");
+        // Handed out first, the expensive tile runs beside all the cheap ones; only the
+        // tiles queued behind it on its processor (the prefetch) wait for it.
+        assert!(
+            s.makespan <= 5.0 + super::super::PREFETCH as f64 * 0.01 + 1e-9,
+            "{s:?}"
+        );
         costs.rotate_left(1);
         let late = simulate(&tiles(&costs), 8, 1, 0, &FREE);
         assert!(late.makespan > s.makespan, "{late:?} against {s:?}");
+    }
+
+    #[test]
+    fn a_queued_tile_hides_the_round_trip_to_the_master() {
+        // A round trip of 80% of a tile: without a tile queued, every tile would wait for its
+        // order; with one queued, the processor renders back to back after the first.
+        let slow = MessageCost {
+            latency: 0.004,
+            ..FREE
+        };
+        let s = simulate(&tiles(&[0.01; 40]), 1, 1, 0, &slow);
+        // The first order's way there and the last result's way back, nothing between.
+        assert!(s.makespan <= 40.0 * 0.01 + 4.0 * 0.004 + 1e-9, "{s:?}");
+        assert!(s.efficiency > 0.95, "{s:?}");
     }
 
     #[test]

@@ -14,8 +14,9 @@ pub struct FarmArgs {
     /// Render on a farm of MPI ranks: `mpirun -np N crex render … --mpi`. Rank 0 makes the
     /// importance map and hands out the tiles of `--tiles` on demand, most expensive first;
     /// every other rank renders them on its `--threads`. The image is the single-process
-    /// image bit for bit. Needs a build with `--features mpi`; not with `--osd`,
-    /// `--time-budget` or `--irradiance-cache`.
+    /// image bit for bit (with `--irradiance-cache`, the master builds the cache and every
+    /// worker receives its records). Needs a build with `--features mpi`; not with `--osd` or
+    /// `--time-budget`.
     #[arg(long)]
     pub mpi: bool,
     /// The farm's measurements as JSON: per worker its tiles, busy and idle thread-seconds

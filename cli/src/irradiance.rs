@@ -101,6 +101,35 @@ pub fn render_maybe_cached(
     Ok((rendered, Some(out.cache)))
 }
 
+/// The cache a farm's master builds for a render (its warnings to stderr), or `None`
+/// without `--irradiance-cache`.
+pub fn build_for_farm(
+    scene: &Scene,
+    plan: &ScenePlan,
+    map: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+    options: &RenderOptions,
+    cache: Option<&CacheSettings>,
+    io: &mut Io<'_>,
+) -> Result<Option<IrradianceCache>, CliError> {
+    let Some(settings) = cache else {
+        return Ok(None);
+    };
+    let (cache, warnings) = irradiance::build_cache(scene, plan, map, budget, options, settings)
+        .map_err(|e| match e {
+            irradiance::CacheError::Render(e) => CliError::usage(format!("render: {e}")),
+            other => CliError::usage(format!("--irradiance-cache: {other}")),
+        })?;
+    for w in &warnings {
+        writeln!(
+            io.stderr,
+            "warning: --irradiance-cache: {}",
+            escape_controls(w)
+        )?;
+    }
+    Ok(Some(cache))
+}
+
 /// The summary line of a cache.
 pub fn summary(cache: &IrradianceCache) -> String {
     let s = cache.settings();

@@ -511,7 +511,6 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         let other = match &rays {
             Rays::Osd(_) => Some("--osd"),
             Rays::Timed(_) => Some("--time-budget"),
-            _ if cache.is_some() => Some("--irradiance-cache"),
             _ => None,
         };
         if let Some(flag) = other {
@@ -588,11 +587,25 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             let budget = SampleBudget::Uniform(*spp);
             let (out, c) = match farm.as_mut() {
                 Some(m) => {
-                    let (out, stats) = m
-                        .render(&scene, &plan, map, &budget, 0..*spp, &options)
+                    let started = Instant::now();
+                    let c = crate::irradiance::build_for_farm(
+                        &scene,
+                        &plan,
+                        map,
+                        &budget,
+                        &options,
+                        cache.as_ref(),
+                        io,
+                    )?;
+                    let (mut out, stats) = m
+                        .render(&scene, &plan, map, &budget, 0..*spp, &options, c.as_ref())
                         .map_err(crate::farm::error)?;
                     farm_stats = Some(stats);
-                    (out, None)
+                    if let Some(c) = &c {
+                        out.stats.add(c.stats.rays);
+                        out.seconds = started.elapsed().as_secs_f64();
+                    }
+                    (out, c)
                 }
                 None => crate::irradiance::render_maybe_cached(
                     &scene,
@@ -623,11 +636,33 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             let budget = r.budget(map);
             let (out, c) = match farm.as_mut() {
                 Some(m) => {
-                    let (out, stats) = m
-                        .render(&scene, &plan, Some(map), &budget, 0..r.max, &options)
+                    let started = Instant::now();
+                    let c = crate::irradiance::build_for_farm(
+                        &scene,
+                        &plan,
+                        Some(map),
+                        &budget,
+                        &options,
+                        cache.as_ref(),
+                        io,
+                    )?;
+                    let (mut out, stats) = m
+                        .render(
+                            &scene,
+                            &plan,
+                            Some(map),
+                            &budget,
+                            0..r.max,
+                            &options,
+                            c.as_ref(),
+                        )
                         .map_err(crate::farm::error)?;
                     farm_stats = Some(stats);
-                    (out, None)
+                    if let Some(c) = &c {
+                        out.stats.add(c.stats.rays);
+                        out.seconds = started.elapsed().as_secs_f64();
+                    }
+                    (out, c)
                 }
                 None => crate::irradiance::render_maybe_cached(
                     &scene,

@@ -139,6 +139,30 @@ mod mpi {
     }
 
     #[test]
+    fn a_farm_with_the_irradiance_cache_renders_the_cached_image_bit_for_bit() {
+        let cache = ["--irradiance-cache", "0.3", "--crex", "(DGSTRM)*"];
+        let alone = tmp("farm", "cached-alone.exr");
+        let mut args = render_args(&alone, &["--quiet"]);
+        let crex_at = args.iter().position(|a| a == "--crex").unwrap();
+        args.drain(crex_at..crex_at + 2);
+        args.extend(cache.iter().map(|s| s.to_string()));
+        let o = crex(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let farmed = tmp("farm", "cached-farmed.exr");
+        let mut args = render_args(&farmed, &["--mpi"]);
+        args.drain(crex_at..crex_at + 2);
+        args.extend(cache.iter().map(|s| s.to_string()));
+        let o = run(&[(3, args)]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains("irradiance cache: "), "{}", stderr(&o));
+        assert_eq!(
+            std::fs::read(&alone).unwrap(),
+            std::fs::read(&farmed).unwrap(),
+            "the cached farm's image differs from the cached single-process one"
+        );
+    }
+
+    #[test]
     fn a_worker_that_cannot_load_the_scene_is_named_and_nothing_is_written() {
         let dir = tmp("farm", "missing");
         std::fs::create_dir_all(&dir).unwrap();
@@ -199,6 +223,17 @@ mod mpi {
             .collect()
     }
 
+    /// User and system CPU time of a process, in clock ticks (100 per second on Linux).
+    fn cpu_ticks(pid: u32) -> u64 {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        // The fields after the command name, which is in parentheses: utime and stime are
+        // the 12th and 13th of them.
+        let after = stat.rsplit(')').next().unwrap_or("");
+        let f: Vec<&str> = after.split_whitespace().collect();
+        let tick = |i: usize| f.get(i).and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+        tick(11) + tick(12)
+    }
+
     #[test]
     fn a_killed_worker_ends_the_job_without_an_image() {
         let dir = tmp("farm", "killed");
@@ -229,8 +264,16 @@ mod mpi {
             );
             std::thread::sleep(Duration::from_millis(5));
         };
-        // Let it take tiles, then kill it.
-        std::thread::sleep(Duration::from_millis(1000));
+        // Kill it once it is rendering tiles: a worker uses the CPU only then (it sleeps
+        // while it waits for the master), so wait for a few tenths of a second of its CPU
+        // time.
+        while cpu_ticks(victim) < 30 {
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "rank 1 never rendered"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
         let killed = Command::new("kill")
             .args(["-9", &victim.to_string()])
             .status()

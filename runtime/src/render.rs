@@ -561,6 +561,30 @@ pub fn render_rect(
     rect: Rect,
     options: &RenderOptions,
 ) -> Result<RenderedTile, RenderError> {
+    render_rect_traced(
+        scene,
+        plan,
+        importance,
+        budget,
+        samples,
+        rect,
+        options,
+        options.tracer(scene),
+    )
+}
+
+/// [`render_rect`] with `tracer` (the options' tracer with an irradiance cache, say).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn render_rect_traced(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+    samples: Range<u32>,
+    rect: Rect,
+    options: &RenderOptions,
+    tracer: Tracer<'_>,
+) -> Result<RenderedTile, RenderError> {
     validate(scene, plan, importance, budget, options)?;
     let (w, h) = options.image_size(scene);
     let (x, y, rw, rh) = rect;
@@ -575,15 +599,7 @@ pub fn render_rect(
         });
     }
     let (film, _, stats, plan_stats, _) = render_tile(
-        options.tracer(scene),
-        plan,
-        importance,
-        budget,
-        &samples,
-        rect,
-        w,
-        options,
-        Unobserved,
+        tracer, plan, importance, budget, &samples, rect, w, options, Unobserved,
     );
     Ok(RenderedTile {
         film,

@@ -12,6 +12,7 @@ use crex_runtime::farm::{
     FarmError, FarmStats, Master, Served, Work, inputs_hash, serve, tile_renderer,
 };
 use crex_runtime::importance::ImportanceMap;
+use crex_runtime::irradiance::{CacheSettings, IrradianceCache, build_cache, render_cached};
 use crex_runtime::render::{
     RenderOptions, Rendered, RenderedTile, SampleBudget, render, tile_rects,
 };
@@ -67,13 +68,14 @@ type Outcome = (
     Vec<Result<Served, FarmError>>,
 );
 
-type Renderer<'a> = dyn Fn(&Work, Rect) -> Result<RenderedTile, String> + Sync + 'a;
+type Renderer<'a> = dyn Fn(&mut Work, Rect) -> Result<RenderedTile, String> + Sync + 'a;
 
 /// Runs a farm of `workers` workers (`threads` render threads each), worker `rank` rendering
 /// with `renderer(rank)` and saying hello with `hello(rank)`.
 fn farm<'a>(
     s: &'a Setup,
     master_options: &RenderOptions,
+    cache: Option<&IrradianceCache>,
     workers: usize,
     threads: usize,
     hello: &(dyn Fn(usize) -> Result<u64, String> + Sync),
@@ -105,6 +107,7 @@ fn farm<'a>(
                     &s.budget,
                     s.samples.clone(),
                     master_options,
+                    cache,
                 )
             });
         drop(master);
@@ -131,7 +134,7 @@ fn a_farm_renders_the_single_process_image_bit_for_bit() {
             ..options(threads)
         };
         let hash = inputs_hash(&s.scene, &s.plan, &opts);
-        let (out, served) = farm(&s, &opts, workers, threads, &|_| Ok(hash), &|_| {
+        let (out, served) = farm(&s, &opts, None, workers, threads, &|_| Ok(hash), &|_| {
             Box::new(tile_renderer(&s.scene, &s.plan, &opts))
         });
         let (image, stats) = out.unwrap();
@@ -182,14 +185,59 @@ fn a_farm_renders_the_single_process_image_bit_for_bit() {
 }
 
 #[test]
+fn a_farm_through_the_masters_irradiance_cache_renders_the_cached_image_bit_for_bit() {
+    let s = setup();
+    let opts = options(2);
+    let settings = CacheSettings::with_accuracy(0.3);
+    let alone = render_cached(
+        &s.scene,
+        &s.plan,
+        Some(&s.map),
+        &s.budget,
+        s.samples.clone(),
+        &opts,
+        &settings,
+    )
+    .unwrap();
+    let (cache, _) =
+        build_cache(&s.scene, &s.plan, Some(&s.map), &s.budget, &opts, &settings).unwrap();
+    assert!(cache.record_count() > 0);
+    let hash = inputs_hash(&s.scene, &s.plan, &opts);
+    let (out, served) = farm(&s, &opts, Some(&cache), 2, 1, &|_| Ok(hash), &|_| {
+        Box::new(tile_renderer(&s.scene, &s.plan, &opts))
+    });
+    let (image, stats) = out.unwrap();
+    assert_eq!(image.image.pixels, alone.rendered.image.pixels);
+    assert_eq!(image.stats, alone.rendered.stats);
+    assert!(served.iter().all(|r| matches!(r, Ok(Served::Finished))));
+    // The records went to every worker with the job.
+    assert!(
+        stats.job_bytes > 100 * cache.record_count() as u64,
+        "{}",
+        stats.job_bytes
+    );
+    // Without the cache the image differs: the records are what the workers read.
+    let plain = render(
+        &s.scene,
+        &s.plan,
+        Some(&s.map),
+        &s.budget,
+        s.samples.clone(),
+        &opts,
+    )
+    .unwrap();
+    assert_ne!(plain.image.pixels, image.image.pixels);
+}
+
+#[test]
 fn a_worker_that_fails_a_tile_stops_the_farm_with_its_rank_and_tile() {
     let s = setup();
     let opts = options(1);
     let hash = inputs_hash(&s.scene, &s.plan, &opts);
     // Rank 2 panics on the tile at (8, 8); the others render.
-    let (out, served) = farm(&s, &opts, 3, 1, &|_| Ok(hash), &|rank| {
+    let (out, served) = farm(&s, &opts, None, 3, 1, &|_| Ok(hash), &|rank| {
         let good = tile_renderer(&s.scene, &s.plan, &opts);
-        Box::new(move |work: &Work, rect: Rect| {
+        Box::new(move |work: &mut Work, rect: Rect| {
             if rank == 2 {
                 assert!(rect.0 != 8 || rect.1 != 8, "a fault on the node");
                 return Err(format!("could not render {rect:?}"));
@@ -227,9 +275,9 @@ fn a_panic_in_a_tile_is_reported_as_that_tile() {
     let s = setup();
     let opts = options(1);
     let hash = inputs_hash(&s.scene, &s.plan, &opts);
-    let (out, served) = farm(&s, &opts, 1, 2, &|_| Ok(hash), &|_| {
+    let (out, served) = farm(&s, &opts, None, 1, 2, &|_| Ok(hash), &|_| {
         let good = tile_renderer(&s.scene, &s.plan, &opts);
-        Box::new(move |work: &Work, rect: Rect| {
+        Box::new(move |work: &mut Work, rect: Rect| {
             assert!(rect != (16, 8, 8, 8), "the BVH is corrupt");
             good(work, rect)
         })
@@ -252,12 +300,13 @@ fn ranks_that_cannot_load_or_differ_are_refused_before_any_tile() {
     let opts = options(1);
     let hash = inputs_hash(&s.scene, &s.plan, &opts);
     let never = |_: usize| -> Box<Renderer<'_>> {
-        Box::new(|_: &Work, _: Rect| panic!("no tile may be rendered"))
+        Box::new(|_: &mut Work, _: Rect| panic!("no tile may be rendered"))
     };
     // Rank 3 loaded another scene; rank 2 could not load one: the smaller rank is reported.
     let (out, served) = farm(
         &s,
         &opts,
+        None,
         3,
         1,
         &|rank| match rank {
@@ -278,6 +327,7 @@ fn ranks_that_cannot_load_or_differ_are_refused_before_any_tile() {
     let (out, _) = farm(
         &s,
         &opts,
+        None,
         2,
         1,
         &|rank| Ok(if rank == 2 { hash ^ 1 } else { hash }),

@@ -51,6 +51,7 @@ use serde::{Deserialize, Serialize};
 use crate::backend::PlanStats;
 use crate::film::{Film, Image};
 use crate::importance::ImportanceMap;
+use crate::irradiance::{IrradianceCache, SharedCache};
 use crate::render::{self, RenderOptions, Rendered, RenderedTile, SampleBudget};
 use crate::scene::Scene;
 use crate::scene_plan::ScenePlan;
@@ -160,6 +161,7 @@ struct Job {
     budget: BudgetKind,
     samples: Range<u32>,
     tiles: Vec<Rect>,
+    cache: Option<SharedCache>,
 }
 
 /// The kind of the render's [`SampleBudget`]; a per-pixel one travels with each tile.
@@ -196,6 +198,9 @@ pub struct Work {
     pub budget: SampleBudget,
     /// The range of sample indices of the render.
     pub samples: Range<u32>,
+    /// The render's irradiance cache, if it has one: the master's records, with the bands
+    /// and accuracies of the tile's pixels to be set ([`IrradianceCache::set_pixels`]).
+    pub cache: Option<IrradianceCache>,
 }
 
 impl Job {
@@ -212,6 +217,10 @@ impl Job {
                 BudgetKind::Ranges => SampleBudget::Ranges(vec![0..0; n]),
             },
             samples: self.samples.clone(),
+            cache: self
+                .cache
+                .clone()
+                .map(|c| IrradianceCache::for_tiles(c, self.width, self.height)),
         }
     }
 }
@@ -545,7 +554,10 @@ impl<L: Link> Master<L> {
 
     /// Renders on the workers what `render::render(scene, plan, importance, budget, samples,
     /// options)` renders, bit for bit, handing out tiles on demand; with no workers the
-    /// master renders alone. Call [`Master::agree`] first.
+    /// master renders alone. With `cache`, what the render through that irradiance cache
+    /// renders ([`crate::irradiance::render_cached`]): every worker receives its records.
+    /// Call [`Master::agree`] first.
+    #[allow(clippy::too_many_arguments)]
     pub fn render(
         &mut self,
         scene: &Scene,
@@ -554,12 +566,19 @@ impl<L: Link> Master<L> {
         budget: &SampleBudget,
         samples: Range<u32>,
         options: &RenderOptions,
+        cache: Option<&IrradianceCache>,
     ) -> Result<(Rendered, FarmStats), FarmError> {
         render::validate(scene, plan, importance, budget, options).map_err(FarmError::Render)?;
         let (w, h) = options.image_size(scene);
         if self.threads.is_empty() {
-            let out = render::render(scene, plan, importance, budget, samples, options)
-                .map_err(FarmError::Render)?;
+            let out = match cache {
+                None => render::render(scene, plan, importance, budget, samples, options),
+                Some(c) => {
+                    let tracer = options.tracer(scene).with_irradiance_cache(c);
+                    render::render_traced(scene, plan, importance, budget, samples, options, tracer)
+                }
+            }
+            .map_err(FarmError::Render)?;
             self.finished = true;
             let stats = FarmStats {
                 ranks: 1,
@@ -605,6 +624,7 @@ impl<L: Link> Master<L> {
             },
             samples: samples.clone(),
             tiles: tiles.clone(),
+            cache: cache.map(IrradianceCache::shared),
         };
         let job = encode(&ToWorker::Job(job));
         for rank in 1..=self.threads.len() {
@@ -842,7 +862,7 @@ pub fn serve<L: Link>(
     mut link: L,
     inputs: Result<u64, String>,
     threads: usize,
-    render_tile: &(dyn Fn(&Work, Rect) -> Result<RenderedTile, String> + Sync),
+    render_tile: &(dyn Fn(&mut Work, Rect) -> Result<RenderedTile, String> + Sync),
 ) -> Result<Served, FarmError> {
     let threads = threads.max(1);
     let hello = inputs.map(|h| (h, threads as u32));
@@ -913,7 +933,7 @@ pub fn serve<L: Link>(
                             let mut work = taken.unwrap_or_else(|| job.blank());
                             let result = work
                                 .fill(rect, &order, job.width)
-                                .and_then(|()| render_one(&work, t, rect, render_tile));
+                                .and_then(|()| render_one(&mut work, t, rect, render_tile));
                             spare.lock().unwrap_or_else(|e| e.into_inner()).push(work);
                             // The receiver lives until the scope ends.
                             let _ = results.send((t, result));
@@ -960,10 +980,10 @@ fn tell(link: &mut dyn Link, message: &[u8]) -> Result<(), FarmError> {
 
 /// One tile on a worker thread, its panic caught as an error.
 fn render_one(
-    job: &Work,
+    job: &mut Work,
     tile: u32,
     rect: Rect,
-    render_tile: &(dyn Fn(&Work, Rect) -> Result<RenderedTile, String> + Sync),
+    render_tile: &(dyn Fn(&mut Work, Rect) -> Result<RenderedTile, String> + Sync),
 ) -> Result<TileDone, String> {
     let start = Instant::now();
     let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| render_tile(job, rect)))
@@ -996,22 +1016,38 @@ fn next_order(link: &mut dyn Link) -> Result<ToWorker, FarmError> {
 }
 
 /// A worker's tile renderer for `scene` and `plan` with `options`:
-/// [`render::render_rect`] of the job's map, budget and samples.
+/// [`render::render_rect`] of the job's map, budget and samples, through the job's
+/// irradiance cache if it has one.
 pub fn tile_renderer<'a>(
     scene: &'a Scene,
     plan: &'a ScenePlan,
     options: &'a RenderOptions,
-) -> impl Fn(&Work, Rect) -> Result<RenderedTile, String> + Sync + 'a {
-    move |job: &Work, rect: Rect| {
-        render::render_rect(
-            scene,
-            plan,
-            job.importance.as_ref(),
-            &job.budget,
-            job.samples.clone(),
-            rect,
-            options,
-        )
-        .map_err(|e| e.to_string())
+) -> impl Fn(&mut Work, Rect) -> Result<RenderedTile, String> + Sync + 'a {
+    move |job: &mut Work, rect: Rect| {
+        let result = match &mut job.cache {
+            None => render::render_rect(
+                scene,
+                plan,
+                job.importance.as_ref(),
+                &job.budget,
+                job.samples.clone(),
+                rect,
+                options,
+            ),
+            Some(cache) => {
+                cache.set_pixels(plan, rect, job.importance.as_ref());
+                crate::irradiance::render_rect_cached(
+                    scene,
+                    plan,
+                    job.importance.as_ref(),
+                    &job.budget,
+                    job.samples.clone(),
+                    rect,
+                    options,
+                    cache,
+                )
+            }
+        };
+        result.map_err(|e| e.to_string())
     }
 }

@@ -51,7 +51,7 @@ pub const DEFAULT_MIN_RADIUS_PIXELS: f32 = 4.0;
 pub const MAX_RAYS: u32 = 1 << 16;
 
 /// How the cache is built and read.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CacheSettings {
     /// Ward's accuracy `a` at importance 1: a record answers a point where its weight
     /// exceeds `1/a`.
@@ -183,7 +183,7 @@ impl CacheSettings {
 
 /// The records of one importance band (spec/semantics.md §6: a band's records stand for
 /// its residual language only).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct BandCache {
     records: Vec<Record>,
     tree: Octree,
@@ -205,7 +205,7 @@ impl BandCache {
 }
 
 /// One level of the placement pass.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Level {
     /// Pixel stride of the level.
     pub stride: u32,
@@ -216,7 +216,7 @@ pub struct Level {
 }
 
 /// What building the cache cost.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CacheStats {
     /// The placement levels, coarsest first.
     pub levels: Vec<Level>,
@@ -308,6 +308,63 @@ impl IrradianceCache {
     }
 }
 
+/// The part of a cache every tile of a render reads, whoever renders it: the settings and
+/// the records of every band with their index (what a farm's master sends its workers; the
+/// per-pixel bands and accuracies follow from the importance of each tile's pixels).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct SharedCache {
+    settings: CacheSettings,
+    bands: Vec<BandCache>,
+    stats: CacheStats,
+}
+
+impl IrradianceCache {
+    /// The records and settings, to rebuild the cache elsewhere ([`IrradianceCache::for_tiles`]).
+    pub fn shared(&self) -> SharedCache {
+        SharedCache {
+            settings: self.settings,
+            bands: self.bands.clone(),
+            stats: self.stats.clone(),
+        }
+    }
+
+    /// The cache of `shared` for a `width` × `height` render whose pixels' bands and
+    /// accuracies are set tile by tile ([`IrradianceCache::set_pixels`]) before the tile
+    /// renders.
+    pub fn for_tiles(shared: SharedCache, width: u32, height: u32) -> IrradianceCache {
+        let n = width as usize * height as usize;
+        IrradianceCache {
+            settings: shared.settings,
+            bands: shared.bands,
+            pixel_band: vec![0; n],
+            pixel_accuracy: vec![shared.settings.accuracy; n],
+            width,
+            height,
+            stats: shared.stats,
+        }
+    }
+
+    /// Sets the band and accuracy of the pixels of `rect` from their importance (1 without
+    /// a map), as the cache built for the whole render has them.
+    pub fn set_pixels(
+        &mut self,
+        plan: &ScenePlan,
+        rect: (u32, u32, u32, u32),
+        importance: Option<&ImportanceMap>,
+    ) {
+        let bands = plan.bands();
+        let (x, y, w, h) = rect;
+        for j in y..y + h {
+            for i in x..x + w {
+                let p = j * self.width + i;
+                let v = importance.map_or(1.0, |m| m.get(p));
+                self.pixel_band[p as usize] = crate::aov::band_of(&bands, v) as u16;
+                self.pixel_accuracy[p as usize] = self.settings.accuracy_at(v);
+            }
+        }
+    }
+}
+
 /// Why a cached render cannot run.
 #[derive(Debug)]
 pub enum CacheError {
@@ -386,6 +443,27 @@ pub fn render_cached(
     settings: &CacheSettings,
 ) -> Result<CachedRender, CacheError> {
     let start = std::time::Instant::now();
+    let (cache, warnings) = build_cache(scene, plan, importance, budget, options, settings)?;
+    let tracer = options.tracer(scene).with_irradiance_cache(&cache);
+    let rendered =
+        crate::render::render_traced(scene, plan, importance, budget, samples, options, tracer)?;
+    Ok(CachedRender {
+        rendered,
+        cache,
+        warnings,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// The cache [`render_cached`] builds for a render, and why it may answer nothing.
+pub fn build_cache(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+    options: &RenderOptions,
+    settings: &CacheSettings,
+) -> Result<(IrradianceCache, Vec<String>), CacheError> {
     settings.check().map_err(CacheError::Settings)?;
     if !crex_has_d(plan) {
         return Err(CacheError::NoDiffuse {
@@ -407,13 +485,25 @@ pub fn render_cached(
             plan.checked().canonical()
         ));
     }
-    let tracer = options.tracer(scene).with_irradiance_cache(&cache);
-    let rendered =
-        crate::render::render_traced(scene, plan, importance, budget, samples, options, tracer)?;
-    Ok(CachedRender {
-        rendered,
-        cache,
-        warnings,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    Ok((cache, warnings))
+}
+
+/// The tile `rect` of [`render_cached`] with `cache`: the film that render makes for it
+/// (see [`crate::render::render_rect`]). The cache's bands and accuracies must hold for the
+/// tile's pixels ([`IrradianceCache::set_pixels`]).
+#[allow(clippy::too_many_arguments)]
+pub fn render_rect_cached(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    budget: &SampleBudget,
+    samples: Range<u32>,
+    rect: (u32, u32, u32, u32),
+    options: &RenderOptions,
+    cache: &IrradianceCache,
+) -> Result<crate::render::RenderedTile, RenderError> {
+    let tracer = options.tracer(scene).with_irradiance_cache(cache);
+    crate::render::render_rect_traced(
+        scene, plan, importance, budget, samples, rect, options, tracer,
+    )
 }

@@ -16,7 +16,7 @@ use glam::Vec3;
 /// Deeper nodes than this hold whatever reaches them: their boxes are 2⁻²⁰ of the root's.
 const MAX_DEPTH: u32 = 20;
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 struct Node {
     centre: Vec3,
     half: f32,
@@ -42,7 +42,7 @@ impl Node {
 }
 
 /// Spheres (an item index, a centre and a radius), found by the points they contain.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Octree {
     nodes: Vec<Node>,
 }

@@ -56,7 +56,7 @@ pub struct StratumSample {
 
 /// A cached irradiance value: where, facing where, how much, how far it holds, and how it
 /// changes.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Record {
     /// Position.
     pub p: Vec3,

@@ -8,7 +8,7 @@ Prints a Markdown table of the median wall time of the whole command (loading, t
 the render and the PNG) for each row, the repeats going round the rows so that the machine's
 load falls on all of them alike: the corridor at 640x480 rendered by the combined renderer
 (`TT{M(TTMRSGD)6}`, rays per pixel 1..32 and `{ }` items from the task map, 2 threads) under
-four tilings, then `cbox` at 16 spp at 1 and 2 threads for the thread scaling.
+four tilings, then every built-in scene at 16 spp at 1 and 2 threads for the thread scaling.
 """
 
 import argparse
@@ -37,13 +37,14 @@ def main():
         corridor = ["--scene", "corridor", "--size", "640x480", "--crex", "TT{M(TTMRSGD)6}",
                     "--importance", "task", "--rpp", "1..32", "--threads", "2"]
         tilings = ["fixed:16", "fixed:64", "balanced:32", "balanced:256"]
-        cbox = ["--scene", "cbox", "--spp", "16"]
-        times = {k: [] for k in tilings + ["threads 1", "threads 2"]}
+        scenes = ["cbox", "cbox-glossy", "cbox-spheres", "corridor", "desk", "tables"]
+        times = {k: [] for k in tilings + [f"{s} {n}" for s in scenes for n in ("1", "2")]}
         for _ in range(args.repeat):
             for t in tilings:
                 times[t].append(run(corridor + ["--tiles", t]))
-            for n in ("1", "2"):
-                times[f"threads {n}"].append(run(cbox + ["--threads", n]))
+            for scene in scenes:
+                for n in ("1", "2"):
+                    times[f"{scene} {n}"].append(run(["--scene", scene, "--spp", "16", "--threads", n]))
     med = {k: statistics.median(v) for k, v in times.items()}
     print(f"Machine: {os.cpu_count()} cores, {platform.system().lower()} {platform.machine()}; "
           f"{args.repeat} repeats, median wall time of the whole command.\n")
@@ -53,11 +54,11 @@ def main():
         print(f"| corridor 640x480, `TT{{M(TTMRSGD)6}}`, task map, `--rpp 1..32`, 2 threads | `{t}` | "
               f"{med[t]:.3f} | {med['fixed:16'] / med[t]:.2f}x |")
     print()
-    print("| render | threads | time (s) | scaling |")
+    print("| render (16 spp, the scene's size) | 1 thread (s) | 2 threads (s) | scaling |")
     print("|---|---:|---:|---:|")
-    for n in ("1", "2"):
-        k = f"threads {n}"
-        print(f"| cbox 256x256, 16 spp | {n} | {med[k]:.3f} | {med['threads 1'] / med[k]:.2f}x |")
+    for scene in scenes:
+        one, two = med[f"{scene} 1"], med[f"{scene} 2"]
+        print(f"| {scene} | {one:.3f} | {two:.3f} | {one / two:.2f}x |")
 
 
 if __name__ == "__main__":

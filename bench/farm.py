@@ -3,7 +3,7 @@
 
     cargo build --release -p crex-cli --features mpi
     cargo build --release -p crex-runtime --example farm_sim
-    python3 bench/farm.py [--repeat 3] [--out docs/farm.md]
+    python3 bench/farm.py [--repeat 3] [--out docs/farm-results.md]
 
 For each scene of the seed paper's Table 5 (cbox, tables, corridor; the rays-per-pixel
 selective renderer: `--importance saliency --rpp 1..64`, gold: `--spp 64`), the repeats going
@@ -39,7 +39,9 @@ PAPER = {  # Table 5: seconds (Tsu) for gold, selective, 2, 4, 8, 16 processors.
     "tables": [(4057, 1), (1793, 2.26), (832, 4.88), (457, 8.88), (249, 16.29), (149, 27.23)],
     "corridor": [(4500, 1), (1859, 2.42), (882, 5.10), (451, 9.98), (234, 19.23), (141, 31.91)],
 }
-MPIRUN = ["mpirun", "--allow-run-as-root", "--oversubscribe"]
+# --bind-to none: with no more ranks than cores, OpenMPI binds each rank to one core, and a
+# worker's threads would share it.
+MPIRUN = ["mpirun", "--allow-run-as-root", "--oversubscribe", "--bind-to", "none"]
 
 
 def main():
@@ -48,7 +50,7 @@ def main():
     ap.add_argument("--sim", default="target/release/examples/farm_sim")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scenes", default="cbox,tables,corridor")
-    ap.add_argument("--out", default="docs/farm.md")
+    ap.add_argument("--out", default="docs/farm-results.md")
     args = ap.parse_args()
     crex = os.path.abspath(args.crex)
     scenes = args.scenes.split(",")
@@ -77,6 +79,8 @@ def main():
             ("mpi 3 ranks t1 balanced", sel + ["--threads", "1", "--tiles", "balanced:256"], 3),
             ("mpi 2 ranks t1 fixed", sel + ["--threads", "1", "--tiles", "fixed:16"], 2),
             ("mpi 2 ranks t1 balanced", sel + ["--threads", "1", "--tiles", "balanced:256"], 2),
+            ("mpi 2 ranks t1 fixed:8", sel + ["--threads", "1", "--tiles", "fixed:8"], 2),
+            ("mpi 2 ranks t1 balanced:1024", sel + ["--threads", "1", "--tiles", "balanced:1024"], 2),
             ("mpi 4 ranks t1", sel + ["--threads", "1"], 4),
         ]
         for r in range(args.repeat):
@@ -158,36 +162,55 @@ def scene_section(scene, rows, sim, tmp):
         out.append(f"| {name} | {w:.3f} | {g / w:.2f}x | {extra} |")
     out += ["", f"Thread scaling (selective, 1 → 2 threads, one process): **{t1 / t2:.2f}x**.", ""]
     # The simulation from the one-worker one-thread runs: each tile's seconds on one processor.
+    sources = [("fixed:16", "mpi 2 ranks t1 fixed"), ("balanced:256", "mpi 2 ranks t1 balanced"),
+               ("fixed:8", "mpi 2 ranks t1 fixed:8"), ("balanced:1024", "mpi 2 ranks t1 balanced:1024")]
     pred = {}
-    for tiles in ["fixed", "balanced"]:
-        row = rows[(scene, f"mpi 2 ranks t1 {tiles}")]
+    serial = {}
+    for tiling, name in sources:
+        row = rows[(scene, name)]
         stats = row["stats"][len(row["stats"]) // 2]
-        path = os.path.join(tmp, f"{scene}-sim-{tiles}.json")
+        path = os.path.join(tmp, f"{scene}-sim-{tiling}.json")
         json.dump(stats, open(path, "w"))
         res = subprocess.run([sim, path, "1,2,4,8,16,64"], check=True, capture_output=True, text=True)
-        serial = med(row["wall"]) - med([s["render_seconds"] for s in row["stats"]])
+        serial[tiling] = med(row["wall"]) - med([s["render_seconds"] for s in row["stats"]])
         for line in res.stdout.splitlines():
             d = json.loads(line)
-            if d["order"] == "cost":
-                pred[(tiles, d["processors"])] = (d, serial)
+            pred[(tiling, d["order"], d["processors"])] = d
     out += ["Simulated (`farm_sim`, gigabit Ethernet: 50 µs latency, 117 MB/s, 5 µs per message at",
-            "the master; tile costs of the 1-worker 1-thread run; total = the master's serial part",
-            "of that run — MPI start-up, loading, snapshot, map, output — plus the simulated render):",
+            "the master), from the tile costs of the 1-worker 1-thread runs of each tiling. Parallel",
+            "efficiency (the tiles' seconds over processors × makespan) with the tiles handed out",
+            "most expensive first, as the farm does, and in image order (the paper's farm), and the",
+            "load balance in the farm's order:",
             "",
-            "| processors | fixed: efficiency | load balance | balanced: efficiency | load balance | predicted total s (balanced) | Tsu vs gold | paper Tsu |",
-            "|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    paper = dict(zip([None, None, 2, 4, 8, 16], PAPER.get(scene, [])))
+            "| processors | " + " | ".join(f"{t}: efficiency (image order) | load balance" for t, _ in sources) + " |",
+            "|---:|" + "---:|---:|" * len(sources)]
     for p in [1, 2, 4, 8, 16, 64]:
-        f, _ = pred[("fixed", p)]
-        b, serial = pred[("balanced", p)]
-        total = serial + b["makespan"]
+        cells = []
+        for t, _ in sources:
+            c, i = pred[(t, "cost", p)], pred[(t, "image", p)]
+            cells.append(f"{c['efficiency']:.3f} ({i['efficiency']:.3f}) | {c['load_balance']:.3f}")
+        out.append(f"| {p} | " + " | ".join(cells) + " |")
+    out += ["",
+            "Against the paper's Table 5: predicted total = the master's serial part of the",
+            "1-worker run (MPI start-up, loading, snapshot, map, output: "
+            f"{serial['balanced:256']:.2f} s) plus the simulated render of `balanced:256`; "
+            f"gold measured on one thread ({g:.2f} s).",
+            "",
+            "| processors | predicted total s | Tsu vs gold | paper: time s | paper Tsu |",
+            "|---:|---:|---:|---:|---:|"]
+    paper = dict(zip(["gold", "selective", 2, 4, 8, 16], PAPER.get(scene, [])))
+    if paper:
+        out.append(f"| gold (1) | {g:.3f} | 1.00x | {paper['gold'][0]} | 1 |")
+        out.append(f"| selective (1) | {t1:.3f} | {g / t1:.2f}x | {paper['selective'][0]} | {paper['selective'][1]} |")
+    for p in [2, 4, 8, 16, 64]:
+        total = serial["balanced:256"] + pred[("balanced:256", "cost", p)]["makespan"]
         pp = paper.get(p)
-        out.append(f"| {p} | {f['efficiency']:.3f} | {f['load_balance']:.3f} | {b['efficiency']:.3f} | "
-                   f"{b['load_balance']:.3f} | {total:.3f} | {g / total:.2f}x | {pp[1] if pp else ''} |")
+        out.append(f"| {p} | {total:.3f} | {g / total:.2f}x | {pp[0] if pp else ''} | {pp[1] if pp else ''} |")
+    pred = {(t.split(":")[0], q): pred[(t, "cost", q)] for t in ("fixed:16", "balanced:256") for q in (2,)}
     # Validation: the 2-processor prediction against the measured 2-worker render phases.
     out.append("")
     for tiles in ["fixed", "balanced"]:
-        d, _ = pred[(tiles, 2)]
+        d = pred[(tiles, 2)]
         m3 = med([s["render_seconds"] for s in rows[(scene, f"mpi 3 ranks t1 {tiles}")]["stats"]])
         m2 = med([s["render_seconds"] for s in rows[(scene, f"mpi 2 ranks {tiles}")]["stats"]])
         out.append(f"- {tiles} tiles: predicted 2-processor render {d['makespan']:.3f} s; measured "

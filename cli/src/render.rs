@@ -560,6 +560,9 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     if let Some(m) = farm.as_mut() {
         m.agree(crex_runtime::farm::inputs_hash(&scene, &plan, &options))
             .map_err(crate::farm::error)?;
+        for w in m.warnings() {
+            writeln!(io.stderr, "warning: --mpi: {w}")?;
+        }
     }
     let importance =
         args.importance

@@ -39,7 +39,12 @@ mod mpi {
         let mut c = Command::new("mpirun");
         // Root in a container, more ranks than cores: both are this test's setting, not an
         // error.
-        c.args(["--allow-run-as-root", "--oversubscribe"]);
+        c.args([
+            "--allow-run-as-root",
+            "--oversubscribe",
+            "--bind-to",
+            "none",
+        ]);
         c
     }
 
@@ -159,6 +164,31 @@ mod mpi {
             std::fs::read(&alone).unwrap(),
             std::fs::read(&farmed).unwrap(),
             "the cached farm's image differs from the cached single-process one"
+        );
+    }
+
+    #[test]
+    fn a_rank_bound_to_fewer_cores_than_its_threads_is_warned_of() {
+        if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
+            // One rank per core is the binding that leaves a rank one core.
+            return;
+        }
+        let out = tmp("farm", "bound.exr");
+        let mut c = Command::new("mpirun");
+        c.args(["--allow-run-as-root", "--bind-to", "core", "-np", "2", CREX])
+            .args(render_args(&out, &["--mpi"]));
+        let threads = c.get_args().position(|a| a == "--threads").unwrap();
+        let mut args: Vec<String> = c
+            .get_args()
+            .map(|a| a.to_string_lossy().into_owned())
+            .collect();
+        args[threads + 1] = "2".into();
+        let o = Command::new("mpirun").args(&args).output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("warning: --mpi: rank 1 renders on 2 threads but may run on 1 core only"),
+            "{e}"
         );
     }
 

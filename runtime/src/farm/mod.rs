@@ -116,7 +116,7 @@ fn receive(link: &mut dyn Link) -> Result<(usize, Vec<u8>), LinkError> {
 #[derive(Debug, Serialize, Deserialize)]
 enum ToMaster {
     /// The hash of the worker's inputs and its threads, or why it has none.
-    Hello(Result<(u64, u32), String>),
+    Hello(Result<Hello, String>),
     /// One thread is idle: the next tile, please.
     Want,
     /// A rendered tile.
@@ -125,6 +125,15 @@ enum ToMaster {
     Failed { tile: u32, message: String },
     /// The answer to `Finish`: wall and busy (thread-)seconds since the job arrived.
     Bye { wall: f64, busy: f64 },
+}
+
+/// A worker's hello: the hash of its inputs, its render threads, and the cores it may run
+/// on (its CPU affinity: MPI binds ranks to cores unless told not to).
+#[derive(Debug, Serialize, Deserialize)]
+struct Hello {
+    inputs: u64,
+    threads: u32,
+    cores: u32,
 }
 
 /// A rendered tile on the wire.
@@ -454,6 +463,7 @@ pub struct Master<L: Link> {
     /// Per worker rank (index rank − 1), its threads once it has said hello.
     threads: Vec<u32>,
     finished: bool,
+    warnings: Vec<String>,
     /// The exit code workers are told to stop with when the master fails.
     abort_code: u8,
     bytes: Vec<(u64, u64)>,
@@ -467,9 +477,15 @@ impl<L: Link> Master<L> {
             link,
             threads: vec![0; workers],
             finished: false,
+            warnings: Vec::new(),
             abort_code: 1,
             bytes: vec![(0, 0); workers],
         }
+    }
+
+    /// What the workers' hellos warn of (threads beyond the cores a rank may run on).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// Workers in the farm.
@@ -516,8 +532,17 @@ impl<L: Link> Master<L> {
                 ToMaster::Hello(hello) if self.threads[from - 1] == 0 => {
                     waiting -= 1;
                     let error = match hello {
-                        Ok((hash, threads)) if hash == inputs => {
-                            self.threads[from - 1] = threads.max(1);
+                        Ok(h) if h.inputs == inputs => {
+                            self.threads[from - 1] = h.threads.max(1);
+                            if h.threads > h.cores {
+                                self.warnings.push(format!(
+                                    "rank {from} renders on {} threads but may run on {} core{} only (MPI binds ranks to cores: run `mpirun --bind-to none`, or `--map-by slot:PE={}` to give each rank its cores)",
+                                    h.threads,
+                                    h.cores,
+                                    if h.cores == 1 { "" } else { "s" },
+                                    h.threads
+                                ));
+                            }
                             continue;
                         }
                         Ok(_) => FarmError::InputsMismatch { rank: from },
@@ -865,7 +890,12 @@ pub fn serve<L: Link>(
     render_tile: &(dyn Fn(&mut Work, Rect) -> Result<RenderedTile, String> + Sync),
 ) -> Result<Served, FarmError> {
     let threads = threads.max(1);
-    let hello = inputs.map(|h| (h, threads as u32));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let hello = inputs.map(|h| Hello {
+        inputs: h,
+        threads: threads as u32,
+        cores: cores as u32,
+    });
     let had_inputs = hello.is_ok();
     tell(&mut link, &encode(&ToMaster::Hello(hello)))?;
     let job = match next_order(&mut link)? {

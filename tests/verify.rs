@@ -199,6 +199,41 @@ fn plan_json_and_ast_dump() {
 }
 
 #[test]
+fn dry_run_by_length_scales_each_lengths_children() {
+    let plan = crex::plan::lower(&checked("(DS)"));
+    let b = dry_run::Branching::parse("D=1,G=0,S=0.5,T=0,R=0,M=0").unwrap();
+    let go = |survival: &[f64]| {
+        dry_run::dry_run_by_length(
+            &plan,
+            &Graph::UNIVERSAL,
+            2,
+            b,
+            survival,
+            100,
+            dry_run::Importance::Fixed(Ratio::ONE),
+        )
+        .unwrap()
+    };
+    // No factor is the plain dry run.
+    let plain = dry_run::dry_run(
+        &plan,
+        &Graph::UNIVERSAL,
+        2,
+        b,
+        100,
+        dry_run::Importance::Fixed(Ratio::ONE),
+    )
+    .unwrap();
+    assert_eq!(go(&[]), plain);
+    // Camera rays spawn at full branching (100 D, 50 S), rays of length 1 at half: the
+    // 100 D spawn 50 DD and 25 DS, the 50 S 25 SD and 12.5 SS.
+    let r = go(&[1.0, 0.5]);
+    assert_eq!(r.steps[0].stats.spawned, 150.0);
+    assert_eq!(r.executed, 150.0 + 25.0);
+    assert_eq!(r.dropped, 50.0 + 25.0 + 12.5);
+}
+
+#[test]
 fn dry_run_counts_expected_rays() {
     let plan = crex::plan::lower(&checked("(DS)"));
     let b = dry_run::Branching::parse("D=1,G=0,S=0.5,T=0,R=0,M=0").unwrap();

@@ -81,12 +81,17 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 ..crex_runtime::RenderOptions::default()
             };
             // The probe times every kind of ray as well as measuring the branching.
-            let (probed, seconds) =
-                crex_runtime::cost::CostModel::probe(&scene, PROBE_SECONDS, &options)
-                    .map_err(|e| CliError::usage(format!("the probe render: {e}")))?;
+            let (probed, seconds) = crex_runtime::cost::CostModel::probe(
+                &scene,
+                PROBE_SECONDS,
+                PROBE_REPEATS,
+                &options,
+            )
+            .map_err(|e| CliError::usage(format!("the probe render: {e}")))?;
             writeln!(
                 io.stderr,
-                "branching measured on `{name}` (a probe of at most 64x64 pixels, {seconds:.3} s): {}",
+                "branching measured on `{name}` (a probe at the image's aspect ratio, at most {} pixels a side, {seconds:.3} s): {}",
+                crex_runtime::cost::PROBE_EDGE,
                 crex::Component::ALL
                     .iter()
                     .zip(probed.branching)
@@ -94,19 +99,32 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                     .collect::<Vec<_>>()
                     .join(",")
             )?;
-            let branching = match args.branching {
-                Some(b) => b,
-                None => dry_run::Branching(probed.branching),
+            // A branching given on the command line holds at every path length; the
+            // probe's varies with the length as the render's paths do.
+            let (branching, survival) = match args.branching {
+                Some(b) => (b, crex_runtime::cost::EVERY_LENGTH),
+                None => (dry_run::Branching(probed.branching), probed.survival),
             };
             model = Some(crex_runtime::cost::CostModel {
                 branching: branching.0,
+                survival,
                 ..probed
             });
             (graph, depth, branching, pixels)
         }
     };
-    let result = verify::optimize(&checked, &graph, depth)
-        .and_then(|o| dry_run::dry_run(&o.plan, &graph, depth, branching, pixels, args.importance));
+    let survival = model.map_or(crex_runtime::cost::EVERY_LENGTH, |m| m.survival);
+    let result = verify::optimize(&checked, &graph, depth).and_then(|o| {
+        dry_run::dry_run_by_length(
+            &o.plan,
+            &graph,
+            depth,
+            branching,
+            &survival,
+            pixels,
+            args.importance,
+        )
+    });
     let report = match result {
         Ok(r) => r,
         Err(e) => {
@@ -138,6 +156,9 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
 /// The shortest probe render that calibrates the cost model: long enough that its
 /// start-up is a small part of its time.
 const PROBE_SECONDS: f64 = 0.1;
+/// Renders of the probe, the median calibrating: one render slowed by other work on the
+/// machine does not set the prediction.
+const PROBE_REPEATS: usize = 3;
 
 fn write_times(
     io: &mut Io<'_>,

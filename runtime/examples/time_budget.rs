@@ -99,15 +99,10 @@ fn main() {
     let repeats: usize = args.next().map_or(3, |s| s.parse().expect("repeats"));
     let reference_spp: u32 = args.next().map_or(256, |s| s.parse().expect("spp"));
     let mut table = String::new();
-    let mut cost_table = String::new();
+    let cost_table = cost_model_table(repeats);
     let mut svg_series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     let mut worst = (f64::NEG_INFINITY, String::new());
     let started = chrono_now();
-    writeln!(
-        cost_table,
-        "| scene | crex | spp | predicted (s) | measured (s, median of {repeats}) | predicted / measured |\n|---|---|---|---|---|---|"
-    )
-    .unwrap();
     for setup in &SCENES {
         let scene = crex_runtime::builtin::load(setup.name).expect("built-in");
         let options = RenderOptions {
@@ -144,54 +139,6 @@ fn main() {
             })
             .collect();
         let gold_seconds = median(gold_times);
-        // The cost model against measured renders, as `crex dry-run --scene` predicts them.
-        let depth = crex_runtime::cost::dry_run_depth(&scene, &options);
-        let probe_options = RenderOptions {
-            seed: 1,
-            ..options.clone()
-        };
-        for (crex, spp) in [
-            (GOLD, 1),
-            (GOLD, GOLD_SPP),
-            ("(DGSTRM)*", 4),
-            ("T{RSGM}", 4),
-        ] {
-            let plan = bind(crex);
-            let (model, _) = CostModel::probe(&scene, 0.1, &probe_options).expect("probe");
-            let predicted = model
-                .predict(
-                    plan.plan(),
-                    plan.graph(),
-                    depth,
-                    crex::verify::dry_run::Importance::Fixed(crex::plan::Ratio::ONE),
-                    u64::from(w) * u64::from(h) * u64::from(spp),
-                )
-                .expect("dry run")
-                .seconds;
-            let measured = median(
-                (0..repeats)
-                    .map(|_| {
-                        render(
-                            &scene,
-                            &plan,
-                            None,
-                            &SampleBudget::Uniform(spp),
-                            0..spp,
-                            &options,
-                        )
-                        .expect("renders")
-                        .seconds
-                    })
-                    .collect(),
-            );
-            writeln!(
-                cost_table,
-                "| {} {w}×{h} | `{crex}` | {spp} | {predicted:.3} | {measured:.3} | {:.2} |",
-                setup.name,
-                predicted / measured
-            )
-            .unwrap();
-        }
         // The attended mask: the saliency map (the same for every policy: of the snapshot
         // of the selective crex's pre-selective part).
         let mask = saliency(&scene, &selective, &options);
@@ -335,6 +282,96 @@ fn main() {
     std::fs::write(out.join("time-budget-cost-model.md"), cost_table).expect("write");
     std::fs::write(out.join("time-budget-figure5.svg"), svg(&svg_series)).expect("write");
     eprintln!("{header}");
+}
+
+/// The cost model's predictions against measured uniform renders on every built-in scene,
+/// as `crex dry-run --scene S --threads 2` predicts them (a probe of 3 renders taking at
+/// least 0.1 s each). Each repeat probes and renders every case once, interleaved;
+/// predictions and times are medians.
+fn cost_model_table(repeats: usize) -> String {
+    const CASES: [(&str, u32); 4] = [
+        (GOLD, 1),
+        (GOLD, GOLD_SPP),
+        ("(DGSTRM)*", 4),
+        ("T{RSGM}", 4),
+    ];
+    let mut table = format!(
+        "| scene | crex | spp | predicted (s, median of {repeats}) | measured (s, median of {repeats}) | predicted / measured |\n|---|---|---|---|---|---|\n"
+    );
+    let mut worst: f64 = 0.0;
+    for name in crex_runtime::builtin::NAMES {
+        let scene = crex_runtime::builtin::load(name).expect("built-in");
+        let size = SCENES
+            .iter()
+            .find(|s| s.name == name)
+            .map_or((256, 256), |s| s.size);
+        let options = RenderOptions {
+            size: Some(size),
+            threads: Some(THREADS),
+            ..RenderOptions::default()
+        };
+        let probe_options = RenderOptions {
+            seed: 1,
+            ..options.clone()
+        };
+        let depth = crex_runtime::cost::dry_run_depth(&scene, &options);
+        let plans: Vec<ScenePlan> = CASES
+            .iter()
+            .map(|(c, _)| ScenePlan::bind(&scene, &crex::check_str(c).expect("valid")))
+            .collect();
+        let mut predicted = vec![Vec::new(); CASES.len()];
+        let mut measured = vec![Vec::new(); CASES.len()];
+        for _ in 0..repeats {
+            let (model, _) = CostModel::probe(&scene, 0.1, 3, &probe_options).expect("probe");
+            for (i, ((_, spp), plan)) in CASES.iter().zip(&plans).enumerate() {
+                let camera = u64::from(size.0) * u64::from(size.1) * u64::from(*spp);
+                predicted[i].push(
+                    model
+                        .predict(
+                            plan.plan(),
+                            plan.graph(),
+                            depth,
+                            crex::verify::dry_run::Importance::Fixed(crex::plan::Ratio::ONE),
+                            camera,
+                        )
+                        .expect("dry run")
+                        .seconds,
+                );
+                measured[i].push(
+                    render(
+                        &scene,
+                        plan,
+                        None,
+                        &SampleBudget::Uniform(*spp),
+                        0..*spp,
+                        &options,
+                    )
+                    .expect("renders")
+                    .seconds,
+                );
+            }
+        }
+        for (i, (crex, spp)) in CASES.iter().enumerate() {
+            let (p, m) = (median(predicted[i].clone()), median(measured[i].clone()));
+            worst = worst.max((p / m - 1.0).abs());
+            writeln!(
+                table,
+                "| {name} {}×{} | `{crex}` | {spp} | {p:.3} | {m:.3} | {:.2} |",
+                size.0,
+                size.1,
+                p / m
+            )
+            .unwrap();
+            eprintln!("cost model {name} {crex} {spp}: {p:.3} / {m:.3}");
+        }
+    }
+    writeln!(
+        table,
+        "\nLargest |predicted / measured − 1| over the table: {:.1}%.",
+        worst * 100.0
+    )
+    .unwrap();
+    table
 }
 
 fn chrono_now() -> String {

@@ -36,7 +36,12 @@ pub struct RayTimes {
     pub components: [(u64, f64); 6],
     /// Shadow rays traced within those batches.
     pub shadow_rays: u64,
+    /// Component rays by path length (a camera ray's children have length 1).
+    pub by_length: [u64; LENGTHS],
 }
+
+/// Path lengths a ray can have: 0 (the camera ray) to [`crex::machine::PathString::MAX_LEN`].
+pub const LENGTHS: usize = crex::machine::PathString::MAX_LEN as usize + 1;
 
 impl RayTimes {
     /// Counts a batch of camera rays.
@@ -54,8 +59,18 @@ impl RayTimes {
         self.shadow_rays += stats.shadow_rays;
     }
 
+    /// Counts the path lengths of a batch of component rays.
+    pub fn add_lengths(&mut self, lengths: impl Iterator<Item = u32>) {
+        for l in lengths {
+            self.by_length[(l as usize).min(LENGTHS - 1)] += 1;
+        }
+    }
+
     /// Adds another count.
     pub fn add(&mut self, other: &RayTimes) {
+        for (a, b) in self.by_length.iter_mut().zip(other.by_length) {
+            *a += b;
+        }
         self.camera.0 += other.camera.0;
         self.camera.1 += other.camera.1;
         for (a, b) in self.components.iter_mut().zip(other.components) {
@@ -88,7 +103,13 @@ pub struct CostModel {
     pub shadow_per_ray: f64,
     /// Expected children of each component per executed ray.
     pub branching: [f64; 6],
+    /// Per path length (0: the camera ray), the factor on the branching of a ray of that
+    /// length: paths ended by Russian roulette from some depth on branch less there.
+    pub survival: [f64; LENGTHS],
 }
+
+/// The survival of a model whose branching holds at every length.
+pub const EVERY_LENGTH: [f64; LENGTHS] = [1.0; LENGTHS];
 
 /// A prediction of one render: seconds per plan step.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -113,15 +134,23 @@ pub struct PredictedStep {
 }
 
 /// The probe image's largest edge: small, so the probe is short.
-pub const PROBE_EDGE: u32 = 64;
+pub const PROBE_EDGE: u32 = 128;
 /// The most samples per pixel the probe renders.
 pub const PROBE_MAX_SPP: u32 = 64;
+/// The rays of a kind whose own mean weighs as much as the pooled (or earlier) estimate
+/// it is shrunk towards ([`CostModel::calibrate`], [`CostModel::refined`]).
+pub const SPARSE_RAYS: f64 = 2000.0;
 
 impl CostModel {
     /// The model of a render whose batches took `times` (thread-seconds) and whose wall
-    /// clock was `wall` seconds; `branching` as the dry run models it. A component the
-    /// render traced no ray of takes the mean time of the component rays it did trace (of
-    /// camera rays when it traced none).
+    /// clock was `wall` seconds; `branching` as the dry run models it.
+    ///
+    /// A component's time is its own rays' mean shrunk towards the pooled mean of every
+    /// component ray, with the weight of its own `n` rays `n / (n + SPARSE_RAYS)`: a
+    /// component the render traced a few rays of is timed mostly by the pool (one
+    /// preempted batch of three rays would otherwise give it tens of microseconds per
+    /// ray), one it traced none of takes the pool's (the camera rays' when it traced no
+    /// component ray at all).
     pub fn calibrate(times: &RayTimes, wall: f64, branching: [f64; 6]) -> CostModel {
         let busy = times.seconds();
         let scale = if busy > 0.0 { wall / busy } else { 0.0 };
@@ -131,8 +160,10 @@ impl CostModel {
             .components
             .iter()
             .fold((0, 0.0), |a, c| (a.0 + c.0, a.1 + c.1));
-        let fallback = per(traced).unwrap_or(camera);
-        let components = times.components.map(|c| per(c).unwrap_or(fallback));
+        let pooled = per(traced).unwrap_or(camera);
+        let components = times
+            .components
+            .map(|(n, s)| (s * scale + SPARSE_RAYS * pooled) / (n as f64 + SPARSE_RAYS));
         let rays = times.rays();
         CostModel {
             camera,
@@ -143,32 +174,36 @@ impl CostModel {
                 0.0
             },
             branching,
+            survival: EVERY_LENGTH,
         }
     }
 
-    /// Calibrates on a short full render of `scene` (`(DGSTRM)*` at no more than
-    /// [`PROBE_EDGE`] pixels a side, with the options' seed, threads and depth): the
-    /// branching is the rays of each component per executed ray, the times those of its
-    /// batches. A render of a few milliseconds is timed mostly by its start-up, so the probe
-    /// doubles its samples (from 1, up to [`PROBE_MAX_SPP`]) until one render takes at least
-    /// `min_seconds`, and calibrates on that one. Returns the model and the wall-clock
-    /// seconds of all the probe's renders.
+    /// Calibrates on a short full render of `scene` (`(DGSTRM)*` at the image's aspect
+    /// ratio, at most [`PROBE_EDGE`] pixels a side, with the options' seed, threads and
+    /// depth): the branching is the rays of each component per executed ray, the survival
+    /// the rays of each path length over those of the length before, the times those of
+    /// its batches. A render of a few milliseconds is timed mostly by its start-up, so the
+    /// probe doubles its samples (from 1, up to [`PROBE_MAX_SPP`]) until one render takes
+    /// at least `min_seconds`; that render is repeated until there are `repeats` of it
+    /// (at least 1), and the model is calibrated on the one of median wall-clock time (on
+    /// a shared machine one render may be slowed by other work). Returns the model and the
+    /// wall-clock seconds of all the probe's renders.
     pub fn probe(
         scene: &Scene,
         min_seconds: f64,
+        repeats: usize,
         options: &RenderOptions,
     ) -> Result<(CostModel, f64), RenderError> {
-        let (w, h) = options.image_size(scene);
         let options = RenderOptions {
-            size: Some((w.min(PROBE_EDGE), h.min(PROBE_EDGE))),
+            size: Some(probe_size(options.image_size(scene), PROBE_EDGE)),
             progress: None,
             ..options.clone()
         };
         let plan = ScenePlan::full(scene);
         let mut spent = 0.0;
         let mut spp = 1;
-        loop {
-            let pass = render_pass(
+        let render = |spp: u32| {
+            render_pass(
                 scene,
                 &plan,
                 None,
@@ -176,40 +211,71 @@ impl CostModel {
                 0..spp,
                 &options,
                 &|| Unobserved,
-            )?;
+            )
+        };
+        let mut passes = loop {
+            let pass = render(spp)?;
             spent += pass.seconds;
             if pass.seconds >= min_seconds || spp >= PROBE_MAX_SPP {
-                let per = pass.plan_stats.per_component;
-                let executed =
-                    pass.times.camera.0 as f64 + per.iter().map(|&n| n as f64).sum::<f64>();
-                let branching = per.map(|n| {
-                    if executed > 0.0 {
-                        n as f64 / executed
-                    } else {
-                        0.0
-                    }
-                });
-                return Ok((
-                    CostModel::calibrate(&pass.times, pass.seconds, branching),
-                    spent,
-                ));
+                break vec![pass];
             }
             spp *= 2;
+        };
+        while passes.len() < repeats {
+            let pass = render(spp)?;
+            spent += pass.seconds;
+            passes.push(pass);
         }
+        passes.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
+        let pass = &passes[(passes.len() - 1) / 2];
+        let per = pass.plan_stats.per_component;
+        let rays = per.iter().sum::<u64>();
+        let mix = per.map(|n| {
+            if rays > 0 {
+                n as f64 / rays as f64
+            } else {
+                0.0
+            }
+        });
+        // Rays of each length: the camera rays, then the component rays by length.
+        let mut by_length = pass.times.by_length;
+        by_length[0] = pass.times.camera.0;
+        let mut survival = [0.0; LENGTHS];
+        for k in 0..LENGTHS - 1 {
+            if by_length[k] > 0 {
+                survival[k] = by_length[k + 1] as f64 / by_length[k] as f64;
+            }
+        }
+        let branching = fit_branching(
+            mix,
+            &survival,
+            &plan,
+            dry_run_depth(scene, &options),
+            pass.times.camera.0,
+            rays as f64,
+        );
+        let model = CostModel {
+            survival,
+            ..CostModel::calibrate(&pass.times, pass.seconds, branching)
+        };
+        Ok((model, spent))
     }
 
-    /// This model with the times of the kinds `times` traced replaced by theirs (scaled to
-    /// `wall`): a render's own pass refines a probe's model on the rays it traced.
+    /// This model refined by a render whose batches took `times` (scaled to `wall`): a
+    /// render's own pass refines a probe's model on the rays it traced. Each kind of ray
+    /// takes the render's mean over its `n` rays with the weight `n / (n + SPARSE_RAYS)`
+    /// and keeps this model's time with the rest, so a kind the pass traced a few rays of
+    /// keeps about the probe's time.
     pub fn refined(&self, times: &RayTimes, wall: f64) -> CostModel {
-        let own = CostModel::calibrate(times, wall, self.branching);
+        let busy = times.seconds();
+        let scale = if busy > 0.0 { wall / busy } else { 0.0 };
+        let mix = |old: f64, (n, s): (u64, f64)| {
+            (s * scale + SPARSE_RAYS * old) / (n as f64 + SPARSE_RAYS)
+        };
         let mut out = *self;
-        if times.camera.0 > 0 {
-            out.camera = own.camera;
-        }
-        for (c, t) in times.components.iter().enumerate() {
-            if t.0 > 0 {
-                out.components[c] = own.components[c];
-            }
+        out.camera = mix(self.camera, times.camera);
+        for (t, &own) in out.components.iter_mut().zip(&times.components) {
+            *t = mix(*t, own);
         }
         out
     }
@@ -246,11 +312,12 @@ impl CostModel {
         importance: Importance,
         camera: u64,
     ) -> Result<Prediction, crex::verify::Error> {
-        let run = dry_run::dry_run(
+        let run = dry_run::dry_run_by_length(
             plan,
             graph,
             depth,
             Branching(self.branching),
+            &self.survival,
             camera,
             importance,
         )?;
@@ -293,6 +360,65 @@ impl CostModel {
     }
 }
 
+/// The branching `share × s` under which the dry run of the full `plan` at `depth`, with
+/// `survival` per length, traces `rays` rays after `camera` camera rays, as the probe did.
+/// `share` is each component's share of the probe's component rays and `survival` the
+/// probe's rays of each length over those of the length before, so `s` is 1 where the
+/// scene's graph lets every ray take every component; where it does not, the shares
+/// are scaled together until the counts match. `share` itself when the probe traced no
+/// component ray.
+pub fn fit_branching(
+    share: [f64; 6],
+    survival: &[f64],
+    plan: &ScenePlan,
+    depth: u32,
+    camera: u64,
+    rays: f64,
+) -> [f64; 6] {
+    let traced = |s: f64| {
+        dry_run::dry_run_by_length(
+            plan.plan(),
+            plan.graph(),
+            depth,
+            Branching(share.map(|b| b * s)),
+            survival,
+            camera,
+            Importance::Fixed(crex::plan::Ratio::ONE),
+        )
+        .map_or(f64::NAN, |r| r.executed)
+    };
+    if !(rays > 0.0 && camera > 0) || !traced(1.0).is_finite() {
+        return share;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    while traced(hi) < rays && hi < 1024.0 {
+        lo = hi;
+        hi *= 2.0;
+    }
+    for _ in 0..48 {
+        let mid = 0.5 * (lo + hi);
+        if traced(mid) < rays {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    share.map(|b| b * 0.5 * (lo + hi))
+}
+
+/// The probe's image size for an image of `(w, h)`: the same aspect ratio (the probe sees
+/// what the image sees, so its branching is the image's), its larger side at most `edge`.
+pub fn probe_size((w, h): (u32, u32), edge: u32) -> (u32, u32) {
+    let long = w.max(h);
+    if long <= edge {
+        return (w, h);
+    }
+    let scale = |s: u32| {
+        ((u64::from(s) * u64::from(edge) + u64::from(long) / 2) / u64::from(long)).max(1) as u32
+    };
+    (scale(w), scale(h))
+}
+
 /// The dry run's depth of a render of `scene`: its maximum path segments less the camera's.
 pub fn dry_run_depth(scene: &Scene, options: &RenderOptions) -> u32 {
     options
@@ -313,6 +439,7 @@ mod tests {
             camera: (100, 1.0),
             components,
             shadow_rays: 75,
+            by_length: [0; LENGTHS],
         };
         // Two threads busy for 2 thread-seconds in a 1-second render.
         let m = CostModel::calibrate(&t, 1.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
@@ -335,6 +462,7 @@ mod tests {
             components: [10.0, 0.0, 0.0, 0.0, 0.0, 0.0],
             shadow_per_ray: 0.0,
             branching: [0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+            survival: EVERY_LENGTH,
         };
         let p = m
             .predict(
@@ -347,5 +475,98 @@ mod tests {
             .expect("dry run");
         // 8 camera rays and their 4 expected diffuse children.
         assert!((p.seconds - (8.0 + 4.0 * 10.0)).abs() < 1e-9, "{p:?}");
+    }
+
+    #[test]
+    fn a_sparsely_traced_component_is_timed_mostly_by_the_pool() {
+        let mut components = [(0, 0.0); 6];
+        // D: many rays at 0.5 µs; R: three rays whose batch was slowed to 333 µs a ray.
+        components[0] = (100_000, 0.05);
+        components[4] = (3, 0.001);
+        let t = RayTimes {
+            camera: (100_000, 0.05),
+            components,
+            shadow_rays: 0,
+            by_length: [0; LENGTHS],
+        };
+        let busy = t.seconds();
+        let m = CostModel::calibrate(&t, busy, [0.0; 6]);
+        let pooled = 0.051 / 100_003.0;
+        for (c, &(n, s)) in components.iter().enumerate() {
+            let own = if n > 0 { s / n as f64 } else { pooled };
+            let (lo, hi) = (own.min(pooled), own.max(pooled));
+            let got = m.components[c];
+            assert!(lo - 1e-15 <= got && got <= hi + 1e-15, "{c}: {got}");
+            // Its distance from the pool is its own mean's, weighed by n / (n + SPARSE_RAYS).
+            let weight = n as f64 / (n as f64 + SPARSE_RAYS);
+            assert!(
+                ((got - pooled) - weight * (own - pooled)).abs() < 1e-12,
+                "{c}"
+            );
+        }
+        assert!(m.components[4] < 2.0 * pooled, "R: {}", m.components[4]);
+        assert!((m.components[0] / 5e-7 - 1.0).abs() < 0.01);
+        // A render's own pass with two R rays at 50 µs barely moves the probe's R.
+        let mut own = [(0, 0.0); 6];
+        own[0] = (50_000, 0.025);
+        own[4] = (2, 1e-4);
+        let pass = RayTimes {
+            camera: (50_000, 0.025),
+            components: own,
+            shadow_rays: 0,
+            by_length: [0; LENGTHS],
+        };
+        let r = m.refined(&pass, pass.seconds());
+        assert!(
+            r.components[4] <= m.components[4] * 1.06,
+            "{}",
+            r.components[4]
+        );
+        assert!((r.components[0] / 5e-7 - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn the_probe_predicts_the_rays_of_each_component_of_other_crexes() {
+        // The corridor's paths end by Russian roulette deep in a path: one branching per
+        // component at every length mispredicts a short crex's rays by about a quarter.
+        let scene = crate::builtin::load("corridor").expect("built-in");
+        let options = RenderOptions {
+            size: Some((64, 48)),
+            threads: Some(2),
+            ..RenderOptions::default()
+        };
+        let (model, _) = CostModel::probe(&scene, 0.0, 1, &options).expect("probe");
+        let depth = dry_run_depth(&scene, &options);
+        for crex in ["MT(TRSGD)3", "(DGSTRM)*", "D{G}D"] {
+            let plan = ScenePlan::bind(&scene, &crex::check_str(crex).expect("valid"));
+            let spp = 4;
+            let camera = 64 * 48 * u64::from(spp);
+            let run = dry_run::dry_run_by_length(
+                plan.plan(),
+                plan.graph(),
+                depth,
+                Branching(model.branching),
+                &model.survival,
+                camera,
+                Importance::Fixed(crex::plan::Ratio::ONE),
+            )
+            .expect("dry run");
+            let pass = render_pass(
+                &scene,
+                &plan,
+                None,
+                &SampleBudget::Uniform(spp),
+                0..spp,
+                &options,
+                &|| Unobserved,
+            )
+            .expect("renders");
+            let traced = pass.plan_stats.per_component.iter().sum::<u64>() as f64;
+            assert!(
+                (run.executed / traced - 1.0).abs() < 0.05,
+                "{crex}: {} rays predicted, {traced} traced",
+                run.executed
+            );
+        }
     }
 }

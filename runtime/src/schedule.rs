@@ -464,7 +464,7 @@ pub fn render_scheduled(
 
     // The probe: the branching of every component and a first model of ray times.
     let depth = dry_run_depth(scene, &options);
-    let (probe, probe_seconds) = CostModel::probe(scene, PROBE_SECONDS, &options)?;
+    let (probe, probe_seconds) = CostModel::probe(scene, PROBE_SECONDS, 1, &options)?;
     let level_cost = |model: &CostModel, level: usize| -> f64 {
         model
             .per_sample(plan.plan(), plan.graph(), depth, bands[level].upper)

@@ -68,6 +68,8 @@ struct ExpectedBackend {
     graph: Graph,
     depth: u32,
     branching: Branching,
+    /// Per parent length, a factor on its children (1 past the end).
+    survival: Vec<f64>,
     /// `(importance, share of the pixels)`.
     groups: Vec<(Ratio, f64)>,
     pixels: f64,
@@ -83,8 +85,13 @@ impl ExpectedBackend {
         if parent.len >= self.depth {
             return;
         }
+        let survival = self
+            .survival
+            .get(parent.len as usize)
+            .copied()
+            .unwrap_or(1.0);
         for c in allowed.iter() {
-            let count = parent.count * self.branching.0[c.index()];
+            let count = parent.count * self.branching.0[c.index()] * survival;
             if count > 0.0 {
                 out.push(
                     c,
@@ -186,6 +193,24 @@ pub fn dry_run(
     pixels: u64,
     importance: Importance,
 ) -> Result<DryRun, Error> {
+    dry_run_by_length(plan, graph, depth, branching, &[], pixels, importance)
+}
+
+/// [`dry_run`] with the branching varying along a path: a ray of length `k` (the camera
+/// ray has length 0) spawns `branching × survival[k]` children of each component it may
+/// take (`survival[k] = 1` past the end of `survival`). A renderer whose paths end by
+/// Russian roulette from some depth on branches less deep in a path than near the camera,
+/// which one branching per component cannot express. Factors are finite and at least 0,
+/// as branching is.
+pub fn dry_run_by_length(
+    plan: &Plan,
+    graph: &Graph,
+    depth: u32,
+    branching: Branching,
+    survival: &[f64],
+    pixels: u64,
+    importance: Importance,
+) -> Result<DryRun, Error> {
     super::check_depth(depth)?;
     let groups = match importance {
         Importance::Fixed(i) => vec![(i, 1.0)],
@@ -204,6 +229,7 @@ pub fn dry_run(
         graph: *graph,
         depth,
         branching,
+        survival: survival.to_vec(),
         groups,
         pixels: pixels as f64,
     };

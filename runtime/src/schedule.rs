@@ -9,8 +9,16 @@
 //! ```text
 //! rays        (own band, 1) → (own band, 2) → … → (own band, q)     q = 1 + round(I·(max−1))
 //! components  (0, 1) → (0, r) → (1, r) → … → (band, r)             r fixed (default 4)
-//! combined    (0, 1) → (0, f) → (1, f) → … → (band, f) → … → (band, q)    f = min(4, q)
+//! combined    promoted: (top, 1) → … → (top, q); others as `components` at f = min(4, q),
+//!             then → … → (band, q)
 //! ```
+//!
+//! The combined policy promotes the most important pixels, in importance order, while the
+//! cost model predicts that every ladder fits the budget: a promoted pixel climbs the
+//! rays ladder at the top band (every `{ }` item of the plan), the others the component
+//! ladder. A budget that holds the rays policy's whole work promotes every pixel; one
+//! that holds only the component ladder promotes none, so the combined policy's work is
+//! a superset of each pure policy's, chosen by the time it has.
 //!
 //! A step that adds samples renders only the new sample indices and adds them; a step that
 //! raises the level renders the pixel's samples again at the new level and replaces them
@@ -58,6 +66,10 @@ const SAFETY: f64 = 1.25;
 /// The base pass is one render call over the whole image that cannot be cut short, and its
 /// prediction rests on the probe alone: it is started only if twice its prediction fits.
 const BASE_SAFETY: f64 = 2.0;
+/// The combined policy promotes pixels while their work is predicted to fit this share of
+/// the time left before the base pass (the rest covers the pieces' margins and the
+/// model's error).
+const PROMOTE_SHARE: f64 = 0.8;
 /// Seconds a render call costs beyond its rays (its thread pool, its films).
 const CALL_SECONDS: f64 = 0.002;
 
@@ -77,8 +89,9 @@ pub enum Policy {
         /// Rays of every pixel.
         rpp: u32,
     },
-    /// The component policy's ladder at up to 4 rays per pixel, then more rays, up to
-    /// `max`.
+    /// The rays ladder at the top band for the most important pixels the predicted time
+    /// holds, the component ladder at up to 4 rays per pixel (then more rays, up to `max`)
+    /// for the others.
     Combined {
         /// Rays of a pixel of importance 1.
         max: u32,
@@ -142,7 +155,7 @@ impl fmt::Display for Policy {
             Policy::Components { rpp } => write!(f, "components ({rpp} rays per pixel)"),
             Policy::Combined { max } => write!(
                 f,
-                "combined (bands at up to {DEFAULT_COMPONENT_RPP} rays, then 1 to {max} rays per pixel)"
+                "combined (the most important pixels the time holds at every band's items and 1 to {max} rays per pixel, the others the bands at up to {DEFAULT_COMPONENT_RPP} rays, then more rays)"
             ),
         }
     }
@@ -431,29 +444,6 @@ pub fn render_scheduled(
     // One sample of every pixel: the cheapest complete estimate, as the base pass cannot
     // be cut short.
     let base = 1;
-    let mut ladders: Vec<Ladder> = values
-        .iter()
-        .zip(&own)
-        .map(|(&i, &b)| {
-            let (fill, top_count) = match policy {
-                Policy::Rays { max, by_importance } => {
-                    (1, if by_importance { cap(i, max) } else { max })
-                }
-                Policy::Components { rpp } => (rpp, rpp),
-                Policy::Combined { max } => {
-                    let q = cap(i, max);
-                    (q.min(DEFAULT_COMPONENT_RPP), q)
-                }
-            };
-            Ladder {
-                level: if policy.has_levels() { 0 } else { b },
-                count: 0,
-                fill,
-                top_level: b,
-                top_count,
-            }
-        })
-        .collect();
     // The order of the work: importance descending, then row-major.
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.sort_by(|&a, &b| {
@@ -470,6 +460,57 @@ pub fn render_scheduled(
             .per_sample(plan.plan(), plan.graph(), depth, bands[level].upper)
             .unwrap_or(0.0)
     };
+    let promoted = match policy {
+        Policy::Combined { max } => {
+            let costs: Vec<f64> = (0..bands.len()).map(|l| level_cost(&probe, l)).collect();
+            promote(
+                &order,
+                &values,
+                &own,
+                &costs,
+                max,
+                budget.left() * PROMOTE_SHARE,
+            )
+        }
+        _ => 0,
+    };
+    let top = bands.len() - 1;
+    let mut is_promoted = vec![false; n];
+    for &p in &order[..promoted] {
+        is_promoted[p as usize] = true;
+    }
+    let mut ladders: Vec<Ladder> = values
+        .iter()
+        .zip(&own)
+        .zip(&is_promoted)
+        .map(|((&i, &b), &promoted)| {
+            let (fill, top_count) = match policy {
+                Policy::Rays { max, by_importance } => {
+                    (1, if by_importance { cap(i, max) } else { max })
+                }
+                Policy::Components { rpp } => (rpp, rpp),
+                Policy::Combined { max } if promoted => (1, cap(i, max)),
+                Policy::Combined { max } => {
+                    let q = cap(i, max);
+                    (q.min(DEFAULT_COMPONENT_RPP), q)
+                }
+            };
+            let level = if promoted {
+                top
+            } else if policy.has_levels() {
+                0
+            } else {
+                b
+            };
+            Ladder {
+                level,
+                count: 0,
+                fill,
+                top_level: if promoted { top } else { b },
+                top_count,
+            }
+        })
+        .collect();
     let predicted_base: f64 = {
         let mut per_level = vec![0u64; bands.len()];
         for l in &ladders {
@@ -682,6 +723,51 @@ pub fn render_scheduled(
         plan_stats,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The combined policy's promotion: how many of the most important pixels (a prefix of
+/// `order`) climb the rays ladder at the top band, with every `{ }` item of the plan,
+/// instead of the component ladder of their own band. Pixels are promoted in importance
+/// order while every ladder is predicted to fit `seconds` with `costs` (seconds per
+/// sample at each level): a promoted pixel's `q` samples at the top band, every other
+/// pixel's climb to its own band at `min(4, q)` samples (the samples beyond, added last,
+/// are what a stopped render cuts). A budget that holds the rays policy's whole ladder
+/// promotes every pixel (its work is then the rays policy's on the plan at importance 1);
+/// one that holds no more than the component ladder promotes none.
+fn promote(
+    order: &[u32],
+    values: &[f32],
+    own: &[usize],
+    costs: &[f64],
+    max: u32,
+    seconds: f64,
+) -> usize {
+    let q = |p: usize| {
+        RaysPerPixel {
+            min: 1,
+            max,
+            mapping: Mapping::Linear,
+        }
+        .count(values[p])
+    };
+    let top = costs.len() - 1;
+    let climb = |p: usize| {
+        let f = f64::from(q(p).min(DEFAULT_COMPONENT_RPP));
+        f * costs[..=own[p]].iter().sum::<f64>()
+    };
+    let rays = |p: usize| f64::from(q(p)) * costs[top];
+    let mut total: f64 = (0..values.len()).map(climb).sum();
+    let mut promoted = 0;
+    for &p in order {
+        let p = p as usize;
+        let with = total - climb(p) + rays(p);
+        if !(with <= seconds) {
+            break;
+        }
+        total = with;
+        promoted += 1;
+    }
+    promoted
 }
 
 /// Per pixel, its share of a sample's cost relative to the mean pixel: 1 + the rays its
@@ -1009,6 +1095,82 @@ mod tests {
         let (out, _, _, _, map, _) = run(
             "MT{TRSGD}3",
             Policy::Components { rpp: 4 },
+            0.3,
+            &mut rounds,
+        );
+        let v = map.values();
+        for a in 0..v.len() {
+            for b in 0..v.len() {
+                if v[a] > v[b] {
+                    assert!(out.levels[b] <= out.levels[a], "levels of {b} and {a}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_combined_policy_promotes_the_most_important_pixels_its_budget_holds() {
+        // Three bands, costlier up the bands; importance descending in `order`.
+        let values = [1.0f32, 0.9, 0.6, 0.3, 0.1, 0.0];
+        let own = [2, 2, 1, 1, 0, 0];
+        let order: Vec<u32> = (0..6).collect();
+        let costs = [1.0, 2.0, 4.0];
+        let all = promote(&order, &values, &own, &costs, 16, f64::INFINITY);
+        assert_eq!(
+            all, 6,
+            "a budget that holds everything promotes every pixel"
+        );
+        assert_eq!(promote(&order, &values, &own, &costs, 16, 0.0), 0);
+        // More time never promotes fewer pixels, and what is promoted fits.
+        let mut last = 0;
+        for seconds in (0..400).map(f64::from) {
+            let k = promote(&order, &values, &own, &costs, 16, seconds);
+            assert!(k >= last, "{seconds} s: {k} after {last}");
+            last = k;
+        }
+        assert_eq!(last, 6);
+
+        // A generous budget: every pixel at the top band with the rays policy's rays, the
+        // rays policy's image on the plan at importance 1.
+        let mut rounds = Vec::new();
+        let (out, _, scene, plan, map, options) = run(
+            "MT{TRSGD}3",
+            Policy::Combined { max: 16 },
+            60.0,
+            &mut rounds,
+        );
+        assert!(out.complete);
+        let top = out.bands.len() - 1;
+        assert!(out.levels.iter().all(|&l| l == top), "{:?}", out.levels);
+        let q: Vec<u32> = map
+            .values()
+            .iter()
+            .map(|&i| {
+                RaysPerPixel {
+                    min: 1,
+                    max: 16,
+                    mapping: Mapping::Linear,
+                }
+                .count(i)
+            })
+            .collect();
+        assert_eq!(out.counts, q);
+        let direct = render(
+            &scene,
+            &plan,
+            None,
+            &SampleBudget::PerPixel(q),
+            0..16,
+            &options,
+        )
+        .expect("renders");
+        assert!(close(&out.image, &direct.image));
+
+        // A tight one: a pixel of lower importance never at a higher level.
+        let mut rounds = Vec::new();
+        let (out, _, _, _, map, _) = run(
+            "MT{TRSGD}3",
+            Policy::Combined { max: 1 << 20 },
             0.3,
             &mut rounds,
         );

@@ -132,21 +132,42 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             return Ok(EXIT_FAIL);
         }
     };
+    let predicted = match model {
+        Some(model) => {
+            let plan = verify::optimize(&checked, &graph, depth)
+                .map_err(|e| CliError::invalid(e.to_string()))?
+                .plan;
+            let p = model
+                .predict(&plan, &graph, depth, args.importance, pixels)
+                .map_err(|e| CliError::invalid(e.to_string()))?;
+            Some((model, p))
+        }
+        None => None,
+    };
     match args.format {
         OutFormat::Json => {
-            serde_json::to_writer(&mut *io.stdout, &report).map_err(json_error)?;
+            // With a scene, the cost model's prediction beside the dry run's fields.
+            #[derive(serde::Serialize)]
+            struct Report<'a> {
+                #[serde(flatten)]
+                run: &'a dry_run::DryRun,
+                #[serde(skip_serializing_if = "Option::is_none")]
+                predicted_seconds: Option<f64>,
+                #[serde(skip_serializing_if = "Option::is_none")]
+                predicted_steps: Option<&'a [crex_runtime::cost::PredictedStep]>,
+            }
+            let doc = Report {
+                run: &report,
+                predicted_seconds: predicted.as_ref().map(|(_, p)| p.seconds),
+                predicted_steps: predicted.as_ref().map(|(_, p)| p.steps.as_slice()),
+            };
+            serde_json::to_writer(&mut *io.stdout, &doc).map_err(json_error)?;
             writeln!(io.stdout)?;
         }
         OutFormat::Text => {
             write!(io.stdout, "{report}")?;
-            if let Some(model) = model {
-                let plan = verify::optimize(&checked, &graph, depth)
-                    .map_err(|e| CliError::invalid(e.to_string()))?
-                    .plan;
-                let predicted = model
-                    .predict(&plan, &graph, depth, args.importance, pixels)
-                    .map_err(|e| CliError::invalid(e.to_string()))?;
-                write_times(io, &model, &predicted)?;
+            if let Some((model, predicted)) = &predicted {
+                write_times(io, model, predicted)?;
             }
         }
     }

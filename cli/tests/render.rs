@@ -147,6 +147,23 @@ fn dry_run_with_a_scene_predicts_the_render() {
         .collect();
     assert_eq!(execs, vec!["exec D"], "cbox has only diffuse surfaces");
     let predicted = doc["executed"].as_f64().unwrap();
+    // The cost model's time: the sum of its steps', and only with a scene to time.
+    let seconds = doc["predicted_seconds"].as_f64().expect("a predicted time");
+    let steps_sum: f64 = doc["predicted_steps"]
+        .as_array()
+        .expect("predicted steps")
+        .iter()
+        .map(|s| s["seconds"].as_f64().unwrap())
+        .sum();
+    assert!(seconds > 0.0, "{seconds}");
+    assert!(
+        (seconds - steps_sum).abs() <= 1e-9 * seconds,
+        "{seconds} {steps_sum}"
+    );
+    let bare = crex(&["dry-run", "--format", "json", "T(DGSTRM)*"]);
+    let bare: serde_json::Value = serde_json::from_slice(&bare.stdout).unwrap();
+    assert!(bare.get("predicted_seconds").is_none(), "{bare}");
+    assert!(bare.get("executed").is_some(), "{bare}");
     let out = tmp("dry.exr");
     let r = crex(&[
         "render",

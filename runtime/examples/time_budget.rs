@@ -287,7 +287,8 @@ fn main() {
 /// The cost model's predictions against measured uniform renders on every built-in scene,
 /// as `crex dry-run --scene S --threads 2` predicts them (a probe of 3 renders taking at
 /// least 0.1 s each). Each repeat probes and renders every case once, interleaved;
-/// predictions and times are medians.
+/// predictions and times are medians, and the fastest of each (the machine's least
+/// disturbed probe against its least disturbed render) are compared too.
 fn cost_model_table(repeats: usize) -> String {
     const CASES: [(&str, u32); 4] = [
         (GOLD, 1),
@@ -296,9 +297,11 @@ fn cost_model_table(repeats: usize) -> String {
         ("T{RSGM}", 4),
     ];
     let mut table = format!(
-        "| scene | crex | spp | predicted (s, median of {repeats}) | measured (s, median of {repeats}) | predicted / measured |\n|---|---|---|---|---|---|\n"
+        "| scene | crex | spp | predicted (s, median of {repeats}) | measured (s, median of {repeats}) | predicted / measured | fastest predicted / fastest measured |\n|---|---|---|---|---|---|---|\n"
     );
     let mut worst: f64 = 0.0;
+    let mut worst_fastest: f64 = 0.0;
+    let fastest = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
     for name in crex_runtime::builtin::NAMES {
         let scene = crex_runtime::builtin::load(name).expect("built-in");
         let size = SCENES
@@ -353,10 +356,12 @@ fn cost_model_table(repeats: usize) -> String {
         }
         for (i, (crex, spp)) in CASES.iter().enumerate() {
             let (p, m) = (median(predicted[i].clone()), median(measured[i].clone()));
+            let f = fastest(&predicted[i]) / fastest(&measured[i]);
             worst = worst.max((p / m - 1.0).abs());
+            worst_fastest = worst_fastest.max((f - 1.0).abs());
             writeln!(
                 table,
-                "| {name} {}×{} | `{crex}` | {spp} | {p:.3} | {m:.3} | {:.2} |",
+                "| {name} {}×{} | `{crex}` | {spp} | {p:.3} | {m:.3} | {:.2} | {f:.2} |",
                 size.0,
                 size.1,
                 p / m
@@ -367,8 +372,9 @@ fn cost_model_table(repeats: usize) -> String {
     }
     writeln!(
         table,
-        "\nLargest |predicted / measured − 1| over the table: {:.1}%.",
-        worst * 100.0
+        "\nLargest |predicted / measured − 1| over the table: {:.1}% of the medians, {:.1}% of the fastest.",
+        worst * 100.0,
+        worst_fastest * 100.0
     )
     .unwrap();
     table

@@ -66,10 +66,13 @@ const SAFETY: f64 = 1.25;
 /// The base pass is one render call over the whole image that cannot be cut short, and its
 /// prediction rests on the probe alone: it is started only if twice its prediction fits.
 const BASE_SAFETY: f64 = 2.0;
-/// The combined policy promotes pixels while their work is predicted to fit this share of
-/// the time left before the base pass (the rest covers the pieces' margins and the
-/// model's error).
-const PROMOTE_SHARE: f64 = 0.8;
+/// The combined policy promotes every pixel before the base pass if the rays policy's
+/// whole work is predicted (by the probe alone) to fit this share of the time left.
+const PROMOTE_EARLY: f64 = 1.0;
+/// After the base pass it promotes more while the work left is predicted (by the refined
+/// model) to fit this share of the time left (the rest covers the pieces' margins and
+/// the model's error).
+const PROMOTE_SHARE: f64 = 0.5;
 /// Seconds a render call costs beyond its rays (its thread pool, its films).
 const CALL_SECONDS: f64 = 0.002;
 
@@ -319,6 +322,11 @@ struct Ladder {
     fill: u32,
     top_level: usize,
     top_count: u32,
+    /// Whether a raise goes straight to `top_level` (a pixel promoted after the base pass).
+    jump: bool,
+    /// Samples from which the pixel's steps wait while another pixel is still climbing
+    /// (the combined policy's promoted pixels; `u32::MAX` for every other).
+    hold: u32,
 }
 
 /// A step of one pixel: render `samples` at `level`, replacing (a new level) or adding.
@@ -345,7 +353,11 @@ impl Ladder {
         if self.level < self.top_level {
             return Some(Step {
                 pixel,
-                level: self.level + 1,
+                level: if self.jump {
+                    self.top_level
+                } else {
+                    self.level + 1
+                },
                 samples: 0..self.count,
                 replace: true,
             });
@@ -358,6 +370,20 @@ impl Ladder {
                 .min(self.top_count - self.count);
             add(self.count..self.count + k)
         })
+    }
+
+    /// Whether the pixel still climbs to its level (fills its samples or raises its level).
+    fn climbing(&self) -> bool {
+        self.hold == u32::MAX && (self.count < self.fill || self.level < self.top_level)
+    }
+
+    /// The combined policy's promotion after the base pass: from its state (its level and
+    /// samples as they are), straight to the top band, then samples up to `top_count`.
+    fn promote(&mut self, top: usize, hold: u32) {
+        self.fill = self.count;
+        self.top_level = top;
+        self.jump = true;
+        self.hold = hold;
     }
 
     fn take(&mut self, step: &Step) {
@@ -460,17 +486,28 @@ pub fn render_scheduled(
             .per_sample(plan.plan(), plan.graph(), depth, bands[level].upper)
             .unwrap_or(0.0)
     };
+    let q_of = |p: usize| match policy {
+        Policy::Combined { max } => cap(values[p], max),
+        _ => 1,
+    };
+    // The combined policy's first promotion, on the probe's model, is of every pixel or
+    // none: the probe alone does not know the time well enough to choose some, and a base
+    // pass at the top band for some pixels is a cost the render cannot cut short. The
+    // pixels promoted here render their base pass at the top band.
     let promoted = match policy {
-        Policy::Combined { max } => {
-            let costs: Vec<f64> = (0..bands.len()).map(|l| level_cost(&probe, l)).collect();
-            promote(
+        Policy::Combined { .. } => {
+            let c: Vec<f64> = (0..bands.len()).map(|l| level_cost(&probe, l)).collect();
+            let top = c.len() - 1;
+            let all = promote(
                 &order,
-                &values,
-                &own,
-                &costs,
-                max,
-                budget.left() * PROMOTE_SHARE,
-            )
+                0,
+                |p| {
+                    f64::from(q_of(p).min(DEFAULT_COMPONENT_RPP)) * c[..=own[p]].iter().sum::<f64>()
+                },
+                |p| f64::from(q_of(p)) * c[top],
+                budget.left() * PROMOTE_EARLY,
+            );
+            if all == n { n } else { 0 }
         }
         _ => 0,
     };
@@ -508,6 +545,12 @@ pub fn render_scheduled(
                 fill,
                 top_level: if promoted { top } else { b },
                 top_count,
+                jump: false,
+                hold: if promoted {
+                    top_count.min(DEFAULT_COMPONENT_RPP)
+                } else {
+                    u32::MAX
+                },
             }
         })
         .collect();
@@ -581,6 +624,32 @@ pub fn render_scheduled(
             timing.record(l, p, pass.seconds * p / raw);
         }
     }
+    // The combined policy's second promotion, on the model refined by the base pass, each
+    // pixel's weight and the time actually left: more of the most important pixels jump
+    // from band 0 to the top band (their base sample at band 0 replaced).
+    if let Policy::Combined { .. } = policy {
+        let c: Vec<f64> = (0..bands.len())
+            .map(|l| costs[l] * timing.factor(l))
+            .collect();
+        let top = c.len() - 1;
+        let more = promote(
+            &order,
+            promoted,
+            |p| {
+                let f = f64::from(q_of(p).min(DEFAULT_COMPONENT_RPP));
+                weights[p] * ((f - 1.0) * c[0] + f * c[1..=own[p]].iter().sum::<f64>())
+            },
+            |p| {
+                let rest = if is_promoted[p] { q_of(p) - 1 } else { q_of(p) };
+                weights[p] * f64::from(rest) * c[top]
+            },
+            (budget.left() - CALL_SECONDS) * PROMOTE_SHARE,
+        );
+        for &p in &order[promoted..more] {
+            let p = p as usize;
+            ladders[p].promote(top, q_of(p).min(DEFAULT_COMPONENT_RPP));
+        }
+    }
     let predicted_base_own = (predicted_base - CALL_SECONDS).max(0.0);
     let first = Round {
         index: 0,
@@ -598,8 +667,12 @@ pub fn render_scheduled(
     let mut out_of_time = false;
     let mut index = 1;
     while !out_of_time {
+        // Promoted pixels beyond their first samples wait until every other pixel has
+        // climbed to its band: the component ladder's work comes before the extra rays.
+        let climbing = ladders.iter().any(Ladder::climbing);
         let steps: Vec<Step> = order
             .iter()
+            .filter(|&&p| !(climbing && ladders[p as usize].count >= ladders[p as usize].hold))
             .filter_map(|&p| ladders[p as usize].next(p))
             .collect();
         if steps.is_empty() {
@@ -726,39 +799,34 @@ pub fn render_scheduled(
 }
 
 /// The combined policy's promotion: how many of the most important pixels (a prefix of
-/// `order`) climb the rays ladder at the top band, with every `{ }` item of the plan,
-/// instead of the component ladder of their own band. Pixels are promoted in importance
-/// order while every ladder is predicted to fit `seconds` with `costs` (seconds per
-/// sample at each level): a promoted pixel's `q` samples at the top band, every other
-/// pixel's climb to its own band at `min(4, q)` samples (the samples beyond, added last,
-/// are what a stopped render cuts). A budget that holds the rays policy's whole ladder
-/// promotes every pixel (its work is then the rays policy's on the plan at importance 1);
-/// one that holds no more than the component ladder promotes none.
+/// `order`, at least `from`, the pixels promoted already) climb the rays ladder at the top
+/// band, with every `{ }` item of the plan, instead of the component ladder of their own
+/// band. Pixels are promoted in importance order while the work left is predicted to fit
+/// `seconds`: `rays(p)` for a promoted pixel (its samples at the top band), `climb(p)`
+/// for every other (its climb to its own band at `min(4, q)` samples; the samples beyond,
+/// added last, are what a stopped render cuts). A budget that holds the rays policy's
+/// whole ladder promotes every pixel (its work is then the rays policy's on the plan at
+/// importance 1); one that holds no more than the component ladder promotes none.
 fn promote(
     order: &[u32],
-    values: &[f32],
-    own: &[usize],
-    costs: &[f64],
-    max: u32,
+    from: usize,
+    climb: impl Fn(usize) -> f64,
+    rays: impl Fn(usize) -> f64,
     seconds: f64,
 ) -> usize {
-    let q = |p: usize| {
-        RaysPerPixel {
-            min: 1,
-            max,
-            mapping: Mapping::Linear,
-        }
-        .count(values[p])
-    };
-    let top = costs.len() - 1;
-    let climb = |p: usize| {
-        let f = f64::from(q(p).min(DEFAULT_COMPONENT_RPP));
-        f * costs[..=own[p]].iter().sum::<f64>()
-    };
-    let rays = |p: usize| f64::from(q(p)) * costs[top];
-    let mut total: f64 = (0..values.len()).map(climb).sum();
-    let mut promoted = 0;
-    for &p in order {
+    let mut total: f64 = order
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| {
+            if i < from {
+                rays(p as usize)
+            } else {
+                climb(p as usize)
+            }
+        })
+        .sum();
+    let mut promoted = from;
+    for &p in &order[from..] {
         let p = p as usize;
         let with = total - climb(p) + rays(p);
         if !(with <= seconds) {
@@ -1115,17 +1183,35 @@ mod tests {
         let own = [2, 2, 1, 1, 0, 0];
         let order: Vec<u32> = (0..6).collect();
         let costs = [1.0, 2.0, 4.0];
-        let all = promote(&order, &values, &own, &costs, 16, f64::INFINITY);
+        let q = |p: usize| {
+            RaysPerPixel {
+                min: 1,
+                max: 16,
+                mapping: Mapping::Linear,
+            }
+            .count(values[p])
+        };
+        let climb = |p: usize| f64::from(q(p).min(4)) * costs[..=own[p]].iter().sum::<f64>();
+        let rays = |p: usize| f64::from(q(p)) * costs[2];
+        let go = |from: usize, seconds: f64| promote(&order, from, climb, rays, seconds);
         assert_eq!(
-            all, 6,
+            go(0, f64::INFINITY),
+            6,
             "a budget that holds everything promotes every pixel"
         );
-        assert_eq!(promote(&order, &values, &own, &costs, 16, 0.0), 0);
+        assert_eq!(go(0, 0.0), 0);
+        // Those promoted already stay promoted.
+        assert_eq!(go(2, 0.0), 2);
         // More time never promotes fewer pixels, and what is promoted fits.
         let mut last = 0;
         for seconds in (0..400).map(f64::from) {
-            let k = promote(&order, &values, &own, &costs, 16, seconds);
+            let k = go(0, seconds);
             assert!(k >= last, "{seconds} s: {k} after {last}");
+            let work: f64 = (0..6).map(|p| if p < k { rays(p) } else { climb(p) }).sum();
+            assert!(
+                k == 0 || work <= seconds,
+                "{seconds} s: {k} promoted, {work} s of work"
+            );
             last = k;
         }
         assert_eq!(last, 6);
@@ -1165,6 +1251,29 @@ mod tests {
         )
         .expect("renders");
         assert!(close(&out.image, &direct.image));
+
+        // Budgets between: whatever was promoted, when, the image is the one-call render of
+        // every pixel's samples at its level.
+        for seconds in [0.1, 0.2, 0.4] {
+            let mut rounds = Vec::new();
+            let (out, _, scene, plan, _, options) = run(
+                "MT{TRSGD}3",
+                Policy::Combined { max: 16 },
+                seconds,
+                &mut rounds,
+            );
+            let counts = SampleBudget::PerPixel(out.counts.clone());
+            let direct = render(
+                &scene,
+                &plan,
+                Some(&out.seen),
+                &counts,
+                0..counts.max(),
+                &options,
+            )
+            .expect("renders");
+            assert!(close(&out.image, &direct.image), "{seconds} s");
+        }
 
         // A tight one: a pixel of lower importance never at a higher level.
         let mut rounds = Vec::new();

@@ -28,7 +28,9 @@ pub struct TimeArgs {
     /// What a budgeted render adds, by importance: `rays` (more rays per pixel, up to
     /// `--policy-rpp`, default 16), `components` (the next `{ }` band of the crex for the
     /// pixels whose band admits it, at a fixed `--policy-rpp`, default 4) or `combined`
-    /// (the components ladder at up to 4 rays, then rays up to `--policy-rpp`, default 16).
+    /// (the most important pixels the predicted time holds get every `{ }` item and rays up
+    /// to `--policy-rpp`, default 16; the others the components ladder at up to 4 rays,
+    /// then more rays).
     #[arg(
         long,
         value_name = "POLICY",

@@ -8,7 +8,9 @@
 //! ```
 //!
 //! `executed(step)` is the dry run's expected ray count of each plan step
-//! ([`crex::verify::dry_run`]) under the measured branching `b`. A ray's time covers its
+//! ([`crex::verify::dry_run::dry_run_by_length`]) under the measured branching `b` and the
+//! measured survival per path length (paths ended by Russian roulette branch less deep in a
+//! path). A ray's time covers its
 //! closest hit, its shading and the shadow ray of its light sample: shadow rays are traced
 //! in the same batch as the rays that sample the light, so they are timed with them and
 //! their count per ray is reported ([`CostModel::shadow_per_ray`]) rather than timed apart.

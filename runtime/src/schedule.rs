@@ -13,12 +13,14 @@
 //!             then → … → (band, q)
 //! ```
 //!
-//! The combined policy promotes the most important pixels, in importance order, while the
-//! cost model predicts that every ladder fits the budget: a promoted pixel climbs the
+//! The combined policy promotes pixels, most important first: a promoted pixel climbs the
 //! rays ladder at the top band (every `{ }` item of the plan), the others the component
-//! ladder. A budget that holds the rays policy's whole work promotes every pixel; one
-//! that holds only the component ladder promotes none, so the combined policy's work is
-//! a superset of each pure policy's, chosen by the time it has.
+//! ladder. Before the base pass it promotes every pixel if the probe predicts that the rays
+//! policy's whole work fits, else none; after it, on the refined model, more of the most
+//! important pixels while their work and everyone else's climb are predicted to fit a
+//! share of the time left (they jump from band 0 to the top band). Promoted pixels' samples
+//! beyond `f` wait until every other pixel has climbed. Its work is thus a superset of each
+//! pure policy's, chosen by the time it has.
 //!
 //! A step that adds samples renders only the new sample indices and adds them; a step that
 //! raises the level renders the pixel's samples again at the new level and replaces them

@@ -389,7 +389,7 @@ pub fn fit_branching(
         )
         .map_or(f64::NAN, |r| r.executed)
     };
-    if !(rays > 0.0 && camera > 0) || !traced(1.0).is_finite() {
+    if !(rays > 0.0 && camera > 0 && traced(1.0).is_finite()) {
         return share;
     }
     let (mut lo, mut hi) = (0.0, 1.0);

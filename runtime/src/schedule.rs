@@ -831,7 +831,12 @@ fn promote(
     for &p in &order[from..] {
         let p = p as usize;
         let with = total - climb(p) + rays(p);
-        if !(with <= seconds) {
+        // A NaN prediction promotes nothing more.
+        use std::cmp::Ordering;
+        if !matches!(
+            with.partial_cmp(&seconds),
+            Some(Ordering::Less | Ordering::Equal)
+        ) {
             break;
         }
         total = with;

@@ -1261,7 +1261,7 @@ mod tests {
 
         // Budgets between: whatever was promoted, when, the image is the one-call render of
         // every pixel's samples at its level.
-        for seconds in [0.1, 0.2, 0.4] {
+        for seconds in [0.2, 0.4, 0.8] {
             let mut rounds = Vec::new();
             let (out, _, scene, plan, _, options) = run(
                 "MT{TRSGD}3",

@@ -9,8 +9,18 @@
 //! ```text
 //! rays        (own band, 1) → (own band, 2) → … → (own band, q)     q = 1 + round(I·(max−1))
 //! components  (0, 1) → (0, r) → (1, r) → … → (band, r)             r fixed (default 4)
-//! combined    (0, 1) → (0, f) → (1, f) → … → (band, f) → … → (band, q)    f = min(4, q)
+//! combined    promoted: (top, 1) → … → (top, q); others as `components` at f = min(4, q),
+//!             then → … → (band, q)
 //! ```
+//!
+//! The combined policy promotes pixels, most important first: a promoted pixel climbs the
+//! rays ladder at the top band (every `{ }` item of the plan), the others the component
+//! ladder. Before the base pass it promotes every pixel if the probe predicts that the rays
+//! policy's whole work fits, else none; after it, on the refined model, more of the most
+//! important pixels while their work and everyone else's climb are predicted to fit a
+//! share of the time left (they jump from band 0 to the top band). Promoted pixels' samples
+//! beyond `f` wait until every other pixel has climbed. Its work is thus a superset of each
+//! pure policy's, chosen by the time it has.
 //!
 //! A step that adds samples renders only the new sample indices and adds them; a step that
 //! raises the level renders the pixel's samples again at the new level and replaces them
@@ -58,6 +68,13 @@ const SAFETY: f64 = 1.25;
 /// The base pass is one render call over the whole image that cannot be cut short, and its
 /// prediction rests on the probe alone: it is started only if twice its prediction fits.
 const BASE_SAFETY: f64 = 2.0;
+/// The combined policy promotes every pixel before the base pass if the rays policy's
+/// whole work is predicted (by the probe alone) to fit this share of the time left.
+const PROMOTE_EARLY: f64 = 1.0;
+/// After the base pass it promotes more while the work left is predicted (by the refined
+/// model) to fit this share of the time left (the rest covers the pieces' margins and
+/// the model's error).
+const PROMOTE_SHARE: f64 = 0.5;
 /// Seconds a render call costs beyond its rays (its thread pool, its films).
 const CALL_SECONDS: f64 = 0.002;
 
@@ -77,8 +94,9 @@ pub enum Policy {
         /// Rays of every pixel.
         rpp: u32,
     },
-    /// The component policy's ladder at up to 4 rays per pixel, then more rays, up to
-    /// `max`.
+    /// The rays ladder at the top band for the most important pixels the predicted time
+    /// holds, the component ladder at up to 4 rays per pixel (then more rays, up to `max`)
+    /// for the others.
     Combined {
         /// Rays of a pixel of importance 1.
         max: u32,
@@ -142,7 +160,7 @@ impl fmt::Display for Policy {
             Policy::Components { rpp } => write!(f, "components ({rpp} rays per pixel)"),
             Policy::Combined { max } => write!(
                 f,
-                "combined (bands at up to {DEFAULT_COMPONENT_RPP} rays, then 1 to {max} rays per pixel)"
+                "combined (the most important pixels the time holds at every band's items and 1 to {max} rays per pixel, the others the bands at up to {DEFAULT_COMPONENT_RPP} rays, then more rays)"
             ),
         }
     }
@@ -306,6 +324,11 @@ struct Ladder {
     fill: u32,
     top_level: usize,
     top_count: u32,
+    /// Whether a raise goes straight to `top_level` (a pixel promoted after the base pass).
+    jump: bool,
+    /// Samples from which the pixel's steps wait while another pixel is still climbing
+    /// (the combined policy's promoted pixels; `u32::MAX` for every other).
+    hold: u32,
 }
 
 /// A step of one pixel: render `samples` at `level`, replacing (a new level) or adding.
@@ -332,7 +355,11 @@ impl Ladder {
         if self.level < self.top_level {
             return Some(Step {
                 pixel,
-                level: self.level + 1,
+                level: if self.jump {
+                    self.top_level
+                } else {
+                    self.level + 1
+                },
                 samples: 0..self.count,
                 replace: true,
             });
@@ -345,6 +372,20 @@ impl Ladder {
                 .min(self.top_count - self.count);
             add(self.count..self.count + k)
         })
+    }
+
+    /// Whether the pixel still climbs to its level (fills its samples or raises its level).
+    fn climbing(&self) -> bool {
+        self.hold == u32::MAX && (self.count < self.fill || self.level < self.top_level)
+    }
+
+    /// The combined policy's promotion after the base pass: from its state (its level and
+    /// samples as they are), straight to the top band, then samples up to `top_count`.
+    fn promote(&mut self, top: usize, hold: u32) {
+        self.fill = self.count;
+        self.top_level = top;
+        self.jump = true;
+        self.hold = hold;
     }
 
     fn take(&mut self, step: &Step) {
@@ -431,29 +472,6 @@ pub fn render_scheduled(
     // One sample of every pixel: the cheapest complete estimate, as the base pass cannot
     // be cut short.
     let base = 1;
-    let mut ladders: Vec<Ladder> = values
-        .iter()
-        .zip(&own)
-        .map(|(&i, &b)| {
-            let (fill, top_count) = match policy {
-                Policy::Rays { max, by_importance } => {
-                    (1, if by_importance { cap(i, max) } else { max })
-                }
-                Policy::Components { rpp } => (rpp, rpp),
-                Policy::Combined { max } => {
-                    let q = cap(i, max);
-                    (q.min(DEFAULT_COMPONENT_RPP), q)
-                }
-            };
-            Ladder {
-                level: if policy.has_levels() { 0 } else { b },
-                count: 0,
-                fill,
-                top_level: b,
-                top_count,
-            }
-        })
-        .collect();
     // The order of the work: importance descending, then row-major.
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.sort_by(|&a, &b| {
@@ -464,12 +482,80 @@ pub fn render_scheduled(
 
     // The probe: the branching of every component and a first model of ray times.
     let depth = dry_run_depth(scene, &options);
-    let (probe, probe_seconds) = CostModel::probe(scene, PROBE_SECONDS, &options)?;
+    let (probe, probe_seconds) = CostModel::probe(scene, PROBE_SECONDS, 1, &options)?;
     let level_cost = |model: &CostModel, level: usize| -> f64 {
         model
             .per_sample(plan.plan(), plan.graph(), depth, bands[level].upper)
             .unwrap_or(0.0)
     };
+    let q_of = |p: usize| match policy {
+        Policy::Combined { max } => cap(values[p], max),
+        _ => 1,
+    };
+    // The combined policy's first promotion, on the probe's model, is of every pixel or
+    // none: the probe alone does not know the time well enough to choose some, and a base
+    // pass at the top band for some pixels is a cost the render cannot cut short. The
+    // pixels promoted here render their base pass at the top band.
+    let promoted = match policy {
+        Policy::Combined { .. } => {
+            let c: Vec<f64> = (0..bands.len()).map(|l| level_cost(&probe, l)).collect();
+            let top = c.len() - 1;
+            let all = promote(
+                &order,
+                0,
+                |p| {
+                    f64::from(q_of(p).min(DEFAULT_COMPONENT_RPP)) * c[..=own[p]].iter().sum::<f64>()
+                },
+                |p| f64::from(q_of(p)) * c[top],
+                budget.left() * PROMOTE_EARLY,
+            );
+            if all == n { n } else { 0 }
+        }
+        _ => 0,
+    };
+    let top = bands.len() - 1;
+    let mut is_promoted = vec![false; n];
+    for &p in &order[..promoted] {
+        is_promoted[p as usize] = true;
+    }
+    let mut ladders: Vec<Ladder> = values
+        .iter()
+        .zip(&own)
+        .zip(&is_promoted)
+        .map(|((&i, &b), &promoted)| {
+            let (fill, top_count) = match policy {
+                Policy::Rays { max, by_importance } => {
+                    (1, if by_importance { cap(i, max) } else { max })
+                }
+                Policy::Components { rpp } => (rpp, rpp),
+                Policy::Combined { max } if promoted => (1, cap(i, max)),
+                Policy::Combined { max } => {
+                    let q = cap(i, max);
+                    (q.min(DEFAULT_COMPONENT_RPP), q)
+                }
+            };
+            let level = if promoted {
+                top
+            } else if policy.has_levels() {
+                0
+            } else {
+                b
+            };
+            Ladder {
+                level,
+                count: 0,
+                fill,
+                top_level: if promoted { top } else { b },
+                top_count,
+                jump: false,
+                hold: if promoted {
+                    top_count.min(DEFAULT_COMPONENT_RPP)
+                } else {
+                    u32::MAX
+                },
+            }
+        })
+        .collect();
     let predicted_base: f64 = {
         let mut per_level = vec![0u64; bands.len()];
         for l in &ladders {
@@ -540,6 +626,32 @@ pub fn render_scheduled(
             timing.record(l, p, pass.seconds * p / raw);
         }
     }
+    // The combined policy's second promotion, on the model refined by the base pass, each
+    // pixel's weight and the time actually left: more of the most important pixels jump
+    // from band 0 to the top band (their base sample at band 0 replaced).
+    if let Policy::Combined { .. } = policy {
+        let c: Vec<f64> = (0..bands.len())
+            .map(|l| costs[l] * timing.factor(l))
+            .collect();
+        let top = c.len() - 1;
+        let more = promote(
+            &order,
+            promoted,
+            |p| {
+                let f = f64::from(q_of(p).min(DEFAULT_COMPONENT_RPP));
+                weights[p] * ((f - 1.0) * c[0] + f * c[1..=own[p]].iter().sum::<f64>())
+            },
+            |p| {
+                let rest = if is_promoted[p] { q_of(p) - 1 } else { q_of(p) };
+                weights[p] * f64::from(rest) * c[top]
+            },
+            (budget.left() - CALL_SECONDS) * PROMOTE_SHARE,
+        );
+        for &p in &order[promoted..more] {
+            let p = p as usize;
+            ladders[p].promote(top, q_of(p).min(DEFAULT_COMPONENT_RPP));
+        }
+    }
     let predicted_base_own = (predicted_base - CALL_SECONDS).max(0.0);
     let first = Round {
         index: 0,
@@ -557,8 +669,12 @@ pub fn render_scheduled(
     let mut out_of_time = false;
     let mut index = 1;
     while !out_of_time {
+        // Promoted pixels beyond their first samples wait until every other pixel has
+        // climbed to its band: the component ladder's work comes before the extra rays.
+        let climbing = ladders.iter().any(Ladder::climbing);
         let steps: Vec<Step> = order
             .iter()
+            .filter(|&&p| !(climbing && ladders[p as usize].count >= ladders[p as usize].hold))
             .filter_map(|&p| ladders[p as usize].next(p))
             .collect();
         if steps.is_empty() {
@@ -682,6 +798,51 @@ pub fn render_scheduled(
         plan_stats,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The combined policy's promotion: how many of the most important pixels (a prefix of
+/// `order`, at least `from`, the pixels promoted already) climb the rays ladder at the top
+/// band, with every `{ }` item of the plan, instead of the component ladder of their own
+/// band. Pixels are promoted in importance order while the work left is predicted to fit
+/// `seconds`: `rays(p)` for a promoted pixel (its samples at the top band), `climb(p)`
+/// for every other (its climb to its own band at `min(4, q)` samples; the samples beyond,
+/// added last, are what a stopped render cuts). A budget that holds the rays policy's
+/// whole ladder promotes every pixel (its work is then the rays policy's on the plan at
+/// importance 1); one that holds no more than the component ladder promotes none.
+fn promote(
+    order: &[u32],
+    from: usize,
+    climb: impl Fn(usize) -> f64,
+    rays: impl Fn(usize) -> f64,
+    seconds: f64,
+) -> usize {
+    let mut total: f64 = order
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| {
+            if i < from {
+                rays(p as usize)
+            } else {
+                climb(p as usize)
+            }
+        })
+        .sum();
+    let mut promoted = from;
+    for &p in &order[from..] {
+        let p = p as usize;
+        let with = total - climb(p) + rays(p);
+        // A NaN prediction promotes nothing more.
+        use std::cmp::Ordering;
+        if !matches!(
+            with.partial_cmp(&seconds),
+            Some(Ordering::Less | Ordering::Equal)
+        ) {
+            break;
+        }
+        total = with;
+        promoted += 1;
+    }
+    promoted
 }
 
 /// Per pixel, its share of a sample's cost relative to the mean pixel: 1 + the rays its
@@ -1009,6 +1170,123 @@ mod tests {
         let (out, _, _, _, map, _) = run(
             "MT{TRSGD}3",
             Policy::Components { rpp: 4 },
+            0.3,
+            &mut rounds,
+        );
+        let v = map.values();
+        for a in 0..v.len() {
+            for b in 0..v.len() {
+                if v[a] > v[b] {
+                    assert!(out.levels[b] <= out.levels[a], "levels of {b} and {a}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_combined_policy_promotes_the_most_important_pixels_its_budget_holds() {
+        // Three bands, costlier up the bands; importance descending in `order`.
+        let values = [1.0f32, 0.9, 0.6, 0.3, 0.1, 0.0];
+        let own = [2, 2, 1, 1, 0, 0];
+        let order: Vec<u32> = (0..6).collect();
+        let costs = [1.0, 2.0, 4.0];
+        let q = |p: usize| {
+            RaysPerPixel {
+                min: 1,
+                max: 16,
+                mapping: Mapping::Linear,
+            }
+            .count(values[p])
+        };
+        let climb = |p: usize| f64::from(q(p).min(4)) * costs[..=own[p]].iter().sum::<f64>();
+        let rays = |p: usize| f64::from(q(p)) * costs[2];
+        let go = |from: usize, seconds: f64| promote(&order, from, climb, rays, seconds);
+        assert_eq!(
+            go(0, f64::INFINITY),
+            6,
+            "a budget that holds everything promotes every pixel"
+        );
+        assert_eq!(go(0, 0.0), 0);
+        // Those promoted already stay promoted.
+        assert_eq!(go(2, 0.0), 2);
+        // More time never promotes fewer pixels, and what is promoted fits.
+        let mut last = 0;
+        for seconds in (0..400).map(f64::from) {
+            let k = go(0, seconds);
+            assert!(k >= last, "{seconds} s: {k} after {last}");
+            let work: f64 = (0..6).map(|p| if p < k { rays(p) } else { climb(p) }).sum();
+            assert!(
+                k == 0 || work <= seconds,
+                "{seconds} s: {k} promoted, {work} s of work"
+            );
+            last = k;
+        }
+        assert_eq!(last, 6);
+
+        // A generous budget: every pixel at the top band with the rays policy's rays, the
+        // rays policy's image on the plan at importance 1.
+        let mut rounds = Vec::new();
+        let (out, _, scene, plan, map, options) = run(
+            "MT{TRSGD}3",
+            Policy::Combined { max: 16 },
+            60.0,
+            &mut rounds,
+        );
+        assert!(out.complete);
+        let top = out.bands.len() - 1;
+        assert!(out.levels.iter().all(|&l| l == top), "{:?}", out.levels);
+        let q: Vec<u32> = map
+            .values()
+            .iter()
+            .map(|&i| {
+                RaysPerPixel {
+                    min: 1,
+                    max: 16,
+                    mapping: Mapping::Linear,
+                }
+                .count(i)
+            })
+            .collect();
+        assert_eq!(out.counts, q);
+        let direct = render(
+            &scene,
+            &plan,
+            None,
+            &SampleBudget::PerPixel(q),
+            0..16,
+            &options,
+        )
+        .expect("renders");
+        assert!(close(&out.image, &direct.image));
+
+        // Budgets between: whatever was promoted, when, the image is the one-call render of
+        // every pixel's samples at its level.
+        for seconds in [0.2, 0.4, 0.8] {
+            let mut rounds = Vec::new();
+            let (out, _, scene, plan, _, options) = run(
+                "MT{TRSGD}3",
+                Policy::Combined { max: 16 },
+                seconds,
+                &mut rounds,
+            );
+            let counts = SampleBudget::PerPixel(out.counts.clone());
+            let direct = render(
+                &scene,
+                &plan,
+                Some(&out.seen),
+                &counts,
+                0..counts.max(),
+                &options,
+            )
+            .expect("renders");
+            assert!(close(&out.image, &direct.image), "{seconds} s");
+        }
+
+        // A tight one: a pixel of lower importance never at a higher level.
+        let mut rounds = Vec::new();
+        let (out, _, _, _, map, _) = run(
+            "MT{TRSGD}3",
+            Policy::Combined { max: 1 << 20 },
             0.3,
             &mut rounds,
         );

@@ -207,8 +207,20 @@ def scene_section(scene, rows, sim, tmp):
         pp = paper.get(p)
         out.append(f"| {p} | {total:.3f} | {g / total:.2f}x | {pp[0] if pp else ''} | {pp[1] if pp else ''} |")
     pred = {(t.split(":")[0], q): pred[(t, "cost", q)] for t in ("fixed:16", "balanced:256") for q in (2,)}
-    # Validation: the 2-processor prediction against the measured 2-worker render phases.
+    # Validation: the 2-processor prediction against the measured 2-worker render phases,
+    # and the workers' idle time between tiles from the tiles' start times.
     out.append("")
+    for tiles in ["fixed", "balanced"]:
+        row = rows[(scene, f"mpi 3 ranks t1 {tiles}")]
+        gaps, big = [], []
+        for st in row["stats"]:
+            for r in {t["rank"] for t in st["tiles"]}:
+                ts = sorted((t["started"], t["seconds"]) for t in st["tiles"] if t["rank"] == r)
+                g = [b[0] - (a[0] + a[1]) for a, b in zip(ts, ts[1:])]
+                gaps.append(sum(x for x in g if x > 0))
+                big.append(max(g) if g else 0.0)
+        out.append(f"- 2 workers × 1 thread, {tiles} tiles: idle between tiles {med(gaps):.3f} s per worker "
+                   f"(median over workers and repeats), longest gap {med(big) * 1e3:.1f} ms.")
     for tiles in ["fixed", "balanced"]:
         d = pred[(tiles, 2)]
         m3 = med([s["render_seconds"] for s in rows[(scene, f"mpi 3 ranks t1 {tiles}")]["stats"]])

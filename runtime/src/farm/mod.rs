@@ -7,7 +7,7 @@
 //! worker ──Hello{inputs hash}──▶ master        (every rank loaded the same scene and crex?)
 //! master ──Job{size, samples, tiles}──▶ every worker
 //! worker ──Want──▶ master ──Tile{i, its map, its budget} | NoMore──▶ worker
-//!                               (one Want per thread and one more: a tile waits queued)
+//!                               (one Want per thread and PREFETCH more: tiles wait queued)
 //! worker ──Done{i, film, rays, seconds} + Want──▶ master        … until every tile is back
 //! master ──Finish──▶ worker ──Bye{wall, busy}──▶ master
 //! master ──Abort{code}──▶ every worker          (a worker failed, or the master did)
@@ -99,8 +99,9 @@ impl fmt::Display for LinkError {
 }
 
 /// Waits for the next message, polling: MPI's blocking receive spins on a core, which on a
-/// machine whose cores render is a core lost. The pause grows from 20 µs to 1 ms while
-/// nothing arrives, so a busy farm answers at once and an idle rank costs nothing.
+/// machine whose cores render is a core lost. The pause grows from 20 µs to 100 µs while
+/// nothing arrives: a master answers a worker within a tenth of a millisecond (tiles at the
+/// end of a render take about a millisecond), at a few thousand wake-ups a second.
 fn receive(link: &mut dyn Link) -> Result<(usize, Vec<u8>), LinkError> {
     let mut pause = Duration::from_micros(20);
     loop {
@@ -108,9 +109,15 @@ fn receive(link: &mut dyn Link) -> Result<(usize, Vec<u8>), LinkError> {
             return Ok(m);
         }
         std::thread::sleep(pause);
-        pause = (pause * 2).min(Duration::from_millis(1));
+        pause = (pause * 2).min(MASTER_PAUSE);
     }
 }
+
+/// The longest pause of a master waiting for a message.
+const MASTER_PAUSE: Duration = Duration::from_micros(100);
+/// The longest pause of a worker waiting for the master (it wakes at once when one of its
+/// tiles is done).
+const WORKER_PAUSE: Duration = Duration::from_micros(250);
 
 /// What a worker sends the master.
 #[derive(Debug, Serialize, Deserialize)]
@@ -143,6 +150,8 @@ struct TileDone {
     sums: Vec<[f64; 3]>,
     stats: TraceStats,
     plan_stats: PlanStats,
+    /// Seconds from the job's arrival at the worker to the tile's start.
+    started: f64,
     seconds: f64,
 }
 
@@ -425,6 +434,9 @@ pub struct TileStats {
     pub rect: Rect,
     /// The rank that rendered it.
     pub rank: usize,
+    /// Seconds from the job's arrival at its worker to its start there.
+    #[serde(default)]
+    pub started: f64,
     /// Its render's seconds on one thread.
     pub seconds: f64,
     /// Its predicted cost ([`render::predicted_cost`], camera rays × plan steps).
@@ -714,6 +726,7 @@ impl<L: Link> Master<L> {
                         index: done.tile,
                         rect: (x, y, tw, th),
                         rank: from,
+                        started: done.started,
                         seconds: done.seconds,
                         predicted: predicted[i],
                         result_bytes,
@@ -867,7 +880,7 @@ fn name_of(m: &ToMaster) -> &'static str {
 }
 
 /// Tiles a worker asks for beyond one per thread.
-pub const PREFETCH: usize = 1;
+pub const PREFETCH: usize = 4;
 
 /// How a worker's service ended without error.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -917,16 +930,18 @@ pub fn serve<L: Link>(
     let spare: std::sync::Mutex<Vec<Work>> = std::sync::Mutex::new(Vec::new());
     let spare = &spare;
     pool.in_place_scope(|scope| -> Result<Served, FarmError> {
-        // One tile per thread and one queued behind them: a thread that finishes starts the
-        // queued tile at once instead of waiting a round trip to the master for its next.
+        // One tile per thread and PREFETCH queued behind them: a thread that finishes starts
+        // a queued tile at once instead of waiting a round trip to the master for its next,
+        // even when the last, cheapest tiles take less than a round trip.
         for _ in 0..threads + PREFETCH {
             tell(&mut link, &want)?;
         }
         let mut asking = true;
         let mut pause = Duration::from_micros(20);
+        let mut ready = None;
         loop {
             let mut idle = true;
-            while let Ok((tile, result)) = finished.try_recv() {
+            while let Some((tile, result)) = ready.take().or_else(|| finished.try_recv().ok()) {
                 idle = false;
                 match result {
                     Ok(done) => {
@@ -961,9 +976,9 @@ pub fn serve<L: Link>(
                         scope.spawn(move |_| {
                             let taken = spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
                             let mut work = taken.unwrap_or_else(|| job.blank());
-                            let result = work
-                                .fill(rect, &order, job.width)
-                                .and_then(|()| render_one(&mut work, t, rect, render_tile));
+                            let result = work.fill(rect, &order, job.width).and_then(|()| {
+                                render_one(&mut work, t, rect, started, render_tile)
+                            });
                             spare.lock().unwrap_or_else(|e| e.into_inner()).push(work);
                             // The receiver lives until the scope ends.
                             let _ = results.send((t, result));
@@ -983,8 +998,9 @@ pub fn serve<L: Link>(
                 }
             }
             if idle {
-                std::thread::sleep(pause);
-                pause = (pause * 2).min(Duration::from_millis(1));
+                // Wakes as soon as a tile is done; the master's messages wait at most `pause`.
+                ready = finished.recv_timeout(pause).ok();
+                pause = (pause * 2).min(WORKER_PAUSE);
             } else {
                 pause = Duration::from_micros(20);
             }
@@ -1013,6 +1029,7 @@ fn render_one(
     job: &mut Work,
     tile: u32,
     rect: Rect,
+    arrived: Instant,
     render_tile: &(dyn Fn(&mut Work, Rect) -> Result<RenderedTile, String> + Sync),
 ) -> Result<TileDone, String> {
     let start = Instant::now();
@@ -1030,6 +1047,7 @@ fn render_one(
         sums: out.film.sums,
         stats: out.stats,
         plan_stats: out.plan_stats,
+        started: start.duration_since(arrived).as_secs_f64(),
         seconds: start.elapsed().as_secs_f64(),
     })
 }

@@ -684,6 +684,17 @@ impl<L: Link> Master<L> {
         let mut trace = TraceStats::default();
         let mut plan_stats = PlanStats::default();
         let mut in_flight: Vec<Vec<u32>> = vec![Vec::new(); self.threads.len()];
+        // Requests held back: a worker queues tiles beyond its threads only as deep as there
+        // are tiles left per thread of the farm, so that near the end tiles go to free
+        // threads, not into queues while other workers run out.
+        let mut held = vec![0usize; self.threads.len()];
+        let all_threads: usize = self.threads.iter().map(|&t| t as usize).sum();
+        let threads = self.threads.clone();
+        let total = order.len();
+        let queue_ahead = |next: usize, in_flight: usize, from: usize| {
+            let depth = PREFETCH.min((total - next) / all_threads.max(1));
+            in_flight < threads[from - 1] as usize + depth
+        };
         let mut order_bytes = vec![0u64; tiles.len()];
         let (mut next, mut back) = (0usize, 0usize);
         let no_more = encode(&ToWorker::NoMore);
@@ -691,7 +702,9 @@ impl<L: Link> Master<L> {
             let (from, message, size) = self.next_sized()?;
             match message {
                 ToMaster::Want => {
-                    if next < order.len() {
+                    if next == order.len() {
+                        self.send(from, &no_more)?;
+                    } else if queue_ahead(next, in_flight[from - 1].len(), from) {
                         let t = order[next];
                         next += 1;
                         owner[t as usize] = Some(from);
@@ -702,7 +715,7 @@ impl<L: Link> Master<L> {
                         order_bytes[t as usize] = order.len() as u64;
                         self.send(from, &order)?;
                     } else {
-                        self.send(from, &no_more)?;
+                        held[from - 1] += 1;
                     }
                 }
                 ToMaster::Done(done) => {
@@ -737,6 +750,21 @@ impl<L: Link> Master<L> {
                     films[i] = Some(film);
                     back += 1;
                     in_flight[from - 1].retain(|&t| t as usize != i);
+                    // A thread of this worker is free: answer a request held back.
+                    while held[from - 1] > 0
+                        && next < order.len()
+                        && queue_ahead(next, in_flight[from - 1].len(), from)
+                    {
+                        held[from - 1] -= 1;
+                        let t = order[next];
+                        next += 1;
+                        owner[t as usize] = Some(from);
+                        in_flight[from - 1].push(t);
+                        let order = order_of(t, tiles[t as usize], w, importance, budget);
+                        let order = encode(&ToWorker::Tile(order));
+                        order_bytes[t as usize] = order.len() as u64;
+                        self.send(from, &order)?;
+                    }
                     say_in_flight(&in_flight, &tiles);
                     if let Some(progress) = &options.progress {
                         progress(render::Tiles {

@@ -4,7 +4,10 @@
 //!
 //! The model follows the protocol of [`super`]: the master sends the (small) job to each
 //! worker in turn; every processor (one render thread) keeps one tile rendering and
-//! [`super::PREFETCH`] more asked for, and asks again with each result; the master answers
+//! [`super::PREFETCH`] more asked for, and asks again with each result; the master queues
+//! tiles on a processor only as deep as there are tiles left per processor, holding a
+//! request back until the processor has room (near the end tiles go to idle processors,
+//! not into queues); it answers
 //! messages one at a time in arrival order, each taking `per_message` seconds; a message
 //! takes `latency` seconds plus its bytes over `bandwidth` to arrive; a processor renders its
 //! tiles in the order they arrive. The farm ends when the master has taken the last result.
@@ -111,10 +114,11 @@ pub fn simulate(
     let mut seq = 0;
     // The job goes to each worker in turn over the master's one link.
     let job = job_bytes as f64 / cost.bandwidth;
-    for w in 0..workers {
-        let arrives = (w + 1) as f64 * job + cost.latency;
-        for t in 0..threads {
-            for _ in 0..=super::PREFETCH {
+    // Every processor's first requests, round by round (as they arrive from many workers).
+    for _ in 0..=super::PREFETCH {
+        for w in 0..workers {
+            let arrives = (w + 1) as f64 * job + cost.latency;
+            for t in 0..threads {
                 heap.push(Arrival {
                     time: arrives + cost.latency,
                     seq,
@@ -128,40 +132,59 @@ pub fn simulate(
     let mut busy = vec![0.0; processors];
     // When each processor finishes the tiles it has.
     let mut free = vec![0.0f64; processors];
+    let mut in_flight = vec![0usize; processors];
+    let mut held = vec![0usize; processors];
+    let room = |next: usize, in_flight: usize| {
+        in_flight < 1 + super::PREFETCH.min((tiles.len() - next) / processors)
+    };
     let (mut master, mut next, mut back, mut end) = (0.0f64, 0, 0, 0.0);
     while let Some(a) = heap.pop() {
         master = master.max(a.time) + cost.per_message;
+        let p = a.processor;
+        let mut give = 0;
         if a.result {
             back += 1;
             end = master;
+            in_flight[p] -= 1;
             if back == tiles.len() {
                 break;
             }
-            continue;
+            if held[p] > 0 && room(next, in_flight[p]) {
+                held[p] -= 1;
+                give = 1;
+            }
+        } else if next < tiles.len() {
+            if room(next, in_flight[p]) {
+                give = 1;
+            } else {
+                held[p] += 1;
+            }
         }
-        let Some(tile) = tiles.get(next) else {
-            continue;
-        };
-        next += 1;
-        let p = a.processor;
-        busy[p] += tile.seconds;
-        let start = free[p].max(master + cost.transfer(tile.order_bytes));
-        free[p] = start + tile.seconds;
-        let arrives = free[p] + cost.transfer(tile.result_bytes);
-        heap.push(Arrival {
-            time: arrives,
-            seq,
-            processor: p,
-            result: true,
-        });
-        // The next request, sent just after the result, arrives just after it.
-        heap.push(Arrival {
-            time: arrives + 1.0 / cost.bandwidth,
-            seq: seq + 1,
-            processor: p,
-            result: false,
-        });
-        seq += 2;
+        for _ in 0..give {
+            let Some(tile) = tiles.get(next) else {
+                break;
+            };
+            next += 1;
+            in_flight[p] += 1;
+            busy[p] += tile.seconds;
+            let start = free[p].max(master + cost.transfer(tile.order_bytes));
+            free[p] = start + tile.seconds;
+            let arrives = free[p] + cost.transfer(tile.result_bytes);
+            heap.push(Arrival {
+                time: arrives,
+                seq,
+                processor: p,
+                result: true,
+            });
+            // The next request, sent just after the result, arrives just after it.
+            heap.push(Arrival {
+                time: arrives + 1.0 / cost.bandwidth,
+                seq: seq + 1,
+                processor: p,
+                result: false,
+            });
+            seq += 2;
+        }
     }
     let total: f64 = tiles.iter().map(|t| t.seconds).sum();
     let mean = total / processors as f64;

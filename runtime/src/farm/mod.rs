@@ -908,7 +908,7 @@ fn name_of(m: &ToMaster) -> &'static str {
 }
 
 /// Tiles a worker asks for beyond one per thread.
-pub const PREFETCH: usize = 4;
+pub const PREFETCH: usize = 1;
 
 /// How a worker's service ended without error.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -959,8 +959,9 @@ pub fn serve<L: Link>(
     let spare = &spare;
     pool.in_place_scope(|scope| -> Result<Served, FarmError> {
         // One tile per thread and PREFETCH queued behind them: a thread that finishes starts
-        // a queued tile at once instead of waiting a round trip to the master for its next,
-        // even when the last, cheapest tiles take less than a round trip.
+        // a queued tile at once instead of waiting a round trip to the master for its next.
+        // Deeper queues undo the most-expensive-first order where tiles per thread are few
+        // (a queue's tiles cannot move to a thread that runs out).
         for _ in 0..threads + PREFETCH {
             tell(&mut link, &want)?;
         }

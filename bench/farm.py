@@ -11,8 +11,8 @@ round the rows so that the machine's load falls on all of them alike, the median
 the whole command (MPI start-up, loading, the snapshot and map, the render, the file):
 
 * gold and selective on one process at 1 thread, selective at 2 threads (thread scaling);
-* under `mpirun`: 2 ranks (1 worker of 2 threads), 3 ranks with `--threads 1` (2 workers of
-  one thread), fixed (`fixed:16`) against balanced (`balanced:256`) tiles, with the farm's
+* under `mpirun`: 1 rank (the master renders alone, 2 threads), 2 ranks (1 worker of 2
+  threads), 3 ranks with `--threads 1` (2 workers of one thread), fixed (`fixed:16`) against balanced (`balanced:256`) tiles, with the farm's
   load balance and bytes from `--stats`; 4 ranks (oversubscribed) only for correctness;
 * every farm image is compared byte for byte with the single-process one.
 
@@ -73,6 +73,7 @@ def main():
             ("gold t1", ["--spp", "64", "--threads", "1"], None),
             ("selective t1", sel + ["--threads", "1"], None),
             ("selective t2", sel + ["--threads", "2"], None),
+            ("mpi 1 rank", sel + ["--threads", "2"], 1),
             ("mpi 2 ranks fixed", sel + ["--threads", "2", "--tiles", "fixed:16"], 2),
             ("mpi 2 ranks balanced", sel + ["--threads", "2", "--tiles", "balanced:256"], 2),
             ("mpi 3 ranks t1 fixed", sel + ["--threads", "1", "--tiles", "fixed:16"], 3),
@@ -135,7 +136,8 @@ def header(args):
         "",
         "Rows: the rays-per-pixel selective renderer of the paper's Table 5 (`--importance",
         "saliency --rpp 1..64`, crex `(DGSTRM)*`) against gold (`--spp 64`) on one thread; the",
-        "farm with 1 worker of 2 threads (2 ranks), 2 workers of one thread (3 ranks), and",
+        "farm of 1 rank (the master alone, 2 threads), 1 worker of 2 threads (2 ranks), 2 workers",
+        "of one thread (3 ranks), and",
         "3 workers oversubscribed (4 ranks, for correctness: the machine has 2 cores). Load",
         "balance: the busiest worker's busy time over the mean (1 is perfect), from `--stats`.",
         "",

@@ -4,9 +4,9 @@
 //!
 //! Building from a copy is what lets this fail: a file found through a path compiled in with
 //! `env!("CARGO_MANIFEST_DIR")` would still be found in the source tree the tests run in.
-//! The install is a dev-profile build whose intermediate files go to this test's own build
-//! folder, so the dependencies already built for the tests are reused; a release build (fat
-//! LTO, one codegen unit) would rebuild everything and take several times as long.
+//! The install is a dev-profile build whose intermediate files go to a build folder of its own
+//! under the tests' (built once, then reused); a release build (fat LTO, one codegen unit)
+//! would take several times as long.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -53,10 +53,12 @@ fn install(scratch: &Path) -> PathBuf {
     for entry in WORKSPACE {
         copy_tree(&workspace.join(entry), &source.join(entry));
     }
-    // This test's build folder holds every dependency already built, with the compiler flags
-    // of the copied `.cargo/config.toml` (other flags would rebuild them all); the install's
-    // own target folder keeps its binary from replacing the one the other tests run.
-    let build_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).parent().unwrap();
+    // A build folder of the install's own, kept between runs: sharing the tests' would let
+    // the install rebuild the workspace's crates from the copy in place, under the same
+    // names, and the tests' later steps (the doctests) would link against those. The
+    // install's own target folder keeps its binary from replacing the one the other tests
+    // run.
+    let build_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("installed-build");
     let root = scratch.join("root");
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let started = Instant::now();

@@ -458,6 +458,46 @@ struct Done {
     notes: Vec<String>,
 }
 
+/// A render of a fixed sample budget: on the farm if this process is its master, else here;
+/// through an irradiance cache built for it if `cache` asks for one (on the farm the master
+/// builds it and its time and rays count in the render's).
+#[allow(clippy::too_many_arguments)]
+fn render_budget(
+    farm: Option<&mut crate::farm::FarmMaster>,
+    scene: &Scene,
+    plan: &ScenePlan,
+    map: Option<&crex_runtime::ImportanceMap>,
+    budget: &SampleBudget,
+    samples: std::ops::Range<u32>,
+    options: &RenderOptions,
+    cache: Option<&crex_runtime::irradiance::CacheSettings>,
+    io: &mut Io<'_>,
+) -> Result<
+    (
+        crex_runtime::Rendered,
+        Option<crex_runtime::irradiance::IrradianceCache>,
+        Option<crex_runtime::farm::FarmStats>,
+    ),
+    CliError,
+> {
+    let Some(m) = farm else {
+        let (out, c) = crate::irradiance::render_maybe_cached(
+            scene, plan, map, budget, samples, options, cache, io,
+        )?;
+        return Ok((out, c, None));
+    };
+    let started = Instant::now();
+    let c = crate::irradiance::build_for_farm(scene, plan, map, budget, options, cache, io)?;
+    let (mut out, stats) = m
+        .render(scene, plan, map, budget, samples, options, c.as_ref())
+        .map_err(crate::farm::error)?;
+    if let Some(c) = &c {
+        out.stats.add(c.stats.rays);
+        out.seconds = started.elapsed().as_secs_f64();
+    }
+    Ok((out, c, Some(stats)))
+}
+
 /// What a farm's worker renders with: the scene, the plan and the options of the command,
 /// made as the master makes them.
 fn worker_inputs(args: &Args) -> Result<(Scene, ScenePlan, RenderOptions), CliError> {
@@ -588,39 +628,18 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         Rays::Uniform(spp) => {
             let spp = &spp.expect("resolved against the scene above");
             let budget = SampleBudget::Uniform(*spp);
-            let (out, c) = match farm.as_mut() {
-                Some(m) => {
-                    let started = Instant::now();
-                    let c = crate::irradiance::build_for_farm(
-                        &scene,
-                        &plan,
-                        map,
-                        &budget,
-                        &options,
-                        cache.as_ref(),
-                        io,
-                    )?;
-                    let (mut out, stats) = m
-                        .render(&scene, &plan, map, &budget, 0..*spp, &options, c.as_ref())
-                        .map_err(crate::farm::error)?;
-                    farm_stats = Some(stats);
-                    if let Some(c) = &c {
-                        out.stats.add(c.stats.rays);
-                        out.seconds = started.elapsed().as_secs_f64();
-                    }
-                    (out, c)
-                }
-                None => crate::irradiance::render_maybe_cached(
-                    &scene,
-                    &plan,
-                    map,
-                    &budget,
-                    0..*spp,
-                    &options,
-                    cache.as_ref(),
-                    io,
-                )?,
-            };
+            let (out, c, f) = render_budget(
+                farm.as_mut(),
+                &scene,
+                &plan,
+                map,
+                &budget,
+                0..*spp,
+                &options,
+                cache.as_ref(),
+                io,
+            )?;
+            farm_stats = f;
             built = c;
             Done {
                 image: out.image,
@@ -637,47 +656,18 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         Rays::ByImportance(r) => {
             let map = map.expect("--rpp is refused without a source");
             let budget = r.budget(map);
-            let (out, c) = match farm.as_mut() {
-                Some(m) => {
-                    let started = Instant::now();
-                    let c = crate::irradiance::build_for_farm(
-                        &scene,
-                        &plan,
-                        Some(map),
-                        &budget,
-                        &options,
-                        cache.as_ref(),
-                        io,
-                    )?;
-                    let (mut out, stats) = m
-                        .render(
-                            &scene,
-                            &plan,
-                            Some(map),
-                            &budget,
-                            0..r.max,
-                            &options,
-                            c.as_ref(),
-                        )
-                        .map_err(crate::farm::error)?;
-                    farm_stats = Some(stats);
-                    if let Some(c) = &c {
-                        out.stats.add(c.stats.rays);
-                        out.seconds = started.elapsed().as_secs_f64();
-                    }
-                    (out, c)
-                }
-                None => crate::irradiance::render_maybe_cached(
-                    &scene,
-                    &plan,
-                    Some(map),
-                    &budget,
-                    0..r.max,
-                    &options,
-                    cache.as_ref(),
-                    io,
-                )?,
-            };
+            let (out, c, f) = render_budget(
+                farm.as_mut(),
+                &scene,
+                &plan,
+                Some(map),
+                &budget,
+                0..r.max,
+                &options,
+                cache.as_ref(),
+                io,
+            )?;
+            farm_stats = f;
             built = c;
             let SampleBudget::PerPixel(counts) = budget else {
                 unreachable!("a budget from importance is per pixel")

@@ -704,16 +704,6 @@ impl<L: Link> Master<L> {
                 ToMaster::Want => {
                     if next == order.len() {
                         self.send(from, &no_more)?;
-                    } else if queue_ahead(next, in_flight[from - 1].len(), from) {
-                        let t = order[next];
-                        next += 1;
-                        owner[t as usize] = Some(from);
-                        in_flight[from - 1].push(t);
-                        say_in_flight(&in_flight, &tiles);
-                        let order = order_of(t, tiles[t as usize], w, importance, budget);
-                        let order = encode(&ToWorker::Tile(order));
-                        order_bytes[t as usize] = order.len() as u64;
-                        self.send(from, &order)?;
                     } else {
                         held[from - 1] += 1;
                     }
@@ -750,22 +740,6 @@ impl<L: Link> Master<L> {
                     films[i] = Some(film);
                     back += 1;
                     in_flight[from - 1].retain(|&t| t as usize != i);
-                    // A thread of this worker is free: answer a request held back.
-                    while held[from - 1] > 0
-                        && next < order.len()
-                        && queue_ahead(next, in_flight[from - 1].len(), from)
-                    {
-                        held[from - 1] -= 1;
-                        let t = order[next];
-                        next += 1;
-                        owner[t as usize] = Some(from);
-                        in_flight[from - 1].push(t);
-                        let order = order_of(t, tiles[t as usize], w, importance, budget);
-                        let order = encode(&ToWorker::Tile(order));
-                        order_bytes[t as usize] = order.len() as u64;
-                        self.send(from, &order)?;
-                    }
-                    say_in_flight(&in_flight, &tiles);
                     if let Some(progress) = &options.progress {
                         progress(render::Tiles {
                             done: back as u64,
@@ -789,6 +763,23 @@ impl<L: Link> Master<L> {
                     ));
                 }
             }
+            // Answer the worker's requests that its queue has room for: a new request, or
+            // one held back until a tile of its came back.
+            while held[from - 1] > 0
+                && next < order.len()
+                && queue_ahead(next, in_flight[from - 1].len(), from)
+            {
+                held[from - 1] -= 1;
+                let t = order[next];
+                next += 1;
+                owner[t as usize] = Some(from);
+                in_flight[from - 1].push(t);
+                let order = order_of(t, tiles[t as usize], w, importance, budget);
+                let order = encode(&ToWorker::Tile(order));
+                order_bytes[t as usize] = order.len() as u64;
+                self.send(from, &order)?;
+            }
+            say_in_flight(&in_flight, &tiles);
         }
         stats.render_seconds = start.elapsed().as_secs_f64();
         crate::output::say_on_interrupt(None);

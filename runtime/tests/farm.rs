@@ -116,6 +116,18 @@ fn farm<'a>(
     })
 }
 
+/// `render` taking at least 2 ms a tile: the test images' tiles take a tenth of that, and one
+/// worker could then render them all before another has started, which is demand-driven
+/// scheduling but leaves the other workers with nothing to show.
+fn paced<'a>(
+    render: impl Fn(&mut Work, Rect) -> Result<RenderedTile, String> + Sync + 'a,
+) -> Box<Renderer<'a>> {
+    Box::new(move |work: &mut Work, rect: Rect| {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+        render(work, rect)
+    })
+}
+
 #[test]
 fn a_farm_renders_the_single_process_image_bit_for_bit() {
     let s = setup();
@@ -135,7 +147,7 @@ fn a_farm_renders_the_single_process_image_bit_for_bit() {
         };
         let hash = inputs_hash(&s.scene, &s.plan, &opts);
         let (out, served) = farm(&s, &opts, None, workers, threads, &|_| Ok(hash), &|_| {
-            Box::new(tile_renderer(&s.scene, &s.plan, &opts))
+            paced(tile_renderer(&s.scene, &s.plan, &opts))
         });
         let (image, stats) = out.unwrap();
         let what = format!("{workers} workers of {threads} threads, balanced {balanced:?}");
@@ -234,9 +246,10 @@ fn a_worker_that_fails_a_tile_stops_the_farm_with_its_rank_and_tile() {
     let s = setup();
     let opts = options(1);
     let hash = inputs_hash(&s.scene, &s.plan, &opts);
-    // Rank 2 panics on the tile at (8, 8); the others render.
+    // Rank 2 panics on the tile at (8, 8) and fails every other; the others render, slowly
+    // enough that rank 2 is handed tiles.
     let (out, served) = farm(&s, &opts, None, 3, 1, &|_| Ok(hash), &|rank| {
-        let good = tile_renderer(&s.scene, &s.plan, &opts);
+        let good = paced(tile_renderer(&s.scene, &s.plan, &opts));
         Box::new(move |work: &mut Work, rect: Rect| {
             if rank == 2 {
                 assert!(rect.0 != 8 || rect.1 != 8, "a fault on the node");

@@ -73,9 +73,11 @@ pub struct Args {
     #[arg(long)]
     pub no_prune: bool,
     /// How the image is cut into the tiles the threads take: `fixed:N` (squares of N
-    /// pixels, default `fixed:16`) or `balanced[:N]` (N tiles of equal predicted cost, from
-    /// each pixel's samples and the `{ }` items its importance receives; default 256). The
-    /// image is the same either way.
+    /// pixels, default `fixed:16`), `balanced[:N]` (N tiles of equal predicted cost, from
+    /// each pixel's samples, the `{ }` items its importance receives and, with a saliency
+    /// map, what the snapshot's paths cost there; default 256) or `guided[:N]` (about N
+    /// tiles cut by the same cost in levels of halving cost, so that the last tiles a farm
+    /// hands out are the cheapest). The image is the same either way.
     #[arg(long, value_name = "TILING", default_value = "fixed:16")]
     pub tiles: String,
     /// Extra outputs, comma-separated: `importance` (the map), `components`
@@ -596,6 +598,10 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     match tiling {
         Tiling::Fixed(edge) => options.tile = edge,
         Tiling::Balanced(n) => options.balanced_tiles = Some(n),
+        Tiling::Guided(n) => {
+            options.balanced_tiles = Some(n);
+            options.guided = true;
+        }
     }
     if let Some(m) = farm.as_mut() {
         m.agree(crex_runtime::farm::inputs_hash(&scene, &plan, &options))
@@ -607,6 +613,12 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let importance =
         args.importance
             .evaluate(source.as_ref(), &scene, &plan, &tags, &options, io.stderr)?;
+    // The snapshot's measured cost per sample weighs the balanced tiles and the farm's order
+    // (never the image).
+    options.sample_cost = importance
+        .as_ref()
+        .and_then(|e| e.sample_cost.as_deref())
+        .map(Into::into);
     let map = importance.as_ref().map(|e| &e.map);
     // The snapshot a saliency map was computed from, or one rendered for the AOV alone,
     // before the image: its time counts in the total (and in a time budget).

@@ -320,4 +320,61 @@ mod mpi {
         );
         no_outputs_in(&dir);
     }
+
+    /// Large tiles make large messages both ways: orders of a tile's map and budget from the
+    /// master, results of its film from the workers. Standard MPI sends of such messages
+    /// wait for their receiver, so a master handing out a tile while a worker returns one
+    /// would wait on each other for ever unless a send takes in what arrives meanwhile.
+    /// The farm must finish (within a deadline, or the test fails rather than hangs) with
+    /// the single-process image.
+    #[test]
+    fn large_tiles_both_ways_at_once_do_not_deadlock_the_farm() {
+        let dir = tmp("farm", "large");
+        std::fs::create_dir_all(&dir).unwrap();
+        let alone = dir.join("alone.exr");
+        let farmed = dir.join("farmed.exr");
+        let large = |out: &Path| {
+            let mut a = render_args(out, &["--tiles", "fixed:96"]);
+            for (from, to) in [
+                ("64x48", "576x384"),
+                ("1..6", "1..2"),
+                ("TTM{RSGDTTRSG}", "D"),
+            ] {
+                let at = a.iter().position(|v| v == from).unwrap();
+                a[at] = to.into();
+            }
+            a
+        };
+        let o = crex(&large(&alone).iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let mut args = large(&farmed);
+        args.push("--mpi".into());
+        let mut child = mpirun()
+            .args(["-np", "3", CREX])
+            .args(&args)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if start.elapsed() > Duration::from_secs(120) {
+                let _ = child.kill();
+                let _ = Command::new("pkill")
+                    .args(["-9", "-f", farmed.to_str().unwrap()])
+                    .status();
+                panic!("the farm of large tiles did not finish in 120 s: deadlocked");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        assert!(status.success());
+        assert_eq!(
+            std::fs::read(&alone).unwrap(),
+            std::fs::read(&farmed).unwrap(),
+            "the farm's image differs from the single-process one"
+        );
+    }
 }

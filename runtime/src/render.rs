@@ -69,6 +69,8 @@ pub struct RenderOptions {
     /// Instead of fixed tiles, this many tiles of equal predicted cost
     /// ([`crate::tiles::balanced`] of [`predicted_cost`]).
     pub balanced_tiles: Option<u32>,
+    /// Balanced tiles cut in levels of halving cost instead ([`crate::tiles::guided`]).
+    pub guided: bool,
     /// Upper bound on camera rays in flight per tile and pass.
     pub max_rays_per_pass: u32,
     /// How random numbers are drawn.
@@ -79,6 +81,11 @@ pub struct RenderOptions {
     pub max_depth: Option<u32>,
     /// Called as tiles finish.
     pub progress: Option<Progress>,
+    /// The measured relative cost of one sample at each pixel (row-major, mean 1; see
+    /// [`sample_costs`]), from the snapshot: with it [`predicted_cost`] weighs each pixel's
+    /// samples by what its paths cost, not by their count alone. It changes which tiles a
+    /// render cuts and the order a farm hands them out in, never the image.
+    pub sample_cost: Option<Arc<[f32]>>,
 }
 
 impl fmt::Debug for RenderOptions {
@@ -88,11 +95,13 @@ impl fmt::Debug for RenderOptions {
             .field("threads", &self.threads)
             .field("tile", &self.tile)
             .field("balanced_tiles", &self.balanced_tiles)
+            .field("guided", &self.guided)
             .field("max_rays_per_pass", &self.max_rays_per_pass)
             .field("sampler", &self.sampler)
             .field("size", &self.size)
             .field("max_depth", &self.max_depth)
             .field("progress", &self.progress.is_some())
+            .field("sample_cost", &self.sample_cost.is_some())
             .finish()
     }
 }
@@ -104,11 +113,13 @@ impl Default for RenderOptions {
             threads: None,
             tile: 16,
             balanced_tiles: None,
+            guided: false,
             max_rays_per_pass: 4096,
             sampler: Sampler::default(),
             size: None,
             max_depth: None,
             progress: None,
+            sample_cost: None,
         }
     }
 }
@@ -514,7 +525,11 @@ pub const BALANCED_MIN_SIDE: u32 = 4;
 /// The predicted cost of each pixel of a render, row-major: its samples times the plan's
 /// steps its importance band runs (the `{ }` items it receives, plus one for the rest of the
 /// plan) — the seed paper's importance map as a cost predictor, extended from primary rays to
-/// components.
+/// components — times, with `sample_cost` (one value per pixel, else ignored), the measured
+/// relative cost of a sample there: what a path costs depends on what it hits (a pixel that
+/// sees the light ends at once, one that sees glass branches), which the importance map does
+/// not know.
+#[allow(clippy::too_many_arguments)]
 pub fn predicted_cost(
     plan: &ScenePlan,
     importance: Option<&ImportanceMap>,
@@ -522,19 +537,70 @@ pub fn predicted_cost(
     samples: &Range<u32>,
     width: u32,
     height: u32,
+    sample_cost: Option<&[f32]>,
 ) -> Vec<f64> {
     let groups = plan.plan().brace_groups();
     let bands = plan.plan().brace_bands();
     let items =
         |band: crex::plan::Band| -> f64 { groups.iter().map(|g| g.received(band) as f64).sum() };
     let per_band: Vec<f64> = bands.iter().map(|&b| 1.0 + items(b)).collect();
+    let n = width as usize * height as usize;
+    let sample_cost = sample_cost.filter(|c| c.len() == n);
     (0..width * height)
         .map(|p| {
             let i = importance.map_or(1.0, |m| m.values()[p as usize]);
             let band = crate::aov::band_of(&bands, i);
-            f64::from(budget.rendered(p, samples)) * per_band[band]
+            let weight = sample_cost.map_or(1.0, |c| {
+                let v = f64::from(c[p as usize]);
+                if v.is_finite() && v > 0.0 { v } else { 0.0 }
+            });
+            f64::from(budget.rendered(p, samples)) * per_band[band] * weight
         })
         .collect()
+}
+
+/// Per pixel, the closest hits of the paths its samples started: an observer of a render
+/// (the snapshot, a time budget's base pass) whose counts measure what a sample costs where.
+#[derive(Clone, Debug, Default)]
+pub struct PixelHits {
+    first: u32,
+    counts: Vec<u32>,
+}
+
+impl HitObserver for PixelHits {
+    fn hit(&mut self, ray: &crate::wavefront::PathRay, _: &crate::geometry::Hit) {
+        if self.counts.is_empty() {
+            self.first = ray.pixel;
+        }
+        if ray.pixel < self.first {
+            let shift = (self.first - ray.pixel) as usize;
+            self.counts.splice(0..0, std::iter::repeat_n(0, shift));
+            self.first = ray.pixel;
+        }
+        let i = (ray.pixel - self.first) as usize;
+        if i >= self.counts.len() {
+            self.counts.resize(i + 1, 0);
+        }
+        self.counts[i] += 1;
+    }
+}
+
+/// Per pixel of a `width` × `height` pass observed by [`PixelHits`], the cost of its
+/// samples relative to the mean pixel: one (its camera ray) plus the hits its paths made,
+/// over the image's mean of that.
+pub fn sample_costs(pass: &Pass<PixelHits>, width: u32, height: u32) -> Vec<f64> {
+    let n = width as usize * height as usize;
+    let mut rays = vec![1.0f64; n];
+    for o in &pass.observers {
+        for (i, &c) in o.counts.iter().enumerate() {
+            let p = o.first as usize + i;
+            if p < n {
+                rays[p] += f64::from(c);
+            }
+        }
+    }
+    let mean = rays.iter().sum::<f64>() / n.max(1) as f64;
+    rays.iter().map(|r| r / mean.max(1e-12)).collect()
 }
 
 /// One tile of a render, as a farm's worker renders it.
@@ -608,7 +674,7 @@ pub(crate) fn render_rect_traced(
     })
 }
 
-/// The tiles of a render with `options`: fixed squares, or balanced ones from
+/// The tiles of a render with `options`: fixed squares, or balanced or guided ones from
 /// [`predicted_cost`]; a farm hands out the same tiles the render would run.
 pub fn tiles_of(
     plan: &ScenePlan,
@@ -621,8 +687,21 @@ pub fn tiles_of(
     match options.balanced_tiles {
         None => tile_rects(w, h, options.tile),
         Some(n) => {
-            let cost = predicted_cost(plan, importance, budget, samples, w, h);
-            crate::tiles::balanced(&cost, w, h, n, options.tile.clamp(1, BALANCED_MIN_SIDE))
+            let cost = predicted_cost(
+                plan,
+                importance,
+                budget,
+                samples,
+                w,
+                h,
+                options.sample_cost.as_deref(),
+            );
+            let min_side = options.tile.clamp(1, BALANCED_MIN_SIDE);
+            if options.guided {
+                crate::tiles::guided(&cost, w, h, n, min_side)
+            } else {
+                crate::tiles::balanced(&cost, w, h, n, min_side)
+            }
         }
     }
 }

@@ -48,10 +48,12 @@ use crate::cost::{CostModel, dry_run_depth};
 use crate::film::Image;
 use crate::importance::ImportanceMap;
 use crate::rays::{Mapping, RaysPerPixel};
-use crate::render::{Pass, RenderError, RenderOptions, SampleBudget, render_pass};
+use crate::render::{
+    Pass, PixelHits, RenderError, RenderOptions, SampleBudget, render_pass, sample_costs,
+};
 use crate::scene::Scene;
 use crate::scene_plan::ScenePlan;
-use crate::wavefront::{HitObserver, PathRay, TraceStats};
+use crate::wavefront::TraceStats;
 
 /// The default largest rays per pixel of the rays and combined policies (the paper's 16).
 pub const DEFAULT_MAX_RPP: u32 = 16;
@@ -288,31 +290,6 @@ pub struct Scheduled {
     pub plan_stats: PlanStats,
     /// Wall-clock seconds from the probe to the last piece.
     pub seconds: f64,
-}
-
-/// Per pixel, the rays its camera ray's path hit (an observer of the base pass).
-#[derive(Default)]
-struct HitCounts {
-    first: u32,
-    counts: Vec<u32>,
-}
-
-impl HitObserver for HitCounts {
-    fn hit(&mut self, ray: &PathRay, _: &crate::geometry::Hit) {
-        if self.counts.is_empty() {
-            self.first = ray.pixel;
-        }
-        if ray.pixel < self.first {
-            let shift = (self.first - ray.pixel) as usize;
-            self.counts.splice(0..0, std::iter::repeat_n(0, shift));
-            self.first = ray.pixel;
-        }
-        let i = (ray.pixel - self.first) as usize;
-        if i >= self.counts.len() {
-            self.counts.resize(i + 1, 0);
-        }
-        self.counts[i] += 1;
-    }
 }
 
 /// One pixel's state and its ladder: samples up to `fill` at its level, then its level up
@@ -602,9 +579,9 @@ pub fn render_scheduled(
         &base_budget,
         0..base,
         &options,
-        &HitCounts::default,
+        &PixelHits::default,
     )?;
-    let weights = pixel_weights(&pass, w, h);
+    let weights = sample_costs(&pass, w, h);
     state.apply(&pass, &|_| Some((0..base, true)), w);
     for l in ladders.iter_mut() {
         l.count = base;
@@ -843,23 +820,6 @@ fn promote(
         promoted += 1;
     }
     promoted
-}
-
-/// Per pixel, its share of a sample's cost relative to the mean pixel: 1 + the rays its
-/// base-pass paths hit, over the image's mean of that.
-fn pixel_weights(pass: &Pass<HitCounts>, w: u32, h: u32) -> Vec<f64> {
-    let n = w as usize * h as usize;
-    let mut rays = vec![1.0f64; n];
-    for o in &pass.observers {
-        for (i, &c) in o.counts.iter().enumerate() {
-            let p = o.first as usize + i;
-            if p < n {
-                rays[p] += f64::from(c);
-            }
-        }
-    }
-    let mean = rays.iter().sum::<f64>() / n.max(1) as f64;
-    rays.iter().map(|r| r / mean.max(1e-12)).collect()
 }
 
 /// Measured over predicted seconds per level, over the pieces rendered at it; a level

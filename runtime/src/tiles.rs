@@ -17,6 +17,8 @@ pub enum Tiling {
     Fixed(u32),
     /// This many tiles of equal predicted cost.
     Balanced(u32),
+    /// This many tiles cut by predicted cost in levels of halving cost ([`guided`]).
+    Guided(u32),
 }
 
 /// The most tiles a balanced cut makes (a typo, not a request).
@@ -25,7 +27,7 @@ pub const MAX_TILES: u32 = 1 << 16;
 impl std::str::FromStr for Tiling {
     type Err = String;
 
-    /// `balanced`, `balanced:N` or `fixed:N`.
+    /// `balanced`, `balanced:N`, `guided`, `guided:N` or `fixed:N`.
     fn from_str(s: &str) -> Result<Tiling, String> {
         let count = |v: &str, what: &str, max: u32| -> Result<u32, String> {
             v.parse::<u32>()
@@ -35,20 +37,27 @@ impl std::str::FromStr for Tiling {
         };
         match s.trim() {
             "balanced" => Ok(Tiling::Balanced(DEFAULT_BALANCED)),
+            "guided" => Ok(Tiling::Guided(DEFAULT_BALANCED)),
             t => {
                 if let Some(n) = t.strip_prefix("balanced:") {
                     return Ok(Tiling::Balanced(count(n, "the tile count", MAX_TILES)?));
+                }
+                if let Some(n) = t.strip_prefix("guided:") {
+                    return Ok(Tiling::Guided(count(n, "the tile count", MAX_TILES)?));
                 }
                 if let Some(n) = t.strip_prefix("fixed:") {
                     return Ok(Tiling::Fixed(count(n, "the tile edge", 1 << 14)?));
                 }
                 Err(format!(
-                    "`{s}`: expected `fixed:N` (tile edge) or `balanced[:N]` (tile count)"
+                    "`{s}`: expected `fixed:N` (tile edge), `balanced[:N]` or `guided[:N]` (tile count)"
                 ))
             }
         }
     }
 }
+
+/// Levels of a guided cut below its last: each holds half the cost left, the last the rest.
+pub const GUIDED_LEVELS: u32 = 2;
 
 /// Tiles of a balanced cut when the count is not given: enough for a demand-driven farm to
 /// even out at the end, few enough that each is worth handing out.
@@ -80,6 +89,40 @@ pub fn balanced(cost: &[f64], width: u32, height: u32, count: u32, min_side: u32
         min_side.max(1),
         &mut out,
     );
+    out.sort_by_key(|&(x, y, _, _)| (y, x));
+    out
+}
+
+/// About `count` tiles covering the image exactly once, cut by `cost` in levels: the image
+/// is halved by cost; one half is cut into `k` tiles of equal cost (as [`balanced`] cuts),
+/// the other halved again, [`GUIDED_LEVELS`] times, and what is left is cut into `2k`
+/// tiles, with `k = count / (GUIDED_LEVELS + 2)`. Every level's tiles then hold half the
+/// cost of the level before, and the last `2k` the least. Fewer tiles than levels need are
+/// cut as [`balanced`] cuts them. Ordered by position, like [`balanced`].
+pub fn guided(cost: &[f64], width: u32, height: u32, count: u32, min_side: u32) -> Vec<Rect> {
+    let k = count / (GUIDED_LEVELS + 2);
+    if k == 0 {
+        return balanced(cost, width, height, count, min_side);
+    }
+    assert_eq!(
+        cost.len(),
+        width as usize * height as usize,
+        "one cost per pixel"
+    );
+    let min_side = min_side.max(1);
+    let mut out = Vec::new();
+    let mut rest = (0, 0, width, height);
+    for _ in 0..GUIDED_LEVELS {
+        let mut halves = Vec::new();
+        cut(cost, width, rest, 2, min_side, &mut halves);
+        let [level, next] = halves[..] else {
+            // Too small to halve: what is left is the last level.
+            break;
+        };
+        cut(cost, width, level, k, min_side, &mut out);
+        rest = next;
+    }
+    cut(cost, width, rest, 2 * k, min_side, &mut out);
     out.sort_by_key(|&(x, y, _, _)| (y, x));
     out
 }
@@ -258,7 +301,103 @@ mod tests {
                 proptest::prop_assert!(tw >= min_side.min(w) && th >= min_side.min(h));
             }
             proptest::prop_assert_eq!(r, balanced(&cost, w, h, count, min_side));
+            let g = guided(&cost, w, h, count, min_side);
+            covers_exactly_once(&g, w, h);
+            proptest::prop_assert!(g.len() <= count as usize);
+            for &(_, _, tw, th) in &g {
+                proptest::prop_assert!(tw >= min_side.min(w) && th >= min_side.min(h));
+            }
         }
+    }
+
+    /// The guided cut of a frame with an expensive corner: its tiles, by predicted cost,
+    /// come in levels whose costs halve (within the cut's granularity), and its cheapest
+    /// tiles cost a small part of the balanced cut's, at about the same count.
+    #[test]
+    fn guided_tiles_come_in_levels_of_halving_cost() {
+        let (w, h) = (256u32, 192u32);
+        let cost: Vec<f64> = (0..w * h)
+            .map(|p| {
+                let (x, y) = (p % w, p / w);
+                if (100..160).contains(&x) && (50..120).contains(&y) {
+                    20.0
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let total: f64 = cost.iter().sum();
+        let g = guided(&cost, w, h, 240, 2);
+        covers_exactly_once(&g, w, h);
+        let k = 240 / (GUIDED_LEVELS + 2);
+        assert_eq!(g.len() as u32, (GUIDED_LEVELS + 2) * k);
+        let mut c: Vec<f64> = g.iter().map(|&r| tile_cost(&cost, w, r)).collect();
+        c.sort_by(|a, b| b.total_cmp(a));
+        let mut start = 0;
+        for level in 0..=GUIDED_LEVELS {
+            let n = if level == GUIDED_LEVELS { 2 * k } else { k } as usize;
+            let want = total / f64::from(1 << (level + 1)) / n as f64
+                * if level == GUIDED_LEVELS { 2.0 } else { 1.0 };
+            let tiles = &c[start..start + n];
+            let mean = tiles.iter().sum::<f64>() / n as f64;
+            assert!(
+                (mean / want - 1.0).abs() < 0.05,
+                "level {level}: mean {mean}, want {want}"
+            );
+            start += n;
+        }
+        let b = balanced(&cost, w, h, 240, 2);
+        let cheapest_balanced = b
+            .iter()
+            .map(|&r| tile_cost(&cost, w, r))
+            .fold(f64::INFINITY, f64::min);
+        assert!(c[c.len() - 1] < 0.4 * cheapest_balanced);
+        assert_eq!(g, guided(&cost, w, h, 240, 2));
+    }
+
+    /// Why guided tiles exist: on a simulated demand-driven farm of 16 processors, whose
+    /// tiles take their predicted cost give or take up to 40% (a prediction's error, a
+    /// shared core), guided tiles end closer to the perfect makespan than balanced ones.
+    #[test]
+    fn guided_tiles_shorten_the_farms_tail() {
+        use crate::farm::sim::{MessageCost, SimTile, simulate};
+        let (w, h) = (256u32, 256u32);
+        let cost: Vec<f64> = (0..w * h)
+            .map(|p| 1.0 + f64::from((p % w) / 32) + if p / w < 64 { 8.0 } else { 0.0 })
+            .collect();
+        let free = MessageCost {
+            latency: 0.0,
+            bandwidth: f64::INFINITY,
+            per_message: 0.0,
+        };
+        let noisy = |rects: &[Rect]| -> Vec<SimTile> {
+            let mut tiles: Vec<(f64, SimTile)> = rects
+                .iter()
+                .enumerate()
+                .map(|(i, &r)| {
+                    let c = tile_cost(&cost, w, r);
+                    let u = ((i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64
+                        / (1u64 << 53) as f64;
+                    let tile = SimTile {
+                        seconds: c * (0.6 + 0.8 * u) * 1e-6,
+                        result_bytes: 0,
+                        order_bytes: 0,
+                    };
+                    (c, tile)
+                })
+                .collect();
+            // Most expensive first by prediction, as the farm hands them out.
+            tiles.sort_by(|a, b| b.0.total_cmp(&a.0));
+            tiles.into_iter().map(|(_, t)| t).collect()
+        };
+        let b = simulate(&noisy(&balanced(&cost, w, h, 256, 4)), 16, 1, 0, &free);
+        let g = simulate(&noisy(&guided(&cost, w, h, 256, 4)), 16, 1, 0, &free);
+        assert!(
+            g.efficiency > b.efficiency + 0.01,
+            "guided {} against balanced {}",
+            g.efficiency,
+            b.efficiency
+        );
     }
 
     #[test]
@@ -266,11 +405,15 @@ mod tests {
         assert_eq!("fixed:16".parse(), Ok(Tiling::Fixed(16)));
         assert_eq!("balanced".parse(), Ok(Tiling::Balanced(DEFAULT_BALANCED)));
         assert_eq!("balanced:64".parse(), Ok(Tiling::Balanced(64)));
+        assert_eq!("guided".parse(), Ok(Tiling::Guided(DEFAULT_BALANCED)));
+        assert_eq!("guided:300".parse(), Ok(Tiling::Guided(300)));
         for bad in [
             "fixed:0",
             "fixed:x",
             "balanced:0",
             "balanced:99999999",
+            "guided:0",
+            "guided:",
             "squares",
         ] {
             assert!(bad.parse::<Tiling>().is_err(), "{bad}");

@@ -291,6 +291,7 @@ mod tests {
                 warnings: vec!["a warning".into()],
                 seconds: wall.elapsed().as_secs_f64(),
                 snapshot: None,
+                sample_cost: None,
                 view: None,
             }))
         }

@@ -439,8 +439,12 @@ pub struct TileStats {
     pub started: f64,
     /// Its render's seconds on one thread.
     pub seconds: f64,
-    /// Its predicted cost ([`render::predicted_cost`], camera rays × plan steps).
+    /// Its predicted cost ([`render::predicted_cost`]: camera rays × plan steps × the
+    /// snapshot's measured cost of a sample, when there is one).
     pub predicted: f64,
+    /// Rays it traced, closest-hit and shadow: its work, free of the machine's noise.
+    #[serde(default)]
+    pub rays: u64,
     /// Bytes of its result message.
     pub result_bytes: u64,
     /// Bytes of the message that handed it out (its part of the map and budget).
@@ -633,7 +637,15 @@ impl<L: Link> Master<L> {
         }
         let start = Instant::now();
         let tiles = render::tiles_of(plan, importance, budget, &samples, (w, h), options);
-        let cost = render::predicted_cost(plan, importance, budget, &samples, w, h);
+        let cost = render::predicted_cost(
+            plan,
+            importance,
+            budget,
+            &samples,
+            w,
+            h,
+            options.sample_cost.as_deref(),
+        );
         let predicted: Vec<f64> = tiles
             .iter()
             .map(|&(x, y, tw, th)| {
@@ -732,6 +744,7 @@ impl<L: Link> Master<L> {
                         started: done.started,
                         seconds: done.seconds,
                         predicted: predicted[i],
+                        rays: done.stats.rays + done.stats.shadow_rays,
                         result_bytes,
                         order_bytes: order_bytes[i],
                     });

@@ -69,6 +69,59 @@ pub struct Simulated {
     pub efficiency: f64,
 }
 
+/// The tiles of repeated runs of one render (the same tiles, in any order), each with the
+/// median of its measured seconds, in the first run's order: a tile's seconds on a shared
+/// machine vary from run to run by more than the tiles differ (another process takes the core
+/// for a time slice), and the median of a few runs keeps what the tile costs. Runs of other
+/// tiles are an error.
+pub fn median_tiles(runs: &[Vec<super::TileStats>]) -> Result<Vec<super::TileStats>, String> {
+    let Some(first) = runs.first() else {
+        return Err("no runs".into());
+    };
+    let mut by_index: Vec<Vec<f64>> = vec![Vec::new(); first.len()];
+    let position = |index: u32| first.iter().position(|t| t.index == index);
+    for (r, run) in runs.iter().enumerate() {
+        if run.len() != first.len() {
+            return Err(format!(
+                "run {} has {} tiles, run 1 has {}",
+                r + 1,
+                run.len(),
+                first.len()
+            ));
+        }
+        for t in run {
+            match position(t.index) {
+                Some(k) if first[k].rect == t.rect => by_index[k].push(t.seconds),
+                _ => {
+                    return Err(format!(
+                        "run {} has a tile {} {:?} that run 1 has not",
+                        r + 1,
+                        t.index,
+                        t.rect
+                    ));
+                }
+            }
+        }
+    }
+    Ok(first
+        .iter()
+        .zip(by_index)
+        .map(|(t, mut seconds)| {
+            seconds.sort_by(f64::total_cmp);
+            let n = seconds.len();
+            let median = if n % 2 == 1 {
+                seconds[n / 2]
+            } else {
+                0.5 * (seconds[n / 2 - 1] + seconds[n / 2])
+            };
+            super::TileStats {
+                seconds: median,
+                ..t.clone()
+            }
+        })
+        .collect())
+}
+
 /// An arrival at the master.
 #[derive(Debug, PartialEq)]
 struct Arrival {
@@ -291,5 +344,47 @@ mod tests {
         let b = simulate(&t, 4, 1, 0, &FREE);
         assert_eq!(a.processors, 4);
         assert_eq!(a.makespan, b.makespan);
+    }
+
+    fn stat(index: u32, x: u32, seconds: f64) -> super::super::TileStats {
+        super::super::TileStats {
+            index,
+            rect: (x, 0, 4, 4),
+            rank: 1,
+            started: 0.0,
+            seconds,
+            predicted: 1.0,
+            rays: 0,
+            result_bytes: 0,
+            order_bytes: 0,
+        }
+    }
+
+    #[test]
+    fn the_median_of_runs_drops_a_slow_outlier_per_tile() {
+        let runs = vec![
+            vec![stat(0, 0, 1.0), stat(1, 4, 2.0)],
+            vec![stat(1, 4, 2.2), stat(0, 0, 9.0)],
+            vec![stat(0, 0, 1.1), stat(1, 4, 2.1)],
+        ];
+        let m = super::median_tiles(&runs).unwrap();
+        assert_eq!(m.iter().map(|t| t.index).collect::<Vec<_>>(), [0, 1]);
+        assert_eq!(m[0].seconds, 1.1);
+        assert_eq!(m[1].seconds, 2.1);
+        let two = super::median_tiles(&runs[..2]).unwrap();
+        assert_eq!(two[0].seconds, 5.0);
+        let other = vec![vec![stat(0, 0, 1.0)], vec![stat(0, 8, 1.0)]];
+        assert!(super::median_tiles(&other).is_err());
+        assert!(
+            super::median_tiles(
+                &runs[..1]
+                    .iter()
+                    .map(|r| r[..1].to_vec())
+                    .chain([runs[1].clone()])
+                    .collect::<Vec<_>>()
+            )
+            .is_err()
+        );
+        assert!(super::median_tiles(&[]).is_err());
     }
 }

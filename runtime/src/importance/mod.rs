@@ -16,7 +16,7 @@ pub mod task;
 
 pub use map::{ImportanceMap, MapError};
 pub use saliency::{Map, saliency};
-pub use snapshot::{saliency_importance, saliency_of, snapshot};
+pub use snapshot::{Snapshot, measured_snapshot, saliency_importance, saliency_of, snapshot};
 pub use source::{Context, Evaluated, Source};
 pub use task::Viewing;
 

@@ -3,12 +3,15 @@
 //! It is the crex's pre-selective guidance (the items before its first `{`) rendered at one
 //! sample per pixel, or, when the crex starts with `{`, one sample per pixel of emission and
 //! direct light (the full plan cut at two path segments: what the camera sees, lit
-//! directly). It goes through [`crate::render()`] with the render's own options, so it has the
-//! render's size, seed and threads.
+//! directly). It goes through the render's own tile loop ([`crate::render::render_pass`]) with
+//! the render's options, so it has the render's size, seed and threads, and it counts the hits
+//! of each pixel's path on the way: what a sample costs where, the render's cost predictor.
 
 use super::{display, saliency};
 use crate::film::Image;
-use crate::render::{RenderError, RenderOptions, SampleBudget, render};
+use crate::render::{
+    PixelHits, RenderError, RenderOptions, SampleBudget, render_pass, sample_costs,
+};
 use crate::scene::Scene;
 use crate::scene_plan::ScenePlan;
 
@@ -18,18 +21,48 @@ pub fn snapshot(
     plan: &ScenePlan,
     options: &RenderOptions,
 ) -> Result<Image, RenderError> {
+    Ok(measured_snapshot(scene, plan, options)?.image)
+}
+
+/// A snapshot with what its samples cost per pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    /// The image ([`snapshot()`]).
+    pub image: Image,
+    /// Per pixel, the relative cost of its sample ([`crate::render::sample_costs`]: one plus
+    /// the hits of its path, over the image's mean): the render's cost predictor.
+    pub sample_cost: Vec<f32>,
+}
+
+/// The snapshot of `plan`'s render of `scene` with `options`, and its samples' costs.
+pub fn measured_snapshot(
+    scene: &Scene,
+    plan: &ScenePlan,
+    options: &RenderOptions,
+) -> Result<Snapshot, RenderError> {
     let one = SampleBudget::Uniform(1);
-    let rendered = match plan.pre_selective(scene) {
-        Some(prefix) => render(scene, &prefix, None, &one, 0..1, options)?,
+    let direct;
+    let (plan, options) = match plan.pre_selective(scene) {
+        Some(prefix) => (prefix, options),
         None => {
-            let direct = RenderOptions {
+            direct = RenderOptions {
                 max_depth: Some(options.max_depth(scene).min(2)),
                 ..options.clone()
             };
-            render(scene, &ScenePlan::full(scene), None, &one, 0..1, &direct)?
+            (ScenePlan::full(scene), &direct)
         }
     };
-    Ok(rendered.image)
+    let pass = render_pass(scene, &plan, None, &one, 0..1, options, &PixelHits::default)?;
+    let (w, h) = options.image_size(scene);
+    let mut image = Image::new(w as usize, h as usize);
+    for film in &pass.films {
+        film.resolve_counted(&mut image, |_| 1.0);
+    }
+    let sample_cost = sample_costs(&pass, w, h)
+        .into_iter()
+        .map(|c| c as f32)
+        .collect();
+    Ok(Snapshot { image, sample_cost })
 }
 
 /// Importance from the saliency of the snapshot, one value in [0, 1] per pixel.
@@ -53,6 +86,7 @@ pub fn saliency_of(shot: &Image, options: &RenderOptions) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::render;
 
     fn bound(scene: &Scene, src: &str) -> ScenePlan {
         ScenePlan::bind(scene, &crex::check_str(src).unwrap())

@@ -17,7 +17,10 @@
 
 use super::object::{self, History, View};
 use super::task::{Viewing, task_map};
-use super::{ImportanceError, ImportanceMap, Map, for_image, read_map, saliency_of, snapshot};
+use super::{
+    ImportanceError, ImportanceMap, Map, Snapshot, for_image, measured_snapshot, read_map,
+    saliency_of,
+};
 use crate::film::Image;
 use crate::render::{RenderOptions, in_pool};
 use crate::scene::Scene;
@@ -203,6 +206,10 @@ pub struct Evaluated {
     /// The pre-selective snapshot, when a `saliency` part of the source rendered one (the
     /// `snapshot` AOV shows it without rendering it again).
     pub snapshot: Option<Image>,
+    /// The snapshot's measured cost of a sample per pixel
+    /// ([`super::Snapshot::sample_cost`]), when it rendered one: the render's cost predictor
+    /// ([`crate::render::RenderOptions::sample_cost`]).
+    pub sample_cost: Option<Vec<f32>>,
     /// What each pixel centre sees, when an object-space part of the source needed it (an
     /// animation records it in its [`History`]).
     pub view: Option<View>,
@@ -221,7 +228,8 @@ impl Source {
             map,
             warnings: scratch.warnings,
             seconds: start.elapsed().as_secs_f64(),
-            snapshot: scratch.snapshot,
+            sample_cost: scratch.snapshot.as_ref().map(|s| s.sample_cost.clone()),
+            snapshot: scratch.snapshot.map(|s| s.image),
             view: scratch.view,
         })
     }
@@ -266,10 +274,10 @@ impl Source {
             Source::Saliency => {
                 let shot = &mut scratch.snapshot;
                 memo(&mut scratch.cache, self, || {
-                    let image =
-                        snapshot(cx.scene, cx.plan, cx.options).map_err(ImportanceError::Render)?;
-                    let map = saliency_of(&image, cx.options);
-                    *shot = Some(image);
+                    let measured = measured_snapshot(cx.scene, cx.plan, cx.options)
+                        .map_err(ImportanceError::Render)?;
+                    let map = saliency_of(&measured.image, cx.options);
+                    *shot = Some(measured);
                     Ok(map)
                 })
             }
@@ -336,7 +344,7 @@ impl Source {
 struct Scratch {
     cache: Vec<(Source, Vec<f32>)>,
     warnings: Vec<String>,
-    snapshot: Option<Image>,
+    snapshot: Option<Snapshot>,
     view: Option<View>,
 }
 

@@ -12,14 +12,18 @@ the whole command (MPI start-up, loading, the snapshot and map, the render, the 
 
 * gold and selective on one process at 1 thread, selective at 2 threads (thread scaling);
 * under `mpirun`: 1 rank (the master renders alone, 2 threads), 2 ranks (1 worker of 2
-  threads), 3 ranks with `--threads 1` (2 workers of one thread), fixed (`fixed:16`) against balanced (`balanced:256`) tiles, with the farm's
-  load balance and bytes from `--stats`; 4 ranks (oversubscribed) only for correctness;
+  threads), 2 ranks with `--threads 1 --master-threads 1` (the master renders on one core,
+  its worker on the other: two processors), 3 ranks with `--threads 1` (2 workers of one
+  thread, the master beside them), fixed (`fixed:16`) against balanced (`balanced:256`) and
+  guided (`guided:256`) tiles, with the farm's load balance and bytes from `--stats`; 4 ranks
+  (oversubscribed) only for correctness;
 * every farm image is compared byte for byte with the single-process one.
 
-Then the 16-processor farm is simulated (`farm_sim`) from the tile costs of a farm run with
-one worker of one thread (each tile's seconds on one processor) under gigabit Ethernet's
-message cost, for 1 to 64 processors, fixed against balanced tiles; the 2-processor
-prediction is checked against the measured 2-worker run; and the paper's Table 5 is set
+Then the 16-processor farm is simulated (`farm_sim`) from the tile costs of the farm runs with
+one worker of one thread (each tile's seconds on one processor, the median over the repeats)
+under gigabit Ethernet's message cost, for 1 to 64 processors, fixed against balanced and
+guided tiles; the 2-processor prediction is checked against the measured 2-processor runs; and
+the paper's Table 5 is set
 beside the predicted total speed-up over gold (`Tsu`: serial part of the master — loading,
 snapshot, map, output — plus the simulated render).
 """
@@ -69,6 +73,7 @@ def main():
             return wall, out, s
 
         sel = ["--importance", "saliency", "--rpp", "1..64"]
+        own = ["--threads", "1", "--master-threads", "1"]
         plan = [
             ("gold t1", ["--spp", "64", "--threads", "1"], None),
             ("selective t1", sel + ["--threads", "1"], None),
@@ -76,12 +81,18 @@ def main():
             ("mpi 1 rank", sel + ["--threads", "2"], 1),
             ("mpi 2 ranks fixed", sel + ["--threads", "2", "--tiles", "fixed:16"], 2),
             ("mpi 2 ranks balanced", sel + ["--threads", "2", "--tiles", "balanced:256"], 2),
+            ("mpi 2 ranks t1+1 fixed", sel + own + ["--tiles", "fixed:16"], 2),
+            ("mpi 2 ranks t1+1 balanced", sel + own + ["--tiles", "balanced:256"], 2),
+            ("mpi 2 ranks t1+1 guided", sel + own + ["--tiles", "guided:256"], 2),
             ("mpi 3 ranks t1 fixed", sel + ["--threads", "1", "--tiles", "fixed:16"], 3),
             ("mpi 3 ranks t1 balanced", sel + ["--threads", "1", "--tiles", "balanced:256"], 3),
+            ("mpi 3 ranks t1 guided", sel + ["--threads", "1", "--tiles", "guided:256"], 3),
             ("mpi 2 ranks t1 fixed", sel + ["--threads", "1", "--tiles", "fixed:16"], 2),
             ("mpi 2 ranks t1 balanced", sel + ["--threads", "1", "--tiles", "balanced:256"], 2),
+            ("mpi 2 ranks t1 guided", sel + ["--threads", "1", "--tiles", "guided:256"], 2),
             ("mpi 2 ranks t1 fixed:8", sel + ["--threads", "1", "--tiles", "fixed:8"], 2),
             ("mpi 2 ranks t1 balanced:1024", sel + ["--threads", "1", "--tiles", "balanced:1024"], 2),
+            ("mpi 2 ranks t1 guided:1024", sel + ["--threads", "1", "--tiles", "guided:1024"], 2),
             ("mpi 4 ranks t1", sel + ["--threads", "1"], 4),
         ]
         for r in range(args.repeat):
@@ -136,8 +147,10 @@ def header(args):
         "",
         "Rows: the rays-per-pixel selective renderer of the paper's Table 5 (`--importance",
         "saliency --rpp 1..64`, crex `(DGSTRM)*`) against gold (`--spp 64`) on one thread; the",
-        "farm of 1 rank (the master alone, 2 threads), 1 worker of 2 threads (2 ranks), 2 workers",
-        "of one thread (3 ranks), and",
+        "farm of 1 rank (the master alone, 2 threads), 1 worker of 2 threads (2 ranks), the",
+        "master and 1 worker rendering on one thread each (2 ranks, `t1+1`: `--threads 1",
+        "--master-threads 1`), 2 workers of one thread (3 ranks), 1 worker of one thread (2",
+        "ranks, the simulation's source), and",
         "3 workers oversubscribed (4 ranks, for correctness: the machine has 2 cores). Load",
         "balance: the busiest worker's busy time over the mean (1 is perfect), from `--stats`.",
         "",
@@ -165,21 +178,27 @@ def scene_section(scene, rows, sim, tmp):
     out += ["", f"Thread scaling (selective, 1 → 2 threads, one process): **{t1 / t2:.2f}x**.", ""]
     # The simulation from the one-worker one-thread runs: each tile's seconds on one processor.
     sources = [("fixed:16", "mpi 2 ranks t1 fixed"), ("balanced:256", "mpi 2 ranks t1 balanced"),
-               ("fixed:8", "mpi 2 ranks t1 fixed:8"), ("balanced:1024", "mpi 2 ranks t1 balanced:1024")]
+               ("guided:256", "mpi 2 ranks t1 guided"),
+               ("fixed:8", "mpi 2 ranks t1 fixed:8"), ("balanced:1024", "mpi 2 ranks t1 balanced:1024"),
+               ("guided:1024", "mpi 2 ranks t1 guided:1024")]
     pred = {}
     serial = {}
     for tiling, name in sources:
         row = rows[(scene, name)]
-        stats = row["stats"][len(row["stats"]) // 2]
-        path = os.path.join(tmp, f"{scene}-sim-{tiling}.json")
-        json.dump(stats, open(path, "w"))
-        res = subprocess.run([sim, path, "1,2,4,8,16,64"], check=True, capture_output=True, text=True)
+        paths = []
+        for k, stats in enumerate(row["stats"]):
+            path = os.path.join(tmp, f"{scene}-sim-{tiling}-{k}.json")
+            json.dump(stats, open(path, "w"))
+            paths.append(path)
+        # Each tile costs the median of its seconds over the repeats.
+        res = subprocess.run([sim] + paths + ["1,2,4,8,16,64"], check=True, capture_output=True, text=True)
         serial[tiling] = med(row["wall"]) - med([s["render_seconds"] for s in row["stats"]])
         for line in res.stdout.splitlines():
             d = json.loads(line)
             pred[(tiling, d["order"], d["processors"])] = d
     out += ["Simulated (`farm_sim`, gigabit Ethernet: 50 µs latency, 117 MB/s, 5 µs per message at",
-            "the master), from the tile costs of the 1-worker 1-thread runs of each tiling. Parallel",
+            "the master), from the tile costs of the 1-worker 1-thread runs of each tiling (each tile",
+            "the median of its seconds over the repeats). Parallel",
             "efficiency (the tiles' seconds over processors × makespan) with the tiles handed out",
             "most expensive first, as the farm does, and in image order (the paper's farm), and the",
             "load balance in the farm's order:",
@@ -195,7 +214,7 @@ def scene_section(scene, rows, sim, tmp):
     out += ["",
             "Against the paper's Table 5: predicted total = the master's serial part of the",
             "1-worker run (MPI start-up, loading, snapshot, map, output: "
-            f"{serial['balanced:256']:.2f} s) plus the simulated render of `balanced:256`; "
+            f"{serial['guided:256']:.2f} s) plus the simulated render of `guided:256`; "
             f"gold measured on one thread ({g:.2f} s).",
             "",
             "| processors | predicted total s | Tsu vs gold | paper: time s | paper Tsu |",
@@ -205,14 +224,16 @@ def scene_section(scene, rows, sim, tmp):
         out.append(f"| gold (1) | {g:.3f} | 1.00x | {paper['gold'][0]} | 1 |")
         out.append(f"| selective (1) | {t1:.3f} | {g / t1:.2f}x | {paper['selective'][0]} | {paper['selective'][1]} |")
     for p in [2, 4, 8, 16, 64]:
-        total = serial["balanced:256"] + pred[("balanced:256", "cost", p)]["makespan"]
+        total = serial["guided:256"] + pred[("guided:256", "cost", p)]["makespan"]
         pp = paper.get(p)
         out.append(f"| {p} | {total:.3f} | {g / total:.2f}x | {pp[0] if pp else ''} | {pp[1] if pp else ''} |")
-    pred = {(t.split(":")[0], q): pred[(t, "cost", q)] for t in ("fixed:16", "balanced:256") for q in (2,)}
-    # Validation: the 2-processor prediction against the measured 2-worker render phases,
-    # and the workers' idle time between tiles from the tiles' start times.
+    pred2 = {t.split(":")[0]: pred[(t, "cost", 2)] for t in ("fixed:16", "balanced:256", "guided:256")}
+    # Validation: the 2-processor prediction against the measured 2-processor render phases
+    # (the master and one worker on a core each; two workers beside the master, 3 ranks on
+    # 2 cores), the workers' idle time between tiles from the tiles' start times, and how
+    # much longer the tiles took with both cores rendering than with one.
     out.append("")
-    for tiles in ["fixed", "balanced"]:
+    for tiles in ["fixed", "balanced", "guided"]:
         row = rows[(scene, f"mpi 3 ranks t1 {tiles}")]
         gaps, big = [], []
         for st in row["stats"]:
@@ -221,15 +242,21 @@ def scene_section(scene, rows, sim, tmp):
                 g = [b[0] - (a[0] + a[1]) for a, b in zip(ts, ts[1:])]
                 gaps.append(sum(x for x in g if x > 0))
                 big.append(max(g) if g else 0.0)
-        out.append(f"- 2 workers × 1 thread, {tiles} tiles: idle between tiles {med(gaps):.3f} s per worker "
-                   f"(median over workers and repeats), longest gap {med(big) * 1e3:.1f} ms.")
-    for tiles in ["fixed", "balanced"]:
-        d = pred[(tiles, 2)]
+        out.append(f"- 2 workers × 1 thread beside the master (3 ranks), {tiles} tiles: idle between tiles "
+                   f"{med(gaps):.3f} s per worker (median over workers and repeats), longest gap {med(big) * 1e3:.1f} ms.")
+    for tiles in ["fixed", "balanced", "guided"]:
+        d = pred2[tiles]
+        own = rows[(scene, f"mpi 2 ranks t1+1 {tiles}")]["stats"]
+        m_own = med([s["render_seconds"] for s in own])
         m3 = med([s["render_seconds"] for s in rows[(scene, f"mpi 3 ranks t1 {tiles}")]["stats"]])
-        m2 = med([s["render_seconds"] for s in rows[(scene, f"mpi 2 ranks {tiles}")]["stats"]])
+        one = rows[(scene, f"mpi 2 ranks t1 {tiles}")]["stats"]
+        busy_one = med([sum(t["seconds"] for t in s["tiles"]) for s in one])
+        busy_two = med([sum(t["seconds"] for t in s["tiles"]) for s in own])
         out.append(f"- {tiles} tiles: predicted 2-processor render {d['makespan']:.3f} s; measured "
-                   f"2 workers × 1 thread {m3:.3f} s ({(d['makespan'] / m3 - 1) * 100:+.1f}%), "
-                   f"1 worker × 2 threads {m2:.3f} s ({(d['makespan'] / m2 - 1) * 100:+.1f}%).")
+                   f"master + 1 worker on a core each {m_own:.3f} s ({(d['makespan'] / m_own - 1) * 100:+.1f}%), "
+                   f"2 workers beside the master {m3:.3f} s ({(d['makespan'] / m3 - 1) * 100:+.1f}%); "
+                   f"the tiles' seconds summed: {busy_one:.3f} s on one processor, {busy_two:.3f} s on two "
+                   f"({(busy_two / busy_one - 1) * 100:+.1f}%).")
     out.append("")
     return out
 

@@ -24,6 +24,12 @@ pub struct FarmArgs {
     /// busiest worker's busy time over the mean).
     #[arg(long, value_name = "FILE", requires = "mpi")]
     pub stats: Option<PathBuf>,
+    /// Threads on which rank 0 renders tiles too, besides making the map and handing out
+    /// tiles (as one more worker, rank 0 in `--stats`); 0, the default, leaves the master's
+    /// cores to its messages. On a machine shared with a worker rank, the master then uses
+    /// the cores the worker leaves it.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "mpi")]
+    pub master_threads: usize,
 }
 
 /// How to get a binary with the farm.
@@ -49,21 +55,22 @@ pub fn join(args: &FarmArgs) -> Result<Role, CliError> {
     if !args.mpi {
         return Ok(Role::Alone);
     }
-    join_mpi()
+    join_mpi(args)
 }
 
 #[cfg(feature = "mpi")]
-fn join_mpi() -> Result<Role, CliError> {
+fn join_mpi(args: &FarmArgs) -> Result<Role, CliError> {
     let link = farm::mpi::MpiLink::init().map_err(|e| CliError::usage(format!("--mpi: {e}")))?;
     Ok(if link.rank() == farm::MASTER {
-        Role::Master(Master::new(Box::new(link)))
+        let link: Box<dyn Link> = Box::new(link);
+        Role::Master(Master::new(link).with_own_threads(args.master_threads))
     } else {
         Role::Worker(Box::new(link))
     })
 }
 
 #[cfg(not(feature = "mpi"))]
-fn join_mpi() -> Result<Role, CliError> {
+fn join_mpi(_: &FarmArgs) -> Result<Role, CliError> {
     Err(CliError::usage(BUILD_HINT.into()))
 }
 

@@ -530,6 +530,13 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     };
     // Everything that can be refused is refused before any ray is traced.
     check_depth_and_threads(args.max_depth, args.threads)?;
+    let max = crex_runtime::limits::max_threads();
+    if args.farm.master_threads > max {
+        return Err(CliError::usage(format!(
+            "--master-threads {}: at most {max} (the limit of --threads)",
+            args.farm.master_threads
+        )));
+    }
     let size = args.size.as_deref().map(parse_size).transpose()?;
     let format = output_format(&args.output)?;
     let aovs = parse_aovs(&args.aov)?;

@@ -143,6 +143,82 @@ mod mpi {
         }
     }
 
+    /// `--master-threads 1` on 2 ranks: the master renders tiles as rank 0 beside its one
+    /// worker, with the guided tiles, and the image is the single-process one; too many
+    /// threads are refused before anything runs.
+    #[test]
+    fn a_master_with_threads_renders_tiles_as_rank_0() {
+        let alone = tmp("farm", "own-alone.exr");
+        let o = crex(
+            &render_args(&alone, &["--quiet", "--tiles", "guided:40"])
+                .iter()
+                .map(String::as_str)
+                .collect::<Vec<_>>(),
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let farmed = tmp("farm", "own-farmed.exr");
+        let stats = tmp("farm", "own-stats.json");
+        let o = run(&[(
+            2,
+            render_args(
+                &farmed,
+                &[
+                    "--mpi",
+                    "--master-threads",
+                    "1",
+                    "--tiles",
+                    "guided:40",
+                    "--stats",
+                    stats.to_str().unwrap(),
+                ],
+            ),
+        )]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(
+            std::fs::read(&alone).unwrap(),
+            std::fs::read(&farmed).unwrap(),
+            "the farm's image differs from the single-process one"
+        );
+        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+        let ranks: Vec<u64> = s["workers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|w| w["rank"].as_u64().unwrap())
+            .collect();
+        assert_eq!(ranks, [1, 0]);
+        let tiles = s["tiles"].as_array().unwrap();
+        assert!(tiles.len() <= 40 && tiles.len() >= 30, "{}", tiles.len());
+        // Handed out most expensive first; guided tiles of halving cost end with the
+        // cheapest, several times cheaper than the first.
+        let predicted: Vec<f64> = tiles
+            .iter()
+            .map(|t| t["predicted"].as_f64().unwrap())
+            .collect();
+        assert!(predicted.windows(2).all(|p| p[0] >= p[1]));
+        assert!(
+            predicted[0] > 3.0 * predicted[predicted.len() - 1],
+            "{predicted:?}"
+        );
+
+        let dir = tmp("farm", "own-refused");
+        std::fs::create_dir_all(&dir).unwrap();
+        let o = run(&[(
+            2,
+            render_args(
+                &dir.join("out.exr"),
+                &["--mpi", "--master-threads", "100000000"],
+            ),
+        )]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("--master-threads 100000000"),
+            "{}",
+            stderr(&o)
+        );
+        no_outputs_in(&dir);
+    }
+
     #[test]
     fn a_farm_with_the_irradiance_cache_renders_the_cached_image_bit_for_bit() {
         let cache = ["--irradiance-cache", "0.3", "--crex", "(DGSTRM)*"];

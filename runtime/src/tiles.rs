@@ -57,7 +57,7 @@ impl std::str::FromStr for Tiling {
 }
 
 /// Levels of a guided cut below its last: each holds half the cost left, the last the rest.
-pub const GUIDED_LEVELS: u32 = 2;
+pub const GUIDED_LEVELS: u32 = 4;
 
 /// Tiles of a balanced cut when the count is not given: enough for a demand-driven farm to
 /// even out at the end, few enough that each is worth handing out.

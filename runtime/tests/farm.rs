@@ -81,6 +81,30 @@ fn farm<'a>(
     hello: &(dyn Fn(usize) -> Result<u64, String> + Sync),
     renderer: &(dyn Fn(usize) -> Box<Renderer<'a>> + Sync),
 ) -> Outcome {
+    farm_with_own(
+        s,
+        master_options,
+        cache,
+        workers,
+        threads,
+        0,
+        hello,
+        renderer,
+    )
+}
+
+/// [`farm`] whose master renders tiles on `own` threads of its own too.
+#[allow(clippy::too_many_arguments)]
+fn farm_with_own<'a>(
+    s: &'a Setup,
+    master_options: &RenderOptions,
+    cache: Option<&IrradianceCache>,
+    workers: usize,
+    threads: usize,
+    own: usize,
+    hello: &(dyn Fn(usize) -> Result<u64, String> + Sync),
+    renderer: &(dyn Fn(usize) -> Box<Renderer<'a>> + Sync),
+) -> Outcome {
     let mut all = links(workers + 1);
     let worker_links: Vec<LocalLink> = all.drain(1..).collect();
     let master_link = all.pop().unwrap();
@@ -96,7 +120,7 @@ fn farm<'a>(
                 })
             })
             .collect();
-        let mut master = Master::new(master_link);
+        let mut master = Master::new(master_link).with_own_threads(own);
         let out = master
             .agree(inputs_hash(&s.scene, &s.plan, master_options))
             .and_then(|()| {
@@ -194,6 +218,47 @@ fn a_farm_renders_the_single_process_image_bit_for_bit() {
             "{what}"
         );
     }
+}
+
+/// A master with threads of its own renders tiles beside its workers (as rank 0), and the
+/// image is still the single-process one.
+#[test]
+fn a_master_with_threads_of_its_own_renders_tiles_too() {
+    let s = setup();
+    let opts = options(1);
+    let alone = render(
+        &s.scene,
+        &s.plan,
+        Some(&s.map),
+        &s.budget,
+        s.samples.clone(),
+        &opts,
+    )
+    .unwrap();
+    let hash = inputs_hash(&s.scene, &s.plan, &opts);
+    let (out, served) = farm_with_own(&s, &opts, None, 2, 1, 1, &|_| Ok(hash), &|_| {
+        paced(tile_renderer(&s.scene, &s.plan, &opts))
+    });
+    let (image, stats) = out.unwrap();
+    assert_eq!(image.image.pixels, alone.image.pixels);
+    assert_eq!(image.stats, alone.stats);
+    assert!(served.iter().all(|r| matches!(r, Ok(Served::Finished))));
+    assert_eq!(stats.ranks, 3);
+    let ranks: Vec<usize> = stats.workers.iter().map(|w| w.rank).collect();
+    assert_eq!(ranks, [1, 2, 0]);
+    let tiles = (W.div_ceil(8) * H.div_ceil(8)) as usize;
+    assert_eq!(stats.tiles.len(), tiles);
+    assert_eq!(
+        stats
+            .workers
+            .iter()
+            .map(|w| w.tiles as usize)
+            .sum::<usize>(),
+        tiles
+    );
+    // The master's own threads render unpaced, faster than the workers: it takes tiles.
+    assert!(stats.workers[2].tiles > 0, "{:?}", stats.workers);
+    assert!(stats.tiles.iter().any(|t| t.rank == 0));
 }
 
 #[test]

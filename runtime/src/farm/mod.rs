@@ -483,6 +483,11 @@ pub struct Master<L: Link> {
     /// The exit code workers are told to stop with when the master fails.
     abort_code: u8,
     bytes: Vec<(u64, u64)>,
+    /// Worker ranks of the link (1 to `remote`); a worker of the master's own threads, if it
+    /// has one, is the worker after them, at index `remote` of `threads`.
+    remote: usize,
+    /// The link to the master's own worker while a render runs.
+    local: Option<local::LocalLink>,
 }
 
 impl<L: Link> Master<L> {
@@ -496,7 +501,26 @@ impl<L: Link> Master<L> {
             warnings: Vec::new(),
             abort_code: 1,
             bytes: vec![(0, 0); workers],
+            remote: workers,
+            local: None,
         }
+    }
+
+    /// The master renders tiles too, on `threads` threads of its own (a worker in its
+    /// process, handed tiles as the others are), so that the master's machine does not
+    /// idle while it hands out tiles. It counts as one more worker, named rank 0. With no
+    /// other workers the master renders alone whatever this says.
+    pub fn with_own_threads(mut self, threads: usize) -> Master<L> {
+        if threads > 0 && self.threads.len() == self.remote {
+            self.threads.push(threads.min(u32::MAX as usize) as u32);
+            self.bytes.push((0, 0));
+        }
+        self
+    }
+
+    /// The rank a worker index names: the master's own worker is rank 0.
+    fn rank_of(&self, from: usize) -> usize {
+        if from > self.remote { MASTER } else { from }
     }
 
     /// What the workers' hellos warn of (threads beyond the cores a rank may run on).
@@ -504,7 +528,7 @@ impl<L: Link> Master<L> {
         &self.warnings
     }
 
-    /// Workers in the farm.
+    /// Workers in the farm: the other ranks, and the master's own threads if it has them.
     pub fn workers(&self) -> usize {
         self.threads.len()
     }
@@ -516,7 +540,10 @@ impl<L: Link> Master<L> {
 
     fn send(&mut self, to: usize, bytes: &[u8]) -> Result<(), FarmError> {
         self.bytes[to - 1].0 += bytes.len() as u64;
-        self.link.send(to, bytes)?;
+        match &mut self.local {
+            Some(local) if to > self.remote => local.send(1, bytes)?,
+            _ => self.link.send(to, bytes)?,
+        }
         Ok(())
     }
 
@@ -526,7 +553,22 @@ impl<L: Link> Master<L> {
 
     /// The next message, its sender and its size in bytes.
     fn next_sized(&mut self) -> Result<(usize, ToMaster, u64), FarmError> {
-        let (from, bytes) = receive(&mut self.link)?;
+        let (from, bytes) = match &mut self.local {
+            None => receive(&mut self.link)?,
+            Some(local) => {
+                let mut pause = Duration::from_micros(20);
+                loop {
+                    if let Some((_, m)) = local.try_receive()? {
+                        break (self.remote + 1, m);
+                    }
+                    if let Some(m) = self.link.try_receive()? {
+                        break m;
+                    }
+                    std::thread::sleep(pause);
+                    pause = (pause * 2).min(MASTER_PAUSE);
+                }
+            }
+        };
         if from == MASTER || from > self.threads.len() {
             return Err(FarmError::Protocol {
                 rank: from,
@@ -540,7 +582,7 @@ impl<L: Link> Master<L> {
     /// Waits for every worker's hello and checks that its inputs hash to `inputs`: the first
     /// worker that could not load its inputs, or loaded other ones, fails the farm.
     pub fn agree(&mut self, inputs: u64) -> Result<(), FarmError> {
-        let mut waiting = self.threads.len();
+        let mut waiting = self.remote;
         let mut first_error = None;
         while waiting > 0 {
             let (from, message) = self.next()?;
@@ -610,8 +652,7 @@ impl<L: Link> Master<L> {
         cache: Option<&IrradianceCache>,
     ) -> Result<(Rendered, FarmStats), FarmError> {
         render::validate(scene, plan, importance, budget, options).map_err(FarmError::Render)?;
-        let (w, h) = options.image_size(scene);
-        if self.threads.is_empty() {
+        if self.remote == 0 {
             let out = match cache {
                 None => render::render(scene, plan, importance, budget, samples, options),
                 Some(c) => {
@@ -635,6 +676,50 @@ impl<L: Link> Master<L> {
                 message: "the farm renders only after every worker has agreed".into(),
             });
         }
+        let own = self.threads.get(self.remote).map(|&t| t as usize);
+        std::thread::scope(|threads| {
+            let result = (|| {
+                if let Some(own) = own {
+                    let [mine, its]: [local::LocalLink; 2] = local::links(2)
+                        .try_into()
+                        .unwrap_or_else(|_| unreachable!("two links"));
+                    self.local = Some(mine);
+                    let renderer = tile_renderer(scene, plan, options);
+                    threads.spawn(move || {
+                        // Its failures come to the master as messages; an abort ends it.
+                        let _ = serve(its, Ok(0), own, &renderer);
+                    });
+                    match self.next()? {
+                        (from, ToMaster::Hello(Ok(_))) if from > self.remote => {}
+                        _ => return Err(protocol(MASTER, "the master's own worker did not start")),
+                    }
+                }
+                self.farm(scene, plan, importance, budget, samples, options, cache)
+            })();
+            if let Some(local) = &mut self.local {
+                if result.is_err() {
+                    let _ = local.send(1, &encode(&ToWorker::Abort(self.abort_code)));
+                }
+            }
+            // The master's own worker has said goodbye, or was told to stop: its thread ends.
+            self.local = None;
+            result
+        })
+    }
+
+    /// [`Master::render`] on the workers.
+    #[allow(clippy::too_many_arguments)]
+    fn farm(
+        &mut self,
+        scene: &Scene,
+        plan: &ScenePlan,
+        importance: Option<&ImportanceMap>,
+        budget: &SampleBudget,
+        samples: Range<u32>,
+        options: &RenderOptions,
+        cache: Option<&IrradianceCache>,
+    ) -> Result<(Rendered, FarmStats), FarmError> {
+        let (w, h) = options.image_size(scene);
         let start = Instant::now();
         let tiles = render::tiles_of(plan, importance, budget, &samples, (w, h), options);
         let cost = render::predicted_cost(
@@ -687,9 +772,9 @@ impl<L: Link> Master<L> {
             ..FarmStats::default()
         };
         let mut worker_stats: Vec<WorkerStats> = (1..=self.threads.len())
-            .map(|rank| WorkerStats {
-                rank,
-                threads: self.threads[rank - 1],
+            .map(|from| WorkerStats {
+                rank: self.rank_of(from),
+                threads: self.threads[from - 1],
                 ..WorkerStats::default()
             })
             .collect();
@@ -723,13 +808,22 @@ impl<L: Link> Master<L> {
                 ToMaster::Done(done) => {
                     let i = done.tile as usize;
                     let Some(&(x, y, tw, th)) = tiles.get(i) else {
-                        return Err(protocol(from, "a result for a tile that does not exist"));
+                        return Err(protocol(
+                            self.rank_of(from),
+                            "a result for a tile that does not exist",
+                        ));
                     };
                     if owner[i] != Some(from) || films[i].is_some() {
-                        return Err(protocol(from, "a result for a tile it was not given"));
+                        return Err(protocol(
+                            self.rank_of(from),
+                            "a result for a tile it was not given",
+                        ));
                     }
                     if done.sums.len() != (tw * th) as usize {
-                        return Err(protocol(from, "a tile result of the wrong size"));
+                        return Err(protocol(
+                            self.rank_of(from),
+                            "a tile result of the wrong size",
+                        ));
                     }
                     let result_bytes = size;
                     trace.add(done.stats);
@@ -740,7 +834,7 @@ impl<L: Link> Master<L> {
                     stats.tiles.push(TileStats {
                         index: done.tile,
                         rect: (x, y, tw, th),
-                        rank: from,
+                        rank: self.rank_of(from),
                         started: done.started,
                         seconds: done.seconds,
                         predicted: predicted[i],
@@ -763,7 +857,7 @@ impl<L: Link> Master<L> {
                 ToMaster::Failed { tile, message } => {
                     let rect = tiles.get(tile as usize).copied().unwrap_or((0, 0, 0, 0));
                     return Err(FarmError::Tile {
-                        rank: from,
+                        rank: self.rank_of(from),
                         tile,
                         rect,
                         message,
@@ -771,7 +865,7 @@ impl<L: Link> Master<L> {
                 }
                 other => {
                     return Err(protocol(
-                        from,
+                        self.rank_of(from),
                         &format!("{} during the render", name_of(&other)),
                     ));
                 }
@@ -792,7 +886,7 @@ impl<L: Link> Master<L> {
                 order_bytes[t as usize] = order.len() as u64;
                 self.send(from, &order)?;
             }
-            say_in_flight(&in_flight, &tiles);
+            say_in_flight(&in_flight, &tiles, self.remote);
         }
         stats.render_seconds = start.elapsed().as_secs_f64();
         crate::output::say_on_interrupt(None);
@@ -821,7 +915,7 @@ impl<L: Link> Master<L> {
                 }
                 other => {
                     return Err(protocol(
-                        from,
+                        self.rank_of(from),
                         &format!("{} after the render", name_of(&other)),
                     ));
                 }
@@ -861,7 +955,7 @@ impl<L: Link> Drop for Master<L> {
         crate::output::say_on_interrupt(None);
         if !self.finished {
             let abort = encode(&ToWorker::Abort(self.abort_code));
-            for rank in 1..=self.threads.len() {
+            for rank in 1..=self.remote {
                 // A worker that cannot be told has failed already; the master reports the
                 // first failure, not this one.
                 let _ = self.link.send(rank, &abort);
@@ -872,7 +966,7 @@ impl<L: Link> Drop for Master<L> {
 
 /// Tells the interruption handler which tiles the farm is waiting for: when `mpirun` stops
 /// the master because a worker died, the line names the tiles that worker had.
-fn say_in_flight(in_flight: &[Vec<u32>], tiles: &[Rect]) {
+fn say_in_flight(in_flight: &[Vec<u32>], tiles: &[Rect], remote: usize) {
     let ranks: Vec<String> = in_flight
         .iter()
         .enumerate()
@@ -885,7 +979,8 @@ fn say_in_flight(in_flight: &[Vec<u32>], tiles: &[Rect]) {
                     format!("tile {t} ({w}x{h} at ({x}, {y}))")
                 })
                 .collect();
-            format!("rank {} had {}", i + 1, list.join(", "))
+            let rank = if i < remote { i + 1 } else { MASTER };
+            format!("rank {rank} had {}", list.join(", "))
         })
         .collect();
     crate::output::say_on_interrupt(Some(format!(

@@ -3,7 +3,9 @@
 //! with a per-frame CSV and, on request, the q-buffer and OSD AOVs.
 
 use crate::lint::LimitArgs;
-use crate::render::{check_crex, check_depth_and_threads, load_scene, parse_size, render_options};
+use crate::render::{
+    check_crex, check_depth_and_threads, load_scene_on, parse_size, render_options,
+};
 use crate::{CliError, EXIT_OK, Io};
 use crex_runtime::ScenePlan;
 use crex_runtime::animate::{Animation, CSV_HEADER, history_before, render_frame};
@@ -74,7 +76,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         None => (0, animation.frames - 1),
     };
     let checked = check_crex(&animation.crex, &args.limits, io.stderr)?;
-    let (mut scene, tags) = load_scene(&animation.scene)?;
+    let (mut scene, tags) = load_scene_on(&animation.scene, args.threads)?;
     for w in &scene.warnings {
         writeln!(io.stderr, "warning: {}: {w}", animation.scene)?;
     }

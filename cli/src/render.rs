@@ -332,6 +332,13 @@ pub fn load_scene(name: &str) -> Result<(Scene, ObjectTags), CliError> {
     crex_runtime::scene::json::resolve(name).map_err(|e| CliError::usage(e.to_string()))
 }
 
+/// [`load_scene`] on `threads` threads (`--threads`; `None`: rayon's global pool, one thread
+/// per core): the BVH is built on the threads the render is given, and comes out the same on
+/// any number of them.
+pub fn load_scene_on(name: &str, threads: Option<usize>) -> Result<(Scene, ObjectTags), CliError> {
+    crex_runtime::render::in_pool(threads, || load_scene(name))
+}
+
 /// The limits on `--max-depth` and `--threads`.
 pub(crate) fn check_depth_and_threads(
     max_depth: Option<u32>,
@@ -505,7 +512,7 @@ fn worker_inputs(args: &Args) -> Result<(Scene, ScenePlan, RenderOptions), CliEr
     let size = args.size.as_deref().map(parse_size).transpose()?;
     // The master prints the crex's diagnostics; a worker only reports that it failed.
     let checked = check_crex(&args.crex, &args.limits, &mut std::io::sink())?;
-    let (scene, _) = load_scene(&args.scene)?;
+    let (scene, _) = load_scene_on(&args.scene, args.threads)?;
     let plan = if args.no_prune {
         ScenePlan::bind_unpruned(&scene, &checked)
     } else {
@@ -564,7 +571,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     check_writable(&outputs)?;
     // The user waits for everything from here on: loading, the map, the render, the files.
     let start = Instant::now();
-    let (scene, tags) = load_scene(&args.scene)?;
+    let (scene, tags) = load_scene_on(&args.scene, args.threads)?;
     for w in &scene.warnings {
         writeln!(
             io.stderr,

@@ -2,6 +2,7 @@
 //! queues run changes nothing but floating-point summation order.
 
 use crex_runtime::film::Film;
+use crex_runtime::render::in_pool;
 use crex_runtime::wavefront::Queues;
 mod common;
 
@@ -11,8 +12,10 @@ use crex_runtime::{Component, RenderOptions, Tracer, builtin};
 #[test]
 fn one_thread_equals_two_threads_bit_for_bit() {
     for name in builtin::NAMES {
-        let scene = builtin::load(name).unwrap();
+        // Loaded on the render's threads too, as `crex render` loads: the BVH is built on
+        // the pool's threads.
         let run = |threads| {
+            let scene = in_pool(Some(threads), || builtin::load(name)).unwrap();
             let options = RenderOptions {
                 seed: 42,
                 threads: Some(threads),

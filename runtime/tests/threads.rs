@@ -1,12 +1,13 @@
 //! One thread means one thread: with `threads: Some(1)` every stage of a selective render —
-//! the snapshot, the saliency and task maps, the render — runs on one worker, and rayon's
-//! global pool (one thread per core, which lives as long as the process) is never started.
+//! loading the scene (in the caller's one-thread pool, as `crex render` loads it), the
+//! snapshot, the saliency and task maps, the render — runs on one worker, and rayon's global
+//! pool (one thread per core, which lives as long as the process) is never started.
 //!
 //! The test is alone in its binary so that no other test starts the global pool.
 
 use crex_runtime::ScenePlan;
 use crex_runtime::importance::{Context, Source, Viewing};
-use crex_runtime::render::{RenderOptions, SampleBudget, Tiles, render};
+use crex_runtime::render::{RenderOptions, SampleBudget, Tiles, in_pool, render};
 use crex_runtime::scene::builtin;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -19,7 +20,8 @@ fn threads() -> usize {
 #[test]
 fn threads_1_runs_the_snapshot_the_maps_and_the_render_on_one_thread() {
     let before = threads();
-    let (scene, tags) = builtin::load_with_tags("corridor").unwrap();
+    // The scene builds on the pool it is loaded in (its BVH build is parallel).
+    let (scene, tags) = in_pool(Some(1), || builtin::load_with_tags("corridor")).unwrap();
     let plan = ScenePlan::bind(&scene, &crex::check_str("TT{TTMRSGD}2").unwrap());
     // Per finished tile: the tile's number in its render call, its thread, and the size of
     // the pool it ran in.

@@ -372,21 +372,39 @@ impl Scene {
             &materials,
             &triangle_material,
         ));
-        let bvh = Bvh::build(&triangles);
-        let lights = LightSet::new(&triangles, &geometric_normals, &vertex_normals, |i| {
-            materials[triangle_material[i] as usize].emission
-        });
-        let data: Vec<TriangleData> = (0..triangles.len())
-            .map(|i| {
-                TriangleData::new(
-                    triangles[i],
-                    geometric_normals[i],
-                    vertex_normals[i],
-                    triangle_material[i],
+        // The hierarchy is most of the work (its build runs on the current rayon pool's
+        // threads, see `Bvh::build`); the lights, the per-triangle data and the fingerprint
+        // are built beside it, each from the same inputs, so the result does not depend on
+        // how many threads there are.
+        let (bvh, (lights, (data, fingerprint))) = rayon::join(
+            || Bvh::build(&triangles),
+            || {
+                rayon::join(
+                    || {
+                        LightSet::new(&triangles, &geometric_normals, &vertex_normals, |i| {
+                            materials[triangle_material[i] as usize].emission
+                        })
+                    },
+                    || {
+                        rayon::join(
+                            || -> Vec<TriangleData> {
+                                (0..triangles.len())
+                                    .map(|i| {
+                                        TriangleData::new(
+                                            triangles[i],
+                                            geometric_normals[i],
+                                            vertex_normals[i],
+                                            triangle_material[i],
+                                        )
+                                    })
+                                    .collect()
+                            },
+                            || fingerprint(name, &triangles, &triangle_material, &materials),
+                        )
+                    },
                 )
-            })
-            .collect();
-        let fingerprint = fingerprint(name, &triangles, &triangle_material, &materials);
+            },
+        );
         Ok(Scene {
             fingerprint,
             name: name.to_string(),

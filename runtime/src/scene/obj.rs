@@ -100,11 +100,18 @@ fn finite_floats<'a>(
     count: usize,
     what: &str,
 ) -> Result<(), String> {
-    let values: Vec<&str> = words.take(count).collect();
-    if values.len() < count {
+    // At most three numbers a statement: kept on the stack, as this runs for every line of
+    // the file.
+    let mut values = [""; 3];
+    let mut n = 0;
+    for w in words.take(count.min(3)) {
+        values[n] = w;
+        n += 1;
+    }
+    if n < count {
         return Err(format!("{what} needs {count} numbers"));
     }
-    for w in values {
+    for &w in &values[..n] {
         match w.parse::<f32>() {
             Ok(x) if x.is_finite() => {}
             Ok(_) => return Err(format!("{what} has a non-finite value `{w}`")),
@@ -124,6 +131,7 @@ fn index_ok(word: &str, n: usize) -> bool {
 }
 
 /// What the line-by-line validation of an OBJ file learns.
+#[derive(Debug, PartialEq)]
 struct Prescan {
     /// The MTL libraries named by `mtllib`.
     libs: Vec<String>,
@@ -132,55 +140,127 @@ struct Prescan {
     faces: Vec<(usize, usize, bool)>,
 }
 
-/// Line-by-line validation of an OBJ file.
+/// Files from this size on are validated in chunks of about this many bytes on the current
+/// rayon pool's threads (a chunk costs about a millisecond).
+const PRESCAN_CHUNK: usize = 256 * 1024;
+
+/// Line-by-line validation of an OBJ file. A large file is first scanned in chunks of lines
+/// in parallel ([`prescan_chunked`]); where that finds anything wrong, or on a small file, one
+/// scan from the top names the first problem as a serial reading would. The chunks' result,
+/// where it stands, is the serial scan's: the same counts, libraries and faces.
 fn prescan_obj(path: &Path, text: &str) -> Result<Prescan, SceneError> {
-    let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
-    let mut libs: Vec<String> = Vec::new();
-    let mut faces = Vec::new();
-    let mut triangles = 0u64;
+    if text.len() >= 2 * PRESCAN_CHUNK {
+        if let Some(p) = prescan_chunked(text) {
+            return Ok(p);
+        }
+    }
+    match scan_lines(path, text, 1, Some([0; 3])) {
+        Ok(scan) => Ok(Prescan {
+            libs: scan.libs,
+            faces: scan.faces,
+        }),
+        Err(Some(e)) => Err(e),
+        Err(None) => unreachable!("a scan against known counts names its error"),
+    }
+}
+
+/// What [`scan_lines`] learns from a run of lines.
+struct Scan {
+    /// `v`, `vt` and `vn` statements in the run.
+    counts: [usize; 3],
+    /// Per kind (`v`, `vt`, `vn`), the most elements a face of the run needs before the run
+    /// starts: the largest |index| − (elements of the run so far) over its corners.
+    need: [i64; 3],
+    /// `mtllib` names in order of first appearance.
+    libs: Vec<String>,
+    /// Per face: line number, vertex count, whether every corner names a normal.
+    faces: Vec<(usize, usize, bool)>,
+    /// Triangles of the run's faces (fan triangulation).
+    triangles: u64,
+    /// Lines in the run.
+    lines: usize,
+}
+
+/// Validates the lines of `text` (which starts at line `first_line` of the file). With `base`
+/// (the `v`, `vt` and `vn` elements before `text`), face indices are checked as they come and
+/// the first problem is returned as an error at its line, and so is a triangle count beyond
+/// the limit; without it (a chunk of a parallel scan) indices are only recorded in
+/// [`Scan::need`], the limit is left to the caller, and any problem is `Err(None)`.
+fn scan_lines(
+    path: &Path,
+    text: &str,
+    first_line: usize,
+    base: Option<[usize; 3]>,
+) -> Result<Scan, Option<SceneError>> {
+    let mut scan = Scan {
+        counts: [0; 3],
+        need: [i64::MIN; 3],
+        libs: Vec::new(),
+        faces: Vec::new(),
+        triangles: 0,
+        lines: 0,
+    };
+    let fail = |line_no: usize, message: String| base.map(|_| parse_error(path, line_no, message));
     for (i, line) in text.lines().enumerate() {
-        let line_no = i + 1;
+        scan.lines = i + 1;
+        let line_no = first_line + i;
         let mut words = line.split_whitespace();
-        match words.next() {
-            Some("v") => {
-                finite_floats(words, 3, "vertex").map_err(|m| parse_error(path, line_no, m))?;
-                nv += 1;
-            }
-            Some("vn") => {
-                finite_floats(words, 3, "normal").map_err(|m| parse_error(path, line_no, m))?;
-                nvn += 1;
-            }
-            Some("vt") => {
-                finite_floats(words, 1, "texture coordinate")
-                    .map_err(|m| parse_error(path, line_no, m))?;
-                nvt += 1;
-            }
+        let first = words.next();
+        let element = match first {
+            Some("v") => Some((0, 3, "vertex")),
+            Some("vt") => Some((1, 1, "texture coordinate")),
+            Some("vn") => Some((2, 3, "normal")),
+            _ => None,
+        };
+        if let Some((k, n, what)) = element {
+            finite_floats(words, n, what).map_err(|m| fail(line_no, m))?;
+            scan.counts[k] += 1;
+            continue;
+        }
+        match first {
             Some("f") => {
                 let mut count = 0;
                 let mut with_normals = true;
+                // Checks one index of kind `k` (see `index_ok`): against the elements so far
+                // where they are known, else recorded in `need`.
+                let check = |word: &str, k: usize, scan: &mut Scan| -> bool {
+                    let local = scan.counts[k];
+                    match base {
+                        Some(b) => index_ok(word, b[k] + local),
+                        None => match word.parse::<i64>() {
+                            Ok(i) if i != 0 => {
+                                let far = i64::try_from(i.unsigned_abs()).unwrap_or(i64::MAX);
+                                scan.need[k] = scan.need[k].max(far - local as i64);
+                                true
+                            }
+                            _ => false,
+                        },
+                    }
+                };
                 for corner in words {
-                    let mut parts = corner.split('/');
+                    // `v`, `v/vt`, `v//vn` or `v/vt/vn`. A one-element array pattern tests
+                    // character by character: a `char` pattern's memchr searcher costs more
+                    // than the short corner it searches (a quarter of the scan's instructions).
+                    let mut parts = corner.split(['/']);
                     let v = parts.next().unwrap_or("");
-                    if !index_ok(v, nv) {
-                        return Err(parse_error(
-                            path,
+                    if !check(v, 0, &mut scan) {
+                        let have = base.map_or(0, |b| b[0]) + scan.counts[0];
+                        return Err(fail(
                             line_no,
-                            format!("face vertex `{corner}` out of range (have {nv} vertices)"),
+                            format!("face vertex `{corner}` out of range (have {have} vertices)"),
                         ));
                     }
                     let t = parts.next().unwrap_or("");
-                    if !t.is_empty() && !index_ok(t, nvt) {
-                        return Err(parse_error(
-                            path,
+                    if !t.is_empty() && !check(t, 1, &mut scan) {
+                        return Err(fail(
                             line_no,
                             format!("face texture index in `{corner}` out of range"),
                         ));
                     }
                     let n = parts.next().unwrap_or("");
                     with_normals &= !n.is_empty();
-                    if !n.is_empty() && !index_ok(n, nvn) {
-                        return Err(parse_error(
-                            path,
+                    if !n.is_empty() && !check(n, 2, &mut scan) {
+                        return Err(fail(
                             line_no,
                             format!("face normal index in `{corner}` out of range"),
                         ));
@@ -188,30 +268,80 @@ fn prescan_obj(path: &Path, text: &str) -> Result<Prescan, SceneError> {
                     count += 1;
                 }
                 if count < 3 {
-                    return Err(parse_error(
-                        path,
-                        line_no,
-                        "face with fewer than 3 vertices",
-                    ));
+                    return Err(fail(line_no, "face with fewer than 3 vertices".to_string()));
                 }
-                faces.push((line_no, count, with_normals));
+                scan.faces.push((line_no, count, with_normals));
                 // Counted before anything is built from the faces: the limit holds for the
                 // file, not only for the scene made of it.
-                triangles += count as u64 - 2;
-                crate::limits::check_triangles(triangles, crate::limits::current())
-                    .map_err(|e| parse_error(path, line_no, e.to_string()))?;
+                scan.triangles += count as u64 - 2;
+                if base.is_some() {
+                    crate::limits::check_triangles(scan.triangles, crate::limits::current())
+                        .map_err(|e| fail(line_no, e.to_string()))?;
+                }
             }
             Some("mtllib") => {
                 for lib in words {
-                    if !libs.iter().any(|l| l == lib) {
-                        libs.push(lib.to_string());
+                    if !scan.libs.iter().any(|l| l == lib) {
+                        scan.libs.push(lib.to_string());
                     }
                 }
             }
             _ => {}
         }
     }
-    Ok(Prescan { libs, faces })
+    Ok(scan)
+}
+
+/// [`prescan_obj`] over chunks of [`PRESCAN_CHUNK`] bytes (cut after a newline, so that each
+/// chunk holds whole lines as `str::lines` reads them) scanned in parallel, then joined in
+/// file order: element counts and line numbers are offset by the chunks before, every face's
+/// [`Scan::need`] is checked against the elements before its chunk, and the triangle limit
+/// against the total (the running count only grows). `None` where anything fails.
+fn prescan_chunked(text: &str) -> Option<Prescan> {
+    use rayon::prelude::*;
+    let mut cuts = vec![0];
+    while let Some(rest) = cuts
+        .last()
+        .and_then(|&c| text.as_bytes().get(c + PRESCAN_CHUNK..))
+    {
+        let from = text.len() - rest.len();
+        match rest.iter().position(|&b| b == b'\n') {
+            Some(at) if from + at + 1 < text.len() => cuts.push(from + at + 1),
+            _ => break,
+        }
+    }
+    cuts.push(text.len());
+    let scans: Vec<Scan> = cuts
+        .par_windows(2)
+        .map(|w| scan_lines(Path::new(""), &text[w[0]..w[1]], 0, None).ok())
+        .collect::<Option<_>>()?;
+    let mut before = [0usize; 3];
+    let mut lines = 0usize;
+    let mut triangles = 0u64;
+    let mut libs: Vec<String> = Vec::new();
+    let mut faces = Vec::with_capacity(scans.iter().map(|s| s.faces.len()).sum());
+    for scan in scans {
+        for ((have, need), count) in before.iter_mut().zip(scan.need).zip(scan.counts) {
+            if need > *have as i64 {
+                return None;
+            }
+            *have += count;
+        }
+        faces.extend(
+            scan.faces
+                .iter()
+                .map(|&(l, n, normals)| (l + lines + 1, n, normals)),
+        );
+        for lib in scan.libs {
+            if !libs.contains(&lib) {
+                libs.push(lib);
+            }
+        }
+        lines += scan.lines;
+        triangles += scan.triangles;
+    }
+    crate::limits::check_triangles(triangles, crate::limits::current()).ok()?;
+    Some(Prescan { libs, faces })
 }
 
 /// Line-by-line validation of the numeric MTL statements we use.
@@ -511,4 +641,98 @@ pub fn load_obj_mesh(files: Files, path: &Path) -> Result<Mesh, SceneError> {
         mesh.triangles.push([base, base + 1, base + 2]);
     }
     Ok(mesh)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An OBJ file of `n` quads in several groups, over more than two prescan chunks: faces
+    /// with and without normals and texture coordinates, negative indices, CRLF line ends,
+    /// comments and `mtllib` lines (repeated) along the way.
+    fn big_obj(n: usize) -> String {
+        let mut s = String::from("mtllib a.mtl\n");
+        for q in 0..n {
+            if q % 1000 == 0 {
+                s.push_str(&format!("# group {q}\r\ng g{q}\nmtllib b.mtl a.mtl\n"));
+            }
+            for c in 0..4 {
+                let (x, y) = ((c & 1) as f32, (c >> 1) as f32);
+                s.push_str(&format!("v {x} {y} {q}.5\nvt {x} {y}\nvn 0 0 1\n"));
+            }
+            let b = 4 * q + 1;
+            match q % 3 {
+                0 => s.push_str(&format!(
+                    "f {b}/{b}/{b} {}/{}/{} {}/{}/{} {}/{}/{}\n",
+                    b + 1,
+                    b + 1,
+                    b + 1,
+                    b + 3,
+                    b + 3,
+                    b + 3,
+                    b + 2,
+                    b + 2,
+                    b + 2
+                )),
+                1 => s.push_str("f -4//-4 -3//-3 -1//-1 -2//-2\r\n"),
+                _ => s.push_str(&format!("f {b} {} {}\n", b + 1, b + 3)),
+            }
+        }
+        s
+    }
+
+    fn serial(text: &str) -> Result<Prescan, SceneError> {
+        scan_lines(Path::new("t.obj"), text, 1, Some([0; 3]))
+            .map(|s| Prescan {
+                libs: s.libs,
+                faces: s.faces,
+            })
+            .map_err(|e| e.expect("a serial scan names its error"))
+    }
+
+    #[test]
+    fn the_chunked_prescan_is_the_serial_one() {
+        let text = big_obj(20_000);
+        assert!(text.len() > 4 * PRESCAN_CHUNK, "{} bytes", text.len());
+        let chunked = prescan_chunked(&text).expect("a valid file");
+        assert_eq!(chunked, serial(&text).unwrap());
+        assert_eq!(chunked.libs, ["a.mtl", "b.mtl"]);
+        assert_eq!(chunked.faces.len(), 20_000);
+    }
+
+    #[test]
+    fn a_problem_in_a_late_chunk_is_named_at_its_line() {
+        let good = big_obj(20_000);
+        let lines = good.lines().count();
+        // A face naming the vertex after the last, one naming one more vertex than precedes
+        // it through a negative index, and a malformed number, each near the end.
+        let vertices = 4 * 20_000;
+        for (bad, message) in [
+            (
+                format!("f 1 2 {}", vertices + 1),
+                "out of range (have 80000 vertices)",
+            ),
+            (
+                format!("f -{} 1 2", vertices + 1),
+                "out of range (have 80000 vertices)",
+            ),
+            ("vn 0 0 x".to_string(), "malformed number `x`"),
+        ] {
+            let text = format!("{good}{bad}\nv 0 0 0\n");
+            assert!(prescan_chunked(&text).is_none(), "{bad}");
+            let e = prescan_obj(Path::new("t.obj"), &text)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!(":{}", lines + 1)) && e.contains(message),
+                "{bad}: {e}"
+            );
+        }
+        // The same face, after the vertex it names, is fine.
+        let text = format!("{good}v 0 0 0\nf 1 2 {}\n", vertices + 1);
+        assert_eq!(
+            prescan_obj(Path::new("t.obj"), &text).unwrap(),
+            serial(&text).unwrap()
+        );
+    }
 }

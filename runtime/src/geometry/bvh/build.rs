@@ -21,6 +21,17 @@ use super::stream::INTERLEAVE_ABOVE;
 pub(super) const LEAF_MAX: u32 = 16;
 /// Scenes of fewer triangles than this are built with obvhs's slow preset (see [`Bvh::build`]).
 pub(super) const SLOW_BUILD_BELOW: usize = 100_000;
+/// Scenes of fewer triangles than this are built on the threads of the current pool; larger
+/// ones on one thread. obvhs's reinsertion sorts its candidates with `rdst`, whose tuner picks
+/// by length: below 800 000 keys only sorts whose output does not depend on the number of
+/// threads (comparison sorts, single-threaded LSB and ska sorts, the stable multi-threaded LSB
+/// sort), beyond that also the recombinating and regions sorts, which are unstable and cut the
+/// keys into one tile per thread, so that equal costs could come out in another order on
+/// another number of threads. The candidates are at most 0.4 per triangle under
+/// `medium_build` (twice a tenth of at most 2n nodes), under 800 000 below this limit; under
+/// `slow_build` (below [`SLOW_BUILD_BELOW`] triangles) at most 1.6 per box after
+/// pre-splitting, which would take over five boxes per triangle to reach them.
+pub(super) const PARALLEL_BUILD_BELOW: usize = 2_000_000;
 
 impl Bvh {
     /// [`Bvh::build`] with the binary tree built by obvhs's `preset`.
@@ -44,7 +55,18 @@ impl Bvh {
             max_prims_per_leaf: 4,
             ..preset
         };
-        let bvh2 = build_bvh2_from_tris(&prims, params, &mut Duration::default());
+        let build = || build_bvh2_from_tris(&prims, params, &mut Duration::default());
+        let bvh2 = if triangles.len() < PARALLEL_BUILD_BELOW || rayon::current_num_threads() == 1 {
+            build()
+        } else {
+            // A tree this large would reach the thread-dependent radix sorts (see
+            // PARALLEL_BUILD_BELOW): build it as on one thread, whatever the pool.
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .expect("a thread for the BVH build")
+                .install(build)
+        };
         collapse(&bvh2, triangles)
     }
 }

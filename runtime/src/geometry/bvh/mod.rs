@@ -91,6 +91,16 @@ pub struct Bvh {
 impl Bvh {
     /// Builds the hierarchy. Triangles must have finite coordinates, and there may be at most
     /// [`MAX_TRIANGLES`] of them ([`crate::scene::Scene::new`] checks both).
+    ///
+    /// obvhs builds the binary tree on the threads of the current rayon pool (its `parallel`
+    /// feature), so a render's loading runs on the threads it was given. The tree is the same
+    /// for every number of threads: the parallel steps compute each node's candidates, costs
+    /// and merges from the tree as it stands (PLOC's search chunks recompute, bit for bit,
+    /// the costs a single chunk would have cached), and every sort among them is a
+    /// deterministic function of its input (rayon's pattern-defeating quicksort seeds its
+    /// shuffles with the length; for the radix sorts see `build::PARALLEL_BUILD_BELOW`, above
+    /// which the tree is built on one thread). The `build_is_the_same_on_any_number_of_threads`
+    /// test compares the nodes.
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         // Small scenes (rooms, a few objects: large triangles of very different sizes) get
         // obvhs's slow build, whose pre-splitting of large triangles into several tight boxes

@@ -347,3 +347,65 @@ fn empty_and_single_triangle_scenes() {
     assert!(one.occluded(Vec3::ZERO, Vec3::Z, 2.0));
     assert!(!one.occluded(Vec3::ZERO, Vec3::Z, 0.5));
 }
+
+/// Every node's and packet's bits, to compare two builds exactly.
+fn layout(bvh: &Bvh) -> (Vec<u32>, Vec<u32>) {
+    let nodes = bvh
+        .nodes
+        .iter()
+        .flat_map(|n| {
+            n.bounds
+                .iter()
+                .flatten()
+                .flatten()
+                .map(|x| x.to_bits())
+                .chain(n.child)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let packets = bvh
+        .packets
+        .iter()
+        .flat_map(|p| {
+            p.v.iter()
+                .flatten()
+                .flat_map(|v| v.to_array().map(f32::to_bits))
+                .chain(p.id)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    (nodes, packets)
+}
+
+#[test]
+fn build_is_the_same_on_any_number_of_threads() {
+    // cbox-spheres (41k triangles, the slow preset: PLOC's parallel search and the parallel
+    // reinsertion both run) and a displaced sphere under the medium preset.
+    let scene = crate::scene::builtin::load("cbox-spheres").expect("built-in");
+    let spheres: Vec<[Vec3; 3]> = (0..scene.triangle_count())
+        .map(|i| scene.triangle(i))
+        .collect();
+    let sphere = displaced_sphere(48);
+    let cases: [(&[[Vec3; 3]], BvhBuildParams); 2] = [
+        (&spheres, BvhBuildParams::slow_build()),
+        (&sphere, BvhBuildParams::medium_build()),
+    ];
+    for (tris, preset) in cases {
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool");
+            layout(&pool.install(|| Bvh::build_with(tris, preset)))
+        };
+        let one = on(1);
+        assert!(!one.0.is_empty() && !one.1.is_empty());
+        for threads in [2, 3] {
+            assert!(
+                on(threads) == one,
+                "{} triangles: the BVH built on {threads} threads differs from one thread's",
+                tris.len()
+            );
+        }
+    }
+}

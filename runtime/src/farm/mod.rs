@@ -103,9 +103,14 @@ impl fmt::Display for LinkError {
 /// nothing arrives: a master answers a worker within a tenth of a millisecond (tiles at the
 /// end of a render take about a millisecond), at a few thousand wake-ups a second.
 fn receive(link: &mut dyn Link) -> Result<(usize, Vec<u8>), LinkError> {
+    poll(|| link.try_receive())
+}
+
+/// Calls `try_once` until it has something, with [`receive`]'s growing pauses between.
+fn poll<T>(mut try_once: impl FnMut() -> Result<Option<T>, LinkError>) -> Result<T, LinkError> {
     let mut pause = Duration::from_micros(20);
     loop {
-        if let Some(m) = link.try_receive()? {
+        if let Some(m) = try_once()? {
             return Ok(m);
         }
         std::thread::sleep(pause);
@@ -556,17 +561,11 @@ impl<L: Link> Master<L> {
         let (from, bytes) = match &mut self.local {
             None => receive(&mut self.link)?,
             Some(local) => {
-                let mut pause = Duration::from_micros(20);
-                loop {
-                    if let Some((_, m)) = local.try_receive()? {
-                        break (self.remote + 1, m);
-                    }
-                    if let Some(m) = self.link.try_receive()? {
-                        break m;
-                    }
-                    std::thread::sleep(pause);
-                    pause = (pause * 2).min(MASTER_PAUSE);
-                }
+                let (own, link) = (self.remote + 1, &mut self.link);
+                poll(|| match local.try_receive()? {
+                    Some((_, m)) => Ok(Some((own, m))),
+                    None => link.try_receive(),
+                })?
             }
         };
         if from == MASTER || from > self.threads.len() {

@@ -252,11 +252,21 @@ def scene_section(scene, rows, sim, tmp):
         one = rows[(scene, f"mpi 2 ranks t1 {tiles}")]["stats"]
         busy_one = med([sum(t["seconds"] for t in s["tiles"]) for s in one])
         busy_two = med([sum(t["seconds"] for t in s["tiles"]) for s in own])
+        # The same simulation driven by the 2-processor run's own tile costs: what is left is
+        # the protocol's model (messages, queues, held requests), not the costs' noise.
+        paths = []
+        for k, st in enumerate(own):
+            path = os.path.join(tmp, f"{scene}-own-{tiles}-{k}.json")
+            json.dump(st, open(path, "w"))
+            paths.append(path)
+        res = subprocess.run([sim] + paths + ["2"], check=True, capture_output=True, text=True)
+        selfpred = [json.loads(l) for l in res.stdout.splitlines() if json.loads(l)["order"] == "cost"][0]
         out.append(f"- {tiles} tiles: predicted 2-processor render {d['makespan']:.3f} s; measured "
                    f"master + 1 worker on a core each {m_own:.3f} s ({(d['makespan'] / m_own - 1) * 100:+.1f}%), "
                    f"2 workers beside the master {m3:.3f} s ({(d['makespan'] / m3 - 1) * 100:+.1f}%); "
                    f"the tiles' seconds summed: {busy_one:.3f} s on one processor, {busy_two:.3f} s on two "
-                   f"({(busy_two / busy_one - 1) * 100:+.1f}%).")
+                   f"({(busy_two / busy_one - 1) * 100:+.1f}%); predicted from the 2-processor run's own tile costs "
+                   f"{selfpred['makespan']:.3f} s ({(selfpred['makespan'] / m_own - 1) * 100:+.1f}%).")
     out.append("")
     return out
 

@@ -624,14 +624,14 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
             writeln!(io.stderr, "warning: --mpi: {w}")?;
         }
     }
-    let importance =
+    let mut importance =
         args.importance
             .evaluate(source.as_ref(), &scene, &plan, &tags, &options, io.stderr)?;
     // The snapshot's measured cost per sample weighs the balanced tiles and the farm's order
     // (never the image).
     options.sample_cost = importance
-        .as_ref()
-        .and_then(|e| e.sample_cost.as_deref())
+        .as_mut()
+        .and_then(|e| e.sample_cost.take())
         .map(Into::into);
     let map = importance.as_ref().map(|e| &e.map);
     // The snapshot a saliency map was computed from, or one rendered for the AOV alone,

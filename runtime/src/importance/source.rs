@@ -224,12 +224,13 @@ impl Source {
         let values = in_pool(cx.options.threads, || self.compute(cx, &mut scratch))?;
         let map = ImportanceMap::new(w, h, values)
             .map_err(|e| ImportanceError::Invalid(format!("{self:?}: {e}")))?;
+        let (snapshot, sample_cost) = scratch.snapshot.map(|s| (s.image, s.sample_cost)).unzip();
         Ok(Evaluated {
             map,
             warnings: scratch.warnings,
             seconds: start.elapsed().as_secs_f64(),
-            sample_cost: scratch.snapshot.as_ref().map(|s| s.sample_cost.clone()),
-            snapshot: scratch.snapshot.map(|s| s.image),
+            snapshot,
+            sample_cost,
             view: scratch.view,
         })
     }

@@ -1,4 +1,5 @@
-"""Mesh building for the generated built-in scenes (desk/, tables/).
+"""Mesh building for the generated scenes (the built-in desk/ and tables/, and the benchmark
+scene bench/scenes/cbox-glass/).
 
 A scene is built as named OBJ groups of triangles, each with one material; `write` emits
 NAME.obj, NAME.mtl and NAME.json, the description the reference renderer's script reads
@@ -7,10 +8,16 @@ normal (vertex k has normal k): flat parts have unshared vertices whose normal i
 face's; the sides of spheres and cylinders share vertices with the surface's normal (smooth
 shading). Both renderers shade with these normals (`mitsuba_face_normals: false`). Every face is wound so that its front
 (cross(v1 - v0, v2 - v0)) faces the side it is seen from.
+
+Vertices are written with 6 decimals, or, for a scene made with `Scene(exact=True)`, as
+float32 values with %.9g (an exact round trip: both renderers read the very same numbers):
+such a scene rounds every vertex it makes to float32, and can take groups verbatim from
+another OBJ written that way (`copy_groups`, e.g. cbox-spheres' walls and light).
 """
 
 import json
 import math
+import struct
 
 
 def sub(a, b):
@@ -25,13 +32,25 @@ def dot(a, b):
     return sum(x * y for x, y in zip(a, b))
 
 
-class Scene:
-    def __init__(self):
-        self.verts, self.normals, self.groups = [], [], []
+def f32(x):
+    """`x` rounded to the nearest float32."""
+    return struct.unpack("f", struct.pack("f", x))[0]
 
-    def group(self, name, bsdf, emit=None):
-        """Starts group `name` of material `bsdf`; `emit` is its radiance (RGB), if any."""
-        self.groups.append({"name": name, "bsdf": bsdf, "emit": emit, "faces": [], "smooth": False})
+
+class Scene:
+    def __init__(self, exact=False):
+        self.verts, self.normals, self.groups = [], [], []
+        self.exact = exact
+        self.vfmt = "%.9g" if exact else "%.6f"
+
+    def _vert(self, p):
+        return [f32(x) for x in p] if self.exact else [float(x) for x in p]
+
+    def group(self, name, bsdf, emit=None, info=None):
+        """Starts group `name` of material `bsdf`; `emit` is its radiance (RGB), if any; `info`
+        (a dict) is copied into the shape's entry of the JSON description."""
+        self.groups.append({"name": name, "bsdf": bsdf, "emit": emit, "faces": [], "smooth": False,
+                            "info": info or {}})
 
     def _tri(self, idx, facing, nidx):
         g = self.groups[-1]
@@ -52,7 +71,7 @@ class Scene:
             n = [-x for x in n]
         length = math.sqrt(dot(n, n))
         n = [x / length for x in n]
-        self.verts.extend([list(map(float, q)) for q in p])
+        self.verts.extend([self._vert(q) for q in p])
         self.normals.extend([n] * 4)
         self._tri([base, base + 1, base + 2], facing, [base, base + 1, base + 2])
         self._tri([base, base + 2, base + 3], facing, [base, base + 2, base + 3])
@@ -80,11 +99,84 @@ class Scene:
             for i in range(nu):
                 ph = 2 * math.pi * i / nu
                 n = [math.sin(th) * math.cos(ph), math.cos(th), math.sin(th) * math.sin(ph)]
-                self.verts.append([c[k] + r * n[k] for k in range(3)])
+                self.verts.append(self._vert([c[k] + r * n[k] for k in range(3)]))
                 self.normals.append(n)
                 row.append(len(self.verts))
             rows.append(row)
         self._grid(rows, lambda v: sub(self.verts[v - 1], c), wrap=True)
+
+    def icosphere(self, c, r, level):
+        """A smooth-shaded icosphere of centre `c` and radius `r`, faces outwards: an
+        icosahedron whose triangles are each split into 4, `level` times, the new vertices
+        the normalized edge midpoints (20 * 4^level triangles, every vertex on the sphere);
+        one normal per vertex, the unit vector from the centre (cbox-spheres' spheres)."""
+        t = (1 + math.sqrt(5)) / 2
+        units = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
+                 [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]]
+        units = [[x / math.sqrt(dot(u, u)) for x in u] for u in units]
+        faces = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9),
+                 (5, 11, 4), (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2),
+                 (3, 2, 6), (3, 6, 8), (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10),
+                 (8, 6, 7), (9, 8, 1)]
+        for _ in range(level):
+            midpoints, split = {}, []
+
+            def mid(a, b):
+                key = (min(a, b), max(a, b))
+                if key not in midpoints:
+                    m = [(units[a][k] + units[b][k]) / 2 for k in range(3)]
+                    length = math.sqrt(dot(m, m))
+                    units.append([x / length for x in m])
+                    midpoints[key] = len(units) - 1
+                return midpoints[key]
+
+            for a, b, cc in faces:
+                ab, bc, ca = mid(a, b), mid(b, cc), mid(cc, a)
+                split += [(a, ab, ca), (b, bc, ab), (cc, ca, bc), (ab, bc, ca)]
+            faces = split
+        base = len(self.verts) + 1
+        for u in units:
+            self.verts.append(self._vert([c[k] + r * u[k] for k in range(3)]))
+            self.normals.append(u)
+        self.groups[-1]["smooth"] = True
+        for tri in faces:
+            idx = [base + i for i in tri]
+            self._tri(idx, units[tri[0]], idx)
+        return len(units), len(faces)
+
+    def copy_groups(self, path, names):
+        """The OBJ groups `names` of the OBJ file `path`, each as (faces, vertices, normals)
+        for `adopt`: faces are lists of (vertex, normal) indices (1-based) into the file's
+        vertices and normals, which come as the numbers written there."""
+        v, vn, groups, current = [], [], {}, None
+        with open(path) as f:
+            for line in f:
+                parts = line.split()
+                if not parts:
+                    continue
+                if parts[0] == "v":
+                    v.append([float(x) for x in parts[1:4]])
+                elif parts[0] == "vn":
+                    vn.append([float(x) for x in parts[1:4]])
+                elif parts[0] == "o":
+                    current = parts[1]
+                    groups[current] = []
+                elif parts[0] == "f" and current is not None:
+                    groups[current].append([[int(x) for x in c.split("//")] for c in parts[1:]])
+        return {name: (groups[name], v, vn) for name in names}
+
+    def adopt(self, faces, v, vn):
+        """Appends the faces of a `copy_groups` entry to the current group, with their own
+        (unshared) copies of the vertices and normals they use, in the order they use them."""
+        g = self.groups[-1]
+        for face in faces:
+            refs = []
+            for vi, ni in face:
+                self.verts.append(list(v[vi - 1]))
+                self.normals.append(list(vn[ni - 1]))
+                refs.append(len(self.verts))
+            # Normal k is vertex k's: the copied normal sits at the vertex's index.
+            g["faces"].append("f " + " ".join(f"{i}//{i}" for i in refs))
 
     def cylinder(self, c, r, h, n=40, top=True):
         """A smooth-sided cylinder standing on `c` (its bottom centre), height `h`, with a
@@ -95,7 +187,7 @@ class Scene:
             for i in range(n):
                 ph = 2 * math.pi * i / n
                 d = [math.cos(ph), 0.0, math.sin(ph)]
-                self.verts.append([c[0] + r * d[0], y, c[2] + r * d[2]])
+                self.verts.append(self._vert([c[0] + r * d[0], y, c[2] + r * d[2]]))
                 self.normals.append(d)
                 row.append(len(self.verts))
             rows.append(row)
@@ -105,10 +197,10 @@ class Scene:
             ring = []
             for i in range(n):
                 ph = 2 * math.pi * i / n
-                self.verts.append([c[0] + r * math.cos(ph), y, c[2] + r * math.sin(ph)])
+                self.verts.append(self._vert([c[0] + r * math.cos(ph), y, c[2] + r * math.sin(ph)]))
                 self.normals.append([0.0, 1.0, 0.0])
                 ring.append(len(self.verts))
-            self.verts.append([c[0], y, c[2]])
+            self.verts.append(self._vert([c[0], y, c[2]]))
             self.normals.append([0.0, 1.0, 0.0])
             centre = len(self.verts)
             for i in range(n):
@@ -127,15 +219,17 @@ class Scene:
                     out = outward(tri[0])
                     self._tri(tri, out, tri)
 
-    def write(self, name, bsdfs, camera, integrator, summary):
-        """Writes NAME.obj, NAME.mtl and NAME.json in the working folder."""
+    def write(self, name, bsdfs, camera, integrator, summary, source=None, extra=None):
+        """Writes NAME.obj, NAME.mtl and NAME.json in the working folder. `source` names the
+        generator in the JSON (default: the built-in scenes' runtime/scenes/NAME/make_NAME.py);
+        `extra` (a dict) adds top-level fields to the JSON."""
         # Smooth groups reference normals with the same index offset as their vertices.
         # An emitting group gets a material of its own in the MTL (its BSDF and its Ke).
         mtl = lambda g: f"{g['name']}-emit" if g["emit"] else g["bsdf"]
         with open(f"{name}.obj", "w") as f:
             f.write(f"# {name}: generated by make_{name}.py (do not edit by hand)\nmtllib {name}.mtl\n")
             for v in self.verts:
-                f.write("v %.6f %.6f %.6f\n" % tuple(v))
+                f.write("v " + " ".join(self.vfmt % x for x in v) + "\n")
             for n in self.normals:
                 f.write("vn %.9g %.9g %.9g\n" % tuple(n))
             for g in self.groups:
@@ -164,8 +258,8 @@ class Scene:
         for g in self.groups:
             area = 0.0
             for face in g["faces"]:
-                # The area of the triangle as written (6 decimals), as a reader computes it.
-                a, b, c = ([float("%.6f" % x) for x in self.verts[int(t.split("/")[0]) - 1]]
+                # The area of the triangle as written, as a reader computes it.
+                a, b, c = ([float(self.vfmt % x) for x in self.verts[int(t.split("/")[0]) - 1]]
                            for t in face.split()[1:])
                 n = cross(sub(b, a), sub(c, a))
                 area += 0.5 * math.sqrt(dot(n, n))
@@ -176,11 +270,14 @@ class Scene:
                 else "flat: one vn per vertex, the face normal",
                 "mitsuba_face_normals": False,
                 "emitter": {"type": "area", "radiance_rgb": g["emit"]} if g["emit"] else None,
+                **g["info"],
             })
+        source = source or f"runtime/scenes/{name}/make_{name}.py"
         doc = {
-            "source": f"crex: runtime/scenes/{name}/make_{name}.py; references: llvm_ad_rgb",
+            "source": f"crex: {source}; references: llvm_ad_rgb",
             "summary": summary,
             "obj": f"{name}.obj", "mtl": f"{name}.mtl",
+            **(extra or {}),
             "bsdfs": bsdfs, "shapes": shapes, "camera": camera, "integrator": integrator,
         }
         with open(f"{name}.json", "w") as f:

@@ -562,7 +562,20 @@ impl<'a> Tracer<'a> {
         key: RayKey,
     ) -> Option<Shadow> {
         let u = Vec2::from(key.uniform2(Pair::Light));
-        let mut pick = key.uniform(Dim::LightPick);
+        // A light of one emitter has nothing to pick (unless the environment competes), and
+        // drawing the number costs a hash and two scrambles.
+        let lights = self.scene.lights();
+        let choose = lights.needs_pick()
+            || (APPEARANCE
+                && self
+                    .scene
+                    .appearance()
+                    .is_some_and(|a| a.environment().is_some()));
+        let mut pick = if choose {
+            key.uniform(Dim::LightPick)
+        } else {
+            0.0
+        };
         // With an environment, the choice between it and the triangles comes first and the
         // rest of the same number picks the triangle.
         let mut area_share = 1.0;
@@ -575,7 +588,7 @@ impl<'a> Tracer<'a> {
                 area_share = 1.0 - p_env;
             }
         }
-        let lp = self.scene.lights().sample(pick, u)?;
+        let lp = lights.sample(pick, u)?;
         let to_light = lp.p - si.p;
         let dist2 = to_light.length_squared();
         let dist = dist2.sqrt();

@@ -116,11 +116,15 @@ fn textured_box_matches_mitsuba() {
     check("box", 1, Sampler::Independent, 0);
 }
 
-/// 128 calibration seeds, as for `cbox-spheres`: the mirror and the GGX sphere carry rare
-/// bright paths whose variance 64 seeds under-estimate (block mean z² 1.297 with 64).
+/// 256 calibration seeds: the mirror and the GGX sphere carry rare bright paths whose
+/// variance fewer seeds under-estimate. Block mean z² of this render: 1.297 with 64 seeds;
+/// with 128, 1.216 while the rectangle light was sampled as two triangles and 1.343 once it
+/// was sampled as one parallelogram (its direct light less noisy, the rare paths' share of
+/// the noise larger); with 256, 1.245. Over seeds 2–7 the statistic ranges from 0.44 to 1.9
+/// either way (seed 6 has a bright path that lifts a channel's mean by 0.6 %).
 #[test]
 fn textured_box_matches_mitsuba_with_stratified_samples() {
-    check("box", 1, Sampler::Sobol, 128);
+    check("box", 1, Sampler::Sobol, 256);
 }
 
 #[test]

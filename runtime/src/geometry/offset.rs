@@ -66,27 +66,34 @@ impl SurfaceOffset {
     }
 
     /// Moves `p` off the surface to the side of `n` when `front`, of `−n` otherwise.
+    ///
+    /// Without branches: each coordinate's two candidates (the absolute step and the ulp
+    /// step) are computed and one is selected, and the step's sign comes from a mask. The
+    /// side and the signs of the coordinates follow no pattern a predictor could learn (a
+    /// diffuse bounce leaves to either side of every wall's axis), so branching on them
+    /// mispredicts often.
     #[inline]
     pub fn apply(&self, p: Vec3, front: bool) -> Vec3 {
-        let (float, ulps) = if front {
-            (self.float, self.ulps)
-        } else {
-            (-self.float, self.ulps.map(i32::wrapping_neg))
-        };
+        // All ones to negate both steps for the back side.
+        let back = -i32::from(!front);
+        let float = if front { self.float } else { -self.float };
         let axis = |p: f32, float: f32, ulps: i32| -> f32 {
-            if p.abs() < self.origin {
-                return p + float;
-            }
             // The bits of an IEEE float are sign–magnitude: adding to the magnitude of a
             // negative number moves it toward −∞, so the step's sign follows p's to move along
-            // n.
-            let step = if p < 0.0 { ulps.wrapping_neg() } else { ulps };
-            f32::from_bits((p.to_bits() as i32).wrapping_add(step) as u32)
+            // n. `(x ^ m) - m` is x for m = 0 and −x (wrapping) for m = −1.
+            let negate = -i32::from(p < 0.0) ^ back;
+            let step = (ulps ^ negate).wrapping_sub(negate);
+            let moved = f32::from_bits((p.to_bits() as i32).wrapping_add(step) as u32);
+            if p.abs() < self.origin {
+                p + float
+            } else {
+                moved
+            }
         };
         Vec3::new(
-            axis(p.x, float.x, ulps[0]),
-            axis(p.y, float.y, ulps[1]),
-            axis(p.z, float.z, ulps[2]),
+            axis(p.x, float.x, self.ulps[0]),
+            axis(p.y, float.y, self.ulps[1]),
+            axis(p.z, float.z, self.ulps[2]),
         )
     }
 }

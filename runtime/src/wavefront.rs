@@ -13,6 +13,8 @@
 //! survival q = min(max(throughput)·η², 0.95). The depth of a ray is the length of its path
 //! string plus one: the camera ray is segment 1.
 
+use std::cell::RefCell;
+
 use glam::{Vec2, Vec3};
 
 use crate::component::{Component, PathString};
@@ -112,6 +114,31 @@ struct Shadow {
     len: f32,
     pixel: u32,
     light: Vec3,
+}
+
+/// The per-batch arrays of [`Tracer::trace`]: the closest hits, the light samples waiting
+/// for their shadow rays, and which of those are blocked.
+#[derive(Default)]
+struct Scratch {
+    hits: Vec<Option<Hit>>,
+    shadows: Vec<Shadow>,
+    blocked: Vec<bool>,
+}
+
+thread_local! {
+    /// The thread's [`Scratch`], kept between batches: allocated afresh per batch, arrays of a
+    /// few hundred kilobytes come from the kernel as new pages each time, and the page faults
+    /// were 7 % of a `cbox` frame's time (perf, see `docs/perf.md`).
+    static SCRATCH: RefCell<Scratch> = RefCell::default();
+}
+
+/// Runs `f` with the thread's scratch arrays, or with new ones when they are in use (a film or
+/// an observer that traces rays of its own).
+fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
+    SCRATCH.with(|scratch| match scratch.try_borrow_mut() {
+        Ok(mut scratch) => f(&mut scratch),
+        Err(_) => f(&mut Scratch::default()),
+    })
 }
 
 /// Traces batches of rays through one scene with one seed.
@@ -311,8 +338,28 @@ impl<'a> Tracer<'a> {
             rays: rays.len() as u64,
             shadow_rays: 0,
         };
+        with_scratch(|scratch| self.trace_with(rays, film, out, observer, scratch, &mut stats));
+        stats
+    }
+
+    /// [`Tracer::trace_observed`] with the thread's scratch buffers.
+    #[inline(always)]
+    fn trace_with(
+        &self,
+        rays: &[PathRay],
+        film: &mut impl Splat,
+        out: &mut Queues,
+        observer: &mut impl HitObserver,
+        Scratch {
+            hits,
+            shadows,
+            blocked,
+        }: &mut Scratch,
+        stats: &mut TraceStats,
+    ) {
         let bvh = self.scene.bvh();
-        let mut hits = vec![None; rays.len()];
+        hits.clear();
+        hits.resize(rays.len(), None);
         let ray = |i: usize| (rays[i].origin, rays[i].dir, f32::INFINITY);
         // Camera rays (no component taken yet) come pixel by pixel, a pixel's samples
         // together, pixels along rows: runs of eight are nearly parallel rays, traced as
@@ -325,33 +372,34 @@ impl<'a> Tracer<'a> {
             bvh.intersect_stream(rays.len(), ray, |i, h| hits[i] = h);
         }
         // At most one light sample per ray; sized up front, as growing it copies it.
-        let mut shadows = Vec::with_capacity(rays.len());
+        shadows.clear();
+        shadows.reserve(rays.len());
         // Textures, two-sided materials and the environment cost a scene without them
         // nothing: its hits are shaded by a loop compiled without their lookups, and the
         // loop of a scene with them is a function of its own.
         if self.scene.appearance().is_some() {
-            self.shade_all_with_appearance(rays, &hits, film, out, &mut shadows, observer);
+            self.shade_all_with_appearance(rays, hits, film, out, shadows, observer);
         } else {
-            for (ray, hit) in rays.iter().zip(&hits) {
+            for (ray, hit) in rays.iter().zip(hits.iter()) {
                 if let Some(hit) = hit {
                     observer.hit(ray, hit);
-                    self.shade::<false>(ray, hit, film, out, &mut shadows);
+                    self.shade::<false>(ray, hit, film, out, shadows);
                 }
             }
         }
         stats.shadow_rays = shadows.len() as u64;
-        let mut blocked = vec![false; shadows.len()];
+        blocked.clear();
+        blocked.resize(shadows.len(), false);
         bvh.occluded_stream(
             shadows.len(),
             |i| (shadows[i].from, shadows[i].dir, shadows[i].len),
             |i, b| blocked[i] = b,
         );
-        for (shadow, blocked) in shadows.iter().zip(&blocked) {
+        for (shadow, &blocked) in shadows.iter().zip(blocked.iter()) {
             if !blocked {
                 film.splat(shadow.pixel, shadow.light);
             }
         }
-        stats
     }
 
     /// The shading loop of [`Tracer::trace`] for a scene with an appearance: escaped rays

@@ -57,17 +57,17 @@ pub fn sample(albedo: Vec3, wi: Vec3, u: Vec2) -> Option<LobeSample> {
 /// other; both are a quarter-turn angle θ ∈ [−π/4, π/4] (in the second case cos φ = sin θ and
 /// sin φ = cos θ), so `sin_cos_octant`'s polynomials replace libm's `sinf`/`cosf`, whose
 /// range reduction and call were a tenth of this function's callers' time.
+///
+/// Which pair of octants a sample falls in is a coin toss for the branch predictor, so both
+/// choices are selects of values computed either way; the centre, where the ratio would be
+/// 0/0, takes θ = 0 with r = 0, which is the point (0, 0, 1).
 pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
     let (x, y) = (2.0 * u.x - 1.0, 2.0 * u.y - 1.0);
-    let (r, c, s) = if x == 0.0 && y == 0.0 {
-        (0.0, 1.0, 0.0)
-    } else if x.abs() > y.abs() {
-        let (s, c) = sin_cos_octant(FRAC_PI_4 * (y / x));
-        (x, c, s)
-    } else {
-        let (s, c) = sin_cos_octant(FRAC_PI_4 * (x / y));
-        (y, s, c)
-    };
+    let first = x.abs() > y.abs();
+    let (r, q) = if first { (x, y) } else { (y, x) };
+    let t = if r == 0.0 { 0.0 } else { q / r };
+    let (s, c) = sin_cos_octant(FRAC_PI_4 * t);
+    let (c, s) = if first { (c, s) } else { (s, c) };
     let (dx, dy) = (r * c, r * s);
     Vec3::new(dx, dy, (1.0 - dx * dx - dy * dy).max(0.0).sqrt())
 }

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Per-stage instruction profile of one `crex render`, from callgrind.
+"""Per-stage profile of one `crex render`: instructions from callgrind, or time from perf.
 
 Runs the render under `valgrind --tool=callgrind` (instruction counts: repeatable whatever
 else the machine does) and splits the instructions among the stages of a frame by where each
@@ -16,13 +16,23 @@ classed by their function's name.
 Build and run (one thread, so that the counts are a frame's work and not scheduling):
 
     cargo build --profile profiling -p crex-cli
-    python3 bench/profile.py --scene cbox --spp 8 --size 256x256 [--crex X] \\
+    python3 bench/profile.py --scene cbox --spp 8 --size 256x256 [--crex X] [--cycles] \
         [--binary target/profiling/crex] [--keep FILE] [--markdown] [--explain N]
 
-`--keep FILE` keeps callgrind's output (for callgrind_annotate); `--from FILE` reads a kept
-output instead of running (with the binary it was made with). `--markdown` prints the table
-as Markdown (docs/perf.md). `--explain N` lists each stage's N largest functions, to check the
-attribution.
+`--scene` takes what `crex render --scene` does (a built-in or a scene file). `--cycles`
+simulates the caches and branch predictors and counts KCachegrind's cycle estimate (Ir + 10 ×
+(L1 misses + mispredicted branches) + 100 × last-level misses) instead of instructions, about
+six times slower. `--keep FILE` keeps callgrind's output (for callgrind_annotate); `--from
+FILE` reads a kept output instead of running (give `--binary` the binary it was made with).
+`--perf` samples time instead, with `perf record -e cpu-clock` (`--frequency` samples per
+second; the software clock, since the hardware counters may be missing in a virtual machine):
+the same attribution, with the kernel's page-fault handling counted as memory. `--markdown`
+prints the table as Markdown (docs/perf.md), `--title` names it. `--explain N`
+lists each stage's N largest functions, to check the attribution.
+
+Valgrind counts each iteration of `rep movsb` as an instruction, so the copies of `memcpy`
+weigh more here than in time. Needs valgrind (or perf), binutils' c++filt and nm, and
+addr2line (llvm's or binutils').
 """
 
 import argparse
@@ -46,11 +56,12 @@ STAGES = [
     "random numbers",
     "queues and batches",
     "film",
-    "memory (allocation, copies)",
+    "memory (allocation, page faults, copies)",
     "set-up and output",
     "other",
 ]
 TRAVERSAL = {"traversal (closest hit)", "shadow rays (traversal)"}
+MEMORY = "memory (allocation, page faults, copies)"
 OUTSIDE_FRAME = {"set-up and output"}
 AMBIGUOUS = object()
 
@@ -94,11 +105,16 @@ OUTSIDE_RULES = [
     (r"^(__)?(mem(cpy|move|set|cmp)|malloc|free|realloc|calloc|_int_malloc|_int_free|"
      r"_int_realloc|cfree|malloc_consolidate|unlink_chunk|sysmalloc|__libc_malloc|"
      r"__libc_free)|raw_vec|RawVec|finish_grow|__rust_(alloc|dealloc|realloc)",
-     "memory (allocation, copies)"),
+     "memory (allocation, page faults, copies)"),
     (r"tobj|image|exr|png|miniz|fdeflate|flate|zune|clap|serde|_dl_|dl_main|do_lookup|"
      r"check_match|strcmp|scanf|dec2flt|from_str|__libc_start|std.*rt|std.*sys|std.*time|"
      r"std.*io|core.*fmt|obvhs|rayon", "set-up and output"),
 ]
+
+
+# Kernel functions of memory management (perf samples the kernel too; callgrind does not).
+KERNEL_MEMORY = (r"fault|page|pte|pmd|folio|lru|memcg|mm_|_mm|alloc|charge|clear_|"
+                 r"list_del|mas_|vma|rmqueue|zone|memset|memcpy|copy_|madvise|munmap|mmap")
 
 
 def module_of(path):
@@ -162,6 +178,9 @@ def stage_of(chain, outer_name):
     for pattern, stage in OUTSIDE_RULES:
         if re.search(pattern, outer_name):
             return stage
+    # The kernel, in perf's samples: handling page faults of fresh memory, mostly.
+    if re.search(KERNEL_MEMORY, outer_name):
+        return "memory (allocation, page faults, copies)"
     if any(m for m, _ in chain) or re.search(r"crex_(runtime|cli)|^crex::", outer_name):
         return "set-up and output"
     return "other"
@@ -231,7 +250,43 @@ def parse(path):
                 skip_next = True
     if positions != ["instr"]:
         sys.exit(f"profile: expected positions: instr, found {positions}")
-    return cost, calls
+    return cost, calls, events
+
+
+def run(argv, cmd):
+    r = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if r.returncode != 0:
+        sys.exit(f"profile: {' '.join(cmd)} failed:\n{r.stderr[-2000:]}")
+
+
+def perf_samples(path, binary):
+    """Samples per (object, file address, function) of a `perf record` of the render: a
+    sample's address is its symbol's address in the file (nm) plus its offset."""
+    symbols = {}
+    out = subprocess.run(["nm", "--defined-only", binary], capture_output=True,
+                         text=True).stdout
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 3:
+            symbols[parts[2]] = int(parts[0], 16)
+    text = subprocess.run(["perf", "script", "-i", path, "--no-demangle", "-F",
+                           "ip,sym,symoff,dso"], capture_output=True, text=True).stdout
+    cost = collections.Counter()
+    for line in text.splitlines():
+        m = re.match(r"\s*[0-9a-f]+\s+(\S+?)\+0x([0-9a-f]+)\s+\((.*)\)\s*$", line)
+        if not m:
+            m2 = re.match(r"\s*[0-9a-f]+\s+(.*?)\s+\((.*)\)\s*$", line)
+            if m2:
+                cost[(m2.group(2), 0, m2.group(1))] += 1
+            continue
+        sym, off, dso = m.group(1), int(m.group(2), 16), m.group(3)
+        if os.path.abspath(dso) == binary and sym in symbols:
+            cost[(dso, symbols[sym] + off, sym)] += 1
+        else:
+            cost[(dso, 0, sym)] += 1
+    if not cost:
+        sys.exit(f"profile: no samples in {path}")
+    return cost
 
 
 def estimate(events, values):
@@ -331,37 +386,45 @@ def main():
     ap.add_argument("--cycles", action="store_true",
                     help="simulate caches and branches; count estimated cycles, not instructions")
     ap.add_argument("--title", help="the table's title (default: scene, size, spp)")
+    ap.add_argument("--perf", action="store_true",
+                    help="sample time with perf's cpu-clock instead of counting with callgrind")
+    ap.add_argument("--frequency", type=int, default=4000, help="perf's samples per second")
     args = ap.parse_args()
     binary = os.path.abspath(args.binary)
 
     with tempfile.TemporaryDirectory() as tmp:
         out = args.source
-        if out is None:
-            out = args.keep or os.path.join(tmp, "callgrind.out")
-            cmd = [binary, "render", "--scene", args.scene, "--spp", str(args.spp),
-                   "--size", args.size, "--threads", "1", "--seed", str(args.seed),
-                   "-o", os.path.join(tmp, "frame.exr")]
-            if args.crex:
-                cmd += ["--crex", args.crex]
-            vg = ["valgrind", "--tool=callgrind", "--dump-instr=yes", "--dump-line=no",
-                  "--demangle=no"]
-            if args.cycles:
-                vg += ["--cache-sim=yes", "--branch-sim=yes"]
-            vg.append(f"--callgrind-out-file={out}")
-            r = subprocess.run(vg + cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                               text=True)
-            if r.returncode != 0:
-                sys.exit(f"profile: {' '.join(cmd)} failed:\n{r.stderr[-2000:]}")
-        cost, calls = parse(out)
+        cmd = [binary, "render", "--scene", args.scene, "--spp", str(args.spp),
+               "--size", args.size, "--threads", "1", "--seed", str(args.seed),
+               "-o", os.path.join(tmp, "frame.exr")]
+        if args.crex:
+            cmd += ["--crex", args.crex]
+        if args.perf:
+            out = out or args.keep or os.path.join(tmp, "perf.data")
+            if args.source is None:
+                run(["perf", "record", "-q", "-e", "cpu-clock", "-F", str(args.frequency),
+                     "-o", out, "--"] + cmd, cmd)
+            cost, calls, events = perf_samples(out, binary), [], ["samples"]
+        else:
+            if out is None:
+                out = args.keep or os.path.join(tmp, "callgrind.out")
+                vg = ["valgrind", "--tool=callgrind", "--dump-instr=yes", "--dump-line=no",
+                      "--demangle=no"]
+                if args.cycles:
+                    vg += ["--cache-sim=yes", "--branch-sim=yes"]
+                vg.append(f"--callgrind-out-file={out}")
+                run(vg + cmd, cmd)
+            cost, calls, events = parse(out)
 
     # The profiled program is the object with the most instructions that is no shared library
     # (the binary may have been copied or renamed since: `--from` with `--binary`).
     by_object = collections.Counter()
     for (ob, _, _), ir in cost.items():
-        if ob and ".so" not in os.path.basename(ob):
+        if ob and ".so" not in os.path.basename(ob) and "kernel" not in ob:
             by_object[ob] += ir
     main = by_object.most_common(1)[0][0] if by_object else None
-    base = load_base(binary, cost, main)
+    # perf's samples are file addresses already.
+    base = 0 if args.perf else load_base(binary, cost, main)
     ours = [a - base for (ob, a, fn) in cost
             if ob == main]
     chains = inline_chains(binary, ours)
@@ -383,7 +446,7 @@ def main():
     # Functions no stage claims (library code called out of line: a hash map's hashing, an
     # allocation, a copy) take the stages of their call sites, in proportion to the cost of
     # each call: a `memcpy` of the scene loader's is set-up, one of a batch's is the frame's.
-    unresolved = {"other", "memory (allocation, copies)"}
+    unresolved = {"other", "memory (allocation, page faults, copies)"}
     callers = collections.defaultdict(list)
     for ob, site, caller, callee, incl in calls:
         callers[callee].append(((ob, site, caller), incl))
@@ -423,7 +486,7 @@ def main():
                 # for set-up is set-up.
                 shares = collections.Counter()
                 for s_, w in up.items():
-                    frame_copy = stage == "memory (allocation, copies)" and s_ not in OUTSIDE_FRAME
+                    frame_copy = stage == MEMORY and s_ not in OUTSIDE_FRAME
                     shares[stage if frame_copy else s_] += w
         for s_, w in shares.items():
             per_stage[s_] += ir * w
@@ -436,33 +499,44 @@ def main():
     rest = frame - traversal
     title = args.title or (f"{args.scene} {args.size} {args.spp} spp"
                            + (f" {args.crex}" if args.crex else ""))
+    if events == ["samples"]:
+        unit, suffix = f"time (s; {args.frequency} samples/s)", " s"
+
+        def amount(v):
+            return f"{v / args.frequency:.3f}"
+    else:
+        simulated = "D1mr" in events or "Bcm" in events
+        unit = "estimated cycles (M)" if simulated else "instructions (M)"
+        suffix = " M"
+
+        def amount(v):
+            return f"{v / 1e6:.1f}"
     if args.markdown:
-        unit = "estimated cycles (M)" if args.cycles else "instructions (M)"
         print(f"| {title} | {unit} | share of the frame |")
         print("|---|---:|---:|")
         for s in STAGES:
             if s in OUTSIDE_FRAME:
                 continue
-            print(f"| {s} | {per_stage[s] / 1e6:.1f} | {100 * per_stage[s] / frame:.1f} % |")
-        print(f"| **frame** | **{frame / 1e6:.1f}** | 100 % |")
-        print(f"| traversal (both kinds) | {traversal / 1e6:.1f} | "
+            print(f"| {s} | {amount(per_stage[s])} | {100 * per_stage[s] / frame:.1f} % |")
+        print(f"| **frame** | **{amount(frame)}** | 100 % |")
+        print(f"| traversal (both kinds) | {amount(traversal)} | "
               f"{100 * traversal / frame:.1f} % |")
-        print(f"| everything else | {rest / 1e6:.1f} | {100 * rest / frame:.1f} % "
+        print(f"| everything else | {amount(rest)} | {100 * rest / frame:.1f} % "
               f"(**{rest / traversal:.2f}×** traversal) |")
         s = "set-up and output"
-        print(f"| (outside the frame: {s}) | {per_stage[s] / 1e6:.1f} | |")
+        print(f"| (outside the frame: {s}) | {amount(per_stage[s])} | |")
     else:
-        print(title)
+        print(f"{title}: {unit}")
         for s in STAGES:
             share = "" if s in OUTSIDE_FRAME else f"{100 * per_stage[s] / frame:6.1f} %"
-            print(f"  {s:34} {per_stage[s] / 1e6:10.1f} M  {share}")
-        print(f"  {'frame':34} {frame / 1e6:10.1f} M")
+            print(f"  {s:42} {amount(per_stage[s]):>10}{suffix}  {share}")
+        print(f"  {'frame':42} {amount(frame):>10}{suffix}")
         print(f"  non-traversal / traversal: {rest / traversal:.2f}")
     for s in STAGES:
         if args.explain and explain[s]:
             print(f"\n{s}:")
             for name, ir in explain[s].most_common(args.explain):
-                print(f"  {ir / 1e6:9.1f} M  {name}")
+                print(f"  {amount(ir):>9}{suffix}  {name}")
 
 
 if __name__ == "__main__":

@@ -125,7 +125,9 @@ impl Emitter {
             .max(vd.abs())
             .max_element();
         let size = (pd - ud).length().max((qd - ud).length());
-        if !(size > 0.0) || (pd + qd - ud - vd).length() > 1e-5 * scale.max(size) {
+        // A NaN size compares false, so it is refused with the degenerate ones.
+        let degenerate = size.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater);
+        if degenerate || (pd + qd - ud - vd).length() > 1e-5 * scale.max(size) {
             return None;
         }
         // The corner u, the edges towards this triangle's own corner and the other's.

@@ -37,7 +37,7 @@ the built-in scenes' references.
 the timed renders of a JSON or TOML scene (default independent; an XML scene keeps its own, a
 reference is always independent). The stratified samplers round the count: ldsampler to a
 power of two that is a square (32 becomes 64), stratified and orthogonal to a square (8
-becomes 9); each row records the count rendered as `spp` (its file is NAME_spp<that>.exr) and
+becomes 9), multijitter to a product of two near factors (32 becomes 35); each row records the count rendered as `spp` (its file is NAME_spp<that>.exr) and
 the one asked for as `spp_requested`, and a count that rounds onto one already rendered is
 skipped with a note.
 
@@ -313,7 +313,8 @@ def load_scene(mi, path, spp, sampler="independent"):
 
 def rendered_spp(scene):
     """The samples per pixel the scene's sampler takes: stratified samplers round the count
-    asked for (ldsampler to a power of two, stratified and multijitter to a square)."""
+    asked for (ldsampler to a power of four, stratified and orthogonal to a square,
+    multijitter to a product of two near factors: 32 becomes 35)."""
     return int(scene.sensors()[0].sampler().sample_count())
 
 

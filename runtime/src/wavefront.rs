@@ -610,16 +610,15 @@ impl<'a> Tracer<'a> {
         key: RayKey,
     ) -> Option<Shadow> {
         let u = Vec2::from(key.uniform2(Pair::Light));
+        let lights = self.scene.lights();
+        let environment = if APPEARANCE {
+            self.scene.appearance().and_then(|a| a.environment())
+        } else {
+            None
+        };
         // A light of one emitter has nothing to pick (unless the environment competes), and
         // drawing the number costs a hash and two scrambles.
-        let lights = self.scene.lights();
-        let choose = lights.needs_pick()
-            || (APPEARANCE
-                && self
-                    .scene
-                    .appearance()
-                    .is_some_and(|a| a.environment().is_some()));
-        let mut pick = if choose {
+        let mut pick = if lights.needs_pick() || environment.is_some() {
             key.uniform(Dim::LightPick)
         } else {
             0.0
@@ -627,14 +626,12 @@ impl<'a> Tracer<'a> {
         // With an environment, the choice between it and the triangles comes first and the
         // rest of the same number picks the triangle.
         let mut area_share = 1.0;
-        if APPEARANCE {
-            if let Some((env, p_env)) = self.scene.appearance().and_then(|a| a.environment()) {
-                if pick < p_env {
-                    return self.sample_environment(ray, si, frame, bsdf, wi, env, p_env, u);
-                }
-                pick = ((pick - p_env) / (1.0 - p_env)).min(1.0 - f32::EPSILON / 2.0);
-                area_share = 1.0 - p_env;
+        if let Some((env, p_env)) = environment {
+            if pick < p_env {
+                return self.sample_environment(ray, si, frame, bsdf, wi, env, p_env, u);
             }
+            pick = ((pick - p_env) / (1.0 - p_env)).min(1.0 - f32::EPSILON / 2.0);
+            area_share = 1.0 - p_env;
         }
         let lp = lights.sample(pick, u)?;
         let to_light = lp.p - si.p;

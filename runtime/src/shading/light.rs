@@ -41,8 +41,7 @@ pub struct LightPoint {
 /// The common normal of three vertex normals that are equal bit for bit (signed zeros
 /// included: the sign of a zero z picks the orientation of a shading frame).
 pub fn flat_normal([n0, n1, n2]: &[Vec3; 3]) -> Option<Vec3> {
-    let bits = |n: &Vec3| n.to_array().map(f32::to_bits);
-    (bits(n0) == bits(n1) && bits(n1) == bits(n2)).then_some(*n0)
+    (bits(*n0) == bits(*n1) && bits(*n1) == bits(*n2)).then_some(*n0)
 }
 
 /// One emitting triangle, with what a sample on it reports that does not depend on the point:
@@ -92,7 +91,6 @@ impl Emitter {
     /// emission and orientation whose union is one: they share an edge (the diagonal) and
     /// their other corners are symmetric about its middle.
     fn parallelogram(&self, other: &Emitter) -> Option<Emitter> {
-        let bits = |v: Vec3| v.to_array().map(f32::to_bits);
         if self.second.is_some()
             || other.second.is_some()
             || self.vertex_normals.is_some()
@@ -281,12 +279,17 @@ impl LightSet {
     }
 }
 
+/// A vector as the bit patterns of its coordinates: a mesh's shared corners are the same
+/// floats, and bits tell −0 from +0 and compare a NaN equal to itself.
+fn bits(v: Vec3) -> [u32; 3] {
+    v.to_array().map(f32::to_bits)
+}
+
 /// The emitters with every pair of triangles that make a parallelogram
 /// ([`Emitter::parallelogram`]) joined into one, in the order of their first triangles.
 fn pair_parallelograms(emitters: Vec<Emitter>) -> Vec<Emitter> {
-    let key = |v: Vec3| v.to_array().map(f32::to_bits);
     let edge = |a: Vec3, b: Vec3| {
-        let (a, b) = (key(a), key(b));
+        let (a, b) = (bits(a), bits(b));
         if a <= b { (a, b) } else { (b, a) }
     };
     // Each edge's first emitter still unpaired.

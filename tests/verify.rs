@@ -234,6 +234,55 @@ fn dry_run_by_length_scales_each_lengths_children() {
 }
 
 #[test]
+fn dry_run_with_transitions_spawns_by_the_kind_of_the_parent() {
+    let plan = crex::plan::lower(&checked("(DS)"));
+    let mut after = [[0.0; 6]; 6];
+    // A D ray spawns one S, an S ray a quarter D; the camera only D.
+    after[0][2] = 1.0;
+    after[2][0] = 0.25;
+    let t = dry_run::Transitions {
+        camera: [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        after,
+    };
+    let r = dry_run::dry_run_with(
+        &plan,
+        &Graph::UNIVERSAL,
+        3,
+        &t,
+        &[],
+        100,
+        dry_run::Importance::Fixed(Ratio::ONE),
+    )
+    .unwrap();
+    // The D step runs the camera's 100 D, which spawn 100 DS; the S step runs those, which
+    // spawn 25 DSD, pending when the plan ends.
+    assert_eq!(r.executed, 200.0);
+    assert_eq!(r.dropped, 25.0);
+    // Equal rows are the plain dry run.
+    let b = dry_run::Branching::parse("D=1,G=0,S=0.5,T=0,R=0,M=0").unwrap();
+    let plain = dry_run::dry_run(
+        &plan,
+        &Graph::UNIVERSAL,
+        3,
+        b,
+        100,
+        dry_run::Importance::Fixed(Ratio::ONE),
+    )
+    .unwrap();
+    let same = dry_run::dry_run_with(
+        &plan,
+        &Graph::UNIVERSAL,
+        3,
+        &dry_run::Transitions::from(b),
+        &[],
+        100,
+        dry_run::Importance::Fixed(Ratio::ONE),
+    )
+    .unwrap();
+    assert_eq!(same, plain);
+}
+
+#[test]
 fn dry_run_counts_expected_rays() {
     let plan = crex::plan::lower(&checked("(DS)"));
     let b = dry_run::Branching::parse("D=1,G=0,S=0.5,T=0,R=0,M=0").unwrap();

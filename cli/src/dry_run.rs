@@ -99,27 +99,31 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                     .collect::<Vec<_>>()
                     .join(",")
             )?;
-            // A branching given on the command line holds at every path length; the
-            // probe's varies with the length as the render's paths do.
-            let (branching, survival) = match args.branching {
-                Some(b) => (b, crex_runtime::cost::EVERY_LENGTH),
-                None => (dry_run::Branching(probed.branching), probed.survival),
-            };
-            model = Some(crex_runtime::cost::CostModel {
-                branching: branching.0,
-                survival,
-                ..probed
-            });
-            (graph, depth, branching, pixels)
+            // A branching given on the command line holds after every kind of ray and at
+            // every path length; the probe's varies with both as the render's paths do.
+            if let Some(b) = args.branching {
+                model = Some(crex_runtime::cost::CostModel {
+                    branching: b.0,
+                    transitions: b.into(),
+                    survival: crex_runtime::cost::EVERY_LENGTH,
+                    ..probed
+                });
+            } else {
+                model = Some(probed);
+            }
+            (graph, depth, args.branching.unwrap_or_default(), pixels)
         }
     };
-    let survival = model.map_or(crex_runtime::cost::EVERY_LENGTH, |m| m.survival);
+    let (transitions, survival) = match &model {
+        Some(m) => (m.transitions, m.survival),
+        None => (branching.into(), crex_runtime::cost::EVERY_LENGTH),
+    };
     let result = verify::optimize(&checked, &graph, depth).and_then(|o| {
-        dry_run::dry_run_by_length(
+        dry_run::dry_run_with(
             &o.plan,
             &graph,
             depth,
-            branching,
+            &transitions,
             &survival,
             pixels,
             args.importance,

@@ -6,6 +6,9 @@
 //! measured time of uniform renders.
 //!
 //! cargo run --release -p crex-runtime --example time_budget -- OUT_DIR [repeats] [reference-spp]
+//! cargo run --release -p crex-runtime --example time_budget -- --cost-model OUT_DIR [repeats]
+//!
+//! With `--cost-model`, only the cost model's table is measured and written.
 //!
 //! Writes `OUT_DIR/time-budget-figure5.md` (the tables), `OUT_DIR/time-budget-figure5.svg`
 //! (attended RMSE against budget) and `OUT_DIR/time-budget-cost-model.md`. Every run is timed
@@ -94,9 +97,15 @@ struct Run {
 }
 
 fn main() {
-    let mut args = std::env::args().skip(1);
+    let mut args = std::env::args().skip(1).peekable();
+    let cost_only = args.next_if(|a| a == "--cost-model").is_some();
     let out = std::path::PathBuf::from(args.next().expect("usage: time_budget OUT_DIR"));
     let repeats: usize = args.next().map_or(3, |s| s.parse().expect("repeats"));
+    if cost_only {
+        let cost_table = cost_model_table(repeats);
+        std::fs::write(out.join("time-budget-cost-model.md"), cost_table).expect("write");
+        return;
+    }
     let reference_spp: u32 = args.next().map_or(256, |s| s.parse().expect("spp"));
     let mut table = String::new();
     let cost_table = cost_model_table(repeats);

@@ -148,7 +148,7 @@ impl<O: HitObserver> RayBackend for TileBackend<'_, '_, O> {
                         .trace_observed(rays, self.film, children, &mut self.observer);
                 self.times
                     .add_component(c, stats, start.elapsed().as_secs_f64());
-                self.times.add_lengths(rays.iter().map(|r| r.path.len()));
+                self.times.add_paths(rays.iter().map(|r| r.path));
                 self.stats.add(stats);
             }
         }

@@ -8,9 +8,11 @@
 //! ```
 //!
 //! `executed(step)` is the dry run's expected ray count of each plan step
-//! ([`crex::verify::dry_run::dry_run_by_length`]) under the measured branching `b` and the
-//! measured survival per path length (paths ended by Russian roulette branch less deep in a
-//! path). A ray's time covers its
+//! ([`crex::verify::dry_run::dry_run_with`]) under the measured children of each kind of
+//! ray (a camera ray's, and a component ray's by its component: what a ray hits depends on
+//! how it left its parent) and the measured survival per path length (paths ended by
+//! Russian roulette branch less deep in a path). `b_c` is the marginal branching, children
+//! of `c` per executed ray of any kind. A ray's time covers its
 //! closest hit, its shading and the shadow ray of its light sample: shadow rays are traced
 //! in the same batch as the rays that sample the light, so they are timed with them and
 //! their count per ray is reported ([`CostModel::shadow_per_ray`]) rather than timed apart.
@@ -21,8 +23,9 @@
 //! over the rays. A prediction is therefore for the thread count the calibration ran at.
 
 use crex::machine::Graph;
+use crex::machine::PathString;
 use crex::plan::{Op, Plan};
-use crex::verify::dry_run::{self, Branching, Importance};
+use crex::verify::dry_run::{self, Branching, Importance, Transitions};
 
 use crate::render::{RenderError, RenderOptions, SampleBudget, render_pass};
 use crate::scene::Scene;
@@ -38,9 +41,16 @@ pub struct RayTimes {
     pub components: [(u64, f64); 6],
     /// Shadow rays traced within those batches.
     pub shadow_rays: u64,
-    /// Component rays by path length (a camera ray's children have length 1).
-    pub by_length: [u64; LENGTHS],
+    /// Component rays by path length (a camera ray's children have length 1), per
+    /// component.
+    pub lengths: [[u64; 6]; LENGTHS],
+    /// Component rays by the kind of their parent (`children[p][c]`: rays of component `c`
+    /// spawned by a ray of component `p`, or by a camera ray for `p` = [`CAMERA`]).
+    pub children: [[u64; 6]; 7],
 }
+
+/// The index of the camera ray among the parents of [`RayTimes::children`].
+pub const CAMERA: usize = 6;
 
 /// Path lengths a ray can have: 0 (the camera ray) to [`crex::machine::PathString::MAX_LEN`].
 pub const LENGTHS: usize = crex::machine::PathString::MAX_LEN as usize + 1;
@@ -61,17 +71,33 @@ impl RayTimes {
         self.shadow_rays += stats.shadow_rays;
     }
 
-    /// Counts the path lengths of a batch of component rays.
-    pub fn add_lengths(&mut self, lengths: impl Iterator<Item = u32>) {
-        for l in lengths {
-            self.by_length[(l as usize).min(LENGTHS - 1)] += 1;
+    /// Counts the paths of a batch of component rays: their lengths and their parents.
+    pub fn add_paths(&mut self, paths: impl Iterator<Item = PathString>) {
+        for p in paths {
+            let (len, Some(c)) = (p.len(), p.last()) else {
+                continue;
+            };
+            let parent = match len.checked_sub(2).and_then(|i| p.get(i)) {
+                Some(parent) => parent.index(),
+                None => CAMERA,
+            };
+            self.lengths[(len as usize).min(LENGTHS - 1)][c.index()] += 1;
+            self.children[parent][c.index()] += 1;
         }
     }
 
+
     /// Adds another count.
     pub fn add(&mut self, other: &RayTimes) {
-        for (a, b) in self.by_length.iter_mut().zip(other.by_length) {
-            *a += b;
+        for (a, b) in self.lengths.iter_mut().zip(&other.lengths) {
+            for (a, b) in a.iter_mut().zip(b) {
+                *a += b;
+            }
+        }
+        for (a, b) in self.children.iter_mut().zip(&other.children) {
+            for (a, b) in a.iter_mut().zip(b) {
+                *a += b;
+            }
         }
         self.camera.0 += other.camera.0;
         self.camera.1 += other.camera.1;
@@ -103,9 +129,12 @@ pub struct CostModel {
     pub components: [f64; 6],
     /// Shadow rays per closest-hit ray (timed with the ray that samples the light).
     pub shadow_per_ray: f64,
-    /// Expected children of each component per executed ray.
+    /// Expected children of each component per executed ray of any kind (the marginal of
+    /// `transitions`, which weighs the components of a step).
     pub branching: [f64; 6],
-    /// Per path length (0: the camera ray), the factor on the branching of a ray of that
+    /// Expected children of each component per executed ray, by the kind of that ray.
+    pub transitions: Transitions,
+    /// Per path length (0: the camera ray), the factor on the children of a ray of that
     /// length: paths ended by Russian roulette from some depth on branch less there.
     pub survival: [f64; LENGTHS],
 }
@@ -176,15 +205,15 @@ impl CostModel {
                 0.0
             },
             branching,
+            transitions: Transitions::from(Branching(branching)),
             survival: EVERY_LENGTH,
         }
     }
 
     /// Calibrates on a short full render of `scene` (`(DGSTRM)*` at the image's aspect
     /// ratio, at most [`PROBE_EDGE`] pixels a side, with the options' seed, threads and
-    /// depth): the branching is the rays of each component per executed ray, the survival
-    /// the rays of each path length over those of the length before, the times those of
-    /// its batches. A render of a few milliseconds is timed mostly by its start-up, so the
+    /// depth): the transitions and survival as [`measured_transitions`] has them, the times
+    /// those of its batches. A render of a few milliseconds is timed mostly by its start-up, so the
     /// probe doubles its samples (from 1, up to [`PROBE_MAX_SPP`]) until one render takes
     /// at least `min_seconds`; that render is repeated until there are `repeats` of it
     /// (at least 1), and the model is calibrated on the one of median wall-clock time (on
@@ -230,33 +259,10 @@ impl CostModel {
         }
         passes.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
         let pass = &passes[(passes.len() - 1) / 2];
-        let per = pass.plan_stats.per_component;
-        let rays = per.iter().sum::<u64>();
-        let mix = per.map(|n| {
-            if rays > 0 {
-                n as f64 / rays as f64
-            } else {
-                0.0
-            }
-        });
-        // Rays of each length: the camera rays, then the component rays by length.
-        let mut by_length = pass.times.by_length;
-        by_length[0] = pass.times.camera.0;
-        let mut survival = [0.0; LENGTHS];
-        for k in 0..LENGTHS - 1 {
-            if by_length[k] > 0 {
-                survival[k] = by_length[k + 1] as f64 / by_length[k] as f64;
-            }
-        }
-        let branching = fit_branching(
-            mix,
-            &survival,
-            &plan,
-            dry_run_depth(scene, &options),
-            pass.times.camera.0,
-            rays as f64,
-        );
+        let (transitions, survival, branching) =
+            measured_transitions(&pass.times, dry_run_depth(scene, &options));
         let model = CostModel {
+            transitions,
             survival,
             ..CostModel::calibrate(&pass.times, pass.seconds, branching)
         };
@@ -314,11 +320,11 @@ impl CostModel {
         importance: Importance,
         camera: u64,
     ) -> Result<Prediction, crex::verify::Error> {
-        let run = dry_run::dry_run_by_length(
+        let run = dry_run::dry_run_with(
             plan,
             graph,
             depth,
-            Branching(self.branching),
+            &self.transitions,
             &self.survival,
             camera,
             importance,
@@ -362,50 +368,79 @@ impl CostModel {
     }
 }
 
-/// The branching `share × s` under which the dry run of the full `plan` at `depth`, with
-/// `survival` per length, traces `rays` rays after `camera` camera rays, as the probe did.
-/// `share` is each component's share of the probe's component rays and `survival` the
-/// probe's rays of each length over those of the length before, so `s` is 1 where the
-/// scene's graph lets every ray take every component; where it does not, the shares
-/// are scaled together until the counts match. `share` itself when the probe traced no
-/// component ray.
-pub fn fit_branching(
-    share: [f64; 6],
-    survival: &[f64],
-    plan: &ScenePlan,
+/// The children of each kind of ray, the survival of each path length and the marginal
+/// branching (children of each component per ray that could spawn, of any kind) that a
+/// full render's `times` (paths of at most `depth` segments after the camera's) measured.
+///
+/// A kind's children per ray are its children over its rays that could spawn (of length
+/// below `depth`), over every length. The survival of length `k` then scales the children
+/// of length-`k` rays so that the dry run of the full crex has as many rays of length
+/// `k + 1` as the render: it follows the dry run's own mix of kinds along a path, length by
+/// length, so a kind that is rarer deep in a path than near the camera is weighed as the dry
+/// run weighs it.
+pub fn measured_transitions(
+    times: &RayTimes,
     depth: u32,
-    camera: u64,
-    rays: f64,
-) -> [f64; 6] {
-    let traced = |s: f64| {
-        dry_run::dry_run_by_length(
-            plan.plan(),
-            plan.graph(),
-            depth,
-            Branching(share.map(|b| b * s)),
-            survival,
-            camera,
-            Importance::Fixed(crex::plan::Ratio::ONE),
-        )
-        .map_or(f64::NAN, |r| r.executed)
-    };
-    if !(rays > 0.0 && camera > 0 && traced(1.0).is_finite()) {
-        return share;
-    }
-    let (mut lo, mut hi) = (0.0, 1.0);
-    while traced(hi) < rays && hi < 1024.0 {
-        lo = hi;
-        hi *= 2.0;
-    }
-    for _ in 0..48 {
-        let mid = 0.5 * (lo + hi);
-        if traced(mid) < rays {
-            lo = mid;
-        } else {
-            hi = mid;
+) -> (Transitions, [f64; LENGTHS], [f64; 6]) {
+    let depth = (depth as usize).min(LENGTHS - 1);
+    // Rays of each kind that could spawn: the camera's, and the components' of length
+    // 1..depth (length `depth` is the last segment).
+    let mut parents = [0u64; 7];
+    parents[CAMERA] = times.camera.0;
+    for lengths in &times.lengths[1..depth] {
+        for (p, n) in lengths.iter().enumerate() {
+            parents[p] += n;
         }
     }
-    share.map(|b| b * 0.5 * (lo + hi))
+    let row = |p: usize| -> [f64; 6] {
+        std::array::from_fn(|c| {
+            if parents[p] > 0 {
+                times.children[p][c] as f64 / parents[p] as f64
+            } else {
+                0.0
+            }
+        })
+    };
+    let transitions = Transitions {
+        camera: row(CAMERA),
+        after: std::array::from_fn(row),
+    };
+    // Forward, length by length: the expected rays of each kind at length k under the
+    // transitions, rescaled to the render's count at length k + 1.
+    let mut survival = EVERY_LENGTH;
+    let mut kinds = [0.0f64; 7];
+    kinds[CAMERA] = times.camera.0 as f64;
+    for (factor, lengths) in survival.iter_mut().zip(&times.lengths[1..]).take(depth) {
+        let mut next = [0.0f64; 7];
+        for (p, &n) in kinds.iter().enumerate() {
+            let row = if p == CAMERA {
+                &transitions.camera
+            } else {
+                &transitions.after[p]
+            };
+            for (next, b) in next.iter_mut().zip(row) {
+                *next += n * b;
+            }
+        }
+        let expected: f64 = next.iter().sum();
+        let measured = lengths.iter().sum::<u64>() as f64;
+        *factor = if expected > 0.0 {
+            measured / expected
+        } else {
+            0.0
+        };
+        kinds = next.map(|n| n * *factor);
+    }
+    let spawners: u64 = parents.iter().sum();
+    let branching = std::array::from_fn(|c| {
+        let spawned: u64 = times.children.iter().map(|row| row[c]).sum();
+        if spawners > 0 {
+            spawned as f64 / spawners as f64
+        } else {
+            0.0
+        }
+    });
+    (transitions, survival, branching)
 }
 
 /// The probe's image size for an image of `(w, h)`: the same aspect ratio (the probe sees
@@ -441,7 +476,8 @@ mod tests {
             camera: (100, 1.0),
             components,
             shadow_rays: 75,
-            by_length: [0; LENGTHS],
+            lengths: [[0; 6]; LENGTHS],
+            children: [[0; 6]; 7],
         };
         // Two threads busy for 2 thread-seconds in a 1-second render.
         let m = CostModel::calibrate(&t, 1.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
@@ -464,6 +500,7 @@ mod tests {
             components: [10.0, 0.0, 0.0, 0.0, 0.0, 0.0],
             shadow_per_ray: 0.0,
             branching: [0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+            transitions: Branching([0.5, 0.0, 0.0, 0.0, 0.0, 0.0]).into(),
             survival: EVERY_LENGTH,
         };
         let p = m
@@ -489,7 +526,8 @@ mod tests {
             camera: (100_000, 0.05),
             components,
             shadow_rays: 0,
-            by_length: [0; LENGTHS],
+            lengths: [[0; 6]; LENGTHS],
+            children: [[0; 6]; 7],
         };
         let busy = t.seconds();
         let m = CostModel::calibrate(&t, busy, [0.0; 6]);
@@ -516,7 +554,8 @@ mod tests {
             camera: (50_000, 0.025),
             components: own,
             shadow_rays: 0,
-            by_length: [0; LENGTHS],
+            lengths: [[0; 6]; LENGTHS],
+            children: [[0; 6]; 7],
         };
         let r = m.refined(&pass, pass.seconds());
         assert!(
@@ -525,6 +564,61 @@ mod tests {
             r.components[4]
         );
         assert!((r.components[0] / 5e-7 - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn the_probe_predicts_a_camera_rays_children_apart_from_a_bounces() {
+        // Camera rays see the glass sphere of cbox-spheres half as often as the rays of a
+        // path do: one branching for every kind of ray predicted twice the T rays of
+        // `T{RSGM}` there.
+        let scene = crate::builtin::load("cbox-spheres").expect("built-in");
+        let options = RenderOptions {
+            size: Some((64, 64)),
+            threads: Some(2),
+            ..RenderOptions::default()
+        };
+        let (model, _) = CostModel::probe(&scene, 0.0, 1, &options).expect("probe");
+        let depth = dry_run_depth(&scene, &options);
+        let plan = ScenePlan::bind(&scene, &crex::check_str("T{RSGM}").expect("valid"));
+        let spp = 16;
+        let run = dry_run::dry_run_with(
+            plan.plan(),
+            plan.graph(),
+            depth,
+            &model.transitions,
+            &model.survival,
+            64 * 64 * u64::from(spp),
+            Importance::Fixed(crex::plan::Ratio::ONE),
+        )
+        .expect("dry run");
+        let pass = render_pass(
+            &scene,
+            &plan,
+            None,
+            &SampleBudget::Uniform(spp),
+            0..spp,
+            &options,
+            &|| Unobserved,
+        )
+        .expect("renders");
+        let traced = pass.plan_stats.per_component;
+        for c in [crex::Component::T, crex::Component::M] {
+            let predicted: f64 = run
+                .steps
+                .iter()
+                .filter(|s| match plan.plan().instrs()[s.pc].op {
+                    Op::Exec { components, .. } => components.contains(c),
+                    _ => false,
+                })
+                .map(|s| s.stats.executed)
+                .sum();
+            let n = traced[c.index()] as f64;
+            assert!(n > 1000.0, "{c}: {n} rays traced");
+            assert!(
+                (predicted / n - 1.0).abs() < 0.05,
+                "{c}: {predicted} rays predicted, {n} traced"
+            );
+        }
     }
 
     #[test]
@@ -543,11 +637,11 @@ mod tests {
             let plan = ScenePlan::bind(&scene, &crex::check_str(crex).expect("valid"));
             let spp = 4;
             let camera = 64 * 48 * u64::from(spp);
-            let run = dry_run::dry_run_by_length(
+            let run = dry_run::dry_run_with(
                 plan.plan(),
                 plan.graph(),
                 depth,
-                Branching(model.branching),
+                &model.transitions,
                 &model.survival,
                 camera,
                 Importance::Fixed(crex::plan::Ratio::ONE),

@@ -4,8 +4,9 @@
 //! component, path length and pixel importance. Every executed ray of any
 //! component is expected to spawn `branching[c]` children of component `c`
 //! (where the graph allows `c` after it and the depth allows one more
-//! segment). The interpreter is the same one that runs real rays; only the
-//! backend differs.
+//! segment); [`dry_run_with`] lets the children depend on the kind of the
+//! parent (camera or component) and on its path length. The interpreter is
+//! the same one that runs real rays; only the backend differs.
 
 use super::{Error, bands};
 use crate::machine::{self, Budget, Graph, Queues, RayBackend};
@@ -47,6 +48,28 @@ impl Branching {
     }
 }
 
+/// Expected children per executed ray by the kind of that ray: the camera ray's, and a
+/// component ray's by its component. What a ray hits depends on how it left its parent (a
+/// ray that entered a glass sphere hits the glass again, a camera ray sees only what the
+/// camera frames), which one branching per component for every ray cannot express.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Transitions {
+    /// Children of a camera ray, per component.
+    pub camera: [f64; 6],
+    /// Children of a ray of component `p` (`after[p]`), per component.
+    pub after: [[f64; 6]; 6],
+}
+
+impl From<Branching> for Transitions {
+    /// The same children after every kind of ray.
+    fn from(b: Branching) -> Transitions {
+        Transitions {
+            camera: b.0,
+            after: [b.0; 6],
+        }
+    }
+}
+
 /// Which importance the pixels have.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Importance {
@@ -67,7 +90,7 @@ pub struct Expected {
 struct ExpectedBackend {
     graph: Graph,
     depth: u32,
-    branching: Branching,
+    transitions: Transitions,
     /// Per parent length, a factor on its children (1 past the end).
     survival: Vec<f64>,
     /// `(importance, share of the pixels)`.
@@ -79,6 +102,7 @@ impl ExpectedBackend {
     fn spawn(
         &self,
         parent: Expected,
+        children: &[f64; 6],
         allowed: crate::plan::ComponentSet,
         out: &mut Queues<Expected>,
     ) {
@@ -91,7 +115,7 @@ impl ExpectedBackend {
             .copied()
             .unwrap_or(1.0);
         for c in allowed.iter() {
-            let count = parent.count * self.branching.0[c.index()] * survival;
+            let count = parent.count * children[c.index()] * survival;
             if count > 0.0 {
                 out.push(
                     c,
@@ -116,7 +140,7 @@ impl RayBackend for ExpectedBackend {
                 len: 0,
                 count: self.pixels * share,
             };
-            self.spawn(camera, self.graph.first(), sink);
+            self.spawn(camera, &self.transitions.camera, self.graph.first(), sink);
         }
         self.pixels
     }
@@ -127,7 +151,8 @@ impl RayBackend for ExpectedBackend {
         // (groups × depth) per queue and trace, not one per path string.
         let mut spawned = Queues::new();
         for (c, &ray) in batch.iter() {
-            self.spawn(ray, self.graph.next(c), &mut spawned);
+            let after = &self.transitions.after[c.index()];
+            self.spawn(ray, after, self.graph.next(c), &mut spawned);
         }
         for c in Component::ALL {
             let mut merged: Vec<Expected> = Vec::new();
@@ -211,6 +236,29 @@ pub fn dry_run_by_length(
     pixels: u64,
     importance: Importance,
 ) -> Result<DryRun, Error> {
+    dry_run_with(
+        plan,
+        graph,
+        depth,
+        &Transitions::from(branching),
+        survival,
+        pixels,
+        importance,
+    )
+}
+
+/// [`dry_run_by_length`] with the children depending on the kind of the parent ray: a ray
+/// of length `k` and kind `p` spawns `transitions(p) × survival[k]` children of each
+/// component it may take.
+pub fn dry_run_with(
+    plan: &Plan,
+    graph: &Graph,
+    depth: u32,
+    transitions: &Transitions,
+    survival: &[f64],
+    pixels: u64,
+    importance: Importance,
+) -> Result<DryRun, Error> {
     super::check_depth(depth)?;
     let groups = match importance {
         Importance::Fixed(i) => vec![(i, 1.0)],
@@ -228,7 +276,7 @@ pub fn dry_run_by_length(
     let mut backend = ExpectedBackend {
         graph: *graph,
         depth,
-        branching,
+        transitions: *transitions,
         survival: survival.to_vec(),
         groups,
         pixels: pixels as f64,

@@ -34,6 +34,7 @@ use crex::Component;
 use crex::plan::ComponentSet;
 
 use crate::backend::PlanStats;
+use crate::cost::{CostModel, RayTimes, dry_run_depth};
 use crate::film::Image;
 use crate::geometry::Hit;
 use crate::importance::ImportanceMap;
@@ -42,6 +43,7 @@ use crate::render::{Accumulation, RenderError, RenderOptions, SampleBudget, rend
 use crate::scene::Scene;
 use crate::scene::file::ObjectTags;
 use crate::scene_plan::ScenePlan;
+use crate::schedule::{self, ScheduleError, TimeBudget};
 use crate::wavefront::{HitObserver, PathRay, TraceStats};
 
 /// The settings of an OSD render.
@@ -119,8 +121,12 @@ pub struct OsdRender {
     pub stats: TraceStats,
     /// Rays per component and rays dropped, over all passes.
     pub plan_stats: PlanStats,
-    /// Problems that did not stop the render (a distractor never seen, the pass limit).
+    /// Problems that did not stop the render (a distractor never seen, the pass limit, the
+    /// time budget).
     pub warnings: Vec<String>,
+    /// Whether every pixel reached its q-buffer target (within the pass limit and, for
+    /// [`render_osd_timed`], the time budget).
+    pub complete: bool,
     /// Wall-clock seconds of the whole render.
     pub seconds: f64,
 }
@@ -134,6 +140,8 @@ pub enum OsdError {
     Objects(String),
     /// A pass cannot render.
     Render(RenderError),
+    /// A time budget without meaning, or too small for the base pass.
+    Schedule(ScheduleError),
 }
 
 impl fmt::Display for OsdError {
@@ -141,6 +149,7 @@ impl fmt::Display for OsdError {
         match self {
             OsdError::Options(m) | OsdError::Objects(m) => f.write_str(m),
             OsdError::Render(e) => e.fmt(f),
+            OsdError::Schedule(e) => e.fmt(f),
         }
     }
 }
@@ -294,39 +303,201 @@ pub fn render_osd(
     osd: &OsdOptions,
     options: &RenderOptions,
 ) -> Result<OsdRender, OsdError> {
+    render_osd_within(scene, plan, importance, tags, osd, options, None)
+}
+
+/// [`render_osd`] within a time budget (the seed paper's §3.2.1 with the q-buffer as the
+/// order of the work): the base pass, predicted by a probe of the cost model, must fit
+/// twice over; then each round moves every pixel below its q-buffer target one step up
+/// (one sample at a time up to 8, then a quarter of its samples), the pixels of the highest
+/// target first, cut into pieces predicted to fit a share of the time left. Each piece is
+/// one render call whose detectable rays may find more OSD pixels, raising their targets
+/// for the next round. A pixel of a lower target never has more samples than one of a
+/// higher target had when the round began, and the image is a complete estimate after
+/// every piece. A render that reaches every target in time has the q-buffer and OSD
+/// pixels of [`render_osd`] (both end at the least q-buffer that every detection of its
+/// own samples leaves unchanged); when the time ends first, [`OsdRender::complete`] is
+/// false and a warning says so.
+pub fn render_osd_timed(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    tags: &ObjectTags,
+    osd: &OsdOptions,
+    options: &RenderOptions,
+    budget: &TimeBudget,
+) -> Result<OsdRender, OsdError> {
+    render_osd_within(scene, plan, importance, tags, osd, options, Some(budget))
+}
+
+/// The time of a budgeted OSD render's pieces: the cost model's seconds per sample at each
+/// pixel's `{ }` band, corrected by the ratio of measured to predicted time so far.
+struct Timer<'b> {
+    budget: &'b TimeBudget,
+    /// The probe's model, refined by the base pass.
+    model: CostModel,
+    /// Per pixel, its band among the plan's `{ }` bands.
+    level_of: Vec<usize>,
+    /// Per band, the model's seconds per sample.
+    costs: Vec<f64>,
+    /// Uncorrected predictions and measured seconds of the calls so far.
+    predicted: f64,
+    measured: f64,
+}
+
+impl<'b> Timer<'b> {
+    /// Probes the model and refuses a budget whose base pass (`base` samples of every
+    /// pixel) is not predicted to fit twice over.
+    fn new(
+        scene: &Scene,
+        plan: &ScenePlan,
+        importance: Option<&ImportanceMap>,
+        base: u32,
+        options: &RenderOptions,
+        budget: &'b TimeBudget,
+    ) -> Result<Timer<'b>, OsdError> {
+        budget.validate().map_err(OsdError::Schedule)?;
+        let (probe, _) = CostModel::probe(scene, schedule::PROBE_SECONDS, 1, options)
+            .map_err(OsdError::Render)?;
+        let bands = plan.bands();
+        let (w, h) = options.image_size(scene);
+        let level_of = match importance {
+            Some(map) => map
+                .values()
+                .iter()
+                .map(|&v| crate::aov::band_of(&bands, v))
+                .collect(),
+            None => vec![crate::aov::band_of(&bands, 1.0); w as usize * h as usize],
+        };
+        let mut timer = Timer {
+            budget,
+            model: probe,
+            level_of,
+            costs: Vec::new(),
+            predicted: 0.0,
+            measured: 0.0,
+        };
+        timer.set_costs(scene, plan, options);
+        let all: Vec<(u32, u32)> = (0..w * h).map(|p| (p, base)).collect();
+        let base_seconds = timer.raw(&all) + schedule::CALL_SECONDS;
+        if base_seconds * schedule::BASE_SAFETY > budget.left() {
+            return Err(OsdError::Schedule(ScheduleError::TooSmall {
+                budget: budget.seconds,
+                smallest: budget.start.elapsed().as_secs_f64()
+                    + base_seconds * schedule::BASE_SAFETY
+                    + budget.reserve,
+            }));
+        }
+        Ok(timer)
+    }
+
+    /// The model refined by the base pass (`base` samples of every pixel, its batches'
+    /// `times` in `wall` seconds), which also starts the correction.
+    fn refine(
+        &mut self,
+        scene: &Scene,
+        plan: &ScenePlan,
+        options: &RenderOptions,
+        times: &RayTimes,
+        wall: f64,
+        base: u32,
+    ) {
+        self.model = self.model.refined(times, wall);
+        self.set_costs(scene, plan, options);
+        let all: Vec<(u32, u32)> = (0..self.level_of.len() as u32)
+            .map(|p| (p, base))
+            .collect();
+        self.record(self.raw(&all), wall);
+    }
+
+    fn set_costs(&mut self, scene: &Scene, plan: &ScenePlan, options: &RenderOptions) {
+        let depth = dry_run_depth(scene, options);
+        self.costs = plan
+            .bands()
+            .iter()
+            .map(|b| {
+                self.model
+                    .per_sample(plan.plan(), plan.graph(), depth, b.upper)
+                    .unwrap_or(0.0)
+            })
+            .collect();
+    }
+
+    /// The model's seconds of `(pixel, samples)` steps, uncorrected.
+    fn raw(&self, steps: &[(u32, u32)]) -> f64 {
+        steps
+            .iter()
+            .map(|&(p, k)| f64::from(k) * self.costs[self.level_of[p as usize]])
+            .sum()
+    }
+
+    fn correction(&self) -> f64 {
+        if self.predicted > 0.0 && self.measured > 0.0 {
+            self.measured / self.predicted
+        } else {
+            1.0
+        }
+    }
+
+    fn record(&mut self, raw: f64, measured: f64) {
+        self.predicted += raw;
+        self.measured += measured;
+    }
+}
+
+fn limit_warning(max_passes: u32) -> String {
+    format!("the q-buffer still changed after {max_passes} passes; stopped there")
+}
+
+fn render_osd_within(
+    scene: &Scene,
+    plan: &ScenePlan,
+    importance: Option<&ImportanceMap>,
+    tags: &ObjectTags,
+    osd: &OsdOptions,
+    options: &RenderOptions,
+    budget: Option<&TimeBudget>,
+) -> Result<OsdRender, OsdError> {
     let start = Instant::now();
     osd.validate(crate::bench::levels::MAX_SPP)?;
     let object_of = osd.distractor_triangles(scene, tags)?;
     let (w, h) = options.image_size(scene);
     let n = w as usize * h as usize;
+    if let Some(map) = importance {
+        if (map.width(), map.height()) != (w, h) {
+            return Err(OsdError::Render(RenderError::ImportanceSize {
+                map: (map.width(), map.height()),
+                image: (w, h),
+            }));
+        }
+    }
+    let options = &RenderOptions {
+        progress: None,
+        ..options.clone()
+    };
+    let mut timer = match budget {
+        Some(b) => Some(Timer::new(scene, plan, importance, osd.base, options, b)?),
+        None => None,
+    };
     let samples = 0..osd.distractor;
     let mut acc = Accumulation::new(w, h);
     let mut q = vec![0u32; n];
     let mut target = vec![osd.base; n];
     let mut mask = vec![false; n];
     let mut osdl: Vec<OsdRecord> = Vec::new();
-    let mut passes = Vec::new();
+    let mut passes: Vec<OsdPass> = Vec::new();
     let mut stats = TraceStats::default();
     let mut plan_stats = PlanStats::default();
     let mut warnings = Vec::new();
-    loop {
-        let ranges: Vec<Range<u32>> = q
-            .iter()
-            .zip(&target)
-            .map(|(&have, &want)| have..want.max(have))
-            .collect();
-        let pixels = ranges.iter().filter(|r| !r.is_empty()).count() as u64;
-        if pixels == 0 {
-            break;
-        }
-        if passes.len() as u32 == osd.max_passes {
-            warnings.push(format!(
-                "the q-buffer still changed after {} passes; stopped there",
-                osd.max_passes
-            ));
-            break;
-        }
-        let pass_samples: u64 = ranges.iter().map(|r| u64::from(r.end - r.start)).sum();
+    let mut complete = true;
+    // One render call of `ranges` with detection: the image, the q-buffer and the OSD
+    // pixels take its samples; returns the OSD pixels it found first and its pass.
+    let mut call = |ranges: Vec<Range<u32>>,
+                    q: &mut [u32],
+                    acc: &mut Accumulation,
+                    mask: &mut [bool],
+                    osdl: &mut Vec<OsdRecord>|
+     -> Result<(u64, RayTimes, f64), OsdError> {
         let budget = SampleBudget::Ranges(ranges);
         let pass = render_pass(
             scene,
@@ -345,6 +516,14 @@ pub fn render_osd(
         acc.add(&pass, &budget, &samples);
         stats.add(pass.stats);
         plan_stats.add(&pass.plan_stats);
+        let SampleBudget::Ranges(ranges) = budget else {
+            unreachable!("built as ranges")
+        };
+        for (have, r) in q.iter_mut().zip(&ranges) {
+            if !r.is_empty() {
+                *have = r.end;
+            }
+        }
         let mut found = 0;
         for d in &pass.observers {
             for r in &d.found {
@@ -357,17 +536,119 @@ pub fn render_osd(
         }
         osdl.sort_unstable();
         osdl.dedup();
-        passes.push(OsdPass {
-            pixels,
-            samples: pass_samples,
-            found,
-        });
-        for (have, want) in q.iter_mut().zip(&target) {
-            *have = (*have).max(*want);
+        Ok((found, pass.times, pass.seconds))
+    };
+    // Raises the targets to the rule's for the OSD pixels found so far. Unbudgeted, pass
+    // `k` renders the targets of raise `k − 1`, so at most `max_passes − 1` raises are
+    // rendered; a budgeted render, whose rounds are smaller than passes, makes at most
+    // those raises and then finishes what they asked for.
+    let budgeted = timer.is_some();
+    let raise = |target: &mut [u32],
+                 mask: &[bool],
+                 raises: &mut u32,
+                 warnings: &mut Vec<String>,
+                 complete: &mut bool| {
+        if budgeted && *raises + 1 >= osd.max_passes {
+            if *complete {
+                warnings.push(limit_warning(osd.max_passes));
+            }
+            *complete = false;
+            return;
         }
-        let raised = qbuffer_target(&mask, w, h, osd.base, osd.distractor, &osd.viewing);
-        for ((t, &have), r) in target.iter_mut().zip(&q).zip(raised) {
-            *t = have.max(r);
+        *raises += 1;
+        let raised = qbuffer_target(mask, w, h, osd.base, osd.distractor, &osd.viewing);
+        for (t, r) in target.iter_mut().zip(raised) {
+            *t = (*t).max(r);
+        }
+    };
+    let mut raises = 0u32;
+    'passes: loop {
+        let wanting: Vec<u32> = (0..n as u32)
+            .filter(|&p| q[p as usize] < target[p as usize])
+            .collect();
+        if wanting.is_empty() {
+            break;
+        }
+        if timer.is_none() && passes.len() as u32 == osd.max_passes {
+            warnings.push(limit_warning(osd.max_passes));
+            complete = false;
+            break;
+        }
+        if timer.is_none() || passes.is_empty() {
+            // Every pixel's missing samples in one call: each pass unbudgeted, the base pass
+            // under a budget (which refines the model on the render's own rays).
+            let ranges: Vec<Range<u32>> = q
+                .iter()
+                .zip(&target)
+                .map(|(&have, &want)| have..want.max(have))
+                .collect();
+            let pass_samples: u64 = ranges.iter().map(|r| u64::from(r.end - r.start)).sum();
+            let (found, times, seconds) = call(ranges, &mut q, &mut acc, &mut mask, &mut osdl)?;
+            if let Some(timer) = timer.as_mut() {
+                timer.refine(scene, plan, options, &times, seconds, osd.base);
+            }
+            passes.push(OsdPass {
+                pixels: wanting.len() as u64,
+                samples: pass_samples,
+                found,
+            });
+            if found > 0 {
+                raise(&mut target, &mask, &mut raises, &mut warnings, &mut complete);
+            }
+            continue;
+        }
+        let timer = timer.as_mut().expect("a budgeted render");
+        // A round: every pixel below its target one step up, the highest targets first.
+        let mut order = wanting;
+        order.sort_by(|&a, &b| target[b as usize].cmp(&target[a as usize]).then(a.cmp(&b)));
+        let steps: Vec<(u32, u32)> = order
+            .iter()
+            .map(|&p| (p, schedule::more_samples(q[p as usize], target[p as usize])))
+            .collect();
+        let mut round = OsdPass::default();
+        let mut at = 0;
+        while at < steps.len() {
+            let left = timer.budget.left() - schedule::CALL_SECONDS;
+            let share = (left * schedule::PIECE_SHARE).max(0.0);
+            let correction = timer.correction();
+            let mut end = at;
+            let mut predicted = 0.0;
+            while end < steps.len() {
+                let c = timer.raw(&steps[end..end + 1]) * correction;
+                if predicted + c > share && end > at {
+                    break;
+                }
+                predicted += c;
+                end += 1;
+            }
+            if (predicted + schedule::CALL_SECONDS) * schedule::SAFETY > left.max(0.0) {
+                complete = false;
+                warnings.push(
+                    "the time budget ended before every pixel reached its q-buffer target"
+                        .into(),
+                );
+                if round.pixels > 0 {
+                    passes.push(round);
+                }
+                break 'passes;
+            }
+            let piece = &steps[at..end];
+            let mut ranges = vec![0..0; n];
+            for &(p, k) in piece {
+                let have = q[p as usize];
+                ranges[p as usize] = have..have + k;
+            }
+            let (found, _, seconds) = call(ranges, &mut q, &mut acc, &mut mask, &mut osdl)?;
+            timer.record(timer.raw(piece), seconds);
+            round.pixels += piece.len() as u64;
+            round.samples += piece.iter().map(|&(_, k)| u64::from(k)).sum::<u64>();
+            round.found += found;
+            at = end;
+        }
+        let found = round.found;
+        passes.push(round);
+        if found > 0 {
+            raise(&mut target, &mask, &mut raises, &mut warnings, &mut complete);
         }
     }
     let seen: std::collections::BTreeSet<u32> = osdl.iter().map(|r| r.object).collect();
@@ -394,6 +675,7 @@ pub fn render_osd(
         stats,
         plan_stats,
         warnings,
+        complete,
         seconds: start.elapsed().as_secs_f64(),
     })
 }

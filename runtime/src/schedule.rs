@@ -61,15 +61,15 @@ pub const DEFAULT_MAX_RPP: u32 = 16;
 pub const DEFAULT_COMPONENT_RPP: u32 = 4;
 /// The shortest probe render (it measures the branching before the base pass; the base
 /// pass then recalibrates every kind of ray it traces).
-const PROBE_SECONDS: f64 = 0.01;
+pub(crate) const PROBE_SECONDS: f64 = 0.01;
 /// A piece's predicted time is at most this share of the time left: the last pieces get
 /// smaller as the deadline nears, so a misprediction costs a share of a short piece.
-const PIECE_SHARE: f64 = 0.25;
+pub(crate) const PIECE_SHARE: f64 = 0.25;
 /// A piece is rendered only if its prediction times this factor fits the time left.
-const SAFETY: f64 = 1.25;
+pub(crate) const SAFETY: f64 = 1.25;
 /// The base pass is one render call over the whole image that cannot be cut short, and its
 /// prediction rests on the probe alone: it is started only if twice its prediction fits.
-const BASE_SAFETY: f64 = 2.0;
+pub(crate) const BASE_SAFETY: f64 = 2.0;
 /// The combined policy promotes every pixel before the base pass if the rays policy's
 /// whole work is predicted (by the probe alone) to fit this share of the time left.
 const PROMOTE_EARLY: f64 = 1.0;
@@ -78,7 +78,7 @@ const PROMOTE_EARLY: f64 = 1.0;
 /// the model's error).
 const PROMOTE_SHARE: f64 = 0.5;
 /// Seconds a render call costs beyond its rays (its thread pool, its films).
-const CALL_SECONDS: f64 = 0.002;
+pub(crate) const CALL_SECONDS: f64 = 0.002;
 
 /// How the work is ordered: what the steps of a pixel's ladder add.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -341,14 +341,8 @@ impl Ladder {
                 replace: true,
             });
         }
-        // One sample at a time up to 8, then a quarter of those so far: the rounds stay few
-        // at high counts and every round stays a complete estimate.
-        (self.count < self.top_count).then(|| {
-            let k = (self.count / 4)
-                .clamp(1, 64)
-                .min(self.top_count - self.count);
-            add(self.count..self.count + k)
-        })
+        (self.count < self.top_count)
+            .then(|| add(self.count..self.count + more_samples(self.count, self.top_count)))
     }
 
     /// Whether the pixel still climbs to its level (fills its samples or raises its level).
@@ -373,6 +367,13 @@ impl Ladder {
             self.count + step.samples.len() as u32
         };
     }
+}
+
+/// The samples a pixel with `count` of them gets in its next step towards `top` (0 at the
+/// top): one at a time up to 8, then a quarter of those so far (at most 64), so the rounds
+/// stay few at high counts and every round stays a complete estimate.
+pub(crate) fn more_samples(count: u32, top: u32) -> u32 {
+    (count / 4).clamp(1, 64).min(top.saturating_sub(count))
 }
 
 /// An importance value the masks compare into `band` (its upper end, or the nearest `f32`

@@ -7,7 +7,7 @@ mod common;
 use crex::Component;
 use crex::plan::ComponentSet;
 use crex_runtime::importance::task::Viewing;
-use crex_runtime::osd::{OsdOptions, qbuffer_target, render_osd};
+use crex_runtime::osd::{OsdOptions, qbuffer_target, render_osd, render_osd_timed};
 use crex_runtime::rays::{Mapping, RaysPerPixel};
 use crex_runtime::scene::file::ObjectTags;
 use crex_runtime::scene::{Camera, FovAxis, Group, Material, Settings, TriangleInput};
@@ -454,4 +454,155 @@ fn bad_osd_settings_and_unknown_distractors_are_refused_and_unseen_ones_warned()
         "{:?}",
         out.warnings
     );
+}
+
+fn budget(seconds: f64) -> crex_runtime::schedule::TimeBudget {
+    crex_runtime::schedule::TimeBudget {
+        start: std::time::Instant::now(),
+        seconds,
+        reserve: 0.0,
+    }
+}
+
+#[test]
+fn a_budgeted_osd_render_that_completes_is_the_unbudgeted_one() {
+    // The sliver is found late, by the raised neighbours' rays: the budgeted render raises
+    // in rounds of a few samples and must reach the same least q-buffer.
+    let scene = sliver_scene();
+    let plan = ScenePlan::full(&scene);
+    let t = tags(&[("sliver", "distractor"), ("square", "distractor")]);
+    let osd = OsdOptions {
+        viewing: viewing(4.0),
+        ..OsdOptions::default()
+    };
+    let options = small(48, 32, 2);
+    let plain = render_osd(&scene, &plan, None, &t, &osd, &options).unwrap();
+    let timed = render_osd_timed(&scene, &plan, None, &t, &osd, &options, &budget(60.0)).unwrap();
+    assert!(timed.complete && plain.complete);
+    assert!(timed.warnings.is_empty(), "{:?}", timed.warnings);
+    assert_eq!(timed.qbuffer, plain.qbuffer);
+    assert_eq!(timed.osd, plain.osd);
+    assert_eq!(timed.osdl, plain.osdl);
+    // Rounds of a few samples each: more passes than the unbudgeted render's.
+    assert!(timed.passes.len() > plain.passes.len());
+    // The same samples, summed in other groupings.
+    for (a, b) in timed.image.pixels.iter().zip(&plain.image.pixels) {
+        for c in 0..3 {
+            assert!((a[c] - b[c]).abs() <= 1e-5 * (1.0 + b[c].abs()), "{a:?} {b:?}");
+        }
+    }
+}
+
+#[test]
+fn a_tight_osd_budget_stops_in_time_with_a_complete_estimate_and_osd_pixels_served_first() {
+    let scene = sliver_scene();
+    let plan = ScenePlan::full(&scene);
+    // Only the square: every pixel whose 3x3 neighbourhood's centres see it is found by
+    // the base pass, so its target is the distractor quality from the first round on.
+    let t = tags(&[("square", "distractor")]);
+    let osd = OsdOptions {
+        distractor: 1 << 16,
+        viewing: viewing(4.0),
+        ..OsdOptions::default()
+    };
+    let options = small(48, 32, 2);
+    let seconds = 0.5;
+    let b = budget(seconds);
+    let out = render_osd_timed(&scene, &plan, None, &t, &osd, &options, &b).unwrap();
+    let elapsed = b.start.elapsed().as_secs_f64();
+    assert!(!out.complete, "far more work than the budget holds");
+    assert!(elapsed <= seconds * 1.05, "{elapsed:.3} s for {seconds} s");
+    assert!(
+        out.warnings.iter().any(|w| w.contains("time budget ended")),
+        "{:?}",
+        out.warnings
+    );
+    // The image is exactly a one-call render of each pixel's samples.
+    let counts = SampleBudget::PerPixel(out.qbuffer.clone());
+    let direct = render(&scene, &plan, None, &counts, 0..counts.max(), &options).unwrap();
+    for (a, b) in out.image.pixels.iter().zip(&direct.image.pixels) {
+        for c in 0..3 {
+            assert!((a[c] - b[c]).abs() <= 1e-5 * (1.0 + b[c].abs()), "{a:?} {b:?}");
+        }
+    }
+    // The square's inner pixels (found by the base pass) have at least as many samples as
+    // any pixel that is not an OSD pixel, and the work reached past them.
+    let camera = scene.camera.with_size(48, 32);
+    let sees = |x: u32, y: u32| {
+        scene
+            .intersect(
+                camera.origin,
+                camera.direction(x as f32 + 0.5, y as f32 + 0.5),
+                f32::INFINITY,
+            )
+            .is_some_and(|h| matches!(h.triangle, 4 | 5))
+    };
+    let mut inner = Vec::new();
+    for y in 1..31 {
+        for x in 1..47 {
+            if (0..9).all(|k| sees(x + k % 3 - 1, y + k / 3 - 1)) {
+                inner.push((y * 48 + x) as usize);
+            }
+        }
+    }
+    assert!(inner.len() > 4, "{} inner pixels", inner.len());
+    let least_inner = inner.iter().map(|&i| out.qbuffer[i]).min().unwrap();
+    let most_other = (0..out.qbuffer.len())
+        .filter(|&i| !out.osd[i])
+        .map(|i| out.qbuffer[i])
+        .max()
+        .unwrap();
+    assert!(least_inner >= most_other, "{least_inner} < {most_other}");
+    assert!(most_other > 1, "the neighbours within the radius got samples too");
+    assert!(least_inner > 8, "{least_inner}");
+    // Far from the square: the base quality.
+    assert_eq!(out.qbuffer[(16 * 48 + 2) as usize], 1);
+}
+
+#[test]
+fn an_osd_budget_below_the_base_pass_is_refused_with_the_smallest_possible() {
+    let scene = sliver_scene();
+    let plan = ScenePlan::full(&scene);
+    let t = tags(&[("square", "distractor")]);
+    let b = budget(1e-4);
+    let err = render_osd_timed(
+        &scene,
+        &plan,
+        None,
+        &t,
+        &OsdOptions::default(),
+        &small(48, 32, 2),
+        &b,
+    )
+    .unwrap_err();
+    match err {
+        crex_runtime::osd::OsdError::Schedule(
+            crex_runtime::schedule::ScheduleError::TooSmall { budget, smallest },
+        ) => {
+            assert_eq!(budget, 1e-4);
+            assert!(smallest > budget, "{smallest}");
+        }
+        e => panic!("{e}"),
+    }
+    for bad in [0.0, -1.0, f64::NAN] {
+        let err = render_osd_timed(
+            &scene,
+            &plan,
+            None,
+            &t,
+            &OsdOptions::default(),
+            &small(48, 32, 2),
+            &budget(bad),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                err,
+                crex_runtime::osd::OsdError::Schedule(
+                    crex_runtime::schedule::ScheduleError::Usage(_)
+                )
+            ),
+            "{bad}: {err}"
+        );
+    }
 }

@@ -425,11 +425,17 @@ enum Rays {
     Osd(OsdOptions),
     /// `--time-budget`.
     Timed(crate::timed::Timed),
+    /// `--osd --time-budget S`.
+    OsdTimed(OsdOptions, f64),
 }
 
 impl Rays {
     fn of(args: &Args, source: Option<&Source>, format: OutputFormat) -> Result<Rays, CliError> {
         if let Some(timed) = args.timed.parse(format)? {
+            if args.osd.osd {
+                let osd = args.osd.options(&args.importance)?;
+                return Ok(Rays::OsdTimed(osd, timed.seconds));
+            }
             return Ok(Rays::Timed(timed));
         }
         if args.osd.osd {
@@ -565,7 +571,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
     let rays = Rays::of(&args, source.as_ref(), format)?;
     if farm.is_some() {
         let other = match &rays {
-            Rays::Osd(_) => Some("--osd"),
+            Rays::Osd(_) | Rays::OsdTimed(..) => Some("--osd"),
             Rays::Timed(_) => Some("--time-budget"),
             _ => None,
         };
@@ -740,6 +746,58 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 osd: Some(distractors),
                 seen: None,
                 notes: Vec::new(),
+            }
+        }
+        Rays::OsdTimed(o, seconds) => {
+            let files = aov::output_files(&args.output, aovs).len();
+            let budget = crex_runtime::schedule::TimeBudget {
+                start,
+                seconds: *seconds,
+                reserve: crate::timed::reserve(files, pixels),
+            };
+            let out = crex_runtime::osd::render_osd_timed(
+                &scene, &plan, map, &tags, o, &options, &budget,
+            )
+            .map_err(|e| match e {
+                crex_runtime::osd::OsdError::Schedule(e) => {
+                    CliError::usage(format!("--time-budget: {e}"))
+                }
+                e => CliError::usage(format!("--osd: {e}")),
+            })?;
+            for w in &out.warnings {
+                writeln!(io.stderr, "warning: --osd: {}", escape_controls(w))?;
+            }
+            let osd_pixels = out.osd.iter().filter(|&&b| b).count();
+            let mean =
+                out.qbuffer.iter().map(|&c| f64::from(c)).sum::<f64>() / pixels.max(1) as f64;
+            let (lo, hi) = (
+                out.qbuffer.iter().copied().min().unwrap_or(0),
+                out.qbuffer.iter().copied().max().unwrap_or(0),
+            );
+            let distractors = out.distractor_map(&scene);
+            Done {
+                rays: format!(
+                    "on-screen distractors within {seconds} s: {lo} to {hi} rays per pixel (of {} to {}), mean {mean:.2}; {osd_pixels} OSD pixels ({:.1}%)",
+                    o.base,
+                    o.distractor,
+                    100.0 * osd_pixels as f64 / pixels.max(1) as f64,
+                ),
+                notes: vec![format!(
+                    "time budget: the base pass and {} rounds{}",
+                    out.passes.len().saturating_sub(1),
+                    if out.complete {
+                        " (complete: every pixel at its q-buffer target)"
+                    } else {
+                        " (not every pixel at its q-buffer target: see the warnings)"
+                    }
+                )],
+                image: out.image,
+                stats: out.stats,
+                plan_stats: out.plan_stats,
+                seconds: out.seconds,
+                qbuffer: out.qbuffer,
+                osd: Some(distractors),
+                seen: None,
             }
         }
         Rays::Timed(t) => {

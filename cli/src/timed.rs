@@ -22,8 +22,9 @@ const WRITE_SECONDS: f64 = 0.01;
 pub struct TimeArgs {
     /// Render to a wall-clock budget of S seconds: loading, the importance map, a short
     /// probe and base pass that calibrate the cost model, the scheduled rounds and the
-    /// output all end within it. The work goes to pixels by importance under `--policy`.
-    #[arg(long, value_name = "S", allow_negative_numbers = true, conflicts_with_all = ["spp", "rpp", "osd"])]
+    /// output all end within it. The work goes to pixels by importance under `--policy`,
+    /// or with `--osd` by the q-buffer (the pixels of the highest target first).
+    #[arg(long, value_name = "S", allow_negative_numbers = true, conflicts_with_all = ["spp", "rpp"])]
     pub time_budget: Option<f64>,
     /// What a budgeted render adds, by importance: `rays` (more rays per pixel, up to
     /// `--policy-rpp`, default 16), `components` (the next `{ }` band of the crex for the
@@ -31,19 +32,30 @@ pub struct TimeArgs {
     /// (the most important pixels the predicted time holds get every `{ }` item and rays up
     /// to `--policy-rpp`, default 16; the others the components ladder at up to 4 rays,
     /// then more rays).
+    /// Default `rays`; not with `--osd`, whose q-buffer orders the work.
     #[arg(
         long,
         value_name = "POLICY",
-        default_value = "rays",
-        requires = "time_budget"
+        requires = "time_budget",
+        conflicts_with = "osd"
     )]
-    pub policy: String,
+    pub policy: Option<String>,
     /// Rays per pixel of the policy (see `--policy`).
-    #[arg(long, value_name = "N", requires = "time_budget")]
+    #[arg(
+        long,
+        value_name = "N",
+        requires = "time_budget",
+        conflicts_with = "osd"
+    )]
     pub policy_rpp: Option<u32>,
     /// Write the image after each scheduled round into DIR (an existing folder), as
     /// `round-NNN.exr` or `.png` after the output's format, each atomically.
-    #[arg(long, value_name = "DIR", requires = "time_budget")]
+    #[arg(
+        long,
+        value_name = "DIR",
+        requires = "time_budget",
+        conflicts_with = "osd"
+    )]
     pub progressive: Option<PathBuf>,
 }
 
@@ -65,7 +77,8 @@ impl TimeArgs {
                 "--time-budget {seconds}: must be a number of seconds above 0"
             )));
         }
-        let policy = Policy::parse(&self.policy, self.policy_rpp, crate::render::MAX_SPP)
+        let name = self.policy.as_deref().unwrap_or("rays");
+        let policy = Policy::parse(name, self.policy_rpp, crate::render::MAX_SPP)
             .map_err(|e| CliError::usage(format!("--policy: {e}")))?;
         if let Some(dir) = &self.progressive {
             if !dir.is_dir() {

@@ -251,6 +251,10 @@ fn mistakes_in_the_file_are_refused_with_their_line_and_nothing_is_written() {
             "scene = \"corridor\"\nframes = 0\n".to_string(),
             ":2: frames = 0",
         ),
+        (
+            format!("{head}[osd]\nrpp = 4\ntime_budget = -1\n{}", key(0)),
+            ":3: [osd] time_budget = -1",
+        ),
     ];
     for (i, (text, needle)) in cases.iter().enumerate() {
         let dir = tmp(&format!("bad-{i}"));
@@ -417,6 +421,58 @@ fn an_importance_animation_keeps_each_frame_within_its_time_budget() {
         let image = frame_shows_light(&out, &r["frame"]);
         assert!(image, "frame {} shows the lit corridor", r["frame"]);
     }
+}
+
+/// The OSD renderer under a per-frame budget: a selective frame (a distractor on screen)
+/// and a high-quality one each end within the budget, the selective one with its OSD
+/// pixels ahead of the rest, and both say that the budget ran out.
+#[test]
+fn an_osd_animation_keeps_each_frame_within_its_time_budget() {
+    let dir = tmp("osd-budget");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("anim.toml");
+    std::fs::write(
+        &file,
+        "scene = \"corridor\"\nframes = 2\n[osd]\nrpp = 4096\ntime_budget = 0.4\n\
+         [[keyframe]]\nframe = 0\norigin = [0, 1.6, 1.2]\ntarget = [0, 1.45, -10]\n\
+         [[frame]]\nfirst = 0\nmode = \"selective\"\n\
+         [[frame]]\nfirst = 1\nmode = \"high-quality\"\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, err) = crex(&[
+        "animate",
+        s(&file),
+        "--out",
+        s(&out),
+        "--size",
+        "48x36",
+        "--threads",
+        "2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("time budget ended before every pixel reached its q-buffer target"),
+        "{err}"
+    );
+    assert!(err.contains("time budget of 0.4 s ended"), "{err}");
+    let rows = csv(&out);
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        let seconds: f64 = r["seconds"].parse().unwrap();
+        assert!(seconds < 0.4 * 1.25, "frame {}: {seconds} s", r["frame"]);
+        let mean: f64 = r["mean_rpp"].parse().unwrap();
+        assert!(
+            (1.0..4096.0).contains(&mean),
+            "frame {}: {mean}",
+            r["frame"]
+        );
+        assert!(frame_shows_light(&out, &r["frame"]));
+    }
+    assert_eq!(rows[0]["rendered"], "selective");
+    let osd_pixels: u32 = rows[0]["osd_pixels"].parse().unwrap();
+    assert!(osd_pixels > 0, "a sign is on screen");
+    assert_eq!(rows[1]["rendered"], "high-quality");
 }
 
 /// Whether frame `frame`'s PNG exists and is not all black (an estimate of the scene).

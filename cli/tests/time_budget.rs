@@ -156,3 +156,79 @@ fn bad_budgets_and_policies_exit_2_with_nothing_written() {
     assert!(stderr(&r).contains("no `{ }` group"), "{}", stderr(&r));
     assert!(files(&dir).is_empty());
 }
+
+#[test]
+fn an_osd_render_under_a_budget_ends_on_time_with_its_distractors_ahead() {
+    let dir = folder("osd");
+    let out = dir.join("out.exr");
+    let seconds = 0.8;
+    let started = std::time::Instant::now();
+    let o = crex(&[
+        "render",
+        "--scene",
+        "corridor",
+        "--size",
+        "64x48",
+        "--osd",
+        "--osd-rpp",
+        "4096",
+        "--time-budget",
+        "0.8",
+        "--threads",
+        "2",
+        "--aov",
+        "qbuffer,osd",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let elapsed = started.elapsed().as_secs_f64();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{e}");
+    // The whole command, process start and scene loading included; a loaded machine can
+    // stretch the last piece, never by a whole budget's worth.
+    assert!(elapsed < seconds * 1.25, "{elapsed:.3} s for {seconds} s");
+    assert!(e.contains("time budget ended before every pixel"), "{e}");
+    assert!(e.contains("on-screen distractors within 0.8 s"), "{e}");
+    // The q-buffer layer: OSD pixels have more rays than any other pixel.
+    let q = crex_runtime::aov::read_exr_channel(&out, "qbuffer.Y").unwrap();
+    let osd = crex_runtime::aov::read_exr_channel(&out, "osd.Y").unwrap();
+    // OSD pixels found late (at a sign's edge, by a neighbour's rays) start their climb
+    // late, so compare the groups, not every pixel.
+    let mean = |osd_pixel: bool| {
+        let v: Vec<f32> = q
+            .iter()
+            .zip(&osd)
+            .filter(|(_, d)| (**d > 0.0) == osd_pixel)
+            .map(|(q, _)| *q)
+            .collect();
+        assert!(!v.is_empty(), "no pixel with osd = {osd_pixel}");
+        v.iter().sum::<f32>() / v.len() as f32
+    };
+    let (on, off) = (mean(true), mean(false));
+    assert!(on > 8.0 && on > 2.0 * off, "OSD pixels {on}, others {off}");
+    assert!(q.iter().all(|&c| (1.0..4096.0).contains(&c)));
+}
+
+#[test]
+fn an_osd_budget_refuses_policies_and_a_budget_below_its_base_pass() {
+    let dir = folder("osd-bad");
+    let out = dir.join("never.png");
+    for (extra, says) in [
+        (vec!["--policy", "rays"], "cannot be used with"),
+        (vec!["--policy-rpp", "4"], "cannot be used with"),
+        (vec!["--time-budget", "0.000001"], "smallest"),
+        (vec!["--time-budget", "-2"], "above 0"),
+    ] {
+        let mut args = vec!["render", "--scene", "corridor", "--size", "32x24", "--osd"];
+        if !extra.contains(&"--time-budget") {
+            args.extend(["--time-budget", "1"]);
+        }
+        args.extend(&extra);
+        args.extend(["-o", out.to_str().unwrap()]);
+        let r = crex(&args);
+        let e = stderr(&r);
+        assert_eq!(r.status.code(), Some(2), "{extra:?}: {e}");
+        assert!(e.contains(says), "{extra:?}: {e}");
+        assert!(files(&dir).is_empty(), "{extra:?} wrote {:?}", files(&dir));
+    }
+}

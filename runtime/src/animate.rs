@@ -16,6 +16,7 @@
 //! rpp = 16                        # rays per pixel on distractors, and of high-quality frames
 //! detect = "none"                 # components that detect distractors besides camera rays
 //! radius = 2.0                    # degrees of visual angle
+//! time_budget = 0.5               # optional: seconds per frame (osd::render_osd_timed)
 //!
 //! [[keyframe]]                    # at least one, frames strictly increasing
 //! frame = 0
@@ -59,7 +60,7 @@ use crate::rays::RaysPerPixel;
 use crate::render::{RenderOptions, SampleBudget, in_pool, render};
 use crate::scene::file::ObjectTags;
 use crate::scene::{Camera, Scene};
-use crate::schedule::{Policy, TimeBudget, render_scheduled};
+use crate::schedule::{Policy, ScheduleError, TimeBudget, render_scheduled};
 use crate::wavefront::TraceStats;
 
 /// The most frames an animation may have (a typo, not a request).
@@ -70,6 +71,17 @@ pub const DEFAULT_FPS: f64 = 24.0;
 
 /// The longest time budget of one frame, seconds (a typo, not a request).
 pub const MAX_FRAME_SECONDS: f64 = 86_400.0;
+
+/// A frame's time budget as written: above 0 and at most [`MAX_FRAME_SECONDS`].
+fn frame_seconds(t: f64) -> Result<f64, String> {
+    if t.is_finite() && t > 0.0 && t <= MAX_FRAME_SECONDS {
+        Ok(t)
+    } else {
+        Err(format!(
+            "time_budget = {t}: must be above 0 and at most {MAX_FRAME_SECONDS} seconds"
+        ))
+    }
+}
 
 /// A mistake in an animation file, at its line when it has one.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -195,6 +207,8 @@ pub struct Animation {
     pub fps: f64,
     /// The OSD renderer's defaults.
     pub osd: OsdOptions,
+    /// The OSD renderer's time budget per frame (seconds, detection included), if any.
+    pub osd_time_budget: Option<f64>,
     /// The importance renderer, when the file has an `[importance]` table (instead of the
     /// OSD renderer).
     pub importance: Option<ImportanceSettings>,
@@ -229,6 +243,7 @@ struct RawOsd {
     rpp: Option<i64>,
     detect: Option<String>,
     radius: Option<f64>,
+    time_budget: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -304,6 +319,7 @@ impl Animation {
         let frames = frames as u32;
 
         let mut osd = OsdOptions::default();
+        let mut osd_time_budget = None;
         if let Some(o) = &raw.osd {
             let span = o.span().start;
             let o = o.get_ref();
@@ -328,6 +344,10 @@ impl Animation {
             }
             osd.validate(crate::bench::levels::MAX_SPP)
                 .map_err(|e| at(span, format!("[osd]: {e}")))?;
+            if let Some(t) = o.time_budget {
+                osd_time_budget =
+                    Some(frame_seconds(t).map_err(|m| at(span, format!("[osd] {m}")))?);
+            }
         }
 
         let fps = match &raw.fps {
@@ -377,14 +397,7 @@ impl Animation {
                         None
                     }
                     Some(t) => {
-                        if !(t.is_finite() && t > 0.0 && t <= MAX_FRAME_SECONDS) {
-                            return Err(at(
-                                span,
-                                format!(
-                                    "[importance] time_budget = {t}: must be above 0 and at most {MAX_FRAME_SECONDS} seconds"
-                                ),
-                            ));
-                        }
+                        frame_seconds(t).map_err(|m| at(span, format!("[importance] {m}")))?;
                         let rays = i
                             .policy_rpp
                             .map(|r| {
@@ -535,6 +548,7 @@ impl Animation {
             frames,
             fps,
             osd,
+            osd_time_budget,
             importance,
             keyframes,
             ranges,
@@ -670,10 +684,13 @@ pub enum FrameError {
 impl std::fmt::Display for FrameError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            FrameError::Osd(crate::osd::OsdError::Schedule(e)) => {
+                write!(f, "[osd] time_budget: {e}")
+            }
             FrameError::Osd(e) => e.fmt(f),
             FrameError::Importance(e) => write!(f, "[importance]: {e}"),
             FrameError::Render(e) => e.fmt(f),
-            FrameError::Schedule(e) => write!(f, "[importance] time_budget: {e}"),
+            FrameError::Schedule(e) => write!(f, "time_budget: {e}"),
         }
     }
 }
@@ -724,19 +741,67 @@ pub fn render_frame(
         );
     }
     let rpp = settings.osd.distractor;
-    let high_quality = |start| high_quality_frame(index, rpp, scene, plan, options, start);
+    let budget = animation.osd_time_budget.map(|seconds| TimeBudget {
+        start,
+        seconds,
+        reserve: 0.0,
+    });
+    // Under a budget a high-quality frame is a uniform progressive render.
+    let high_quality = |start| match budget {
+        None => high_quality_frame(index, rpp, scene, plan, options, start),
+        Some(b) => {
+            let policy = Policy::Rays {
+                max: rpp,
+                by_importance: false,
+            };
+            let timed = Timed {
+                seconds: b.seconds,
+                policy,
+                start,
+            };
+            let (mut frame, complete) = scheduled_frame(
+                index,
+                Rendered::HighQuality,
+                scene,
+                plan,
+                None,
+                timed,
+                options,
+            )?;
+            if !complete {
+                frame.warnings.push(format!(
+                    "the time budget of {} s ended before every pixel reached {rpp} rays",
+                    b.seconds
+                ));
+            }
+            Ok(frame)
+        }
+    };
     if settings.mode == Mode::HighQuality {
         return high_quality(start);
     }
-    let out =
-        render_osd(scene, plan, None, tags, &settings.osd, options).map_err(FrameError::Osd)?;
+    let out = match &budget {
+        None => render_osd(scene, plan, None, tags, &settings.osd, options),
+        Some(b) => crate::osd::render_osd_timed(scene, plan, None, tags, &settings.osd, options, b),
+    }
+    .map_err(FrameError::Osd)?;
     let on_screen = out.osd.iter().any(|&b| b);
     if !on_screen && settings.mode == Mode::Auto {
         // No distractor on screen: the paper renders such frames at high quality. The
-        // detection pass counts in the frame's time.
-        return high_quality(start);
+        // detection pass counts in the frame's time; under a budget, a frame whose
+        // detection left too little time for another base pass keeps the detection's.
+        match high_quality(start) {
+            Err(FrameError::Schedule(ScheduleError::TooSmall { .. })) => {}
+            other => return other,
+        }
     }
     let osd = out.distractor_map(scene);
+    let mut warnings = out.warnings;
+    if !on_screen && settings.mode == Mode::Auto {
+        warnings.push(
+            "no distractor on screen and too little of the time budget left for a high-quality frame: the frame keeps its base quality".into(),
+        );
+    }
     Ok(Frame {
         index,
         rendered: if on_screen {
@@ -751,7 +816,7 @@ pub fn render_frame(
         per_component: out.plan_stats.per_component,
         passes: out.passes.len(),
         seconds: start.elapsed().as_secs_f64(),
-        warnings: out.warnings,
+        warnings,
     })
 }
 

@@ -86,7 +86,6 @@ impl RayTimes {
         }
     }
 
-
     /// Adds another count.
     pub fn add(&mut self, other: &RayTimes) {
         for (a, b) in self.lengths.iter_mut().zip(&other.lengths) {

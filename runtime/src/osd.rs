@@ -404,9 +404,7 @@ impl<'b> Timer<'b> {
     ) {
         self.model = self.model.refined(times, wall);
         self.set_costs(scene, plan, options);
-        let all: Vec<(u32, u32)> = (0..self.level_of.len() as u32)
-            .map(|p| (p, base))
-            .collect();
+        let all: Vec<(u32, u32)> = (0..self.level_of.len() as u32).map(|p| (p, base)).collect();
         self.record(self.raw(&all), wall);
     }
 
@@ -593,7 +591,13 @@ fn render_osd_within(
                 found,
             });
             if found > 0 {
-                raise(&mut target, &mask, &mut raises, &mut warnings, &mut complete);
+                raise(
+                    &mut target,
+                    &mask,
+                    &mut raises,
+                    &mut warnings,
+                    &mut complete,
+                );
             }
             continue;
         }
@@ -624,8 +628,7 @@ fn render_osd_within(
             if (predicted + schedule::CALL_SECONDS) * schedule::SAFETY > left.max(0.0) {
                 complete = false;
                 warnings.push(
-                    "the time budget ended before every pixel reached its q-buffer target"
-                        .into(),
+                    "the time budget ended before every pixel reached its q-buffer target".into(),
                 );
                 if round.pixels > 0 {
                     passes.push(round);
@@ -648,7 +651,13 @@ fn render_osd_within(
         let found = round.found;
         passes.push(round);
         if found > 0 {
-            raise(&mut target, &mask, &mut raises, &mut warnings, &mut complete);
+            raise(
+                &mut target,
+                &mask,
+                &mut raises,
+                &mut warnings,
+                &mut complete,
+            );
         }
     }
     let seen: std::collections::BTreeSet<u32> = osdl.iter().map(|r| r.object).collect();

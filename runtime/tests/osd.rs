@@ -488,7 +488,10 @@ fn a_budgeted_osd_render_that_completes_is_the_unbudgeted_one() {
     // The same samples, summed in other groupings.
     for (a, b) in timed.image.pixels.iter().zip(&plain.image.pixels) {
         for c in 0..3 {
-            assert!((a[c] - b[c]).abs() <= 1e-5 * (1.0 + b[c].abs()), "{a:?} {b:?}");
+            assert!(
+                (a[c] - b[c]).abs() <= 1e-5 * (1.0 + b[c].abs()),
+                "{a:?} {b:?}"
+            );
         }
     }
 }
@@ -522,7 +525,10 @@ fn a_tight_osd_budget_stops_in_time_with_a_complete_estimate_and_osd_pixels_serv
     let direct = render(&scene, &plan, None, &counts, 0..counts.max(), &options).unwrap();
     for (a, b) in out.image.pixels.iter().zip(&direct.image.pixels) {
         for c in 0..3 {
-            assert!((a[c] - b[c]).abs() <= 1e-5 * (1.0 + b[c].abs()), "{a:?} {b:?}");
+            assert!(
+                (a[c] - b[c]).abs() <= 1e-5 * (1.0 + b[c].abs()),
+                "{a:?} {b:?}"
+            );
         }
     }
     // The square's inner pixels (found by the base pass) have at least as many samples as
@@ -553,7 +559,10 @@ fn a_tight_osd_budget_stops_in_time_with_a_complete_estimate_and_osd_pixels_serv
         .max()
         .unwrap();
     assert!(least_inner >= most_other, "{least_inner} < {most_other}");
-    assert!(most_other > 1, "the neighbours within the radius got samples too");
+    assert!(
+        most_other > 1,
+        "the neighbours within the radius got samples too"
+    );
     assert!(least_inner > 8, "{least_inner}");
     // Far from the square: the base quality.
     assert_eq!(out.qbuffer[(16 * 48 + 2) as usize], 1);

@@ -10,7 +10,7 @@ trap 'rm -rf "$out"' EXIT
 repeats=${1:-3}
 echo "| budget (s) | policy | wall (s), each repeat | worst overrun |"
 echo "|---|---|---|---|"
-for budget in 0.5 1 2; do
+for budget in 0.2 0.5 1; do
     for policy in rays components combined; do
         crexp='MT{TRSGD}3'
         [ "$policy" = rays ] && crexp='MT(TRSGD)3'

@@ -20,7 +20,8 @@ the whole command (MPI start-up, loading, the snapshot and map, the render, the 
 * every farm image is compared byte for byte with the single-process one.
 
 Then the 16-processor farm is simulated (`farm_sim`) from the tile costs of the farm runs with
-one worker of one thread (each tile's seconds on one processor, the median over the repeats)
+one worker of two threads (each tile's seconds on a thread of a processor whose every core
+renders, as a farm's processors do; the median over the repeats)
 under gigabit Ethernet's message cost, for 1 to 64 processors, fixed against balanced and
 guided tiles; the 2-processor prediction is checked against the measured 2-processor runs; and
 the paper's Table 5 is set
@@ -81,6 +82,10 @@ def main():
             ("mpi 1 rank", sel + ["--threads", "2"], 1),
             ("mpi 2 ranks fixed", sel + ["--threads", "2", "--tiles", "fixed:16"], 2),
             ("mpi 2 ranks balanced", sel + ["--threads", "2", "--tiles", "balanced:256"], 2),
+            ("mpi 2 ranks guided", sel + ["--threads", "2", "--tiles", "guided:256"], 2),
+            ("mpi 2 ranks fixed:8", sel + ["--threads", "2", "--tiles", "fixed:8"], 2),
+            ("mpi 2 ranks balanced:1024", sel + ["--threads", "2", "--tiles", "balanced:1024"], 2),
+            ("mpi 2 ranks guided:1024", sel + ["--threads", "2", "--tiles", "guided:1024"], 2),
             ("mpi 2 ranks t1+1 fixed", sel + own + ["--tiles", "fixed:16"], 2),
             ("mpi 2 ranks t1+1 balanced", sel + own + ["--tiles", "balanced:256"], 2),
             ("mpi 2 ranks t1+1 guided", sel + own + ["--tiles", "guided:256"], 2),
@@ -90,9 +95,6 @@ def main():
             ("mpi 2 ranks t1 fixed", sel + ["--threads", "1", "--tiles", "fixed:16"], 2),
             ("mpi 2 ranks t1 balanced", sel + ["--threads", "1", "--tiles", "balanced:256"], 2),
             ("mpi 2 ranks t1 guided", sel + ["--threads", "1", "--tiles", "guided:256"], 2),
-            ("mpi 2 ranks t1 fixed:8", sel + ["--threads", "1", "--tiles", "fixed:8"], 2),
-            ("mpi 2 ranks t1 balanced:1024", sel + ["--threads", "1", "--tiles", "balanced:1024"], 2),
-            ("mpi 2 ranks t1 guided:1024", sel + ["--threads", "1", "--tiles", "guided:1024"], 2),
             ("mpi 4 ranks t1", sel + ["--threads", "1"], 4),
         ]
         for r in range(args.repeat):
@@ -150,7 +152,7 @@ def header(args):
         "farm of 1 rank (the master alone, 2 threads), 1 worker of 2 threads (2 ranks), the",
         "master and 1 worker rendering on one thread each (2 ranks, `t1+1`: `--threads 1",
         "--master-threads 1`), 2 workers of one thread (3 ranks), 1 worker of one thread (2",
-        "ranks, the simulation's source), and",
+        "ranks), 1 worker of 2 threads at the other tilings (the simulation's source), and",
         "3 workers oversubscribed (4 ranks, for correctness: the machine has 2 cores). Load",
         "balance: the busiest worker's busy time over the mean (1 is perfect), from `--stats`.",
         "",
@@ -176,13 +178,30 @@ def scene_section(scene, rows, sim, tmp):
             extra = " | | "
         out.append(f"| {name} | {w:.3f} | {g / w:.2f}x | {extra} |")
     out += ["", f"Thread scaling (selective, 1 → 2 threads, one process): **{t1 / t2:.2f}x**.", ""]
-    # The simulation from the one-worker one-thread runs: each tile's seconds on one processor.
-    sources = [("fixed:16", "mpi 2 ranks t1 fixed"), ("balanced:256", "mpi 2 ranks t1 balanced"),
-               ("guided:256", "mpi 2 ranks t1 guided"),
-               ("fixed:8", "mpi 2 ranks t1 fixed:8"), ("balanced:1024", "mpi 2 ranks t1 balanced:1024"),
-               ("guided:1024", "mpi 2 ranks t1 guided:1024")]
+    # The simulation from the one-worker two-thread runs: each tile's seconds on a processor
+    # whose every core renders, as a farm's processors do (a tile took 4-26% longer with
+    # both cores rendering than with one, in earlier runs).
+    sources = [("fixed:16", "mpi 2 ranks fixed"), ("balanced:256", "mpi 2 ranks balanced"),
+               ("guided:256", "mpi 2 ranks guided"),
+               ("fixed:8", "mpi 2 ranks fixed:8"), ("balanced:1024", "mpi 2 ranks balanced:1024"),
+               ("guided:1024", "mpi 2 ranks guided:1024")]
+    # The same tilings' costs on one rendering core (one worker of one thread), for the
+    # validation's comparison.
+    one_core = [("fixed:16", "mpi 2 ranks t1 fixed"), ("balanced:256", "mpi 2 ranks t1 balanced"),
+                ("guided:256", "mpi 2 ranks t1 guided")]
     pred = {}
     serial = {}
+    for tiling, name in one_core:
+        row = rows[(scene, name)]
+        paths = []
+        for k, stats in enumerate(row["stats"]):
+            path = os.path.join(tmp, f"{scene}-one-{tiling}-{k}.json")
+            json.dump(stats, open(path, "w"))
+            paths.append(path)
+        res = subprocess.run([sim] + paths + ["2"], check=True, capture_output=True, text=True)
+        for line in res.stdout.splitlines():
+            d = json.loads(line)
+            pred[("one core " + tiling, d["order"], d["processors"])] = d
     for tiling, name in sources:
         row = rows[(scene, name)]
         paths = []
@@ -197,8 +216,9 @@ def scene_section(scene, rows, sim, tmp):
             d = json.loads(line)
             pred[(tiling, d["order"], d["processors"])] = d
     out += ["Simulated (`farm_sim`, gigabit Ethernet: 50 µs latency, 117 MB/s, 5 µs per message at",
-            "the master), from the tile costs of the 1-worker 1-thread runs of each tiling (each tile",
-            "the median of its seconds over the repeats). Parallel",
+            "the master), from the tile costs of the 1-worker 2-thread runs of each tiling (each tile",
+            "the median of its seconds over the repeats, on a thread of a processor whose every core",
+            "renders, as a farm's processors do). Parallel",
             "efficiency (the tiles' seconds over processors × makespan) with the tiles handed out",
             "most expensive first, as the farm does, and in image order (the paper's farm), and the",
             "load balance in the farm's order:",
@@ -228,6 +248,7 @@ def scene_section(scene, rows, sim, tmp):
         pp = paper.get(p)
         out.append(f"| {p} | {total:.3f} | {g / total:.2f}x | {pp[0] if pp else ''} | {pp[1] if pp else ''} |")
     pred2 = {t.split(":")[0]: pred[(t, "cost", 2)] for t in ("fixed:16", "balanced:256", "guided:256")}
+    pred2_one = {t.split(":")[0]: pred[("one core " + t, "cost", 2)] for t in ("fixed:16", "balanced:256", "guided:256")}
     # Validation: the 2-processor prediction against the measured 2-processor render phases
     # (the master and one worker on a core each; two workers beside the master, 3 ranks on
     # 2 cores), the workers' idle time between tiles from the tiles' start times, and how
@@ -261,9 +282,12 @@ def scene_section(scene, rows, sim, tmp):
             paths.append(path)
         res = subprocess.run([sim] + paths + ["2"], check=True, capture_output=True, text=True)
         selfpred = [json.loads(l) for l in res.stdout.splitlines() if json.loads(l)["order"] == "cost"][0]
+        d1 = pred2_one[tiles]
         out.append(f"- {tiles} tiles: predicted 2-processor render {d['makespan']:.3f} s; measured "
-                   f"master + 1 worker on a core each {m_own:.3f} s ({(d['makespan'] / m_own - 1) * 100:+.1f}%), "
+                   f"master + 1 worker on a core each {m_own:.3f} s (**{(d['makespan'] / m_own - 1) * 100:+.1f}%**), "
                    f"2 workers beside the master {m3:.3f} s ({(d['makespan'] / m3 - 1) * 100:+.1f}%); "
+                   f"predicted from the tile costs on one rendering core {d1['makespan']:.3f} s "
+                   f"({(d1['makespan'] / m_own - 1) * 100:+.1f}%); "
                    f"the tiles' seconds summed: {busy_one:.3f} s on one processor, {busy_two:.3f} s on two "
                    f"({(busy_two / busy_one - 1) * 100:+.1f}%); predicted from the 2-processor run's own tile costs "
                    f"{selfpred['makespan']:.3f} s ({(selfpred['makespan'] / m_own - 1) * 100:+.1f}%).")

@@ -433,7 +433,7 @@ fn an_osd_animation_keeps_each_frame_within_its_time_budget() {
     let file = dir.join("anim.toml");
     std::fs::write(
         &file,
-        "scene = \"corridor\"\nframes = 2\n[osd]\nrpp = 4096\ntime_budget = 0.4\n\
+        "scene = \"corridor\"\nframes = 2\n[osd]\nrpp = 1048576\ntime_budget = 0.4\n\
          [[keyframe]]\nframe = 0\norigin = [0, 1.6, 1.2]\ntarget = [0, 1.45, -10]\n\
          [[frame]]\nfirst = 0\nmode = \"selective\"\n\
          [[frame]]\nfirst = 1\nmode = \"high-quality\"\n",
@@ -463,7 +463,7 @@ fn an_osd_animation_keeps_each_frame_within_its_time_budget() {
         assert!(seconds < 0.4 * 1.25, "frame {}: {seconds} s", r["frame"]);
         let mean: f64 = r["mean_rpp"].parse().unwrap();
         assert!(
-            (1.0..4096.0).contains(&mean),
+            (1.0..1048576.0).contains(&mean),
             "frame {}: {mean}",
             r["frame"]
         );

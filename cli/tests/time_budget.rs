@@ -171,7 +171,7 @@ fn an_osd_render_under_a_budget_ends_on_time_with_its_distractors_ahead() {
         "64x48",
         "--osd",
         "--osd-rpp",
-        "4096",
+        "1048576",
         "--time-budget",
         "0.8",
         "--threads",
@@ -206,7 +206,7 @@ fn an_osd_render_under_a_budget_ends_on_time_with_its_distractors_ahead() {
     };
     let (on, off) = (mean(true), mean(false));
     assert!(on > 8.0 && on > 2.0 * off, "OSD pixels {on}, others {off}");
-    assert!(q.iter().all(|&c| (1.0..4096.0).contains(&c)));
+    assert!(q.iter().all(|&c| (1.0..1048576.0).contains(&c)));
 }
 
 #[test]

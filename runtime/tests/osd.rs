@@ -504,7 +504,7 @@ fn a_tight_osd_budget_stops_in_time_with_a_complete_estimate_and_osd_pixels_serv
     // the base pass, so its target is the distractor quality from the first round on.
     let t = tags(&[("square", "distractor")]);
     let osd = OsdOptions {
-        distractor: 1 << 16,
+        distractor: 1 << 20,
         viewing: viewing(4.0),
         ..OsdOptions::default()
     };

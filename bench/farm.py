@@ -121,6 +121,19 @@ def med(xs):
     return statistics.median(xs)
 
 
+def simulate(sim, tmp, label, stats, processors):
+    """farm_sim's lines for the runs' `--stats` (each tile the median of its seconds over
+    the runs) at the comma-separated processor counts."""
+    paths = []
+    for k, st in enumerate(stats):
+        path = os.path.join(tmp, f"{label}-{k}.json")
+        with open(path, "w") as f:
+            json.dump(st, f)
+        paths.append(path)
+    res = subprocess.run([sim] + paths + [processors], check=True, capture_output=True, text=True)
+    return [json.loads(line) for line in res.stdout.splitlines()]
+
+
 def header(args):
     cpu = "unknown CPU"
     try:
@@ -133,7 +146,7 @@ def header(args):
     return [
         "# The render farm: measured on 2 cores, simulated on 16",
         "",
-        "Regenerate (about 5 minutes on 2 cores):",
+        "Regenerate (about 2 minutes per repeat on 2 cores):",
         "",
         "```sh",
         "cargo build --release -p crex-cli --features mpi",
@@ -179,8 +192,8 @@ def scene_section(scene, rows, sim, tmp):
         out.append(f"| {name} | {w:.3f} | {g / w:.2f}x | {extra} |")
     out += ["", f"Thread scaling (selective, 1 → 2 threads, one process): **{t1 / t2:.2f}x**.", ""]
     # The simulation from the one-worker two-thread runs: each tile's seconds on a processor
-    # whose every core renders, as a farm's processors do (a tile took 4-26% longer with
-    # both cores rendering than with one, in earlier runs).
+    # whose every core renders, as a farm's processors do (with the other core idle the
+    # same tiles take fewer seconds).
     sources = [("fixed:16", "mpi 2 ranks fixed"), ("balanced:256", "mpi 2 ranks balanced"),
                ("guided:256", "mpi 2 ranks guided"),
                ("fixed:8", "mpi 2 ranks fixed:8"), ("balanced:1024", "mpi 2 ranks balanced:1024"),
@@ -192,28 +205,12 @@ def scene_section(scene, rows, sim, tmp):
     pred = {}
     serial = {}
     for tiling, name in one_core:
-        row = rows[(scene, name)]
-        paths = []
-        for k, stats in enumerate(row["stats"]):
-            path = os.path.join(tmp, f"{scene}-one-{tiling}-{k}.json")
-            json.dump(stats, open(path, "w"))
-            paths.append(path)
-        res = subprocess.run([sim] + paths + ["2"], check=True, capture_output=True, text=True)
-        for line in res.stdout.splitlines():
-            d = json.loads(line)
+        for d in simulate(sim, tmp, f"{scene}-one-{tiling}", rows[(scene, name)]["stats"], "2"):
             pred[("one core " + tiling, d["order"], d["processors"])] = d
     for tiling, name in sources:
         row = rows[(scene, name)]
-        paths = []
-        for k, stats in enumerate(row["stats"]):
-            path = os.path.join(tmp, f"{scene}-sim-{tiling}-{k}.json")
-            json.dump(stats, open(path, "w"))
-            paths.append(path)
-        # Each tile costs the median of its seconds over the repeats.
-        res = subprocess.run([sim] + paths + ["1,2,4,8,16,64"], check=True, capture_output=True, text=True)
         serial[tiling] = med(row["wall"]) - med([s["render_seconds"] for s in row["stats"]])
-        for line in res.stdout.splitlines():
-            d = json.loads(line)
+        for d in simulate(sim, tmp, f"{scene}-sim-{tiling}", row["stats"], "1,2,4,8,16,64"):
             pred[(tiling, d["order"], d["processors"])] = d
     out += ["Simulated (`farm_sim`, gigabit Ethernet: 50 µs latency, 117 MB/s, 5 µs per message at",
             "the master), from the tile costs of the 1-worker 2-thread runs of each tiling (each tile",
@@ -275,13 +272,7 @@ def scene_section(scene, rows, sim, tmp):
         busy_two = med([sum(t["seconds"] for t in s["tiles"]) for s in own])
         # The same simulation driven by the 2-processor run's own tile costs: what is left is
         # the protocol's model (messages, queues, held requests), not the costs' noise.
-        paths = []
-        for k, st in enumerate(own):
-            path = os.path.join(tmp, f"{scene}-own-{tiles}-{k}.json")
-            json.dump(st, open(path, "w"))
-            paths.append(path)
-        res = subprocess.run([sim] + paths + ["2"], check=True, capture_output=True, text=True)
-        selfpred = [json.loads(l) for l in res.stdout.splitlines() if json.loads(l)["order"] == "cost"][0]
+        selfpred = [d for d in simulate(sim, tmp, f"{scene}-own-{tiles}", own, "2") if d["order"] == "cost"][0]
         d1 = pred2_one[tiles]
         out.append(f"- {tiles} tiles: predicted 2-processor render {d['makespan']:.3f} s; measured "
                    f"master + 1 worker on a core each {m_own:.3f} s (**{(d['makespan'] / m_own - 1) * 100:+.1f}%**), "

@@ -473,6 +473,66 @@ struct Done {
     notes: Vec<String>,
 }
 
+/// An OSD render (within `budget` seconds, if given) as the summary reports it, its warnings
+/// printed.
+fn osd_done(
+    out: crex_runtime::osd::OsdRender,
+    o: &OsdOptions,
+    scene: &Scene,
+    budget: Option<f64>,
+    io: &mut Io<'_>,
+) -> Result<Done, CliError> {
+    for w in &out.warnings {
+        writeln!(io.stderr, "warning: --osd: {}", escape_controls(w))?;
+    }
+    let pixels = out.qbuffer.len().max(1) as f64;
+    let osd_pixels = out.osd.iter().filter(|&&b| b).count();
+    let mean = out.qbuffer.iter().map(|&c| f64::from(c)).sum::<f64>() / pixels;
+    let share = 100.0 * osd_pixels as f64 / pixels;
+    let (rays, notes) = match budget {
+        None => (
+            format!(
+                "on-screen distractors: {} to {} rays per pixel, mean {mean:.2}; {osd_pixels} OSD pixels ({share:.1}%) after {} passes",
+                o.base,
+                o.distractor,
+                out.passes.len()
+            ),
+            Vec::new(),
+        ),
+        Some(seconds) => {
+            let lo = out.qbuffer.iter().copied().min().unwrap_or(0);
+            let hi = out.qbuffer.iter().copied().max().unwrap_or(0);
+            (
+                format!(
+                    "on-screen distractors within {seconds} s: {lo} to {hi} rays per pixel (of {} to {}), mean {mean:.2}; {osd_pixels} OSD pixels ({share:.1}%)",
+                    o.base, o.distractor
+                ),
+                vec![format!(
+                    "time budget: the base pass and {} rounds{}",
+                    out.passes.len().saturating_sub(1),
+                    if out.complete {
+                        " (complete: every pixel at its q-buffer target)"
+                    } else {
+                        " (not every pixel at its q-buffer target: see the warnings)"
+                    }
+                )],
+            )
+        }
+    };
+    let distractors = out.distractor_map(scene);
+    Ok(Done {
+        rays,
+        notes,
+        image: out.image,
+        stats: out.stats,
+        plan_stats: out.plan_stats,
+        seconds: out.seconds,
+        qbuffer: out.qbuffer,
+        osd: Some(distractors),
+        seen: None,
+    })
+}
+
 /// A render of a fixed sample budget: on the farm if this process is its master, else here;
 /// through an irradiance cache built for it if `cache` asks for one (on the farm the master
 /// builds it and its time and rays count in the render's).
@@ -723,30 +783,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
         Rays::Osd(o) => {
             let out = render_osd(&scene, &plan, map, &tags, o, &options)
                 .map_err(|e| CliError::usage(format!("--osd: {e}")))?;
-            for w in &out.warnings {
-                writeln!(io.stderr, "warning: --osd: {}", escape_controls(w))?;
-            }
-            let osd_pixels = out.osd.iter().filter(|&&b| b).count();
-            let mean =
-                out.qbuffer.iter().map(|&c| f64::from(c)).sum::<f64>() / pixels.max(1) as f64;
-            let distractors = out.distractor_map(&scene);
-            Done {
-                rays: format!(
-                    "on-screen distractors: {} to {} rays per pixel, mean {mean:.2}; {osd_pixels} OSD pixels ({:.1}%) after {} passes",
-                    o.base,
-                    o.distractor,
-                    100.0 * osd_pixels as f64 / pixels.max(1) as f64,
-                    out.passes.len()
-                ),
-                image: out.image,
-                stats: out.stats,
-                plan_stats: out.plan_stats,
-                seconds: out.seconds,
-                qbuffer: out.qbuffer,
-                osd: Some(distractors),
-                seen: None,
-                notes: Vec::new(),
-            }
+            osd_done(out, o, &scene, None, io)?
         }
         Rays::OsdTimed(o, seconds) => {
             let files = aov::output_files(&args.output, aovs).len();
@@ -764,41 +801,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 }
                 e => CliError::usage(format!("--osd: {e}")),
             })?;
-            for w in &out.warnings {
-                writeln!(io.stderr, "warning: --osd: {}", escape_controls(w))?;
-            }
-            let osd_pixels = out.osd.iter().filter(|&&b| b).count();
-            let mean =
-                out.qbuffer.iter().map(|&c| f64::from(c)).sum::<f64>() / pixels.max(1) as f64;
-            let (lo, hi) = (
-                out.qbuffer.iter().copied().min().unwrap_or(0),
-                out.qbuffer.iter().copied().max().unwrap_or(0),
-            );
-            let distractors = out.distractor_map(&scene);
-            Done {
-                rays: format!(
-                    "on-screen distractors within {seconds} s: {lo} to {hi} rays per pixel (of {} to {}), mean {mean:.2}; {osd_pixels} OSD pixels ({:.1}%)",
-                    o.base,
-                    o.distractor,
-                    100.0 * osd_pixels as f64 / pixels.max(1) as f64,
-                ),
-                notes: vec![format!(
-                    "time budget: the base pass and {} rounds{}",
-                    out.passes.len().saturating_sub(1),
-                    if out.complete {
-                        " (complete: every pixel at its q-buffer target)"
-                    } else {
-                        " (not every pixel at its q-buffer target: see the warnings)"
-                    }
-                )],
-                image: out.image,
-                stats: out.stats,
-                plan_stats: out.plan_stats,
-                seconds: out.seconds,
-                qbuffer: out.qbuffer,
-                osd: Some(distractors),
-                seen: None,
-            }
+            osd_done(out, o, &scene, Some(*seconds), io)?
         }
         Rays::Timed(t) => {
             let files = aov::output_files(&args.output, aovs).len();

@@ -750,24 +750,8 @@ pub fn render_frame(
     let high_quality = |start| match budget {
         None => high_quality_frame(index, rpp, scene, plan, options, start),
         Some(b) => {
-            let policy = Policy::Rays {
-                max: rpp,
-                by_importance: false,
-            };
-            let timed = Timed {
-                seconds: b.seconds,
-                policy,
-                start,
-            };
-            let (mut frame, complete) = scheduled_frame(
-                index,
-                Rendered::HighQuality,
-                scene,
-                plan,
-                None,
-                timed,
-                options,
-            )?;
+            let (mut frame, complete) =
+                budgeted_high_quality(index, rpp, b.seconds, scene, plan, options, start)?;
             if !complete {
                 frame.warnings.push(format!(
                     "the time budget of {} s ended before every pixel reached {rpp} rays",
@@ -955,6 +939,37 @@ fn scheduled_frame(
     Ok((frame, out.complete))
 }
 
+/// Frame `index` as a high-quality frame under a budget: a uniform progressive render of up
+/// to `rpp` rays in every pixel within `seconds` from `start`, and whether every pixel
+/// reached `rpp`.
+fn budgeted_high_quality(
+    index: u32,
+    rpp: u32,
+    seconds: f64,
+    scene: &Scene,
+    plan: &ScenePlan,
+    options: &RenderOptions,
+    start: Instant,
+) -> Result<(Frame, bool), FrameError> {
+    let timed = Timed {
+        seconds,
+        policy: Policy::Rays {
+            max: rpp,
+            by_importance: false,
+        },
+        start,
+    };
+    scheduled_frame(
+        index,
+        Rendered::HighQuality,
+        scene,
+        plan,
+        None,
+        timed,
+        options,
+    )
+}
+
 /// A frame of an animation rendered by importance: rays per pixel (and the `{ }` items)
 /// from the frame's map; high-quality frames get the most rays everywhere. Every frame, a
 /// high-quality one too, is seen by the viewer, so each advances the history.
@@ -977,25 +992,7 @@ fn importance_frame(
             None => high_quality_frame(index, imp.rpp.max, scene, plan, options, start)?,
             // Under a budget a high-quality frame is a uniform progressive render.
             Some((seconds, _)) => {
-                let policy = Policy::Rays {
-                    max: imp.rpp.max,
-                    by_importance: false,
-                };
-                let timed = Timed {
-                    seconds,
-                    policy,
-                    start,
-                };
-                scheduled_frame(
-                    index,
-                    Rendered::HighQuality,
-                    scene,
-                    plan,
-                    None,
-                    timed,
-                    options,
-                )?
-                .0
+                budgeted_high_quality(index, imp.rpp.max, seconds, scene, plan, options, start)?.0
             }
         };
         advance(history, imp, None, scene, &camera, options);

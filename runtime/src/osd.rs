@@ -536,29 +536,6 @@ fn render_osd_within(
         osdl.dedup();
         Ok((found, pass.times, pass.seconds))
     };
-    // Raises the targets to the rule's for the OSD pixels found so far. Unbudgeted, pass
-    // `k` renders the targets of raise `k − 1`, so at most `max_passes − 1` raises are
-    // rendered; a budgeted render, whose rounds are smaller than passes, makes at most
-    // those raises and then finishes what they asked for.
-    let budgeted = timer.is_some();
-    let raise = |target: &mut [u32],
-                 mask: &[bool],
-                 raises: &mut u32,
-                 warnings: &mut Vec<String>,
-                 complete: &mut bool| {
-        if budgeted && *raises + 1 >= osd.max_passes {
-            if *complete {
-                warnings.push(limit_warning(osd.max_passes));
-            }
-            *complete = false;
-            return;
-        }
-        *raises += 1;
-        let raised = qbuffer_target(mask, w, h, osd.base, osd.distractor, &osd.viewing);
-        for (t, r) in target.iter_mut().zip(raised) {
-            *t = (*t).max(r);
-        }
-    };
     let mut raises = 0u32;
     'passes: loop {
         let wanting: Vec<u32> = (0..n as u32)
@@ -572,92 +549,98 @@ fn render_osd_within(
             complete = false;
             break;
         }
-        if timer.is_none() || passes.is_empty() {
-            // Every pixel's missing samples in one call: each pass unbudgeted, the base pass
-            // under a budget (which refines the model on the render's own rays).
-            let ranges: Vec<Range<u32>> = q
-                .iter()
-                .zip(&target)
-                .map(|(&have, &want)| have..want.max(have))
-                .collect();
-            let pass_samples: u64 = ranges.iter().map(|r| u64::from(r.end - r.start)).sum();
-            let (found, times, seconds) = call(ranges, &mut q, &mut acc, &mut mask, &mut osdl)?;
-            if let Some(timer) = timer.as_mut() {
-                timer.refine(scene, plan, options, &times, seconds, osd.base);
+        let base = passes.is_empty();
+        let pass = match timer.as_mut().filter(|_| !base) {
+            None => {
+                // Every pixel's missing samples in one call: each pass unbudgeted, the base pass
+                // under a budget (which refines the model on the render's own rays).
+                let ranges: Vec<Range<u32>> = q
+                    .iter()
+                    .zip(&target)
+                    .map(|(&have, &want)| have..want.max(have))
+                    .collect();
+                let pass_samples: u64 = ranges.iter().map(|r| u64::from(r.end - r.start)).sum();
+                let (found, times, seconds) = call(ranges, &mut q, &mut acc, &mut mask, &mut osdl)?;
+                if let Some(timer) = timer.as_mut() {
+                    timer.refine(scene, plan, options, &times, seconds, osd.base);
+                }
+                OsdPass {
+                    pixels: wanting.len() as u64,
+                    samples: pass_samples,
+                    found,
+                }
             }
-            passes.push(OsdPass {
-                pixels: wanting.len() as u64,
-                samples: pass_samples,
-                found,
-            });
-            if found > 0 {
-                raise(
-                    &mut target,
-                    &mask,
-                    &mut raises,
-                    &mut warnings,
-                    &mut complete,
-                );
+            Some(timer) => {
+                // A round: every pixel below its target one step up, the highest targets first.
+                let mut order = wanting;
+                order.sort_by(|&a, &b| target[b as usize].cmp(&target[a as usize]).then(a.cmp(&b)));
+                let steps: Vec<(u32, u32)> = order
+                    .iter()
+                    .map(|&p| (p, schedule::more_samples(q[p as usize], target[p as usize])))
+                    .collect();
+                let mut round = OsdPass::default();
+                let mut at = 0;
+                while at < steps.len() {
+                    let left = timer.budget.left() - schedule::CALL_SECONDS;
+                    let share = (left * schedule::PIECE_SHARE).max(0.0);
+                    let correction = timer.correction();
+                    let mut end = at;
+                    let mut predicted = 0.0;
+                    while end < steps.len() {
+                        let c = timer.raw(&steps[end..end + 1]) * correction;
+                        if predicted + c > share && end > at {
+                            break;
+                        }
+                        predicted += c;
+                        end += 1;
+                    }
+                    if (predicted + schedule::CALL_SECONDS) * schedule::SAFETY > left.max(0.0) {
+                        complete = false;
+                        warnings.push(
+                            "the time budget ended before every pixel reached its q-buffer target"
+                                .into(),
+                        );
+                        if round.pixels > 0 {
+                            passes.push(round);
+                        }
+                        break 'passes;
+                    }
+                    let piece = &steps[at..end];
+                    let mut ranges = vec![0..0; n];
+                    for &(p, k) in piece {
+                        let have = q[p as usize];
+                        ranges[p as usize] = have..have + k;
+                    }
+                    let (found, _, seconds) = call(ranges, &mut q, &mut acc, &mut mask, &mut osdl)?;
+                    timer.record(timer.raw(piece), seconds);
+                    round.pixels += piece.len() as u64;
+                    round.samples += piece.iter().map(|&(_, k)| u64::from(k)).sum::<u64>();
+                    round.found += found;
+                    at = end;
+                }
+                round
             }
+        };
+        let found = pass.found;
+        passes.push(pass);
+        if found == 0 {
             continue;
         }
-        let timer = timer.as_mut().expect("a budgeted render");
-        // A round: every pixel below its target one step up, the highest targets first.
-        let mut order = wanting;
-        order.sort_by(|&a, &b| target[b as usize].cmp(&target[a as usize]).then(a.cmp(&b)));
-        let steps: Vec<(u32, u32)> = order
-            .iter()
-            .map(|&p| (p, schedule::more_samples(q[p as usize], target[p as usize])))
-            .collect();
-        let mut round = OsdPass::default();
-        let mut at = 0;
-        while at < steps.len() {
-            let left = timer.budget.left() - schedule::CALL_SECONDS;
-            let share = (left * schedule::PIECE_SHARE).max(0.0);
-            let correction = timer.correction();
-            let mut end = at;
-            let mut predicted = 0.0;
-            while end < steps.len() {
-                let c = timer.raw(&steps[end..end + 1]) * correction;
-                if predicted + c > share && end > at {
-                    break;
-                }
-                predicted += c;
-                end += 1;
+        // The targets rise to the rule's for the OSD pixels found so far. Unbudgeted, pass
+        // `k` renders the targets of raise `k − 1`, so at most `max_passes − 1` raises are
+        // rendered; a budgeted render, whose rounds are smaller than passes, makes at most
+        // those raises and then finishes what they asked for.
+        if timer.is_some() && raises + 1 >= osd.max_passes {
+            if complete {
+                warnings.push(limit_warning(osd.max_passes));
             }
-            if (predicted + schedule::CALL_SECONDS) * schedule::SAFETY > left.max(0.0) {
-                complete = false;
-                warnings.push(
-                    "the time budget ended before every pixel reached its q-buffer target".into(),
-                );
-                if round.pixels > 0 {
-                    passes.push(round);
-                }
-                break 'passes;
-            }
-            let piece = &steps[at..end];
-            let mut ranges = vec![0..0; n];
-            for &(p, k) in piece {
-                let have = q[p as usize];
-                ranges[p as usize] = have..have + k;
-            }
-            let (found, _, seconds) = call(ranges, &mut q, &mut acc, &mut mask, &mut osdl)?;
-            timer.record(timer.raw(piece), seconds);
-            round.pixels += piece.len() as u64;
-            round.samples += piece.iter().map(|&(_, k)| u64::from(k)).sum::<u64>();
-            round.found += found;
-            at = end;
+            complete = false;
+            continue;
         }
-        let found = round.found;
-        passes.push(round);
-        if found > 0 {
-            raise(
-                &mut target,
-                &mask,
-                &mut raises,
-                &mut warnings,
-                &mut complete,
-            );
+        raises += 1;
+        let raised = qbuffer_target(&mask, w, h, osd.base, osd.distractor, &osd.viewing);
+        for (t, r) in target.iter_mut().zip(raised) {
+            *t = (*t).max(r);
         }
     }
     let seen: std::collections::BTreeSet<u32> = osdl.iter().map(|r| r.object).collect();

@@ -566,6 +566,52 @@ mod tests {
     }
 
     #[test]
+    fn measured_transitions_reproduce_the_rays_of_every_length() {
+        // 100 camera rays; 80 D and 20 M children; the D rays spawn 40 D, the M rays 20 D
+        // (a mirror always shows a diffuse wall); the 60 rays of length 2 spawn 12 D (depth
+        // 3: length 3 is the last segment).
+        let mut t = RayTimes {
+            camera: (100, 0.0),
+            ..RayTimes::default()
+        };
+        let (d, m) = (crex::Component::D.index(), crex::Component::M.index());
+        t.lengths[1][d] = 80;
+        t.lengths[1][m] = 20;
+        t.lengths[2][d] = 60;
+        t.lengths[3][d] = 12;
+        t.children[CAMERA][d] = 80;
+        t.children[CAMERA][m] = 20;
+        t.children[d][d] = 40 + 12;
+        t.children[m][d] = 20;
+        let (tr, survival, branching) = measured_transitions(&t, 3);
+        assert!((tr.camera[d] - 0.8).abs() < 1e-12 && (tr.camera[m] - 0.2).abs() < 1e-12);
+        // D rays that could spawn: 80 + 60 of lengths 1 and 2, with 52 children.
+        assert!((tr.after[d][d] - 52.0 / 140.0).abs() < 1e-12);
+        assert!((tr.after[m][d] - 1.0).abs() < 1e-12);
+        // The forward fit: the expected rays of each length under the transitions times the
+        // length's survival are the measured ones.
+        let mut kinds = [0.0f64; 7];
+        kinds[CAMERA] = 100.0;
+        for (k, measured) in [(0, 100.0), (1, 60.0), (2, 12.0)] {
+            let mut next = [0.0f64; 7];
+            for (p, &n) in kinds.iter().enumerate() {
+                let row = if p == CAMERA { tr.camera } else { tr.after[p] };
+                for c in 0..6 {
+                    next[c] += n * row[c] * survival[k];
+                }
+            }
+            let total: f64 = next.iter().sum();
+            assert!((total - measured).abs() < 1e-9, "length {}: {total}", k + 1);
+            kinds = next;
+        }
+        assert!(survival[3..].iter().all(|&f| f == 1.0), "past the depth: 1");
+        // The marginal: children of each component over every ray that could spawn.
+        let spawners = 100.0 + 140.0 + 20.0;
+        assert!((branching[d] - (80.0 + 52.0 + 20.0) / spawners).abs() < 1e-12);
+        assert!((branching[m] - 20.0 / spawners).abs() < 1e-12);
+    }
+
+    #[test]
     fn the_probe_predicts_a_camera_rays_children_apart_from_a_bounces() {
         // Camera rays see the glass sphere of cbox-spheres half as often as the rays of a
         // path do: one branching for every kind of ray predicted twice the T rays of

@@ -611,58 +611,76 @@ mod tests {
         assert!((branching[m] - 20.0 / spawners).abs() < 1e-12);
     }
 
-    #[test]
-    fn the_probe_predicts_a_camera_rays_children_apart_from_a_bounces() {
-        // Camera rays see the glass sphere of cbox-spheres half as often as the rays of a
-        // path do: one branching for every kind of ray predicted twice the T rays of
-        // `T{RSGM}` there.
-        let scene = crate::builtin::load("cbox-spheres").expect("built-in");
+    /// A probe of `scene` at `size`, and for each crex the dry run of its model beside a
+    /// render of `spp` samples: what the model predicts and what was traced.
+    fn predicted_and_traced(
+        scene: &str,
+        size: (u32, u32),
+        crexes: &[&str],
+        spp: u32,
+    ) -> Vec<(String, ScenePlan, dry_run::DryRun, [u64; 6])> {
+        let scene = crate::builtin::load(scene).expect("built-in");
         let options = RenderOptions {
-            size: Some((64, 64)),
+            size: Some(size),
             threads: Some(2),
             ..RenderOptions::default()
         };
         let (model, _) = CostModel::probe(&scene, 0.0, 1, &options).expect("probe");
         let depth = dry_run_depth(&scene, &options);
-        let plan = ScenePlan::bind(&scene, &crex::check_str("T{RSGM}").expect("valid"));
-        let spp = 16;
-        let run = dry_run::dry_run_with(
-            plan.plan(),
-            plan.graph(),
-            depth,
-            &model.transitions,
-            &model.survival,
-            64 * 64 * u64::from(spp),
-            Importance::Fixed(crex::plan::Ratio::ONE),
-        )
-        .expect("dry run");
-        let pass = render_pass(
-            &scene,
-            &plan,
-            None,
-            &SampleBudget::Uniform(spp),
-            0..spp,
-            &options,
-            &|| Unobserved,
-        )
-        .expect("renders");
-        let traced = pass.plan_stats.per_component;
-        for c in [crex::Component::T, crex::Component::M] {
-            let predicted: f64 = run
-                .steps
-                .iter()
-                .filter(|s| match plan.plan().instrs()[s.pc].op {
-                    Op::Exec { components, .. } => components.contains(c),
-                    _ => false,
-                })
-                .map(|s| s.stats.executed)
-                .sum();
-            let n = traced[c.index()] as f64;
-            assert!(n > 1000.0, "{c}: {n} rays traced");
-            assert!(
-                (predicted / n - 1.0).abs() < 0.05,
-                "{c}: {predicted} rays predicted, {n} traced"
-            );
+        crexes
+            .iter()
+            .map(|crex| {
+                let plan = ScenePlan::bind(&scene, &crex::check_str(crex).expect("valid"));
+                let run = dry_run::dry_run_with(
+                    plan.plan(),
+                    plan.graph(),
+                    depth,
+                    &model.transitions,
+                    &model.survival,
+                    u64::from(size.0 * size.1 * spp),
+                    Importance::Fixed(crex::plan::Ratio::ONE),
+                )
+                .expect("dry run");
+                let pass = render_pass(
+                    &scene,
+                    &plan,
+                    None,
+                    &SampleBudget::Uniform(spp),
+                    0..spp,
+                    &options,
+                    &|| Unobserved,
+                )
+                .expect("renders");
+                (crex.to_string(), plan, run, pass.plan_stats.per_component)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_probe_predicts_a_camera_rays_children_apart_from_a_bounces() {
+        // Camera rays see the glass sphere of cbox-spheres half as often as the rays of a
+        // path do: one branching for every kind of ray predicted twice the T rays of
+        // `T{RSGM}` there.
+        for (_, plan, run, traced) in
+            predicted_and_traced("cbox-spheres", (64, 64), &["T{RSGM}"], 16)
+        {
+            for c in [crex::Component::T, crex::Component::M] {
+                let predicted: f64 = run
+                    .steps
+                    .iter()
+                    .filter(|s| match plan.plan().instrs()[s.pc].op {
+                        Op::Exec { components, .. } => components.contains(c),
+                        _ => false,
+                    })
+                    .map(|s| s.stats.executed)
+                    .sum();
+                let n = traced[c.index()] as f64;
+                assert!(n > 1000.0, "{c}: {n} rays traced");
+                assert!(
+                    (predicted / n - 1.0).abs() < 0.05,
+                    "{c}: {predicted} rays predicted, {n} traced"
+                );
+            }
         }
     }
 
@@ -670,39 +688,9 @@ mod tests {
     fn the_probe_predicts_the_rays_of_each_component_of_other_crexes() {
         // The corridor's paths end by Russian roulette deep in a path: one branching per
         // component at every length mispredicts a short crex's rays by about a quarter.
-        let scene = crate::builtin::load("corridor").expect("built-in");
-        let options = RenderOptions {
-            size: Some((64, 48)),
-            threads: Some(2),
-            ..RenderOptions::default()
-        };
-        let (model, _) = CostModel::probe(&scene, 0.0, 1, &options).expect("probe");
-        let depth = dry_run_depth(&scene, &options);
-        for crex in ["MT(TRSGD)3", "(DGSTRM)*", "D{G}D"] {
-            let plan = ScenePlan::bind(&scene, &crex::check_str(crex).expect("valid"));
-            let spp = 4;
-            let camera = 64 * 48 * u64::from(spp);
-            let run = dry_run::dry_run_with(
-                plan.plan(),
-                plan.graph(),
-                depth,
-                &model.transitions,
-                &model.survival,
-                camera,
-                Importance::Fixed(crex::plan::Ratio::ONE),
-            )
-            .expect("dry run");
-            let pass = render_pass(
-                &scene,
-                &plan,
-                None,
-                &SampleBudget::Uniform(spp),
-                0..spp,
-                &options,
-                &|| Unobserved,
-            )
-            .expect("renders");
-            let traced = pass.plan_stats.per_component.iter().sum::<u64>() as f64;
+        let crexes = ["MT(TRSGD)3", "(DGSTRM)*", "D{G}D"];
+        for (crex, _, run, traced) in predicted_and_traced("corridor", (64, 48), &crexes, 4) {
+            let traced = traced.iter().sum::<u64>() as f64;
             assert!(
                 (run.executed / traced - 1.0).abs() < 0.05,
                 "{crex}: {} rays predicted, {traced} traced",

@@ -88,16 +88,20 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 &options,
             )
             .map_err(|e| CliError::usage(format!("the probe render: {e}")))?;
-            writeln!(
-                io.stderr,
-                "branching measured on `{name}` (a probe at the image's aspect ratio, at most {} pixels a side, {seconds:.3} s): {}",
-                crex_runtime::cost::PROBE_EDGE,
+            let listed = |children: [f64; 6]| {
                 crex::Component::ALL
                     .iter()
-                    .zip(probed.branching)
+                    .zip(children)
                     .map(|(c, b)| format!("{c}={b:.3}"))
                     .collect::<Vec<_>>()
                     .join(",")
+            };
+            writeln!(
+                io.stderr,
+                "branching measured on `{name}` (a probe at the image's aspect ratio, at most {} pixels a side, {seconds:.3} s): per ray {}; per camera ray {}",
+                crex_runtime::cost::PROBE_EDGE,
+                listed(probed.branching),
+                listed(probed.transitions.camera),
             )?;
             // A branching given on the command line holds after every kind of ray and at
             // every path length; the probe's varies with both as the render's paths do.

@@ -792,8 +792,16 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 seconds: *seconds,
                 reserve: crate::timed::reserve(files, pixels),
             };
+            let (spin, mut on_piece) = crate::timed::spinner(args.quiet);
             let out = crex_runtime::osd::render_osd_timed(
-                &scene, &plan, map, &tags, o, &options, &budget,
+                &scene,
+                &plan,
+                map,
+                &tags,
+                o,
+                &options,
+                &budget,
+                &mut on_piece,
             )
             .map_err(|e| match e {
                 crex_runtime::osd::OsdError::Schedule(e) => {
@@ -801,6 +809,7 @@ pub fn run(args: Args, io: &mut Io<'_>) -> Result<u8, CliError> {
                 }
                 e => CliError::usage(format!("--osd: {e}")),
             })?;
+            spin.finish_and_clear();
             osd_done(out, o, &scene, Some(*seconds), io)?
         }
         Rays::Timed(t) => {

@@ -112,6 +112,24 @@ pub fn reserve(files: usize, pixels: usize) -> f64 {
     files as f64 * (WRITE_SECONDS + WRITE_SECONDS_PER_PIXEL * pixels as f64)
 }
 
+/// A progress line of its own for a budgeted render (hidden when `quiet` or not on a
+/// terminal), and the callback that shows the round, its piece and the seconds left.
+pub fn spinner(quiet: bool) -> (indicatif::ProgressBar, impl FnMut(usize, usize, f64)) {
+    let bar = indicatif::ProgressBar::new_spinner();
+    if quiet || !std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let shown = bar.clone();
+    let on_piece = move |round: usize, piece: usize, left: f64| {
+        shown.set_message(format!(
+            "round {round}, piece {piece}: {:.2} s left",
+            left.max(0.0)
+        ));
+        shown.tick();
+    };
+    (bar, on_piece)
+}
+
 /// Renders under the budget that started at `start`; progress on a line of its own.
 #[allow(clippy::too_many_arguments)]
 pub fn render(
@@ -130,18 +148,7 @@ pub fn render(
         seconds: timed.seconds,
         reserve,
     };
-    let bar = indicatif::ProgressBar::new_spinner();
-    if quiet || !std::io::stderr().is_terminal() {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
-    let shown = bar.clone();
-    let mut on_piece = move |round: usize, piece: usize, left: f64| {
-        shown.set_message(format!(
-            "round {round}, piece {piece}: {:.2} s left",
-            left.max(0.0)
-        ));
-        shown.tick();
-    };
+    let (bar, mut on_piece) = spinner(quiet);
     let mut on_round = |round: &Round, image: &crex_runtime::Image| -> Result<(), String> {
         let Some(dir) = &timed.progressive else {
             return Ok(());

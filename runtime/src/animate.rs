@@ -766,7 +766,16 @@ pub fn render_frame(
     }
     let out = match &budget {
         None => render_osd(scene, plan, None, tags, &settings.osd, options),
-        Some(b) => crate::osd::render_osd_timed(scene, plan, None, tags, &settings.osd, options, b),
+        Some(b) => crate::osd::render_osd_timed(
+            scene,
+            plan,
+            None,
+            tags,
+            &settings.osd,
+            options,
+            b,
+            &mut |_, _, _| {},
+        ),
     }
     .map_err(FrameError::Osd)?;
     let on_screen = out.osd.iter().any(|&b| b);

@@ -43,7 +43,7 @@ use crate::render::{Accumulation, RenderError, RenderOptions, SampleBudget, rend
 use crate::scene::Scene;
 use crate::scene::file::ObjectTags;
 use crate::scene_plan::ScenePlan;
-use crate::schedule::{self, ScheduleError, TimeBudget};
+use crate::schedule::{self, OnPiece, ScheduleError, TimeBudget};
 use crate::wavefront::{HitObserver, PathRay, TraceStats};
 
 /// The settings of an OSD render.
@@ -317,7 +317,9 @@ pub fn render_osd(
 /// every piece. A render that reaches every target in time has the q-buffer and OSD
 /// pixels of [`render_osd`] (both end at the least q-buffer that every detection of its
 /// own samples leaves unchanged); when the time ends first, [`OsdRender::complete`] is
-/// false and a warning says so.
+/// false and a warning says so. `on_piece` is called after every piece with the round, its
+/// pieces so far and the seconds left (for a progress line); its time counts.
+#[allow(clippy::too_many_arguments)]
 pub fn render_osd_timed(
     scene: &Scene,
     plan: &ScenePlan,
@@ -326,8 +328,17 @@ pub fn render_osd_timed(
     osd: &OsdOptions,
     options: &RenderOptions,
     budget: &TimeBudget,
+    on_piece: OnPiece<'_>,
 ) -> Result<OsdRender, OsdError> {
-    render_osd_within(scene, plan, importance, tags, osd, options, Some(budget))
+    render_osd_within(
+        scene,
+        plan,
+        importance,
+        tags,
+        osd,
+        options,
+        Some((budget, on_piece)),
+    )
 }
 
 /// The time of a budgeted OSD render's pieces: the cost model's seconds per sample at each
@@ -454,7 +465,7 @@ fn render_osd_within(
     tags: &ObjectTags,
     osd: &OsdOptions,
     options: &RenderOptions,
-    budget: Option<&TimeBudget>,
+    budget: Option<(&TimeBudget, OnPiece<'_>)>,
 ) -> Result<OsdRender, OsdError> {
     let start = Instant::now();
     osd.validate(crate::bench::levels::MAX_SPP)?;
@@ -473,9 +484,12 @@ fn render_osd_within(
         progress: None,
         ..options.clone()
     };
-    let mut timer = match budget {
-        Some(b) => Some(Timer::new(scene, plan, importance, osd.base, options, b)?),
-        None => None,
+    let (mut timer, mut on_piece) = match budget {
+        Some((b, on_piece)) => (
+            Some(Timer::new(scene, plan, importance, osd.base, options, b)?),
+            Some(on_piece),
+        ),
+        None => (None, None),
     };
     let samples = 0..osd.distractor;
     let mut acc = Accumulation::new(w, h);
@@ -579,6 +593,7 @@ fn render_osd_within(
                     .map(|&p| (p, schedule::more_samples(q[p as usize], target[p as usize])))
                     .collect();
                 let mut round = OsdPass::default();
+                let mut round_pieces = 0;
                 let mut at = 0;
                 while at < steps.len() {
                     let left = timer.budget.left() - schedule::CALL_SECONDS;
@@ -616,7 +631,11 @@ fn render_osd_within(
                     round.pixels += piece.len() as u64;
                     round.samples += piece.iter().map(|&(_, k)| u64::from(k)).sum::<u64>();
                     round.found += found;
+                    round_pieces += 1;
                     at = end;
+                    if let Some(f) = on_piece.as_mut() {
+                        f(passes.len(), round_pieces, timer.budget.left());
+                    }
                 }
                 round
             }

@@ -477,7 +477,17 @@ fn a_budgeted_osd_render_that_completes_is_the_unbudgeted_one() {
     };
     let options = small(48, 32, 2);
     let plain = render_osd(&scene, &plan, None, &t, &osd, &options).unwrap();
-    let timed = render_osd_timed(&scene, &plan, None, &t, &osd, &options, &budget(60.0)).unwrap();
+    let timed = render_osd_timed(
+        &scene,
+        &plan,
+        None,
+        &t,
+        &osd,
+        &options,
+        &budget(60.0),
+        &mut |_, _, _| {},
+    )
+    .unwrap();
     assert!(timed.complete && plain.complete);
     assert!(timed.warnings.is_empty(), "{:?}", timed.warnings);
     assert_eq!(timed.qbuffer, plain.qbuffer);
@@ -511,7 +521,22 @@ fn a_tight_osd_budget_stops_in_time_with_a_complete_estimate_and_osd_pixels_serv
     let options = small(48, 32, 2);
     let seconds = 0.5;
     let b = budget(seconds);
-    let out = render_osd_timed(&scene, &plan, None, &t, &osd, &options, &b).unwrap();
+    let mut pieces = 0;
+    let out = render_osd_timed(
+        &scene,
+        &plan,
+        None,
+        &t,
+        &osd,
+        &options,
+        &b,
+        &mut |_, _, left| {
+            assert!(left.is_finite());
+            pieces += 1;
+        },
+    )
+    .unwrap();
+    assert!(pieces > 1, "progress after every piece: {pieces}");
     let elapsed = b.start.elapsed().as_secs_f64();
     assert!(!out.complete, "far more work than the budget holds");
     assert!(elapsed <= seconds * 1.05, "{elapsed:.3} s for {seconds} s");
@@ -582,6 +607,7 @@ fn an_osd_budget_below_the_base_pass_is_refused_with_the_smallest_possible() {
         &OsdOptions::default(),
         &small(48, 32, 2),
         &b,
+        &mut |_, _, _| {},
     )
     .unwrap_err();
     match err {
@@ -602,6 +628,7 @@ fn an_osd_budget_below_the_base_pass_is_refused_with_the_smallest_possible() {
             &OsdOptions::default(),
             &small(48, 32, 2),
             &budget(bad),
+            &mut |_, _, _| {},
         )
         .unwrap_err();
         assert!(

@@ -779,22 +779,23 @@ pub fn render_frame(
     }
     .map_err(FrameError::Osd)?;
     let on_screen = out.osd.iter().any(|&b| b);
+    let mut kept = None;
     if !on_screen && settings.mode == Mode::Auto {
         // No distractor on screen: the paper renders such frames at high quality. The
         // detection pass counts in the frame's time; under a budget, a frame whose
         // detection left too little time for another base pass keeps the detection's.
         match high_quality(start) {
-            Err(FrameError::Schedule(ScheduleError::TooSmall { .. })) => {}
+            Err(FrameError::Schedule(ScheduleError::TooSmall { .. })) => {
+                kept = Some(
+                    "no distractor on screen and too little of the time budget left for a high-quality frame: the frame keeps its base quality".to_string(),
+                );
+            }
             other => return other,
         }
     }
     let osd = out.distractor_map(scene);
     let mut warnings = out.warnings;
-    if !on_screen && settings.mode == Mode::Auto {
-        warnings.push(
-            "no distractor on screen and too little of the time budget left for a high-quality frame: the frame keeps its base quality".into(),
-        );
-    }
+    warnings.extend(kept);
     Ok(Frame {
         index,
         rendered: if on_screen {

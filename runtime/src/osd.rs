@@ -389,8 +389,7 @@ impl<'b> Timer<'b> {
             measured: 0.0,
         };
         timer.set_costs(scene, plan, options);
-        let all: Vec<(u32, u32)> = (0..w * h).map(|p| (p, base)).collect();
-        let base_seconds = timer.raw(&all) + schedule::CALL_SECONDS;
+        let base_seconds = timer.every_pixel(base) + schedule::CALL_SECONDS;
         if base_seconds * schedule::BASE_SAFETY > budget.left() {
             return Err(OsdError::Schedule(ScheduleError::TooSmall {
                 budget: budget.seconds,
@@ -415,8 +414,12 @@ impl<'b> Timer<'b> {
     ) {
         self.model = self.model.refined(times, wall);
         self.set_costs(scene, plan, options);
-        let all: Vec<(u32, u32)> = (0..self.level_of.len() as u32).map(|p| (p, base)).collect();
-        self.record(self.raw(&all), wall);
+        self.record(self.every_pixel(base), wall);
+    }
+
+    /// The model's seconds of `samples` samples of every pixel, uncorrected.
+    fn every_pixel(&self, samples: u32) -> f64 {
+        f64::from(samples) * self.level_of.iter().map(|&l| self.costs[l]).sum::<f64>()
     }
 
     fn set_costs(&mut self, scene: &Scene, plan: &ScenePlan, options: &RenderOptions) {
